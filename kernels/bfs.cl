@@ -1,0 +1,139 @@
+/* Kernel 3: level-synchronous breadth-first search (Kahn) over the
+ * visibility DAG, the order buffer doubling as the queue.
+ *
+ * CONTROL FLOW
+ *   The order is one queue: order[0 .. TAIL) holds every cell placed so far,
+ *   level k is order[L_k .. L_{k+1}).  Kernel 2 wrote the sources (level 0)
+ *   and set TAIL; the host set LEVEL_END = TAIL, HEAD = DONE = 0.
+ *   Expanding a cell u decrements the in-degree of each successor s; the one
+ *   expansion that brings it to zero appends s at TAIL.  A level is complete
+ *   when DONE == LEVEL_END; then the next level is [LEVEL_END, TAIL).
+ *   When a level completes with TAIL == LEVEL_END the frontier is empty:
+ *   either every cell is placed or the rest lies on or behind a visibility
+ *   cycle; the host then releases one cell and launches again.
+ *
+ * Two drivers share that state:
+ *   bfs_persistent  one work-item per work-group, one work-group per compute
+ *                   unit (CPU devices).  Workers claim chunks of the current
+ *                   level with a compare-and-swap on HEAD and wait for the
+ *                   level to complete; the first to see it advances
+ *                   LEVEL_END.  A worker that starts late (or never) costs
+ *                   nothing: the others take every chunk, so progress never
+ *                   depends on two work-groups running at once.  The whole
+ *                   search runs in one launch.
+ *   bfs_level       one work-item per frontier cell (GPU devices), appends
+ *                   aggregated per work-group; the host launches once per
+ *                   level and learns only the new TAIL.
+ */
+#include "common.h"
+#include "bfs_state.h"
+
+#ifndef CHUNK
+#define CHUNK 512
+#endif
+#define BUFCAP 128
+#define LEVEL_MARGIN 64
+
+__kernel void bfs_persistent(__global const int *nbr,
+                             __global const uchar *succ,
+                             __global int *indeg,
+                             __global int *order,
+                             __global int *levels,
+                             volatile __global int *state)
+{
+    int buf[BUFCAP];
+    atomic_inc(&state[ST_WORKERS]);
+    for (;;) {
+        if (state[ST_STATUS] != STATUS_OK)
+            break;
+        int lend = state[ST_LEVEL_END];
+        int h = state[ST_HEAD];
+        if (h < lend) {
+            int take = min(CHUNK, lend - h);
+            if (atomic_cmpxchg(&state[ST_HEAD], h, h + take) != h)
+                continue;
+            int nb = 0;
+            for (int p = h; p < h + take; ++p) {
+                int u = order[p];
+                uint mask = succ[u];
+                for (int j = 0; mask; ++j, mask >>= 1) {
+                    if (!(mask & 1u))
+                        continue;
+                    int s = nbr[4 * u + j];
+                    /* An in-degree read as 1 means this expansion is the last
+                     * one outstanding for s: no atomic needed. */
+                    int last = indeg[s] == 1;
+                    if (last)
+                        indeg[s] = 0;
+                    if (last || atomic_dec(&indeg[s]) == 1) {
+                        buf[nb++] = s;
+                        if (nb == BUFCAP) {
+                            int at = atomic_add(&state[ST_TAIL], nb);
+                            for (int q = 0; q < nb; ++q)
+                                order[at + q] = buf[q];
+                            nb = 0;
+                        }
+                    }
+                }
+            }
+            if (nb) {
+                int at = atomic_add(&state[ST_TAIL], nb);
+                for (int q = 0; q < nb; ++q)
+                    order[at + q] = buf[q];
+            }
+            /* appends are visible before the level can be seen complete */
+            mem_fence(CLK_GLOBAL_MEM_FENCE);
+            atomic_add(&state[ST_DONE], take);
+            continue;
+        }
+        if (state[ST_DONE] != lend)
+            continue;                      /* others still expanding this level */
+        int tail = state[ST_TAIL];
+        if (tail == lend)
+            break;                         /* frontier empty */
+        if (state[ST_NLEVELS] + LEVEL_MARGIN >= state[ST_LEVEL_CAP]) {
+            atomic_cmpxchg(&state[ST_STATUS], STATUS_OK, STATUS_LEVELS_FULL);
+            break;
+        }
+        if (atomic_cmpxchg(&state[ST_LEVEL_END], lend, tail) == lend) {
+            /* boundaries may land out of order; the host sorts them */
+            int k = atomic_inc(&state[ST_NLEVELS]);
+            levels[k + 1] = tail;
+        }
+    }
+}
+
+__kernel __attribute__((reqd_work_group_size(WG, 1, 1)))
+void bfs_level(__global const int *nbr,
+               __global const uchar *succ,
+               __global int *indeg,
+               __global int *order,
+               __global int *state,
+               const int start, const int end)
+{
+    __local int count;
+    __local int base;
+    __local int found[4 * WG];
+    int lid = get_local_id(0);
+    int p = start + get_global_id(0);
+    if (lid == 0)
+        count = 0;
+    barrier(CLK_LOCAL_MEM_FENCE);
+    if (p < end) {
+        int u = order[p];
+        uint mask = succ[u];
+        for (int j = 0; j < 4; ++j) {
+            if (mask & (1u << j)) {
+                int s = nbr[4 * u + j];
+                if (atomic_dec(&indeg[s]) == 1)
+                    found[atomic_inc(&count)] = s;
+            }
+        }
+    }
+    barrier(CLK_LOCAL_MEM_FENCE);
+    if (lid == 0)
+        base = count ? atomic_add(&state[ST_TAIL], count) : 0;
+    barrier(CLK_LOCAL_MEM_FENCE);
+    for (int q = lid; q < count; q += WG)
+        order[base + q] = found[q];
+}

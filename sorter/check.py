@@ -1,0 +1,55 @@
+"""Checks of a visibility order against CONTRACT.md."""
+
+import numpy as np
+
+from .reference import DEC_AB, DEC_BA, decide64, view_vector
+
+__all__ = ["check_order", "order_positions"]
+
+
+def order_positions(order, m):
+    """Position of each cell in ``order``; a ValueError unless ``order`` is a
+    permutation of ``range(m)``.  Returns (m,) int64."""
+    order = np.asarray(order)
+    if order.shape != (m,):
+        raise ValueError(f"order must have shape ({m},), got {order.shape}")
+    if not np.issubdtype(order.dtype, np.integer):
+        raise ValueError(f"order must be an integer array, got {order.dtype}")
+    if m and (order.min() < 0 or order.max() >= m):
+        raise ValueError(f"order has cell indices outside 0..{m - 1}")
+    pos = np.full(m, -1, dtype=np.int64)
+    pos[order] = np.arange(m)
+    if (pos < 0).any():
+        missing = np.flatnonzero(pos < 0)
+        raise ValueError(f"order is not a permutation: {len(missing)} cells missing "
+                         f"(first: {int(missing[0])}), others repeated")
+    return pos
+
+
+def check_order(topo, order, view_dir=None, eye=None, back_to_front=False):
+    """Number of adjacency constraints that ``order`` violates.
+
+    For every interior face the cell on the eye's side of its plane must come
+    first (front-to-back; reversed with ``back_to_front``).  The decision is
+    made afresh in float64 from the vertices, independently of the sort's
+    float32 fast path; faces within the float64 rounding bound (edge-on, or
+    containing the eye) impose nothing.
+
+    Parameters
+    ----------
+    topo : Topology
+    order : (m,) int, a permutation of the cells
+    view_dir, eye : (3,) float, exactly one (user coordinates)
+
+    Returns
+    -------
+    int, the number of violated face constraints (0 for a valid order).
+    """
+    persp, w = view_vector(topo.mesh, view_dir, eye)
+    pos = order_positions(order, topo.n_cells)
+    if back_to_front:
+        pos = topo.n_cells - 1 - pos
+    d = decide64(topo, np.arange(topo.n_interior), persp, w)
+    pa, pb = pos[topo.a], pos[topo.b]
+    bad = ((d == DEC_AB) & (pa > pb)) | ((d == DEC_BA) & (pb > pa))
+    return int(bad.sum())

@@ -1,0 +1,188 @@
+"""TetMesh: validated, positively oriented, recentred tetrahedral mesh."""
+
+import numpy as np
+
+from .errors import (
+    DegenerateCellError, EmptyMeshError, FieldError, IndexRangeError,
+    NonFiniteError, ShapeError,
+)
+
+__all__ = ["TetMesh", "signed_volumes"]
+
+
+def signed_volumes(points, tets):
+    """Six times the signed volume of each tetrahedron.
+
+    Parameters
+    ----------
+    points : (n, 3) float64
+    tets : (m, 4) integer
+
+    Returns
+    -------
+    (m,) float64, positive for positively oriented cells
+    ``det[p1 - p0, p2 - p0, p3 - p0]``.
+    """
+    p0 = points[tets[:, 0]]
+    a = points[tets[:, 1]] - p0
+    b = points[tets[:, 2]] - p0
+    c = points[tets[:, 3]] - p0
+    return np.einsum("ij,ij->i", a, np.cross(b, c))
+
+
+def _volumes_and_longest_edge2(points, tets):
+    """(6 V, squared longest edge) of each cell, both (m,) float64."""
+    p = [np.take(points, np.ascontiguousarray(tets[:, k]), axis=0) for k in range(4)]
+    a, b, c = p[1] - p[0], p[2] - p[0], p[3] - p[0]
+    vol6 = np.einsum("ij,ij->i", a, np.cross(b, c))
+    longest2 = np.einsum("ij,ij->i", a, a)
+    for u in (b, c, p[2] - p[1], p[3] - p[1], p[3] - p[2]):
+        np.maximum(longest2, np.einsum("ij,ij->i", u, u), out=longest2)
+    return vol6, longest2
+
+
+def _readonly(a):
+    a.setflags(write=False)
+    return a
+
+
+class TetMesh:
+    """A tetrahedral mesh with point fields.
+
+    Parameters
+    ----------
+    points : (n, 3) array_like of float
+        Vertex coordinates in the user's frame.
+    tets : (m, 4) array_like of int
+        Vertex indices of each cell; any orientation.
+    fields : dict of str -> (n,) array_like of float, optional
+        Scalar fields, one value per point (linear inside each cell).
+    drop_degenerate : bool
+        Drop cells of zero volume (and cells repeating a vertex) instead of
+        raising :class:`DegenerateCellError`; ``n_dropped`` counts them.
+    rel_volume_tol : float
+        A cell is degenerate when ``|6 V| <= rel_volume_tol * L**3``, with
+        ``L`` its longest edge.
+
+    Attributes
+    ----------
+    points : (n, 3) float64, read-only, user coordinates
+    offset : (3,) float64, the recentring offset (bounding-box centre)
+    local_points : (n, 3) float64, read-only, ``points - offset``
+    tets : (m, 4) int32, read-only, every cell positively oriented
+    fields : dict of str -> (n,) float64, read-only arrays
+    n_flipped : int, cells whose orientation was reversed
+    n_dropped : int, degenerate cells dropped (``drop_degenerate=True``)
+    kept_cells : (m,) int64, index in the input of each kept cell
+
+    The inputs are never modified; all arrays are copies.
+    """
+
+    def __init__(self, points, tets, fields=None, drop_degenerate=False,
+                 rel_volume_tol=1e-12):
+        pts = np.asarray(points)
+        if pts.ndim != 2 or pts.shape[1] != 3:
+            raise ShapeError(f"points must have shape (n, 3), got {pts.shape}")
+        if not (np.issubdtype(pts.dtype, np.floating) or np.issubdtype(pts.dtype, np.integer)):
+            raise ShapeError(f"points must be a float array, got dtype {pts.dtype}")
+        cells = np.asarray(tets)
+        if cells.ndim != 2 or cells.shape[1] != 4:
+            raise ShapeError(f"tets must have shape (m, 4), got {cells.shape}")
+        if cells.size and not np.issubdtype(cells.dtype, np.integer):
+            if np.issubdtype(cells.dtype, np.floating) and np.all(np.mod(cells, 1) == 0):
+                cells = cells.astype(np.int64)
+            else:
+                raise ShapeError(f"tets must be an integer array, got dtype {cells.dtype}")
+        n, m = len(pts), len(cells)
+        if n == 0 or m == 0:
+            raise EmptyMeshError(f"empty mesh: {n} points and {m} cells")
+        if n >= 2**31 - 1:
+            raise ShapeError(f"too many points for int32 indices: {n}")
+        pts = pts.astype(np.float64, copy=True)
+        bad = ~np.isfinite(pts).all(axis=1)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise NonFiniteError(
+                f"{int(bad.sum())} points have NaN or infinite coordinates "
+                f"(first: point {i} = {pts[i].tolist()})")
+        cells = cells.astype(np.int64, copy=True)
+        lo, hi = cells.min(), cells.max()
+        if lo < 0 or hi >= n:
+            which = np.flatnonzero(((cells < 0) | (cells >= n)).any(axis=1))
+            c = int(which[0])
+            raise IndexRangeError(
+                f"{len(which)} cells refer to vertices outside 0..{n - 1} "
+                f"(first: cell {c} = {cells[c].tolist()})")
+
+        s = np.sort(cells, axis=1)
+        repeated = (s[:, 1:] == s[:, :-1]).any(axis=1)
+        self.offset = _readonly(0.5 * (pts.min(axis=0) + pts.max(axis=0)))
+        local = pts - self.offset
+        vol6, longest2 = _volumes_and_longest_edge2(local, cells)
+        degenerate = repeated | (np.abs(vol6) <= rel_volume_tol * longest2 ** 1.5)
+        if degenerate.any():
+            if not drop_degenerate:
+                c = int(np.flatnonzero(degenerate)[0])
+                raise DegenerateCellError(
+                    f"{int(degenerate.sum())} cells have zero volume or repeat a vertex "
+                    f"(first: cell {c} = {cells[c].tolist()}, 6V = {vol6[c]:.3g}); "
+                    "pass drop_degenerate=True to drop them")
+            keep = np.flatnonzero(~degenerate)
+            if len(keep) == 0:
+                raise EmptyMeshError(f"all {m} cells are degenerate")
+            cells, vol6 = cells[keep], vol6[keep]
+        else:
+            keep = np.arange(m)
+        self.n_dropped = int(m - len(keep))
+        neg = vol6 < 0
+        self.n_flipped = int(neg.sum())
+        if self.n_flipped:
+            cells[neg, 0], cells[neg, 1] = cells[neg, 1], cells[neg, 0].copy()
+        self.kept_cells = _readonly(keep)
+        self.points = _readonly(pts)
+        self.local_points = _readonly(local)
+        self.tets = _readonly(cells.astype(np.int32))
+        self.fields = {}
+        for name, values in (fields or {}).items():
+            self.add_field(name, values)
+
+    def add_field(self, name, values):
+        """Attach (or replace) a point field: ``values`` is (n,) float."""
+        v = np.asarray(values)
+        if v.shape != (self.n_points,):
+            raise FieldError(
+                f"field {name!r} must have one value per point, shape ({self.n_points},); "
+                f"got {v.shape}")
+        v = v.astype(np.float64, copy=True)
+        if not np.isfinite(v).all():
+            i = int(np.flatnonzero(~np.isfinite(v))[0])
+            raise NonFiniteError(f"field {name!r} has NaN or infinite values (first at point {i})")
+        self.fields[name] = _readonly(v)
+
+    def field(self, name):
+        """The point field ``name`` as (n,) float64; a clear error if absent."""
+        if name not in self.fields:
+            have = ", ".join(sorted(self.fields)) or "none"
+            raise FieldError(f"no field named {name!r} (fields: {have})")
+        return self.fields[name]
+
+    @property
+    def n_points(self):
+        return len(self.points)
+
+    @property
+    def n_cells(self):
+        return len(self.tets)
+
+    @property
+    def bounds(self):
+        """(2, 3) float64: bounding-box minimum and maximum, user coordinates."""
+        return np.stack([self.points.min(axis=0), self.points.max(axis=0)])
+
+    def to_local(self, xyz):
+        """User coordinates -> recentred coordinates (float64)."""
+        return np.asarray(xyz, dtype=np.float64) - self.offset
+
+    def __repr__(self):
+        f = ", ".join(self.fields) or "no fields"
+        return f"TetMesh({self.n_points} points, {self.n_cells} tets, {f})"

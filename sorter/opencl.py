@@ -1,0 +1,258 @@
+"""The OpenCL engine of the sort: resident buffers and the three kernels.
+
+Each method says what it reads and writes on the device.  The host-side
+level loop (releases on cycles, growing the level buffer) lives here too;
+``sorter.sort`` chooses between this engine and the numpy twin.
+"""
+
+import numpy as np
+
+from . import reference
+from .device import get_env
+
+__all__ = ["OpenCLEngine", "BfsBuffers"]
+
+WG = 256                     # work-group size of kernels 1, 2 and bfs_level
+ST_HEAD, ST_TAIL, ST_DONE, ST_LEVEL_END, ST_NLEVELS, ST_STATUS, ST_LEVEL_CAP, ST_WORKERS = range(8)
+STATUS_LEVELS_FULL = 1
+
+
+def _roundup(n, k=WG):
+    return max(k, (n + k - 1) // k * k)
+
+
+def _elapsed(ev):
+    return (ev.profile.end - ev.profile.start) * 1e-9
+
+
+class BfsBuffers:
+    """Device arrays of kernel 3 and the host loop around it.
+
+    Usable on its own (tests feed synthetic successor tables with cycles):
+    ``BfsBuffers(env, nbr, succ=None, indeg=None).run(depth_key)``.
+    """
+
+    def __init__(self, env, nbr, strategy=None, level_capacity=None):
+        cl = env.cl
+        self.env, self.m = env, len(nbr)
+        self.strategy = strategy or ("persistent" if env.is_cpu else "levels")
+        if self.strategy not in ("persistent", "levels"):
+            raise ValueError(f"strategy must be 'persistent' or 'levels', got {self.strategy!r}")
+        mf = cl.mem_flags
+        self._nbr_host = np.ascontiguousarray(nbr, dtype=np.int32)
+        host = mf.USE_HOST_PTR if env.is_cpu else mf.COPY_HOST_PTR
+        self.nbr = cl.Buffer(env.ctx, mf.READ_ONLY | host, hostbuf=self._nbr_host)
+        m = max(self.m, 1)
+        self.indeg = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
+        self.succ = cl.Buffer(env.ctx, mf.READ_WRITE, m)
+        self.order = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
+        self.state = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * 8)
+        self.level_cap = int(level_capacity or min(self.m + 2, 4096) + 64)
+        self.levels = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * self.level_cap)
+        self.k_persistent = env.kernel("bfs", "bfs_persistent", {"WG": WG})
+        self.k_level = env.kernel("bfs", "bfs_level", {"WG": WG})
+        self.workers = max(1, env.compute_units)
+
+    # -------------------------------------------------------------- state
+    def reset_state(self):
+        """Writes state: HEAD = TAIL = DONE = 0, LEVEL_END = -1 (before kernel 2)."""
+        st = np.zeros(8, dtype=np.int32)
+        st[ST_LEVEL_END] = -1
+        st[ST_LEVEL_CAP] = self.level_cap
+        self.env.cl.enqueue_copy(self.env.queue, self.state, st)
+
+    def _read_state(self):
+        st = np.empty(8, dtype=np.int32)
+        self.env.cl.enqueue_copy(self.env.queue, st, self.state)
+        return st
+
+    def _write_state(self, st):
+        self.env.cl.enqueue_copy(self.env.queue, self.state, st)
+
+    def _write_int(self, buf, index, value):
+        self.env.cl.enqueue_copy(self.env.queue, buf, np.array([value], dtype=np.int32),
+                                 dst_offset=4 * index)
+
+    def upload(self, succ, indeg):
+        """Writes succ and indeg from host arrays, and order[:sources]; for
+        running kernel 3 alone on a given successor table."""
+        cl, q = self.env.cl, self.env.queue
+        succ = np.ascontiguousarray(succ, dtype=np.uint8)
+        indeg = np.ascontiguousarray(indeg, dtype=np.int32)
+        cl.enqueue_copy(q, self.succ, succ)
+        cl.enqueue_copy(q, self.indeg, indeg)
+        src = np.flatnonzero(indeg == 0).astype(np.int32)
+        if len(src):
+            cl.enqueue_copy(q, self.order, src)
+        self.reset_state()
+        st = self._read_state()
+        st[ST_TAIL] = len(src)
+        self._write_state(st)
+
+    # -------------------------------------------------------------- search
+    def run(self, depth_key):
+        """Kernel 3 and its host loop. Reads succ, nbr; consumes indeg; writes
+        order.  Returns ``(order (m,) int32, level_starts (k+1,) int64,
+        released, seconds of device time)``."""
+        cl, q = self.env.cl, self.env.queue
+        st = self._read_state()
+        lend = st[ST_TAIL]
+        st[ST_LEVEL_END] = lend
+        st[ST_NLEVELS] = 1 if lend > 0 else 0
+        self._write_state(st)
+        self._write_int(self.levels, 0, 0)
+        if lend > 0:
+            self._write_int(self.levels, 1, lend)
+        released, seconds = 0, 0.0
+        while True:
+            if self.strategy == "persistent":
+                st, dt = self._run_persistent()
+            else:
+                st, dt = self._run_levels()
+            seconds += dt
+            tail = int(st[ST_TAIL])
+            if tail >= self.m:
+                break
+            # frontier empty with cells left: release one (deterministic rule)
+            indeg = np.empty(self.m, dtype=np.int32)
+            cl.enqueue_copy(q, indeg, self.indeg)
+            c = reference.release_candidate(indeg, indeg <= 0, depth_key)
+            released += 1
+            self._write_int(self.order, tail, c)
+            self._write_int(self.indeg, c, 0)
+            k = int(st[ST_NLEVELS])
+            self._ensure_levels(k + 2)
+            self._write_int(self.levels, k + 1, tail + 1)
+            st[ST_TAIL] = st[ST_LEVEL_END] = tail + 1
+            st[ST_NLEVELS] = k + 1
+            self._write_state(st)
+        order = np.empty(self.m, dtype=np.int32)
+        cl.enqueue_copy(q, order, self.order)
+        n = int(st[ST_NLEVELS])
+        lv = np.empty(n + 1, dtype=np.int32)
+        cl.enqueue_copy(q, lv, self.levels)
+        lv[1:].sort()
+        return order, lv.astype(np.int64), released, seconds
+
+    def _run_persistent(self):
+        seconds = 0.0
+        while True:
+            ev = self.k_persistent(self.env.queue, (self.workers,), (1,), self.nbr, self.succ,
+                                   self.indeg, self.order, self.levels, self.state)
+            ev.wait()
+            seconds += _elapsed(ev)
+            st = self._read_state()
+            if st[ST_STATUS] != STATUS_LEVELS_FULL:
+                return st, seconds
+            self._ensure_levels(2 * self.level_cap)
+            st[ST_STATUS] = 0
+            st[ST_LEVEL_CAP] = self.level_cap
+            self._write_state(st)
+
+    def _run_levels(self):
+        cl, q = self.env.cl, self.env.queue
+        st = self._read_state()
+        start, end = int(st[ST_HEAD]), int(st[ST_LEVEL_END])
+        k = int(st[ST_NLEVELS])
+        seconds = 0.0
+        tail_host = np.empty(1, dtype=np.int32)
+        while end > start:
+            ev = self.k_level(q, (_roundup(end - start),), (WG,), self.nbr, self.succ,
+                              self.indeg, self.order, self.state,
+                              np.int32(start), np.int32(end))
+            cl.enqueue_copy(q, tail_host, self.state, src_offset=4 * ST_TAIL)
+            seconds += _elapsed(ev)
+            tail = int(tail_host[0])
+            if tail > end:
+                k += 1
+                self._ensure_levels(k + 2)
+                self._write_int(self.levels, k, tail)
+            start, end = end, tail
+        st[ST_HEAD] = st[ST_DONE] = st[ST_LEVEL_END] = st[ST_TAIL] = end
+        st[ST_NLEVELS] = k
+        self._write_state(st)
+        return st, seconds
+
+    def _ensure_levels(self, need):
+        if need + 64 <= self.level_cap:
+            return
+        cl = self.env.cl
+        cap = max(2 * self.level_cap, need + 128)
+        new = cl.Buffer(self.env.ctx, cl.mem_flags.READ_WRITE, 4 * cap)
+        cl.enqueue_copy(self.env.queue, new, self.levels, byte_count=4 * self.level_cap)
+        self.levels, self.level_cap = new, cap
+
+
+class OpenCLEngine:
+    """Resident topology buffers and kernels 1 and 2 for one :class:`Topology`."""
+
+    def __init__(self, topo, strategy=None):
+        env = self.env = get_env()
+        cl = env.cl
+        mf = cl.mem_flags
+        host = mf.USE_HOST_PTR if env.is_cpu else mf.COPY_HOST_PTR
+        self.topo = topo
+        self.m, self.nf = topo.n_cells, topo.n_interior
+        real = np.float64 if env.has_fp64 else np.float32
+        self._keep = {
+            "plane": np.ascontiguousarray(topo.plane32 if self.nf else np.zeros((1, 4), np.float32)),
+            "owner": np.ascontiguousarray(topo.owner if self.nf else np.zeros(1, np.int32)),
+            "tets": np.ascontiguousarray(topo.mesh.tets),
+            "pts": np.ascontiguousarray(topo.mesh.local_points, dtype=real),
+            "cface": np.ascontiguousarray(topo.cface),
+        }
+        self.buf = {k: cl.Buffer(env.ctx, mf.READ_ONLY | host, hostbuf=v)
+                    for k, v in self._keep.items()}
+        self.dec = cl.Buffer(env.ctx, mf.READ_WRITE, max(self.nf, 1))
+        self.bfs = BfsBuffers(env, topo.nbr, strategy=strategy)
+        self.k_orient = env.kernel("orient", "orient")
+        self.k_succ = env.kernel("successors", "successors", {"WG": WG})
+        self.real = real
+
+    def orient(self, persp, w):
+        """Kernel 1. Reads plane, owner, tets, pts; writes dec. Returns seconds."""
+        if self.nf == 0:
+            return 0.0
+        v = w.astype(np.float32)
+        ev = self.k_orient(self.env.queue, (_roundup(self.nf),), (WG,),
+                           self.buf["plane"], self.buf["owner"], self.buf["tets"], self.buf["pts"],
+                           self.dec, np.int32(self.nf), np.int32(persp),
+                           v[0], v[1], v[2], *(self.real(x) for x in w))
+        ev.wait()
+        seconds = _elapsed(ev)
+        if not self.env.has_fp64:
+            seconds += self._resolve_on_host(persp, w)
+        return seconds
+
+    def _resolve_on_host(self, persp, w):
+        """Faces the device marked undecided (no fp64): decided here in float64."""
+        dec = self.read_dec()
+        unsure = np.flatnonzero(dec == 2)
+        if len(unsure):
+            dec[unsure] = reference.decide64(self.topo, unsure, persp, w)
+            self.env.cl.enqueue_copy(self.env.queue, self.dec, dec)
+        return 0.0
+
+    def successors(self):
+        """Kernel 2. Reads cface, dec; writes indeg, succ, the sources at the
+        head of order and state[TAIL]. Returns seconds."""
+        self.bfs.reset_state()
+        ev = self.k_succ(self.env.queue, (_roundup(self.m),), (WG,), self.buf["cface"], self.dec,
+                         self.bfs.indeg, self.bfs.succ, self.bfs.order, self.bfs.state,
+                         np.int32(self.m))
+        ev.wait()
+        return _elapsed(ev)
+
+    # ------------------------------------------------ reads (tests, debugging)
+    def read_dec(self):
+        dec = np.empty(max(self.nf, 1), dtype=np.int8)
+        self.env.cl.enqueue_copy(self.env.queue, dec, self.dec)
+        return dec[:self.nf]
+
+    def read_successors(self):
+        cl, q = self.env.cl, self.env.queue
+        indeg = np.empty(self.m, dtype=np.int32)
+        succ = np.empty(self.m, dtype=np.uint8)
+        cl.enqueue_copy(q, indeg, self.bfs.indeg)
+        cl.enqueue_copy(q, succ, self.bfs.succ)
+        return indeg, succ

@@ -1,0 +1,164 @@
+"""The numpy twin of every kernel stage: the specification and the test oracle.
+
+Each function mirrors one kernel of ``kernels/`` with the same inputs and the
+same outputs, written for clarity; ``sorter.sort`` drives either these or the
+OpenCL kernels through the same stages.
+"""
+
+import numpy as np
+
+__all__ = ["GAMMA32", "GAMMA64", "view_vector", "orient", "decide64", "successors",
+           "bfs", "release_candidate", "DEC_NONE", "DEC_AB", "DEC_BA"]
+
+DEC_NONE, DEC_AB, DEC_BA = 0, 1, -1
+GAMMA32 = np.float32(1.0e-6)   # relative rounding bound of the float32 fast path
+GAMMA64 = 2.0e-15              # relative rounding bound of the float64 path
+
+
+def view_vector(mesh, view_dir=None, eye=None):
+    """Validate a view and express it in the recentred frame.
+
+    Returns ``(persp, w)``: ``persp`` False and ``w`` the (3,) float64 view
+    direction, or ``persp`` True and ``w`` the eye point minus ``mesh.offset``.
+    """
+    if (view_dir is None) == (eye is None):
+        raise ValueError("give exactly one of view_dir= (orthographic) or eye= (perspective)")
+    w = np.asarray(view_dir if eye is None else eye, dtype=np.float64)
+    what = "view_dir" if eye is None else "eye"
+    if w.shape != (3,):
+        raise ValueError(f"{what} must be 3 numbers, got shape {w.shape}")
+    if not np.isfinite(w).all():
+        raise ValueError(f"{what} must be finite, got {w.tolist()}")
+    if eye is None:
+        if not np.any(w):
+            raise ValueError("view_dir must not be the zero vector")
+        return False, w
+    return True, w - mesh.offset
+
+
+def decide64(topo, faces, persp, w):
+    """Float64 decision for the interior faces ``faces`` (k,) of ``topo``.
+
+    Returns (k,) int8 in {DEC_AB, DEC_BA, DEC_NONE}; DEC_NONE when the value
+    is within the float64 rounding bound (the face is edge-on to the view or
+    its plane contains the eye).
+    """
+    p0, e1, e2 = topo.face_geometry(faces)
+    n = np.cross(e1, e2)
+    scale = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+    if persp:
+        s = -np.einsum("ij,ij->i", n, w[None, :] - p0)
+        scale = scale * (np.abs(w).sum() + np.abs(p0).sum(axis=1))
+    else:
+        s = n @ w
+        scale = scale * np.abs(w).sum()
+    d = np.where(s > 0, DEC_AB, DEC_BA).astype(np.int8)
+    d[np.abs(s) <= GAMMA64 * scale] = DEC_NONE
+    return d
+
+
+def orient(topo, persp, w):
+    """Kernel 1: one decision per interior face.
+
+    Parameters
+    ----------
+    topo : Topology
+    persp : bool
+    w : (3,) float64, view direction, or eye in the recentred frame
+
+    Returns
+    -------
+    dec : (nf,) int8, +1 edge a -> b, -1 edge b -> a, 0 no edge
+    """
+    p = topo.plane32
+    v = w.astype(np.float32)
+    t = [p[:, k] * v[k] for k in range(3)]
+    if persp:
+        s = p[:, 3] - (t[0] + t[1] + t[2])
+        bound = GAMMA32 * (np.abs(t[0]) + np.abs(t[1]) + np.abs(t[2]) + np.abs(p[:, 3]))
+    else:
+        s = t[0] + t[1] + t[2]
+        bound = GAMMA32 * (np.abs(t[0]) + np.abs(t[1]) + np.abs(t[2]))
+    dec = np.where(s > 0, DEC_AB, DEC_BA).astype(np.int8)
+    unsure = np.flatnonzero(np.abs(s) <= bound)
+    if len(unsure):
+        dec[unsure] = decide64(topo, unsure, persp, w)
+    return dec
+
+
+def successors(cface, dec):
+    """Kernel 2: successor mask and in-degree of every cell.
+
+    Parameters
+    ----------
+    cface : (m, 4) int32, ``(face << 1) | side`` per slot, -1 on the boundary
+    dec : (nf,) int8 face decisions
+
+    Returns
+    -------
+    indeg : (m,) int32, number of neighbours in front of the cell
+    succ : (m,) uint8, bit j set when the neighbour across slot j is behind
+    """
+    valid = cface >= 0
+    d = np.where(valid, dec[np.where(valid, cface >> 1, 0)], DEC_NONE)
+    is_a = (cface & 1) == 0
+    front = (d != DEC_NONE) & ((d == DEC_AB) == is_a)
+    behind = (d != DEC_NONE) & ~front
+    succ = (front * (1 << np.arange(4))).sum(axis=1).astype(np.uint8)
+    return behind.sum(axis=1).astype(np.int32), succ
+
+
+def release_candidate(indeg, placed, depth_key):
+    """The cell released to break a cycle: among the unplaced cells the one
+    with the smallest current in-degree, then the smallest depth key (nearest
+    the eye), then the smallest index.
+
+    indeg : (m,) int; placed : (m,) bool; depth_key : callable(cells) -> float64
+    """
+    cand = np.flatnonzero(~placed)
+    deg = indeg[cand]
+    cand = cand[deg == deg.min()]
+    if len(cand) > 1:
+        key = depth_key(cand)
+        cand = cand[key == key.min()]
+    return int(cand.min())
+
+
+def bfs(nbr, succ, indeg, depth_key):
+    """Kernel 3: level-synchronous Kahn search, releasing cells on cycles.
+
+    Parameters
+    ----------
+    nbr : (m, 4) int32, neighbour across each slot (-1 none)
+    succ : (m,) uint8, successor bit mask per cell
+    indeg : (m,) int, in-degree of each cell (not modified)
+    depth_key : callable(cells (k,) int) -> (k,) float64, for releases
+
+    Returns
+    -------
+    order : (m,) int32, level_starts : (levels + 1,) int64, released : int
+    """
+    m = len(succ)
+    indeg = np.array(indeg, dtype=np.int64)
+    placed = np.zeros(m, dtype=bool)
+    bits = 1 << np.arange(4)
+    levels, starts, released = [], [0], 0
+    frontier = np.flatnonzero(indeg == 0)
+    while True:
+        while len(frontier):
+            levels.append(frontier)
+            starts.append(starts[-1] + len(frontier))
+            placed[frontier] = True
+            has = (succ[frontier, None] & bits) != 0
+            s = nbr[frontier][has]
+            cells, hits = np.unique(s, return_counts=True)
+            indeg[cells] -= hits
+            frontier = cells[indeg[cells] == 0]
+        if starts[-1] == m:
+            break
+        c = release_candidate(indeg, placed, depth_key)
+        indeg[c] = 0
+        released += 1
+        frontier = np.array([c])
+    order = np.concatenate(levels).astype(np.int32) if levels else np.zeros(0, np.int32)
+    return order, np.asarray(starts, dtype=np.int64), released

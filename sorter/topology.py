@@ -1,0 +1,196 @@
+"""Topology: the view-independent half of the sort, built once per mesh.
+
+Face ``j`` of a cell is the face opposite its vertex ``j``.  Faces are matched
+by their sorted vertex triple: two cells make an interior face, one a
+boundary face, three or more a non-manifold face (an error naming it).
+"""
+
+import numpy as np
+
+from .errors import NonManifoldError
+from .mesh import TetMesh
+
+__all__ = ["Topology", "FACE_VERTS"]
+
+# Outward vertex triples of the four faces of a positively oriented tet:
+# face j is opposite vertex j and (p1 - p0) x (p2 - p0) points out of the cell.
+FACE_VERTS = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]])
+
+# A face whose normal direction is known to fewer digits than the float32
+# fast path assumes (|e1| |e2| / |n| above this) always takes the float64 path.
+_SLIVER_CONDITION = 1.0e6
+
+
+def _readonly(a):
+    a.setflags(write=False)
+    return a
+
+
+def _progress(enabled, total, desc):
+    if not enabled:
+        return None
+    try:
+        from tqdm import tqdm
+    except ImportError:  # progress is a nicety, never a requirement
+        return None
+    return tqdm(total=total, desc=desc, unit="step", leave=False)
+
+
+class Topology:
+    """Faces, interior face pairs, planes and boundary of a :class:`TetMesh`.
+
+    Parameters
+    ----------
+    mesh : TetMesh
+    progress : bool or None
+        Show a progress bar; ``None`` shows one for meshes over 2M cells.
+
+    Attributes (all read-only numpy arrays)
+    ----------
+    mesh : TetMesh
+    n_cells : int
+    owner : (nf,) int32, ``(a << 2) | slot``: cell ``a`` and the slot of
+        the face in ``a``; interior face ``f`` is shared by ``a`` and ``b``.
+    plane32 : (nf, 4) float32, ``(n, d)`` for the float32 fast path; rows
+        of zeros mark slivers that always take the float64 path.
+    nbr : (m, 4) int32, neighbour across each slot, -1 on the boundary
+    cface : (m, 4) int32, ``(face << 1) | side`` (side 1 when the cell is
+        ``b``), -1 on the boundary
+    boundary : (nb,) int32, boundary faces as ``(cell << 2) | slot``
+    """
+
+    def __init__(self, mesh, progress=None):
+        if not isinstance(mesh, TetMesh):
+            raise TypeError(f"Topology needs a sorter.TetMesh, got {type(mesh).__name__}")
+        self.mesh = mesh
+        m = self.n_cells = mesh.n_cells
+        if m >= 2 ** 29:
+            raise ValueError(f"meshes of {m} cells exceed the 2^29 cells of packed face owners")
+        if progress is None:
+            progress = m > 2_000_000
+        bar = _progress(progress, 4, "topology")
+        tets = mesh.tets
+        keys = self._face_keys(tets)
+        if bar: bar.update(1)
+        rec = np.argsort(keys, kind="stable").astype(np.int64)
+        skeys = keys[rec]
+        del keys
+        if bar: bar.update(1)
+        new = np.empty(len(skeys), dtype=bool)
+        new[0] = True
+        np.not_equal(skeys[1:], skeys[:-1], out=new[1:])
+        starts = np.flatnonzero(new)
+        counts = np.diff(np.append(starts, len(skeys)))
+        if (counts > 2).any():
+            self._raise_non_manifold(rec, starts, counts)
+        inner = starts[counts == 2]
+        ra, rb = rec[inner], rec[inner + 1]
+        self.boundary = _readonly(rec[starts[counts == 1]].astype(np.int32))
+        del rec, skeys, new, starts, counts, inner
+        if bar: bar.update(1)
+
+        nf = len(ra)
+        a, b = (ra >> 2).astype(np.int32), (rb >> 2).astype(np.int32)
+        self.owner = _readonly(ra.astype(np.int32))
+        nbr = np.full(4 * m, -1, dtype=np.int32)
+        nbr[ra] = b
+        nbr[rb] = a
+        fid = np.arange(nf, dtype=np.int32)
+        cface = np.full(4 * m, -1, dtype=np.int32)
+        cface[ra] = fid << 1
+        cface[rb] = (fid << 1) | 1
+        self.nbr = _readonly(nbr.reshape(m, 4))
+        self.cface = _readonly(cface.reshape(m, 4))
+        del a, b, fid, rb
+        self._planes(mesh.local_points, tets, ra)
+        if bar:
+            bar.update(1)
+            bar.close()
+
+    @staticmethod
+    def _face_keys(tets):
+        """One sortable key per cell slot, (4m,) int64 or a structured array."""
+        n = int(tets.max()) + 1
+        f = np.sort(tets[:, FACE_VERTS].reshape(-1, 3), axis=1).astype(np.int64)
+        if n < 2 ** 21:
+            return (f[:, 0] << 42) | (f[:, 1] << 21) | f[:, 2]
+        return np.ascontiguousarray(f).view([("v0", "<i8"), ("v1", "<i8"), ("v2", "<i8")]).ravel()
+
+    def _raise_non_manifold(self, rec, starts, counts):
+        bad = np.flatnonzero(counts > 2)
+        s, c = starts[bad[0]], counts[bad[0]]
+        cells = (rec[s:s + c] >> 2).tolist()
+        cell, slot = cells[0], int(rec[s] & 3)
+        verts = sorted(self.mesh.tets[cell][FACE_VERTS[slot]].tolist())
+        raise NonManifoldError(
+            f"{len(bad)} faces are shared by three or more cells (first: face with "
+            f"vertices {verts} is shared by cells {cells}); split the mesh into "
+            "manifold pieces or remove the overlapping cells")
+
+    def face_geometry(self, faces=None):
+        """Float64 geometry of interior faces (all, or the indices ``faces``).
+
+        Returns ``p0, e1, e2`` (k, 3) float64 in the recentred frame: a vertex
+        of the face and two edges from it, with ``e1 x e2`` pointing out of
+        ``a`` into ``b``.
+        """
+        own = self.owner if faces is None else self.owner[faces]
+        cell, slot = own >> 2, own & 3
+        fv = self.mesh.tets[cell[:, None], FACE_VERTS[slot]]
+        pts = self.mesh.local_points
+        p0 = pts[fv[:, 0]]
+        return p0, pts[fv[:, 1]] - p0, pts[fv[:, 2]] - p0
+
+    def _planes(self, pts, tets, ra):
+        p0, e1, e2 = self.face_geometry()
+        n = np.cross(e1, e2)
+        nn = np.linalg.norm(n, axis=1)
+        cond = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1) / np.maximum(nn, 1e-300)
+        unit = n / np.maximum(nn, 1e-300)[:, None]
+        d = np.einsum("ij,ij->i", unit, p0)
+        p32 = np.empty((len(ra), 4), dtype=np.float32)
+        p32[:, :3] = unit
+        p32[:, 3] = d
+        p32[cond > _SLIVER_CONDITION] = 0.0
+        self.plane32 = _readonly(p32)
+        self.n_slivers = int((cond > _SLIVER_CONDITION).sum())
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def a(self):
+        """(nf,) int32: the cell each interior face's normal points out of."""
+        return self.owner >> 2
+
+    @property
+    def b(self):
+        """(nf,) int32: the cell each interior face's normal points into."""
+        return self.nbr.ravel()[self.owner]
+
+    @property
+    def n_interior(self):
+        """Number of interior faces."""
+        return len(self.owner)
+
+    def boundary_triangles(self):
+        """(nb, 3) int32 vertex ids of the boundary faces, outward oriented."""
+        cell, slot = self.boundary >> 2, self.boundary & 3
+        return self.mesh.tets[cell[:, None], FACE_VERTS[slot]]
+
+    def boundary_cells(self):
+        """(nb,) int32: the cell behind each boundary face."""
+        return self.boundary >> 2
+
+    @property
+    def nbytes(self):
+        """Bytes held by the topology arrays (the mesh not included)."""
+        return sum(x.nbytes for x in (self.owner, self.plane32, self.nbr, self.cface,
+                                      self.boundary))
+
+    @property
+    def device_nbytes(self):
+        """Bytes of the arrays a sort needs on the device (plane32, owner, nbr, cface)."""
+        return sum(x.nbytes for x in (self.owner, self.plane32, self.nbr, self.cface))
+
+    def __repr__(self):
+        return (f"Topology({self.n_cells} cells, {self.n_interior} interior faces, "
+                f"{len(self.boundary)} boundary faces)")

@@ -1,0 +1,93 @@
+"""Kernel 3 on successor tables with visibility cycles: every cell comes back
+exactly once, cycles are broken by releases, both backends agree."""
+import numpy as np
+import pytest
+
+from sorter import reference
+
+
+def table(m, edges):
+    """nbr (m, 4) and succ masks for directed edges (u, v), at most 4 out of u."""
+    nbr = np.full((m, 4), -1, dtype=np.int32)
+    succ = np.zeros(m, dtype=np.uint8)
+    indeg = np.zeros(m, dtype=np.int32)
+    fill = np.zeros(m, dtype=int)
+    for u, v in edges:
+        j = fill[u]
+        nbr[u, j] = v
+        succ[u] |= 1 << j
+        fill[u] += 1
+        indeg[v] += 1
+    return nbr, succ, indeg
+
+
+def random_cyclic(m, seed):
+    rng = np.random.default_rng(seed)
+    edges = set()
+    for u in range(m):
+        for v in rng.choice(m, size=rng.integers(0, 4), replace=False):
+            if v != u:
+                edges.add((u, int(v)))
+    return table(m, sorted(edges))
+
+
+def key_of(m):
+    depth = np.linspace(0, 1, m)          # cell 0 nearest the eye
+    return lambda cells: depth[cells]
+
+
+def run_both(nbr, succ, indeg, key):
+    out = {"numpy": reference.bfs(nbr, succ, indeg, key)}
+    from sorter.device import opencl_available
+    if opencl_available():
+        from sorter.device import get_env
+        from sorter.opencl import BfsBuffers
+        for strategy in ("persistent", "levels"):
+            b = BfsBuffers(get_env(), nbr, strategy=strategy, level_capacity=8)
+            b.upload(succ, indeg)
+            order, starts, released, _ = b.run(key)
+            out[strategy] = (order, starts, released)
+    return out
+
+
+def test_three_cycle_with_tail():
+    # 0 -> 1 -> 2 -> 0, 2 -> 3, 4 -> 0
+    nbr, succ, indeg = table(5, [(0, 1), (1, 2), (2, 0), (2, 3), (4, 0)])
+    for name, (order, starts, released) in run_both(nbr, succ, indeg, key_of(5)).items():
+        assert sorted(order.tolist()) == list(range(5)), name
+        assert released == 1, name
+        # 4 is the only source; then every remaining cell has in-degree 1 and
+        # the tie goes to the nearest, cell 0, which unlocks the rest
+        assert order.tolist() == [4, 0, 1, 2, 3], name
+        assert starts[-1] == 5 and (np.diff(starts) > 0).all(), name
+
+
+def test_no_sources_at_all():
+    nbr, succ, indeg = table(4, [(0, 1), (1, 2), (2, 3), (3, 0)])
+    for name, (order, _, released) in run_both(nbr, succ, indeg, key_of(4)).items():
+        assert sorted(order.tolist()) == [0, 1, 2, 3] and released == 1, name
+        assert order.tolist() == [0, 1, 2, 3], name      # key: cell 0 nearest
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_random_cyclic_tables(seed):
+    m = 3000
+    nbr, succ, indeg = random_cyclic(m, seed)
+    results = run_both(nbr, succ, indeg, key_of(m))
+    ref_order, ref_starts, ref_released = results["numpy"]
+    assert ref_released > 0
+    for name, (order, starts, released) in results.items():
+        assert np.array_equal(np.sort(order), np.arange(m)), name
+        assert released == ref_released, name
+        assert np.array_equal(starts, ref_starts), name
+        for k in range(len(starts) - 1):
+            a, b = starts[k], starts[k + 1]
+            assert set(order[a:b].tolist()) == set(ref_order[a:b].tolist()), (name, k)
+
+
+def test_long_chain_grows_level_buffer():
+    m = 5000       # 5000 levels, far above the initial capacity of 8
+    nbr, succ, indeg = table(m, [(i, i + 1) for i in range(m - 1)])
+    for name, (order, starts, released) in run_both(nbr, succ, indeg, key_of(m)).items():
+        assert order.tolist() == list(range(m)), name
+        assert len(starts) == m + 1 and released == 0, name
