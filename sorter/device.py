@@ -37,7 +37,8 @@ class ClEnv:
             self.ctx, properties=cl.command_queue_properties.PROFILING_ENABLE)
         self.is_cpu = bool(device.type & cl.device_type.CPU)
         self.has_fp64 = "cl_khr_fp64" in device.extensions or device.double_fp_config != 0
-        self.name = f"{device.name.strip()} ({device.platform.name.strip()} {device.platform.version.strip()})"
+        version = " ".join(device.platform.version.split()[:4])
+        self.name = f"{device.name.strip()} [{device.max_compute_units} CU, {version}]"
         self.compute_units = device.max_compute_units
         self._programs = {}
 

@@ -49,10 +49,13 @@ def read_mesh(path, field=None, drop_degenerate=False):
     m, errors = None, []
     for fmt in _formats(path):
         try:
-            m = meshio.read(path, file_format=fmt)
-            break
-        except Exception as exc:  # meshio raises many kinds; each becomes one clear error
+            got = meshio.read(path, file_format=fmt)
+        except (Exception, SystemExit) as exc:  # meshio raises many kinds (and exits on some)
             errors.append(f"{fmt or 'by extension'}: {type(exc).__name__}: {exc}")
+            continue
+        m = got
+        if any(len(c.data) for c in got.cells):
+            break
     if m is None:
         raise MeshFileError(f"{path}: cannot read it ({'; '.join(errors)})")
     blocks = [c.data for c in m.cells if c.type == "tetra"]

@@ -1,0 +1,145 @@
+"""The ``tetsprite`` command line: sort, info, render, demo.
+
+``sort`` and ``info`` need only the sorter; GL is imported by ``render`` and
+``demo`` when they run.
+"""
+
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+__all__ = ["main"]
+
+
+def _vec3(text):
+    try:
+        v = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected three numbers x,y,z, got {text!r}") from None
+    if len(v) != 3:
+        raise argparse.ArgumentTypeError(f"expected three numbers x,y,z, got {text!r}")
+    return tuple(v)
+
+
+def _load(path, drop_degenerate=True):
+    import sorter
+    if path in ("seismic", "default"):
+        return sorter.seismic_grid()
+    return sorter.read_mesh(path, drop_degenerate=drop_degenerate)
+
+
+def _atomic_save(path, array):
+    tmp = f"{path}.tmp{os.getpid()}.npy"
+    np.save(tmp, array)
+    os.replace(tmp, path)
+
+
+def cmd_sort(args):
+    import sorter
+    mesh = _load(args.mesh)
+    t = time.perf_counter()
+    topo = sorter.Topology(mesh, progress=True if mesh.n_cells > 500_000 else None)
+    t_topo = time.perf_counter() - t
+    s = sorter.Sorter(topo, backend=args.backend)
+    view = dict(view_dir=args.view) if args.view else dict(eye=args.eye)
+    res = s.sort(**view)
+    order = res.order[::-1].copy() if args.back_to_front else res.order
+    print(f"{mesh.n_cells:,} cells on {s.device_name}: topology {t_topo * 1e3:.1f} ms (once)")
+    for k in ("orient", "successors", "bfs", "total"):
+        print(f"  {k:<11}{res.timings[k] * 1e3:9.2f} ms")
+    print(f"  {res.n_levels} levels, {res.released} cells released, "
+          f"{mesh.n_cells / res.timings['total'] / 1e6:.1f} M tets/s")
+    if args.check:
+        bad = sorter.check_order(topo, order, back_to_front=args.back_to_front, **view)
+        print(f"  check: {bad} adjacency constraints violated")
+        if bad:
+            return 1
+    if args.output:
+        _atomic_save(args.output, order)
+        print(f"  order written to {args.output}")
+    return 0
+
+
+def cmd_info(args):
+    from sorter.info import format_info, mesh_info
+    mesh = _load(args.mesh)
+    print("\n".join(format_info(args.mesh, mesh_info(mesh))))
+    return 0
+
+
+def cmd_render(args):
+    from renderer.render_cli import render_command
+    return render_command(args, _load)
+
+
+def cmd_demo(args):
+    from renderer.render_cli import demo_command
+    return demo_command(args)
+
+
+def build_parser():
+    p = argparse.ArgumentParser(prog="tetsprite", description=(
+        "Direct volume rendering of tetrahedral meshes: exact visibility sort (OpenCL) "
+        "and point-sprite projected tetrahedra (OpenGL, headless EGL)."))
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("sort", help="visibility order of the cells for one view")
+    s.add_argument("mesh", help="mesh file (or 'seismic' for the embedded 1.25M-tet grid)")
+    g = s.add_mutually_exclusive_group(required=True)
+    g.add_argument("--view", type=_vec3, help="orthographic view direction x,y,z")
+    g.add_argument("--eye", type=_vec3, help="perspective eye point x,y,z")
+    s.add_argument("--backend", choices=["auto", "opencl", "numpy"], default="auto")
+    s.add_argument("--back-to-front", action="store_true")
+    s.add_argument("-o", "--output", help="write the order as a .npy int32 array")
+    s.add_argument("--check", action="store_true", help="count violated adjacency constraints")
+    s.set_defaults(func=cmd_sort)
+
+    i = sub.add_parser("info", help="cells, points, fields, boundary, convexity of a mesh")
+    i.add_argument("mesh")
+    i.set_defaults(func=cmd_info)
+
+    r = sub.add_parser("render", help="render a mesh to a PNG")
+    r.add_argument("mesh", help="mesh file (or 'seismic')")
+    r.add_argument("--field")
+    r.add_argument("--tf", default="viridis", help="colormap name or a transfer-function .json")
+    r.add_argument("--size", default="512x512")
+    r.add_argument("--view", type=_vec3)
+    r.add_argument("--eye", type=_vec3)
+    r.add_argument("--target", type=_vec3)
+    r.add_argument("--fov", type=float, default=30.0)
+    r.add_argument("--azimuth", type=float)
+    r.add_argument("--elevation", type=float, default=0.0)
+    r.add_argument("--orbit", type=int, default=0, help="write N frames around the mesh and a GIF")
+    r.add_argument("--fragment", choices=["planes", "paper"])
+    r.add_argument("--backend", choices=["auto", "opencl", "numpy"], default="auto")
+    r.add_argument("-o", "--output", default="out.png")
+    r.set_defaults(func=cmd_render)
+
+    d = sub.add_parser("demo", help="sort and render the embedded 1.25M-tet seismic grid")
+    d.add_argument("-o", "--output", default="demo.png")
+    d.add_argument("--size", default="512x512")
+    d.set_defaults(func=cmd_demo)
+    return p
+
+
+def main(argv=None):
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args) or 0
+    except KeyboardInterrupt:
+        print("tetsprite: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if args.debug:
+            raise
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        print(f"tetsprite: error: {msg}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
