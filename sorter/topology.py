@@ -70,23 +70,16 @@ class Topology:
             progress = m > 2_000_000
         bar = _progress(progress, 4, "topology")
         tets = mesh.tets
-        keys = self._face_keys(tets)
-        if bar: bar.update(1)
-        rec = np.argsort(keys, kind="stable").astype(np.int64)
-        skeys = keys[rec]
-        del keys
-        if bar: bar.update(1)
-        new = np.empty(len(skeys), dtype=bool)
-        new[0] = True
-        np.not_equal(skeys[1:], skeys[:-1], out=new[1:])
+        rec, new = self._sorted_faces(tets)
+        if bar: bar.update(2)
         starts = np.flatnonzero(new)
-        counts = np.diff(np.append(starts, len(skeys)))
+        counts = np.diff(np.append(starts, len(rec)))
         if (counts > 2).any():
             self._raise_non_manifold(rec, starts, counts)
         inner = starts[counts == 2]
         ra, rb = rec[inner], rec[inner + 1]
         self.boundary = _readonly(rec[starts[counts == 1]].astype(np.int32))
-        del rec, skeys, new, starts, counts, inner
+        del rec, new, starts, counts, inner
         if bar: bar.update(1)
 
         nf = len(ra)
@@ -108,13 +101,30 @@ class Topology:
             bar.close()
 
     @staticmethod
-    def _face_keys(tets):
-        """One sortable key per cell slot, (4m,) int64 or a structured array."""
+    def _sorted_faces(tets):
+        """Cell slots sorted by their face's vertex triple.
+
+        Returns ``rec`` (4m,) int64, the slot records ``4 * cell + slot`` in
+        key order (stable: equal keys keep increasing record order), and
+        ``new`` (4m,) bool, True where a record starts a new key.
+        """
         n = int(tets.max()) + 1
         f = np.sort(tets[:, FACE_VERTS].reshape(-1, 3), axis=1).astype(np.int64)
+        new = np.empty(len(f), dtype=bool)
+        new[0] = True
         if n < 2 ** 21:
-            return (f[:, 0] << 42) | (f[:, 1] << 21) | f[:, 2]
-        return np.ascontiguousarray(f).view([("v0", "<i8"), ("v1", "<i8"), ("v2", "<i8")]).ravel()
+            key = (f[:, 0] << 42) | (f[:, 1] << 21) | f[:, 2]
+            del f
+            rec = np.argsort(key, kind="stable")
+            key = key[rec]
+            np.not_equal(key[1:], key[:-1], out=new[1:])
+        else:
+            hi, lo = f[:, 0] * n + f[:, 1], f[:, 2]
+            del f
+            rec = np.lexsort((lo, hi))
+            hi, lo = hi[rec], lo[rec]
+            new[1:] = (hi[1:] != hi[:-1]) | (lo[1:] != lo[:-1])
+        return rec.astype(np.int64), new
 
     def _raise_non_manifold(self, rec, starts, counts):
         bad = np.flatnonzero(counts > 2)

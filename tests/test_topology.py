@@ -61,3 +61,14 @@ def test_grid_face_counts_and_memory(scheme):
 def test_rejects_non_mesh():
     with pytest.raises(TypeError, match="TetMesh"):
         sorter.Topology(np.zeros((3, 4)))
+
+
+def test_large_vertex_ids_take_the_two_key_path():
+    pts, tets = sorter.grid_tets(4)
+    small = sorter.Topology(sorter.TetMesh(pts, tets))
+    # unused points push the vertex ids past 2^21, where one int64 key no longer fits
+    padded = np.vstack([np.full((2 ** 21, 3), 0.5), pts])
+    big = sorter.Topology(sorter.TetMesh(padded, tets + 2 ** 21))
+    assert np.array_equal(small.owner, big.owner)
+    assert np.array_equal(small.nbr, big.nbr)
+    assert np.array_equal(small.boundary, big.boundary)
