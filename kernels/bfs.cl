@@ -5,8 +5,10 @@
  *   The order is one queue: order[0 .. TAIL) holds every cell placed so far,
  *   level k is order[L_k .. L_{k+1}).  Kernel 2 wrote the sources (level 0)
  *   and set TAIL; the host set LEVEL_END = TAIL, HEAD = DONE = 0.
- *   Expanding a cell u decrements the in-degree of each successor s; the one
- *   expansion that brings it to zero appends s at TAIL.  A level is complete
+ *   Expanding a cell u decrements the in-degree of each successor s (the
+ *   count bits of cell[s]); the one expansion that brings it to zero appends
+ *   s at TAIL.  A count read as 1 means this expansion is the last one
+ *   outstanding, so it needs no atomic.  A level is complete
  *   when DONE == LEVEL_END; then the next level is [LEVEL_END, TAIL).
  *   When a level completes with TAIL == LEVEL_END the frontier is empty:
  *   either every cell is placed or the rest lies on or behind a visibility
@@ -35,8 +37,7 @@
 #define LEVEL_MARGIN 64
 
 __kernel void bfs_persistent(__global const int *nbr,
-                             __global const uchar *succ,
-                             __global int *indeg,
+                             volatile __global uint *cell,
                              __global int *order,
                              __global int *levels,
                              volatile __global int *state)
@@ -55,17 +56,16 @@ __kernel void bfs_persistent(__global const int *nbr,
             int nb = 0;
             for (int p = h; p < h + take; ++p) {
                 int u = order[p];
-                uint mask = succ[u];
+                uint mask = cell[u] >> SUCC_SHIFT;
                 for (int j = 0; mask; ++j, mask >>= 1) {
                     if (!(mask & 1u))
                         continue;
                     int s = nbr[4 * u + j];
-                    /* An in-degree read as 1 means this expansion is the last
-                     * one outstanding for s: no atomic needed. */
-                    int last = indeg[s] == 1;
+                    uint w = cell[s];
+                    int last = (w & COUNT_MASK) == 1u;
                     if (last)
-                        indeg[s] = 0;
-                    if (last || atomic_dec(&indeg[s]) == 1) {
+                        cell[s] = w & ~COUNT_MASK;
+                    if (last || (atomic_dec(&cell[s]) & COUNT_MASK) == 1u) {
                         buf[nb++] = s;
                         if (nb == BUFCAP) {
                             int at = atomic_add(&state[ST_TAIL], nb);
@@ -105,8 +105,7 @@ __kernel void bfs_persistent(__global const int *nbr,
 
 __kernel __attribute__((reqd_work_group_size(WG, 1, 1)))
 void bfs_level(__global const int *nbr,
-               __global const uchar *succ,
-               __global int *indeg,
+               volatile __global uint *cell,
                __global int *order,
                __global int *state,
                const int start, const int end)
@@ -121,11 +120,11 @@ void bfs_level(__global const int *nbr,
     barrier(CLK_LOCAL_MEM_FENCE);
     if (p < end) {
         int u = order[p];
-        uint mask = succ[u];
+        uint mask = cell[u] >> SUCC_SHIFT;
         for (int j = 0; j < 4; ++j) {
             if (mask & (1u << j)) {
                 int s = nbr[4 * u + j];
-                if (atomic_dec(&indeg[s]) == 1)
+                if ((atomic_dec(&cell[s]) & COUNT_MASK) == 1u)
                     found[atomic_inc(&count)] = s;
             }
         }

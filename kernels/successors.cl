@@ -1,11 +1,11 @@
 /* Kernel 2: successors and in-degree of every cell, gathered (no atomics on
- * the per-cell arrays), plus the compaction of the sources (in-degree 0)
+ * the per-cell words), plus the compaction of the sources (in-degree 0)
  * into the first positions of the order with one global atomic per
  * work-group.
  *
  * reads  cface (m, 4), dec (nf,)
- * writes indeg (m,), succ (m,) bit j set when the neighbour across slot j
- *        is a successor, order[0 .. #sources), state[TAIL] += #sources
+ * writes cell (m,) = in-degree | successor mask << SUCC_SHIFT,
+ *        order[0 .. #sources), state[TAIL] += #sources
  */
 #include "common.h"
 #include "bfs_state.h"
@@ -13,8 +13,7 @@
 __kernel __attribute__((reqd_work_group_size(WG, 1, 1)))
 void successors(__global const int *cface,
                 __global const char *dec,
-                __global int *indeg,
-                __global uchar *succ,
+                __global uint *cell,
                 __global int *order,
                 __global int *state,
                 const int m)
@@ -30,7 +29,7 @@ void successors(__global const int *cface,
     int slot = -1;
     if (c < m) {
         int deg = 0;
-        uchar mask = 0;
+        uint mask = 0;
         for (int j = 0; j < 4; ++j) {
             int cf = cface[4 * c + j];
             if (cf < 0)
@@ -40,12 +39,11 @@ void successors(__global const int *cface,
                 continue;
             /* this cell is in front when it is a and the edge is a -> b, or b and b -> a */
             if ((d == DEC_AB) == ((cf & 1) == 0))
-                mask |= (uchar)(1 << j);
+                mask |= 1u << j;
             else
                 ++deg;
         }
-        indeg[c] = deg;
-        succ[c] = mask;
+        cell[c] = (uint)deg | (mask << SUCC_SHIFT);
         if (deg == 0)
             slot = atomic_inc(&count);
     }

@@ -13,6 +13,7 @@ from .device import get_env
 __all__ = ["OpenCLEngine", "BfsBuffers"]
 
 WG = 256                     # work-group size of kernels 1, 2 and bfs_level
+COUNT_MASK, SUCC_SHIFT, RELEASED_COUNT = 0x0FFFFFFF, 28, 0x04000000   # as kernels/common.h
 ST_HEAD, ST_TAIL, ST_DONE, ST_LEVEL_END, ST_NLEVELS, ST_STATUS, ST_LEVEL_CAP, ST_WORKERS = range(8)
 STATUS_LEVELS_FULL = 1
 
@@ -25,11 +26,19 @@ def _elapsed(ev):
     return (ev.profile.end - ev.profile.start) * 1e-9
 
 
+def pack_cells(indeg, succ):
+    """(m,) uint32 cell words: in-degree | successor mask << SUCC_SHIFT."""
+    indeg = np.asarray(indeg, dtype=np.int64)
+    if len(indeg) and (indeg.min() < 0 or indeg.max() >= RELEASED_COUNT):
+        raise ValueError(f"in-degrees must lie in 0..{RELEASED_COUNT - 1}")
+    return (indeg.astype(np.uint32) | (np.asarray(succ, dtype=np.uint32) << SUCC_SHIFT)).astype(np.uint32)
+
+
 class BfsBuffers:
     """Device arrays of kernel 3 and the host loop around it.
 
     Usable on its own (tests feed synthetic successor tables with cycles):
-    ``BfsBuffers(env, nbr, succ=None, indeg=None).run(depth_key)``.
+    ``b = BfsBuffers(env, nbr); b.upload(succ, indeg); b.run(depth_key)``.
     """
 
     def __init__(self, env, nbr, strategy=None, level_capacity=None):
@@ -43,8 +52,7 @@ class BfsBuffers:
         host = mf.USE_HOST_PTR if env.is_cpu else mf.COPY_HOST_PTR
         self.nbr = cl.Buffer(env.ctx, mf.READ_ONLY | host, hostbuf=self._nbr_host)
         m = max(self.m, 1)
-        self.indeg = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
-        self.succ = cl.Buffer(env.ctx, mf.READ_WRITE, m)
+        self.cell = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
         self.order = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
         self.state = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * 8)
         self.level_cap = int(level_capacity or min(self.m + 2, 4096) + 64)
@@ -74,13 +82,12 @@ class BfsBuffers:
                                  dst_offset=4 * index)
 
     def upload(self, succ, indeg):
-        """Writes succ and indeg from host arrays, and order[:sources]; for
-        running kernel 3 alone on a given successor table."""
+        """Writes the cell words from host successor masks (m,) uint8 and
+        in-degrees (m,) int, and order[:sources]; for running kernel 3 alone
+        on a given successor table."""
         cl, q = self.env.cl, self.env.queue
-        succ = np.ascontiguousarray(succ, dtype=np.uint8)
-        indeg = np.ascontiguousarray(indeg, dtype=np.int32)
-        cl.enqueue_copy(q, self.succ, succ)
-        cl.enqueue_copy(q, self.indeg, indeg)
+        indeg = np.asarray(indeg)
+        cl.enqueue_copy(q, self.cell, pack_cells(indeg, succ))
         src = np.flatnonzero(indeg == 0).astype(np.int32)
         if len(src):
             cl.enqueue_copy(q, self.order, src)
@@ -90,9 +97,15 @@ class BfsBuffers:
         self._write_state(st)
 
     # -------------------------------------------------------------- search
+    def read_cells(self):
+        """(indeg (m,) int32, succ (m,) uint8) unpacked from the cell words."""
+        w = np.empty(self.m, dtype=np.uint32)
+        self.env.cl.enqueue_copy(self.env.queue, w, self.cell)
+        return (w & COUNT_MASK).astype(np.int32), (w >> SUCC_SHIFT).astype(np.uint8)
+
     def run(self, depth_key):
-        """Kernel 3 and its host loop. Reads succ, nbr; consumes indeg; writes
-        order.  Returns ``(order (m,) int32, level_starts (k+1,) int64,
+        """Kernel 3 and its host loop. Reads nbr and the cell words (consuming
+        their counts); writes order.  Returns ``(order (m,) int32, level_starts (k+1,) int64,
         released, seconds of device time)``."""
         cl, q = self.env.cl, self.env.queue
         st = self._read_state()
@@ -114,12 +127,13 @@ class BfsBuffers:
             if tail >= self.m:
                 break
             # frontier empty with cells left: release one (deterministic rule)
-            indeg = np.empty(self.m, dtype=np.int32)
-            cl.enqueue_copy(q, indeg, self.indeg)
-            c = reference.release_candidate(indeg, indeg <= 0, depth_key)
+            indeg, succ = self.read_cells()
+            placed = (indeg == 0) | (indeg >= RELEASED_COUNT)
+            c = reference.release_candidate(indeg, placed, depth_key)
             released += 1
             self._write_int(self.order, tail, c)
-            self._write_int(self.indeg, c, 0)
+            word = np.array([RELEASED_COUNT | (int(succ[c]) << SUCC_SHIFT)], dtype=np.uint32)
+            cl.enqueue_copy(q, self.cell, word, dst_offset=4 * c)
             k = int(st[ST_NLEVELS])
             self._ensure_levels(k + 2)
             self._write_int(self.levels, k + 1, tail + 1)
@@ -137,8 +151,8 @@ class BfsBuffers:
     def _run_persistent(self):
         seconds = 0.0
         while True:
-            ev = self.k_persistent(self.env.queue, (self.workers,), (1,), self.nbr, self.succ,
-                                   self.indeg, self.order, self.levels, self.state)
+            ev = self.k_persistent(self.env.queue, (self.workers,), (1,), self.nbr, self.cell,
+                                   self.order, self.levels, self.state)
             ev.wait()
             seconds += _elapsed(ev)
             st = self._read_state()
@@ -157,8 +171,8 @@ class BfsBuffers:
         seconds = 0.0
         tail_host = np.empty(1, dtype=np.int32)
         while end > start:
-            ev = self.k_level(q, (_roundup(end - start),), (WG,), self.nbr, self.succ,
-                              self.indeg, self.order, self.state,
+            ev = self.k_level(q, (_roundup(end - start),), (WG,), self.nbr, self.cell,
+                              self.order, self.state,
                               np.int32(start), np.int32(end))
             cl.enqueue_copy(q, tail_host, self.state, src_offset=4 * ST_TAIL)
             seconds += _elapsed(ev)
@@ -234,12 +248,11 @@ class OpenCLEngine:
         return 0.0
 
     def successors(self):
-        """Kernel 2. Reads cface, dec; writes indeg, succ, the sources at the
-        head of order and state[TAIL]. Returns seconds."""
+        """Kernel 2. Reads cface, dec; writes the cell words, the sources at
+        the head of order and state[TAIL]. Returns seconds."""
         self.bfs.reset_state()
         ev = self.k_succ(self.env.queue, (_roundup(self.m),), (WG,), self.buf["cface"], self.dec,
-                         self.bfs.indeg, self.bfs.succ, self.bfs.order, self.bfs.state,
-                         np.int32(self.m))
+                         self.bfs.cell, self.bfs.order, self.bfs.state, np.int32(self.m))
         ev.wait()
         return _elapsed(ev)
 
@@ -250,9 +263,4 @@ class OpenCLEngine:
         return dec[:self.nf]
 
     def read_successors(self):
-        cl, q = self.env.cl, self.env.queue
-        indeg = np.empty(self.m, dtype=np.int32)
-        succ = np.empty(self.m, dtype=np.uint8)
-        cl.enqueue_copy(q, indeg, self.bfs.indeg)
-        cl.enqueue_copy(q, succ, self.bfs.succ)
-        return indeg, succ
+        return self.bfs.read_cells()
