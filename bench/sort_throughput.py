@@ -159,7 +159,9 @@ def measure(n, repeat, numpy_max, lib):
     t_topo = time.perf_counter() - t0
     m = mesh.n_cells
     per_view_bytes = topo.n_interior + 4 * m + m + 4 * m   # dec, indeg, succ, order
-    row = {"grid": n, "tets": m, "t_mesh": t_mesh, "t_topology": t_topo,
+    import resource
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    row = {"grid": n, "tets": m, "t_mesh": t_mesh, "t_topology": t_topo, "peak_rss_B": rss,
            "topology_B_per_tet": topo.nbytes / m, "per_view_B_per_tet": per_view_bytes / m,
            "results": {}}
     engines = []
@@ -211,14 +213,15 @@ def write_md(report, path):
         out.append(f"| {r['grid']}³ | {r['tets'] / 1e6:.2f}M | {r['t_topology']:.2f} | {lv} | "
                    + " | ".join(cells) + f" | {ratio:.2f}× |")
     out += ["", "OpenCL stages (ms, median):", "",
-            "| grid | orient | successors | BFS | total | topology B/tet | per-view B/tet |",
-            "|---|---|---|---|---|---|---|"]
+            "| grid | orient | successors | BFS | total | topology B/tet | per-view B/tet | process peak RSS |",
+            "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         o = r["results"].get("opencl")
         if o:
             out.append(f"| {r['grid']}³ | {o['orient'] * 1e3:.2f} | {o['successors'] * 1e3:.2f} | "
                        f"{o['bfs'] * 1e3:.2f} | {o['total'] * 1e3:.2f} | "
-                       f"{r['topology_B_per_tet']:.1f} | {r['per_view_B_per_tet']:.1f} |")
+                       f"{r['topology_B_per_tet']:.1f} | {r['per_view_B_per_tet']:.1f} | "
+                       f"{r['peak_rss_B'] / 2**30:.2f} GiB |")
     viol = [r for r in rows if "vtk_violations" in r]
     if viol:
         out += ["", "VTK's centroid depth sort is approximate: interior-face constraints it "

@@ -55,9 +55,13 @@ class Sorter:
     strategy : None | "persistent" | "levels"
         OpenCL search driver: one launch with a worker per compute unit (the
         default on CPU devices) or one launch per level (GPU devices).
+    debug : bool
+        Check the invariants of every result (a permutation; level
+        boundaries increasing; no adjacency constraint violated when no cell
+        was released) and raise AssertionError naming the one that failed.
     """
 
-    def __init__(self, topo, backend="auto", strategy=None):
+    def __init__(self, topo, backend="auto", strategy=None, debug=False):
         if isinstance(topo, TetMesh):
             topo = Topology(topo)
         if not isinstance(topo, Topology):
@@ -65,6 +69,7 @@ class Sorter:
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
         self.topo = topo
+        self.debug = debug
         self.engine = None
         if backend in ("auto", "opencl"):
             try:
@@ -129,7 +134,23 @@ class Sorter:
             order, starts, released, times["bfs"] = e.bfs.run(key)
         times["total"] = time.perf_counter() - t0
         res = SortResult(order, starts, released, times, self.backend)
+        if self.debug:
+            self._check_invariants(res, view_dir, eye)
         return res, st
+
+    def _check_invariants(self, res, view_dir, eye):
+        from .check import check_order, order_positions
+        m = self.topo.n_cells
+        try:
+            order_positions(res.order, m)
+        except ValueError as exc:
+            raise AssertionError(f"bfs ({self.backend}): {exc}") from None
+        ls = res.level_starts
+        assert ls[0] == 0 and ls[-1] == m and (np.diff(ls) > 0).all(), \
+            f"bfs ({self.backend}): level boundaries {ls[:8].tolist()}... are not increasing to {m}"
+        if res.released == 0:
+            bad = check_order(self.topo, res.order, view_dir=view_dir, eye=eye)
+            assert bad == 0, f"orient/successors ({self.backend}): {bad} constraints violated"
 
 
 def visibility_order(points, tets, view_dir=None, eye=None, back_to_front=False,

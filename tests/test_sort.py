@@ -118,3 +118,18 @@ def test_no_device_errors(monkeypatch):
     finally:
         monkeypatch.delenv("TETSPRITE_OPENCL_DEVICE")
         device.get_env.cache_clear()
+
+
+def test_debug_mode_checks_invariants(backend):
+    pts, tets = sorter.grid_tets(3)
+    s = sorter.Sorter(sorter.TetMesh(pts, tets), backend=backend, debug=True)
+    assert s.sort(view_dir=(1, 2, 3)).released == 0
+    # a sabotaged successor table must be caught and the stage named
+    from sorter.sort import SortResult
+    bad = SortResult(np.zeros(len(tets), np.int32), np.array([0, len(tets)]), 0)
+    with pytest.raises(AssertionError, match="permutation"):
+        s._check_invariants(bad, (1, 2, 3), None)
+    rev = s.sort(view_dir=(1, 2, 3))
+    rev.order = rev.order[::-1].copy()
+    with pytest.raises(AssertionError, match="constraints violated"):
+        s._check_invariants(rev, (1, 2, 3), None)
