@@ -1,12 +1,14 @@
 /* Kernel 1: one decision per interior face (never one per cell side).
+ * Built twice: PERSP 0 (orthographic) and PERSP 1 (perspective).
  *
  * Orthographic, view direction v:  s = n . v;  s > 0  ->  a in front of b.
  * Perspective, eye e:              s = d - n . e;  s > 0  ->  eye on a's side.
  * (n points out of a into b; the plane is n . x = d.)
  *
- * Fast path in float32 with a rounding bound; inside the bound the sign is
- * recomputed in float64 from the cell's vertices (HAVE_FP64), or the face is
- * marked DEC_UNDECIDED for the host to resolve.  A face whose float64 value
+ * Fast path in float32 with a rounding bound (kernel orient); inside the
+ * bound the face is marked DEC_UNDECIDED and its sign recomputed in float64
+ * from the cell's vertices (kernel orient_resolve, HAVE_FP64), or on the
+ * host when the device has no float64.  A face whose float64 value
  * is also inside its bound is edge-on (or contains the eye): no edge.
  * Faces stored with plane (0, 0, 0, 0) always take the float64 path.
  */
@@ -50,37 +52,42 @@ char decide64(__global const int *owner, __global const int *tets,
 }
 #endif
 
+/* Fast path: float32 decision, DEC_UNDECIDED inside the rounding bound.
+ * PERSP (0 or 1) is a build-time define so the loop body has no branch on it. */
 __kernel void orient(__global const float4 *plane,
-                     __global const int *owner,
-                     __global const int *tets,
-                     __global const real64 *pts,
                      __global char *dec,
-                     const int nf, const int persp,
-                     const float vx, const float vy, const float vz,
-                     const real64 wx, const real64 wy, const real64 wz)
+                     const int nf,
+                     const float vx, const float vy, const float vz)
 {
     int f = get_global_id(0);
     if (f >= nf)
         return;
     float4 p = plane[f];
-    float s, bound;
-    if (persp) {
-        float t = p.x * vx + p.y * vy + p.z * vz;
-        s = p.w - t;
-        bound = GAMMA32 * (fabs(p.x * vx) + fabs(p.y * vy) + fabs(p.z * vz) + fabs(p.w));
-    } else {
-        s = p.x * vx + p.y * vy + p.z * vz;
-        bound = GAMMA32 * (fabs(p.x * vx) + fabs(p.y * vy) + fabs(p.z * vz));
-    }
-    char d;
-    if (fabs(s) > bound) {
-        d = s > 0.0f ? DEC_AB : DEC_BA;
-    } else {
-#ifdef HAVE_FP64
-        d = decide64(owner, tets, pts, f, persp, wx, wy, wz);
+    float tx = p.x * vx, ty = p.y * vy, tz = p.z * vz;
+#if PERSP
+    float s = p.w - (tx + ty + tz);
+    float bound = GAMMA32 * (fabs(tx) + fabs(ty) + fabs(tz) + fabs(p.w));
 #else
-        d = DEC_UNDECIDED;
+    float s = tx + ty + tz;
+    float bound = GAMMA32 * (fabs(tx) + fabs(ty) + fabs(tz));
 #endif
-    }
-    dec[f] = d;
+    dec[f] = fabs(s) > bound ? (s > 0.0f ? DEC_AB : DEC_BA) : DEC_UNDECIDED;
 }
+
+#ifdef HAVE_FP64
+/* Slow path: the faces the fast path left undecided, in float64 from the
+ * owner's vertices.  Reads dec (1 B per face); touches only the few faces
+ * marked DEC_UNDECIDED. */
+__kernel void orient_resolve(__global const int *owner,
+                             __global const int *tets,
+                             __global const real64 *pts,
+                             __global char *dec,
+                             const int nf,
+                             const real64 wx, const real64 wy, const real64 wz)
+{
+    int f = get_global_id(0);
+    if (f >= nf || dec[f] != DEC_UNDECIDED)
+        return;
+    dec[f] = decide64(owner, tets, pts, f, PERSP, wx, wy, wz);
+}
+#endif

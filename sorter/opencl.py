@@ -219,24 +219,29 @@ class OpenCLEngine:
                     for k, v in self._keep.items()}
         self.dec = cl.Buffer(env.ctx, mf.READ_WRITE, max(self.nf, 1))
         self.bfs = BfsBuffers(env, topo.nbr, strategy=strategy)
-        self.k_orient = env.kernel("orient", "orient")
+        self.k_orient = [env.kernel("orient", "orient", {"PERSP": k}) for k in (0, 1)]
+        self.k_resolve = ([env.kernel("orient", "orient_resolve", {"PERSP": k}) for k in (0, 1)]
+                          if env.has_fp64 else None)
         self.k_succ = env.kernel("successors", "successors", {"WG": WG})
         self.real = real
 
     def orient(self, persp, w):
-        """Kernel 1. Reads plane, owner, tets, pts; writes dec. Returns seconds."""
+        """Kernel 1. The fast path reads plane and writes dec; the float64 path
+        reads dec, owner, tets, pts and rewrites undecided faces. Returns seconds."""
         if self.nf == 0:
             return 0.0
         v = w.astype(np.float32)
-        ev = self.k_orient(self.env.queue, (_roundup(self.nf),), (WG,),
-                           self.buf["plane"], self.buf["owner"], self.buf["tets"], self.buf["pts"],
-                           self.dec, np.int32(self.nf), np.int32(persp),
-                           v[0], v[1], v[2], *(self.real(x) for x in w))
-        ev.wait()
-        seconds = _elapsed(ev)
-        if not self.env.has_fp64:
-            seconds += self._resolve_on_host(persp, w)
-        return seconds
+        q, gs = self.env.queue, (_roundup(self.nf),)
+        ev = self.k_orient[persp](q, gs, (WG,), self.buf["plane"], self.dec, np.int32(self.nf),
+                                  v[0], v[1], v[2])
+        if self.k_resolve is None:
+            ev.wait()
+            return _elapsed(ev) + self._resolve_on_host(persp, w)
+        ev2 = self.k_resolve[persp](q, gs, (WG,), self.buf["owner"], self.buf["tets"],
+                                    self.buf["pts"], self.dec, np.int32(self.nf),
+                                    *(self.real(x) for x in w))
+        ev2.wait()
+        return _elapsed(ev) + _elapsed(ev2)
 
     def _resolve_on_host(self, persp, w):
         """Faces the device marked undecided (no fp64): decided here in float64."""
