@@ -1,0 +1,751 @@
+"""Transfer functions and their pre-integration (data only, no OpenGL).
+
+A :class:`TransferFunction` maps a field value to an RGB colour ``c`` in
+[0, 1]^3 and an extinction coefficient ``tau >= 0`` (per unit length, mesh
+units), piecewise linearly between control points and held constant outside
+them (CONTRACT.md).  With ``scale="log"`` it is piecewise linear in
+``log10(s)`` instead of ``s``.
+
+Two engines integrate the emission-absorption model along a ray segment on
+which the field varies linearly from ``s_front`` (entry) to ``s_back`` (exit)
+over a length ``L``::
+
+    alpha = 1 - exp(-int_0^L tau dt),   colour = int_0^L c tau T dt   (premultiplied)
+
+* :meth:`TransferFunction.segment` -- the slow, careful one: the segment is cut
+  where the field crosses a control point, each piece is cut further so that
+  its optical depth stays below 0.5 (and, on a log scale, the field changes
+  by at most a factor 2), the transparency inside each piece is carried in
+  closed form and the colour integral is done by Gauss-Legendre quadrature.
+  The exact reference renderer uses it.
+* :meth:`TransferFunction.preintegrate` -- the fast table builder: exact
+  antiderivatives of ``tau`` and ``c tau`` in the field variable give every
+  sub-step's optical depth and emission exactly; only the position of the
+  emission inside a sub-step is approximated (emission spread like the
+  absorption, the closed form for constant colour and extinction).
+"""
+
+import hashlib
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["TransferFunction", "PreintegrationTable", "COLORMAPS"]
+
+_LN10 = math.log(10.0)
+_FORMAT = "tetsprite-transfer-function"
+
+COLORMAPS = ("viridis", "inferno", "magma", "plasma", "cividis", "gray", "coolwarm", "jet")
+
+# viridis (van der Walt & Smith, CC0), 33 evenly spaced samples.
+_VIRIDIS = (
+    (0.2670, 0.0049, 0.3294), (0.2770, 0.0503, 0.3757), (0.2823, 0.0950, 0.4173),
+    (0.2829, 0.1359, 0.4534), (0.2788, 0.1755, 0.4834), (0.2706, 0.2141, 0.5071),
+    (0.2590, 0.2515, 0.5247), (0.2450, 0.2877, 0.5373), (0.2297, 0.3224, 0.5457),
+    (0.2143, 0.3556, 0.5512), (0.1994, 0.3876, 0.5546), (0.1856, 0.4186, 0.5568),
+    (0.1727, 0.4488, 0.5579), (0.1607, 0.4785, 0.5581), (0.1490, 0.5081, 0.5573),
+    (0.1378, 0.5375, 0.5549), (0.1276, 0.5669, 0.5506), (0.1206, 0.5964, 0.5436),
+    (0.1206, 0.6258, 0.5335), (0.1323, 0.6550, 0.5197), (0.1579, 0.6838, 0.5017),
+    (0.1966, 0.7118, 0.4792), (0.2461, 0.7389, 0.4520), (0.3041, 0.7647, 0.4199),
+    (0.3692, 0.7889, 0.3829), (0.4401, 0.8111, 0.3410), (0.5160, 0.8312, 0.2943),
+    (0.5958, 0.8487, 0.2433), (0.6785, 0.8637, 0.1895), (0.7624, 0.8764, 0.1371),
+    (0.8456, 0.8873, 0.0997), (0.9261, 0.8973, 0.1041), (0.9932, 0.9062, 0.1439),
+)
+_BUILTIN = {"viridis": _VIRIDIS, "gray": ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))}
+
+
+def _colormap_colors(name, x):
+    """RGB of colormap ``name`` at positions ``x`` (k,) in [0, 1] -> (k, 3) float64.
+
+    viridis and gray are built in (the same with or without matplotlib); the
+    other names in :data:`COLORMAPS` come from matplotlib.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if name in _BUILTIN:
+        table = np.array(_BUILTIN[name])
+        pos = np.linspace(0.0, 1.0, len(table))
+        return np.stack([np.interp(x, pos, table[:, c]) for c in range(3)], axis=-1)
+    if name not in COLORMAPS:
+        raise ValueError(f"unknown colormap {name!r}; choose one of {', '.join(COLORMAPS)}")
+    try:
+        import matplotlib
+    except ImportError:
+        raise ImportError(
+            f"colormap {name!r} needs matplotlib: pip install matplotlib "
+            f"(built in without it: {', '.join(_BUILTIN)})") from None
+    registry = getattr(matplotlib, "colormaps", None)
+    cmap = registry[name] if registry is not None else matplotlib.cm.get_cmap(name)
+    return np.asarray(cmap(x), dtype=np.float64)[:, :3]
+
+
+def _readonly(a):
+    a.setflags(write=False)
+    return a
+
+
+def _h(r):
+    """((1 + r) ln(1 + r) - r) / r, stable near 0; r (...) > -1 float64."""
+    r = np.asarray(r, dtype=np.float64)
+    small = np.abs(r) < 1e-3
+    safe = np.where(small, 1.0, r)
+    exact = (1.0 + safe) * np.log1p(safe) / safe - 1.0
+    series = r * (0.5 - r * (1.0 / 6.0 - r * (1.0 / 12.0 - r / 20.0)))
+    return np.where(small, series, exact)
+
+
+class TransferFunction:
+    """Piecewise linear colour and extinction over a scalar field.
+
+    Parameters
+    ----------
+    s : (k,) float, k >= 2, strictly increasing
+        Control points, in field units (``> 0`` for ``scale="log"``).
+    rgb : (k, 3) float in [0, 1]
+        Colour at each control point.
+    tau : (k,) float >= 0
+        Extinction coefficient at each control point, per unit length (mesh units).
+    scale : {"linear", "log"}
+        The axis on which the function is linear between control points:
+        ``s`` itself or ``log10(s)``.
+
+    Evaluation (:meth:`evaluate`) maps a value ``v`` to ``u = coordinate(v)``
+    (``v``, or ``log10(max(v, s[0]))`` on a log scale, so values <= 0 take the
+    first control point's colour and extinction) and interpolates linearly in
+    ``u`` between the control coordinates ``coordinate(s)``, holding the end
+    values outside them.  Everything is float64.
+    """
+
+    def __init__(self, s, rgb, tau, scale="linear"):
+        s = np.array(s, dtype=np.float64)
+        rgb = np.array(rgb, dtype=np.float64)
+        tau = np.array(tau, dtype=np.float64)
+        if s.ndim != 1 or len(s) < 2:
+            raise ValueError(f"s must be a 1-D array of at least 2 control points, got shape {s.shape}")
+        k = len(s)
+        if rgb.shape != (k, 3):
+            raise ValueError(f"rgb must have shape ({k}, 3) to match s, got {rgb.shape}")
+        if tau.shape != (k,):
+            raise ValueError(f"tau must have shape ({k},) to match s, got {tau.shape}")
+        for name, a in (("s", s), ("rgb", rgb), ("tau", tau)):
+            if not np.isfinite(a).all():
+                raise ValueError(f"{name} contains NaN or infinite values")
+        if not (np.diff(s) > 0).all():
+            i = int(np.flatnonzero(np.diff(s) <= 0)[0])
+            raise ValueError(f"s must be strictly increasing: s[{i}] = {s[i]!r} >= s[{i + 1}] = {s[i + 1]!r}")
+        if (rgb < 0).any() or (rgb > 1).any():
+            raise ValueError("rgb values must lie in [0, 1]")
+        if (tau < 0).any():
+            i = int(np.flatnonzero(tau < 0)[0])
+            raise ValueError(f"tau must be >= 0: tau[{i}] = {tau[i]!r}")
+        if scale not in ("linear", "log"):
+            raise ValueError(f"scale must be 'linear' or 'log', got {scale!r}")
+        if scale == "log" and s[0] <= 0:
+            raise ValueError(f"a log-scale transfer function needs control points > 0, got s[0] = {s[0]!r}")
+        self._scale = scale
+        self._s, self._rgb, self._tau = _readonly(s), _readonly(rgb), _readonly(tau)
+        w = np.log10(s) if scale == "log" else s.copy()
+        if not (np.diff(w) > 0).all():
+            raise ValueError("control points too close together to separate in log10")
+        self._w = _readonly(w)
+        self._v = np.concatenate([rgb, tau[:, None]], axis=1)          # (k, 4): r, g, b, tau
+        m = np.diff(self._v, axis=0) / np.diff(w)[:, None]               # (k-1, 4) per unit u
+        # "Extended" intervals: 0 below s[0], 1..k-1 the k-1 interior ones, k above s[-1].
+        self._ext_w = np.concatenate([w[:1], w[:-1], w[-1:]])
+        self._ext_v = np.concatenate([self._v[:1], self._v[:-1], self._v[-1:]])
+        self._ext_m = np.concatenate([np.zeros((1, 4)), m, np.zeros((1, 4))])
+        self._cum = self._interval_integrals()
+
+    # --------------------------------------------------------------- basics
+    @property
+    def s(self):
+        """(k,) float64 control points (field units)."""
+        return self._s
+
+    @property
+    def rgb(self):
+        """(k, 3) float64 control colours."""
+        return self._rgb
+
+    @property
+    def tau(self):
+        """(k,) float64 control extinction coefficients."""
+        return self._tau
+
+    @property
+    def scale(self):
+        return self._scale
+
+    @property
+    def tau_max(self):
+        return float(self._tau.max())
+
+    def coordinate(self, values):
+        """Field values (...) -> the axis the function is linear on (...) float64:
+        the values themselves, or ``log10(max(values, s[0]))`` on a log scale."""
+        v = np.asarray(values, dtype=np.float64)
+        if self._scale == "log":
+            return np.log10(np.maximum(v, self._s[0]))
+        return v.copy()
+
+    @property
+    def coordinate_range(self):
+        """(lo, hi): the control points' coordinates ``coordinate(s[0]), coordinate(s[-1])``."""
+        return float(self._w[0]), float(self._w[-1])
+
+    def evaluate(self, values):
+        """Colour and extinction at field ``values`` (...) float.
+
+        Returns rgb (..., 3) float64 and tau (...) float64.
+        """
+        u = self.coordinate(values)
+        out = np.stack([np.interp(u, self._w, self._v[:, c]) for c in range(4)], axis=-1)
+        return out[..., :3], out[..., 3]
+
+    def transparent(self, lo, hi):
+        """True where ``tau`` is exactly 0 on the whole field interval [lo, hi].
+
+        lo, hi : (...) float, ``lo <= hi`` (e.g. a cell's smallest and largest
+        vertex value; the field inside a tet never leaves that interval).
+        Returns (...) bool.  Such a cell contributes nothing to an image.
+        """
+        lo, hi = np.broadcast_arrays(np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64))
+        zero = self._tau == 0
+        # Runs of consecutive zero control points, as field intervals.
+        edges = np.diff(np.concatenate([[0], zero.astype(np.int8), [0]]))
+        first, last = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+        run_lo = self._s[first].copy()
+        run_hi = self._s[last].copy()
+        run_lo[first == 0] = -np.inf
+        run_hi[last == len(self._s) - 1] = np.inf
+        out = np.zeros(lo.shape, dtype=bool)
+        if len(first):
+            i = np.searchsorted(run_lo, lo, side="right") - 1
+            ok = i >= 0
+            out = ok & (hi <= run_hi[np.maximum(i, 0)])
+        point = lo == hi
+        if point.any():
+            out = out | (point & (self.evaluate(lo)[1] == 0))
+        return out
+
+    # --------------------------------------------------------------- constructors
+    @classmethod
+    def from_colormap(cls, name="viridis", field_range=(0.0, 1.0), tau_max=1.0, opacity="ramp",
+                      scale="linear", n=None, band_center=0.5, band_width=0.1):
+        """A transfer function from a named colormap.
+
+        Parameters
+        ----------
+        name : str, one of :data:`COLORMAPS`
+            viridis and gray are built in; the others need matplotlib.
+        field_range : (lo, hi) float
+            Field values of the first and last control points (``lo > 0`` for log).
+        tau_max : float >= 0 or None
+            Largest extinction coefficient (per unit length, mesh units;
+            None: 1.0).  A good value is a few times 1 / (mesh size).
+        opacity : "ramp" | "flat" | "band" | (n,) float in [0, 1]
+            ramp: tau rises linearly from 0 at ``lo`` to ``tau_max`` at ``hi``;
+            flat: ``tau_max`` everywhere; band: ``tau_max`` on
+            ``[band_center - band_width / 4, band_center + band_width / 4]``,
+            falling linearly to 0 at ``band_center -+ band_width / 2`` and 0
+            elsewhere (positions are fractions of the coordinate axis, log10 for
+            log scale); an array: ``tau_max`` times its values at the ``n``
+            evenly spaced control points.
+        scale : {"linear", "log"}
+        n : int >= 2, optional
+            Number of evenly spaced control points (default 16, or the length
+            of an opacity array); "band" adds the band's four corners.
+        """
+        lo, hi = (float(v) for v in field_range)
+        if not (np.isfinite(lo) and np.isfinite(hi)) or not lo < hi:
+            raise ValueError(f"field_range must be finite with lo < hi, got {field_range!r}")
+        if scale == "log" and lo <= 0:
+            raise ValueError(f"a log scale needs field_range > 0, got {field_range!r}")
+        tau_max = 1.0 if tau_max is None else float(tau_max)
+        if not np.isfinite(tau_max) or tau_max < 0:
+            raise ValueError(f"tau_max must be a finite number >= 0, got {tau_max!r}")
+        profile = None
+        if not isinstance(opacity, str):
+            profile = np.asarray(opacity, dtype=np.float64)
+            if profile.ndim != 1 or len(profile) < 2:
+                raise ValueError(f"an opacity array must be 1-D with >= 2 values, got shape {profile.shape}")
+            if not np.isfinite(profile).all() or (profile < 0).any() or (profile > 1).any():
+                raise ValueError("opacity array values must lie in [0, 1]")
+            if n is not None and n != len(profile):
+                raise ValueError(f"opacity array has {len(profile)} values but n = {n}")
+            n = len(profile)
+        elif opacity not in ("ramp", "flat", "band"):
+            raise ValueError(f"opacity must be 'ramp', 'flat', 'band' or an array, got {opacity!r}")
+        n = 16 if n is None else int(n)
+        if n < 2:
+            raise ValueError(f"n must be >= 2, got {n}")
+        x = np.linspace(0.0, 1.0, n)
+        if opacity == "band" and profile is None:
+            c, w = float(band_center), float(band_width)
+            if not 0 <= c <= 1 or not 0 < w <= 1:
+                raise ValueError(f"need band_center in [0, 1] and band_width in (0, 1], got {c}, {w}")
+            corners = np.clip([c - w / 2, c - w / 4, c + w / 4, c + w / 2], 0, 1)
+            x = np.unique(np.concatenate([x, corners]))
+            x = x[np.concatenate([[True], np.diff(x) > 1e-9])]
+            t = tau_max * np.interp(x, [c - w / 2, c - w / 4, c + w / 4, c + w / 2], [0, 1, 1, 0],
+                                    left=0.0, right=0.0)
+        elif profile is not None:
+            t = tau_max * profile
+        elif opacity == "ramp":
+            t = tau_max * x
+        else:
+            t = np.full(n, tau_max)
+        if scale == "log":
+            a, b = math.log10(lo), math.log10(hi)
+            s = 10.0 ** (a + x * (b - a))
+        else:
+            s = lo + x * (hi - lo)
+        s[0], s[-1] = lo, hi
+        return cls(s, _colormap_colors(name, x), t, scale=scale)
+
+    # --------------------------------------------------------------- serialisation
+    def to_dict(self):
+        return {"format": _FORMAT, "version": 1, "scale": self._scale, "s": self._s.tolist(),
+                "rgb": self._rgb.tolist(), "tau": self._tau.tolist()}
+
+    def to_json(self, path=None):
+        """JSON text of this function; with ``path``, also written there atomically."""
+        text = json.dumps(self.to_dict(), indent=1)
+        if path is not None:
+            path = Path(path)
+            fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=path.name + ".", suffix=".tmp")
+            try:
+                with os.fdopen(fd, "w") as f:
+                    f.write(text)
+                os.replace(tmp, path)
+            except BaseException:
+                if os.path.exists(tmp):
+                    os.unlink(tmp)
+                raise
+        return text
+
+    @classmethod
+    def from_json(cls, text_or_path):
+        """Read :meth:`to_json` output: JSON text, or a path to a file holding it.
+
+        A mapping with ``"colormap"`` instead of control points is passed to
+        :meth:`from_colormap`, e.g. ``{"colormap": "inferno", "field_range":
+        [0, 1], "tau_max": 20, "opacity": "band"}``.
+        """
+        where = "transfer function text"
+        if isinstance(text_or_path, (str, os.PathLike)) and not str(text_or_path).lstrip().startswith("{"):
+            where = f"transfer function file {str(text_or_path)!r}"
+            text = Path(text_or_path).read_text()
+        else:
+            text = str(text_or_path)
+        try:
+            d = json.loads(text)
+        except json.JSONDecodeError as e:
+            raise ValueError(f"{where} is not valid JSON: {e}") from None
+        if not isinstance(d, dict):
+            raise ValueError(f"{where} must hold a JSON object")
+        if "colormap" in d:
+            kw = {k: v for k, v in d.items() if k not in ("colormap", "format", "version")}
+            try:
+                return cls.from_colormap(d["colormap"], **kw)
+            except TypeError as e:
+                raise ValueError(f"{where}: {e}") from None
+        missing = [k for k in ("s", "rgb", "tau") if k not in d]
+        if missing:
+            raise ValueError(f"{where} lacks {', '.join(missing)} (or a 'colormap' entry)")
+        return cls(d["s"], d["rgb"], d["tau"], scale=d.get("scale", "linear"))
+
+    def key(self):
+        """A stable 16-hex-digit hash of the function (same function -> same key)."""
+        canon = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(canon.encode()).hexdigest()[:16]
+
+    def __eq__(self, other):
+        if not isinstance(other, TransferFunction):
+            return NotImplemented
+        return (self._scale == other._scale and np.array_equal(self._s, other._s)
+                and np.array_equal(self._rgb, other._rgb) and np.array_equal(self._tau, other._tau))
+
+    def __hash__(self):
+        return hash(self.key())
+
+    def __repr__(self):
+        return (f"TransferFunction({len(self._s)} control points, scale={self._scale!r}, "
+                f"s in [{self._s[0]:.6g}, {self._s[-1]:.6g}], tau_max={self.tau_max:.6g})")
+
+    # --------------------------------------------------------------- exact segments
+    def _values_on(self, jj, sigma, log_interior):
+        """Channel values (r, g, b, tau) at field values ``sigma`` lying in extended
+        interval ``jj`` (broadcast together) -> (..., 4) float64."""
+        interior = (jj > 0) & (jj < len(self._s))
+        if self._scale == "log":
+            u = np.where(log_interior, np.log10(np.where(log_interior, sigma, 1.0)), self._ext_w[jj])
+        else:
+            u = np.where(interior, sigma, self._ext_w[jj])
+        return self._ext_v[jj] + (u - self._ext_w[jj])[..., None] * self._ext_m[jj]
+
+    def _pieces(self, s0, s1):
+        """Cut segments where the field crosses a control point.
+
+        Returns seg (P,) int64 (segment of each piece, pieces in ray order),
+        a, b (P,) float64 field values at the piece's ends, frac (P,) float64
+        its share of the segment length, jj (P,) int64 its extended interval.
+        """
+        ctrl = self._s
+        k = len(ctrl)
+        lo, hi = np.minimum(s0, s1), np.maximum(s0, s1)
+        i_lo = np.searchsorted(ctrl, lo, side="right")
+        i_hi = np.searchsorted(ctrl, hi, side="left")
+        ncross = np.maximum(i_hi - i_lo, 0)
+        counts = ncross + 1
+        seg = np.repeat(np.arange(len(s0)), counts)
+        q = np.arange(len(seg)) - np.repeat(np.cumsum(counts) - counts, counts)
+        inc, nc, ds = (s1 >= s0)[seg], ncross[seg], (s1 - s0)[seg]
+
+        def crossing(m):
+            idx = np.where(inc, i_lo[seg] + m, i_hi[seg] - 1 - m)
+            return ctrl[np.clip(idx, 0, k - 1)]
+
+        a = np.where(q == 0, s0[seg], crossing(q - 1))
+        b = np.where(q == nc, s1[seg], crossing(q))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u0 = np.where(q == 0, 0.0, (a - s0[seg]) / ds)
+            u1 = np.where(q == nc, 1.0, (b - s0[seg]) / ds)
+        jj = np.searchsorted(ctrl, 0.5 * (a + b), side="right")
+        return seg, a, b, u1 - u0, jj
+
+    def _depth_to(self, phi, a, b, dt, jj, log_interior):
+        """Optical depth from a piece's start to the fraction ``phi`` of it
+        (broadcast against the (P,) piece arrays, extra axes last)."""
+        exp = (lambda x: x[:, None]) if np.ndim(phi) else (lambda x: x)
+        tau_a = self._values_on(jj, a, log_interior)[..., 3]
+        m = self._ext_m[jj, 3]
+        if self._scale == "log":
+            r = np.where(log_interior, (b - a) / np.where(log_interior, a, 1.0), 0.0)
+            inner = exp(tau_a) + exp(m / _LN10) * _h(exp(r) * phi)
+        else:
+            inner = exp(tau_a) + 0.5 * exp(m * (b - a)) * phi
+        return np.maximum(exp(dt) * phi * inner, 0.0)
+
+    @staticmethod
+    def _split(seg, a, b, dt, jj, n, geometric):
+        """Cut each piece into ``n`` (P,) int sub-pieces: evenly in length, or
+        with geometrically spaced field values where ``geometric`` (P,) bool."""
+        n = np.maximum(n, 1)
+        rep = lambda x: np.repeat(x, n)
+        i = np.arange(int(n.sum())) - rep(np.cumsum(n) - n)
+        nn = rep(n)
+        A, B, D, G = rep(a), rep(b), rep(dt), rep(geometric)
+        f0, f1 = i / nn, (i + 1) / nn
+        na, nb = A + (B - A) * f0, A + (B - A) * f1
+        if G.any():
+            ratio = np.where(G, B / np.where(G, A, 1.0), 1.0)
+            na = np.where(G, A * ratio ** f0, na)
+            nb = np.where(G, A * ratio ** f1, nb)
+        na = np.where(i == 0, A, na)
+        nb = np.where(i + 1 == nn, B, nb)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            share = np.where(G, (nb - na) / (B - A), 1.0 / nn)
+        return rep(seg), na, nb, D * share, rep(jj)
+
+    def integrate(self, s_front, s_back, length, n=6, depth_step=0.5, chunk=100_000):
+        """Colour and optical depth of ray segments (the engine of :meth:`segment`).
+
+        s_front, s_back : (k,) float, field values at entry and exit (field units);
+            the field is linear in between.
+        length : (k,) float >= 0, segment lengths (mesh units)
+        n : int, Gauss-Legendre points per piece
+        depth_step : float, largest optical depth of one piece
+
+        Returns rgb (k, 3) float64, the premultiplied colour, and depth (k,)
+        float64, the optical depth ``int tau dt`` (``alpha = 1 - exp(-depth)``;
+        whatever lies behind the segment is dimmed by ``exp(-depth)``).
+        """
+        s0, s1, length = (np.ascontiguousarray(x, dtype=np.float64).ravel()
+                          for x in np.broadcast_arrays(s_front, s_back, length))
+        if not (np.isfinite(s0).all() and np.isfinite(s1).all() and np.isfinite(length).all()):
+            raise ValueError("segment field values and lengths must be finite")
+        if (length < 0).any():
+            raise ValueError(f"segment lengths must be >= 0, got {length.min()!r}")
+        k = len(s0)
+        rgb, depth = np.zeros((k, 3)), np.zeros(k)
+        xi, wt = np.polynomial.legendre.leggauss(int(n))
+        phi, wt = 0.5 * (xi + 1.0), 0.5 * wt
+        nk = len(self._s)
+        for c0 in range(0, k, chunk):
+            sl = slice(c0, min(k, c0 + chunk))
+            seg, a, b, frac, jj = self._pieces(s0[sl], s1[sl])
+            dt = frac * length[sl][seg]
+            log_int = (self._scale == "log") & (jj > 0) & (jj < nk)
+            if self._scale == "log":
+                # Geometric cuts: the field changes by at most a factor 2 per piece.
+                ratio = np.where(log_int, b, 1.0) / np.where(log_int, a, 1.0)
+                nr = np.ceil(np.abs(np.log2(ratio))).astype(np.int64)
+                seg, a, b, dt, jj = self._split(seg, a, b, dt, jj, nr, log_int & (nr > 1))
+                log_int = (jj > 0) & (jj < nk)
+            d = self._depth_to(1.0, a, b, dt, jj, log_int)
+            nd = np.clip(np.ceil(d / depth_step), 1, 4096).astype(np.int64)
+            seg, a, b, dt, jj = self._split(seg, a, b, dt, jj, nd, np.zeros(len(nd), bool))
+            log_int = (self._scale == "log") & (jj > 0) & (jj < nk)
+            d = self._depth_to(1.0, a, b, dt, jj, log_int)
+            # Transparency at each piece's start: exclusive running sum per segment.
+            cum = np.cumsum(d) - d
+            first = np.searchsorted(seg, seg, side="left")
+            t_start = np.exp(-(cum - cum[first]))
+            sig = a[:, None] + (b - a)[:, None] * phi
+            vals = self._values_on(jj[:, None], sig, log_int[:, None])
+            att = np.exp(-self._depth_to(phi, a, b, dt, jj, log_int))
+            inner = np.einsum("pgc,pg,g->pc", vals[..., :3] * vals[..., 3:], att, wt)
+            contrib = inner * (dt * t_start)[:, None]
+            nseg = sl.stop - sl.start
+            for c in range(3):
+                rgb[sl, c] = np.bincount(seg, contrib[:, c], minlength=nseg)
+            depth[sl] = np.bincount(seg, d, minlength=nseg)
+        return rgb, depth
+
+    def segment(self, s_front, s_back, length, n=6):
+        """Emission-absorption integral of ray segments (the careful engine).
+
+        s_front, s_back : (k,) float, field values at entry and exit (field units)
+        length : (k,) float >= 0, segment lengths (mesh units)
+        n : int, Gauss-Legendre points per piece
+
+        Returns (k, 4) float64 premultiplied ``(colour, alpha)``.
+        """
+        rgb, depth = self.integrate(s_front, s_back, length, n=n)
+        return np.concatenate([rgb, -np.expm1(-depth)[:, None]], axis=1)
+
+    # --------------------------------------------------------------- pre-integration
+    def _interval_integrals(self):
+        """(k, 4) float64: antiderivative values F(s_i) (see :meth:`_antiderivative`)."""
+        k = len(self._s)
+        jj = np.arange(1, k)
+        full = self._local_integral(jj, self._s[1:])
+        return np.concatenate([np.zeros((1, 4)), np.cumsum(full, axis=0)])
+
+    def _local_integral(self, jj, sigma):
+        """Integral of (c tau, tau) over field values from s_j to sigma inside
+        interior interval jj -> (..., 4) float64."""
+        v, m = self._ext_v[jj], self._ext_m[jj]                       # (..., 4)
+        t0, mt = v[..., 3:], m[..., 3:]
+        c0 = np.concatenate([v[..., :3], np.ones_like(t0)], axis=-1)
+        mc = np.concatenate([m[..., :3], np.zeros_like(mt)], axis=-1)
+        p0, p1, p2 = c0 * t0, c0 * mt + t0 * mc, mc * mt
+        sj = self._s[jj - 1][..., None]
+        sig = np.asarray(sigma, dtype=np.float64)[..., None]
+        if self._scale == "linear":
+            x = sig - sj
+            return x * (p0 + x * (p1 / 2 + x * p2 / 3))
+        y = np.log10(sig / sj)
+        i0 = sig - sj
+        i1 = sig * y - i0 / _LN10
+        i2 = sig * (y * y - 2 * y / _LN10) + 2 * i0 / _LN10 ** 2
+        return p0 * i0 + p1 * i1 + p2 * i2
+
+    def _antiderivative(self, sigma):
+        """F(sigma) = integral from s[0] to sigma of (r tau, g tau, b tau, tau) over
+        the field value (clamped outside the control points): (..., 4) float64."""
+        sigma = np.asarray(sigma, dtype=np.float64)
+        k = len(self._s)
+        jj = np.searchsorted(self._s, sigma, side="right")
+        interior = (jj > 0) & (jj < k)
+        jc = np.clip(jj, 1, k - 1)
+        safe = np.where(interior, sigma, self._s[jc - 1])
+        inside = self._cum[jc - 1] + self._local_integral(jc, safe)
+        g0 = self._v[0, :3] * self._v[0, 3]
+        g1 = self._v[-1, :3] * self._v[-1, 3]
+        below = np.concatenate([g0, self._v[0, 3:]]) * (sigma - self._s[0])[..., None]
+        above = self._cum[-1] + np.concatenate([g1, self._v[-1, 3:]]) * (sigma - self._s[-1])[..., None]
+        return np.where(interior[..., None], inside, np.where((jj == 0)[..., None], below, above))
+
+    def preintegrate(self, res_s=128, res_l=64, max_length=None, length_axis="log",
+                     min_length=None, s_range=None, n_steps=None):
+        """The 3D pre-integration table ``(s_front, s_back, length) -> RGBA``.
+
+        Parameters
+        ----------
+        res_s, res_l : int >= 2
+            Texels along each scalar axis and along the length axis.
+        max_length : float > 0
+            Longest segment the table covers (e.g. the mesh's longest edge);
+            longer segments are clamped to it.
+        length_axis : {"log", "linear"}
+            log: layer ``l`` holds length ``min_length * (max_length /
+            min_length) ** (l / (res_l - 1))``; linear: ``max_length * l / (res_l - 1)``
+            (layer 0 is length 0).
+        min_length : float, optional
+            Shortest tabulated length of the log axis (default ``max_length / 1000``).
+        s_range : (lo, hi), optional
+            Range of the TF coordinate (log10 of the field for log scale) the
+            scalar axes cover; default :attr:`coordinate_range`.
+        n_steps : int, optional
+            Sub-steps per segment (default from the largest optical depth).
+
+        Returns
+        -------
+        PreintegrationTable
+        """
+        if max_length is None:
+            raise ValueError("preintegrate needs max_length (e.g. the mesh's longest edge)")
+        max_length = float(max_length)
+        if not np.isfinite(max_length) or max_length <= 0:
+            raise ValueError(f"max_length must be a positive number, got {max_length!r}")
+        for name, r in (("res_s", res_s), ("res_l", res_l)):
+            if int(r) != r or r < 2:
+                raise ValueError(f"{name} must be an integer >= 2, got {r!r}")
+        res_s, res_l = int(res_s), int(res_l)
+        if length_axis == "log":
+            min_length = max_length / 1000 if min_length is None else float(min_length)
+            if not 0 < min_length < max_length:
+                raise ValueError(f"need 0 < min_length < max_length, got {min_length!r}, {max_length!r}")
+            lengths = min_length * (max_length / min_length) ** (np.arange(res_l) / (res_l - 1))
+        elif length_axis == "linear":
+            min_length = 0.0
+            lengths = max_length * np.arange(res_l) / (res_l - 1)
+        else:
+            raise ValueError(f"length_axis must be 'log' or 'linear', got {length_axis!r}")
+        lo, hi = self.coordinate_range if s_range is None else (float(v) for v in s_range)
+        if not (np.isfinite(lo) and np.isfinite(hi)) or not lo < hi:
+            raise ValueError(f"s_range must be finite with lo < hi, got {(lo, hi)!r}")
+        u = np.linspace(lo, hi, res_s)
+        sig_axis = 10.0 ** u if self._scale == "log" else u
+        if n_steps is None:
+            n_steps = int(np.clip(np.ceil(12 * np.sqrt(self.tau_max * max_length)), 24, 128))
+        rgba = np.empty((res_l, res_s, res_s, 4), dtype=np.float32)
+        q = np.arange(n_steps + 1) / n_steps
+        span = float(sig_axis[-1] - sig_axis[0])
+        rows = max(1, 2_000_000 // (res_s * n_steps * 4))
+        for b0 in range(0, res_s, rows):
+            sb = sig_axis[b0:b0 + rows, None]                  # (nb, 1)   s_back
+            sf = sig_axis[None, :]                             # (1, res_s) s_front
+            ds = sb - sf                                       # (nb, res_s)
+            sig = sf[..., None] + ds[..., None] * q            # (nb, res_s, N+1)
+            sig[..., -1] = np.broadcast_to(sb, ds.shape)
+            dF = np.diff(self._antiderivative(sig), axis=-2)   # (nb, res_s, N, 4)
+            flat = np.abs(ds) <= 1e-9 * np.maximum(np.maximum(np.abs(sb), np.abs(sf)), span)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                per_u = dF / np.where(flat, 1.0, ds)[..., None, None]
+            if flat.any():
+                c, t = self.evaluate(0.5 * (sig[..., 1:] + sig[..., :-1])[flat])
+                per_u[flat] = np.concatenate([c * t[..., None], t[..., None]], axis=-1) / n_steps
+            d1 = np.maximum(per_u[..., 3], 0.0)                # optical depth per unit length
+            with np.errstate(divide="ignore", invalid="ignore"):
+                cavg = np.where(d1[..., None] > 0, per_u[..., :3] / d1[..., None], 0.0)
+            cavg = np.clip(cavg, 0.0, 1.0)
+            nb = len(sb)
+            d1 = d1.reshape(nb * res_s, n_steps)
+            cavg = cavg.reshape(nb * res_s, n_steps, 3)
+            wgt = np.empty_like(d1)
+            for l0 in range(res_l):
+                # Sub-step n emits cavg[n] with weight T(before n) - T(after n).
+                trans = np.exp(-np.cumsum(lengths[l0] * d1, axis=-1))
+                wgt[:, 0] = 1.0 - trans[:, 0]
+                np.subtract(trans[:, :-1], trans[:, 1:], out=wgt[:, 1:])
+                out = rgba[l0, b0:b0 + nb].reshape(nb * res_s, 4)
+                out[:, :3] = np.matmul(wgt[:, None, :], cavg)[:, 0]
+                out[:, 3] = 1.0 - trans[:, -1]
+        return PreintegrationTable(rgba, (lo, hi), length_axis, min_length, max_length, self._scale)
+
+
+class PreintegrationTable:
+    """A pre-integrated transfer function, laid out for a 3D texture.
+
+    Attributes
+    ----------
+    rgba : (res_l, res_s, res_s, 4) float32, premultiplied, read-only
+        ``rgba[l, b, f]`` is the segment of length ``lengths[l]`` whose TF
+        coordinate goes linearly (in the field) from ``s_axis[f]`` at entry to
+        ``s_axis[b]`` at exit.  C order, so it uploads as a 3D texture of size
+        ``(res_s, res_s, res_l)`` with x = s_front, y = s_back, z = length.
+    s_axis : (res_s,) float64, TF coordinate of each scalar texel
+        (``linspace(*s_range, res_s)``; log10 of the field for a log scale).
+    lengths : (res_l,) float64, segment length of each layer.
+    s_range : (lo, hi) float; length_axis : "log" | "linear";
+    min_length, max_length : float; scale : the TF's scale.
+
+    Shader recipe (what :meth:`lookup` emulates): with ``u = coordinate(field)``
+    at entry and exit, ``x = (0.5 + clamp((u_f - lo) / (hi - lo), 0, 1) *
+    (res_s - 1)) / res_s`` (same for ``y`` with ``u_b``), ``z = (0.5 + a(L) *
+    (res_l - 1)) / res_l`` with ``a(L) = clamp(log(L / min_length) /
+    log(max_length / min_length), 0, 1)`` (log) or ``clamp(L / max_length, 0,
+    1)`` (linear); ``rgba = texture(table, (x, y, z)) * k(L)`` with linear
+    filtering and clamp-to-edge, where ``k(L) = clamp(L / min_length, 0, 1)``
+    on the log axis (so L = 0 gives 0; below min_length the result is scaled
+    linearly, exact to first order in the optical depth) and 1 on the linear
+    axis (whose first layer is length 0).
+    """
+
+    def __init__(self, rgba, s_range, length_axis, min_length, max_length, scale="linear"):
+        self.rgba = _readonly(np.ascontiguousarray(rgba, dtype=np.float32))
+        res_l, res_s = self.rgba.shape[0], self.rgba.shape[1]
+        self.s_range = (float(s_range[0]), float(s_range[1]))
+        self.length_axis, self.scale = length_axis, scale
+        self.min_length, self.max_length = float(min_length), float(max_length)
+        self.s_axis = _readonly(np.linspace(*self.s_range, res_s))
+        if length_axis == "log":
+            r = self.max_length / self.min_length
+            self.lengths = _readonly(self.min_length * r ** (np.arange(res_l) / (res_l - 1)))
+        else:
+            self.lengths = _readonly(self.max_length * np.arange(res_l) / (res_l - 1))
+
+    @property
+    def shape(self):
+        return self.rgba.shape
+
+    def texcoords(self, u_front, u_back, length):
+        """Texture coordinates (..., 3) float64 (x, y, z) in [0, 1]; see the class doc."""
+        lo, hi = self.s_range
+        res_l, res_s = self.rgba.shape[0], self.rgba.shape[1]
+        uf, ub, L = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (u_front, u_back, length)))
+        x = (0.5 + np.clip((uf - lo) / (hi - lo), 0, 1) * (res_s - 1)) / res_s
+        y = (0.5 + np.clip((ub - lo) / (hi - lo), 0, 1) * (res_s - 1)) / res_s
+        if self.length_axis == "log":
+            with np.errstate(divide="ignore"):
+                a = np.log(np.maximum(L, 0) / self.min_length) / math.log(self.max_length / self.min_length)
+        else:
+            a = L / self.max_length
+        z = (0.5 + np.clip(a, 0, 1) * (res_l - 1)) / res_l
+        return np.stack([x, y, z], axis=-1)
+
+    def length_scale(self, length):
+        """k(L) of the class doc: (...) float64."""
+        L = np.asarray(length, dtype=np.float64)
+        if self.length_axis == "log":
+            return np.clip(L / self.min_length, 0.0, 1.0)
+        return np.ones_like(L)
+
+    def lookup(self, u_front, u_back, length):
+        """Trilinear texture fetch, as a GPU with linear filtering, texel centres
+        and clamp-to-edge would do it (in float64).
+
+        u_front, u_back : (...) float, TF coordinates (``tf.coordinate(field)``)
+        length : (...) float >= 0
+        Returns (..., 4) float64 premultiplied RGBA.
+        """
+        tc = self.texcoords(u_front, u_back, length)
+        res = (self.rgba.shape[2], self.rgba.shape[1], self.rgba.shape[0])  # x, y, z sizes
+        idx, frac = [], []
+        for axis in range(3):
+            p = tc[..., axis] * res[axis] - 0.5
+            i0 = np.floor(p)
+            frac.append((p - i0)[..., None])
+            i0 = i0.astype(np.int64)
+            idx.append((np.clip(i0, 0, res[axis] - 1), np.clip(i0 + 1, 0, res[axis] - 1)))
+        out = 0.0
+        for cz in (0, 1):
+            wz = frac[2] if cz else 1 - frac[2]
+            for cy in (0, 1):
+                wy = frac[1] if cy else 1 - frac[1]
+                for cx in (0, 1):
+                    wx = frac[0] if cx else 1 - frac[0]
+                    texel = self.rgba[idx[2][cz], idx[1][cy], idx[0][cx]].astype(np.float64)
+                    out = out + wx * wy * wz * texel
+        return out * self.length_scale(length)[..., None]
+
+    def __repr__(self):
+        res_l, res_s = self.rgba.shape[0], self.rgba.shape[1]
+        return (f"PreintegrationTable({res_s}x{res_s}x{res_l}, s_range={self.s_range}, "
+                f"length_axis={self.length_axis!r}, lengths {self.min_length:.3g}..{self.max_length:.3g})")
