@@ -36,7 +36,23 @@
 #define BUFCAP 128
 #define LEVEL_MARGIN 64
 
+/* One expansion of the edge u -> s: true when it was the last one s waited for.
+ * A count read as 1 means this expansion is the last one outstanding: no
+ * atomic needed. */
+inline int release_edge(volatile __global uint *cell, int s)
+{
+    uint w = cell[s];
+    if ((w & COUNT_MASK) == 1u) {
+        cell[s] = w & ~COUNT_MASK;
+        return 1;
+    }
+    return (atomic_dec(&cell[s]) & COUNT_MASK) == 1u;
+}
+
 __kernel void bfs_persistent(__global const int *nbr,
+                             __global const int *xstart,
+                             __global const int *xsucc,
+                             const int has_extra,
                              volatile __global uint *cell,
                              __global int *order,
                              __global int *levels,
@@ -57,15 +73,19 @@ __kernel void bfs_persistent(__global const int *nbr,
             for (int p = h; p < h + take; ++p) {
                 int u = order[p];
                 uint mask = cell[u] >> SUCC_SHIFT;
-                for (int j = 0; mask; ++j, mask >>= 1) {
-                    if (!(mask & 1u))
-                        continue;
-                    int s = nbr[4 * u + j];
-                    uint w = cell[s];
-                    int last = (w & COUNT_MASK) == 1u;
-                    if (last)
-                        cell[s] = w & ~COUNT_MASK;
-                    if (last || (atomic_dec(&cell[s]) & COUNT_MASK) == 1u) {
+                int xe = has_extra ? xstart[u + 1] : 0;
+                for (int j = 0, e = has_extra ? xstart[u] : 0; mask || e < xe; ++j) {
+                    int s;
+                    if (mask) {
+                        int bit = mask & 1u;
+                        mask >>= 1;
+                        if (!bit)
+                            continue;
+                        s = nbr[4 * u + j];
+                    } else {
+                        s = xsucc[e++];
+                    }
+                    if (release_edge(cell, s)) {
                         buf[nb++] = s;
                         if (nb == BUFCAP) {
                             int at = atomic_add(&state[ST_TAIL], nb);
@@ -105,6 +125,9 @@ __kernel void bfs_persistent(__global const int *nbr,
 
 __kernel __attribute__((reqd_work_group_size(WG, 1, 1)))
 void bfs_level(__global const int *nbr,
+               __global const int *xstart,
+               __global const int *xsucc,
+               const int has_extra,
                volatile __global uint *cell,
                __global int *order,
                __global int *state,
@@ -113,6 +136,7 @@ void bfs_level(__global const int *nbr,
     __local int count;
     __local int base;
     __local int found[4 * WG];
+
     int lid = get_local_id(0);
     int p = start + get_global_id(0);
     if (lid == 0)
@@ -126,6 +150,14 @@ void bfs_level(__global const int *nbr,
                 int s = nbr[4 * u + j];
                 if ((atomic_dec(&cell[s]) & COUNT_MASK) == 1u)
                     found[atomic_inc(&count)] = s;
+            }
+        }
+        if (has_extra) {
+            /* extra successors may exceed the local buffer: append them directly */
+            for (int e = xstart[u]; e < xstart[u + 1]; ++e) {
+                int s = xsucc[e];
+                if ((atomic_dec(&cell[s]) & COUNT_MASK) == 1u)
+                    order[atomic_add(&state[ST_TAIL], 1)] = s;
             }
         }
     }

@@ -3,7 +3,7 @@
  * into the first positions of the order with one global atomic per
  * work-group.
  *
- * reads  cface (m, 4), dec (nf,)
+ * reads  cface (m, 4), dec (nf,), xindeg (m,) extra in-degree (has_extra)
  * writes cell (m,) = in-degree | successor mask << SUCC_SHIFT,
  *        order[0 .. #sources), state[TAIL] += #sources
  */
@@ -13,10 +13,11 @@
 __kernel __attribute__((reqd_work_group_size(WG, 1, 1)))
 void successors(__global const int *cface,
                 __global const char *dec,
+                __global const int *xindeg,
                 __global uint *cell,
                 __global int *order,
                 __global int *state,
-                const int m)
+                const int m, const int has_extra)
 {
     __local int count;
     __local int base;
@@ -43,6 +44,8 @@ void successors(__global const int *cface,
             else
                 ++deg;
         }
+        if (has_extra)
+            deg += xindeg[c];
         cell[c] = (uint)deg | (mask << SUCC_SHIFT);
         if (deg == 0)
             slot = atomic_inc(&count);

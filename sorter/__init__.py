@@ -14,12 +14,13 @@ from .errors import (
 )
 from .io import read_mesh
 from .mesh import TetMesh
+from .pixels import PixelGrid
 from .samples import grid_tets, seismic_grid
 from .sort import Sorter, SortResult, visibility_order
 from .topology import Topology
 
 __all__ = [
-    "TetMesh", "Topology", "Sorter", "SortResult", "visibility_order", "check_order",
+    "TetMesh", "Topology", "PixelGrid", "Sorter", "SortResult", "visibility_order", "check_order",
     "read_mesh", "grid_tets", "seismic_grid",
     "MeshError", "ShapeError", "IndexRangeError", "NonFiniteError", "DegenerateCellError",
     "NonManifoldError", "EmptyMeshError", "FieldError", "MeshFileError", "NoDeviceError",

@@ -4,7 +4,7 @@ import numpy as np
 
 from .reference import DEC_AB, DEC_BA, decide64, view_vector
 
-__all__ = ["check_order", "order_positions"]
+__all__ = ["check_order", "order_positions", "ray_order_violations"]
 
 
 def order_positions(order, m):
@@ -53,3 +53,35 @@ def check_order(topo, order, view_dir=None, eye=None, back_to_front=False):
     pa, pb = pos[topo.a], pos[topo.b]
     bad = ((d == DEC_AB) & (pa > pb)) | ((d == DEC_BA) & (pb > pa))
     return int(bad.sum())
+
+
+def ray_order_violations(topo, order, grid, back_to_front=False):
+    """Image-space check of an order: cast the pixel rays of ``grid`` (a
+    :class:`PixelGrid`), list the cells each crosses sorted by depth, and
+    count consecutive pairs that ``order`` puts the wrong way round.  This
+    sees what the adjacency check cannot: cells across concavities, gaps
+    between pieces, cyclic overlaps.
+
+    Consecutive cells whose intervals along the ray overlap (folded or
+    overlapping cells, a defect of the mesh: no order can be right for them)
+    are counted apart as ``overlaps`` and not as violations.
+
+    Returns a dict: ``violations`` (pairs out of order), ``pairs`` (pairs
+    checked), ``overlaps``, ``rays`` (rays with at least one violation),
+    ``n_rays``.
+    """
+    from .rays import ray_cells
+    pos = order_positions(order, topo.n_cells)
+    if back_to_front:
+        pos = topo.n_cells - 1 - pos
+    o, d, tmin = grid.rays()
+    starts, cells, t0, t1 = ray_cells(topo.mesh, o, d, tmin)
+    ray = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
+    same_ray = ray[1:] == ray[:-1]
+    scale = float(np.abs(np.concatenate([t0, t1])).max()) if len(t0) else 1.0
+    overlap = same_ray & (t0[1:] < t1[:-1] - 1e-9 * scale)
+    p = pos[cells]
+    bad = same_ray & ~overlap & (p[1:] < p[:-1])
+    return {"violations": int(bad.sum()), "pairs": int(same_ray.sum()),
+            "overlaps": int(overlap.sum()), "rays": int(len(np.unique(ray[1:][bad]))),
+            "n_rays": int(len(starts) - 1)}

@@ -57,9 +57,27 @@ class BfsBuffers:
         self.state = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * 8)
         self.level_cap = int(level_capacity or min(self.m + 2, 4096) + 64)
         self.levels = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * self.level_cap)
+        self.set_extra(None)
         self.k_persistent = env.kernel("bfs", "bfs_persistent", {"WG": WG})
         self.k_level = env.kernel("bfs", "bfs_level", {"WG": WG})
         self.workers = max(1, env.compute_units)
+
+    def set_extra(self, extra):
+        """Extra successors (xstart (m+1,), xsucc (k,)) for kernel 3, or None."""
+        cl, mf = self.env.cl, self.env.cl.mem_flags
+        if extra is None:
+            if getattr(self, "_dummy", None) is None:
+                self._dummy = cl.Buffer(self.env.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
+                                        hostbuf=np.zeros(1, np.int32))
+            self.xstart = self.xsucc = self._dummy
+            self.has_extra = np.int32(0)
+            return
+        xstart, xsucc = (np.ascontiguousarray(a, dtype=np.int32) for a in extra)
+        if len(xsucc) == 0:
+            xsucc = np.zeros(1, np.int32)
+        self.xstart = cl.Buffer(self.env.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=xstart)
+        self.xsucc = cl.Buffer(self.env.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=xsucc)
+        self.has_extra = np.int32(1)
 
     # -------------------------------------------------------------- state
     def reset_state(self):
@@ -151,8 +169,9 @@ class BfsBuffers:
     def _run_persistent(self):
         seconds = 0.0
         while True:
-            ev = self.k_persistent(self.env.queue, (self.workers,), (1,), self.nbr, self.cell,
-                                   self.order, self.levels, self.state)
+            ev = self.k_persistent(self.env.queue, (self.workers,), (1,), self.nbr, self.xstart,
+                                   self.xsucc, self.has_extra, self.cell, self.order,
+                                   self.levels, self.state)
             ev.wait()
             seconds += _elapsed(ev)
             st = self._read_state()
@@ -171,8 +190,8 @@ class BfsBuffers:
         seconds = 0.0
         tail_host = np.empty(1, dtype=np.int32)
         while end > start:
-            ev = self.k_level(q, (_roundup(end - start),), (WG,), self.nbr, self.cell,
-                              self.order, self.state,
+            ev = self.k_level(q, (_roundup(end - start),), (WG,), self.nbr, self.xstart,
+                              self.xsucc, self.has_extra, self.cell, self.order, self.state,
                               np.int32(start), np.int32(end))
             cl.enqueue_copy(q, tail_host, self.state, src_offset=4 * ST_TAIL)
             seconds += _elapsed(ev)
@@ -252,12 +271,23 @@ class OpenCLEngine:
             self.env.cl.enqueue_copy(self.env.queue, self.dec, dec)
         return 0.0
 
-    def successors(self):
-        """Kernel 2. Reads cface, dec; writes the cell words, the sources at
-        the head of order and state[TAIL]. Returns seconds."""
+    def successors(self, extra=None):
+        """Kernel 2. Reads cface, dec (and the extra in-degrees); writes the
+        cell words, the sources at the head of order and state[TAIL].
+        ``extra`` is None or (xstart, xsucc, xindeg) of the boundary edges.
+        Returns seconds."""
+        cl, mf = self.env.cl, self.env.cl.mem_flags
+        self.bfs.set_extra(None if extra is None else extra[:2])
+        if extra is None:
+            xindeg, has = self.bfs.xstart, np.int32(0)
+        else:
+            xindeg = cl.Buffer(self.env.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
+                               hostbuf=np.ascontiguousarray(extra[2], dtype=np.int32))
+            has = np.int32(1)
         self.bfs.reset_state()
         ev = self.k_succ(self.env.queue, (_roundup(self.m),), (WG,), self.buf["cface"], self.dec,
-                         self.bfs.cell, self.bfs.order, self.bfs.state, np.int32(self.m))
+                         xindeg, self.bfs.cell, self.bfs.order, self.bfs.state,
+                         np.int32(self.m), has)
         ev.wait()
         return _elapsed(ev)
 

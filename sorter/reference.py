@@ -57,7 +57,7 @@ def decide64(topo, faces, persp, w):
     return d
 
 
-def orient(topo, persp, w):
+def orient(topo, persp, w, faces=None):
     """Kernel 1: one decision per interior face.
 
     Parameters
@@ -65,12 +65,13 @@ def orient(topo, persp, w):
     topo : Topology
     persp : bool
     w : (3,) float64, view direction, or eye in the recentred frame
+    faces : None, or (k,) int indices of the faces to decide
 
     Returns
     -------
-    dec : (nf,) int8, +1 edge a -> b, -1 edge b -> a, 0 no edge
+    dec : (nf,) (or (k,)) int8, +1 edge a -> b, -1 edge b -> a, 0 no edge
     """
-    p = topo.plane32
+    p = topo.plane32 if faces is None else topo.plane32[faces]
     v = w.astype(np.float32)
     t = [p[:, k] * v[k] for k in range(3)]
     if persp:
@@ -82,7 +83,7 @@ def orient(topo, persp, w):
     dec = np.where(s > 0, DEC_AB, DEC_BA).astype(np.int8)
     unsure = np.flatnonzero(np.abs(s) <= bound)
     if len(unsure):
-        dec[unsure] = decide64(topo, unsure, persp, w)
+        dec[unsure] = decide64(topo, unsure if faces is None else np.asarray(faces)[unsure], persp, w)
     return dec
 
 
@@ -100,7 +101,8 @@ def successors(cface, dec):
     succ : (m,) uint8, bit j set when the neighbour across slot j is behind
     """
     valid = cface >= 0
-    d = np.where(valid, dec[np.where(valid, cface >> 1, 0)], DEC_NONE)
+    d = np.zeros(cface.shape, dtype=np.int8)
+    d[valid] = dec[cface[valid] >> 1]
     is_a = (cface & 1) == 0
     front = (d != DEC_NONE) & ((d == DEC_AB) == is_a)
     behind = (d != DEC_NONE) & ~front
@@ -124,15 +126,17 @@ def release_candidate(indeg, placed, depth_key):
     return int(cand.min())
 
 
-def bfs(nbr, succ, indeg, depth_key):
+def bfs(nbr, succ, indeg, depth_key, extra=None):
     """Kernel 3: level-synchronous Kahn search, releasing cells on cycles.
 
     Parameters
     ----------
     nbr : (m, 4) int32, neighbour across each slot (-1 none)
     succ : (m,) uint8, successor bit mask per cell
-    indeg : (m,) int, in-degree of each cell (not modified)
+    indeg : (m,) int, in-degree of each cell, extra edges included (not modified)
     depth_key : callable(cells (k,) int) -> (k,) float64, for releases
+    extra : None or (xstart (m+1,), xsucc (k,)), a CSR of extra successors
+        (the boundary edges of non-convex meshes)
 
     Returns
     -------
@@ -151,6 +155,10 @@ def bfs(nbr, succ, indeg, depth_key):
             placed[frontier] = True
             has = (succ[frontier, None] & bits) != 0
             s = nbr[frontier][has]
+            if extra is not None:
+                xstart, xsucc = extra
+                a, b = xstart[frontier], xstart[frontier + 1]
+                s = np.concatenate([s, xsucc[_ranges(a, b)]])
             cells, hits = np.unique(s, return_counts=True)
             indeg[cells] -= hits
             frontier = cells[indeg[cells] == 0]
@@ -162,3 +170,12 @@ def bfs(nbr, succ, indeg, depth_key):
         frontier = np.array([c])
     order = np.concatenate(levels).astype(np.int32) if levels else np.zeros(0, np.int32)
     return order, np.asarray(starts, dtype=np.int64), released
+
+
+def _ranges(a, b):
+    """Concatenation of ``arange(a[i], b[i])`` over i, (sum(b - a),) int64."""
+    n = b - a
+    if not len(n) or n.sum() == 0:
+        return np.zeros(0, dtype=np.int64)
+    starts = np.repeat(a - np.concatenate([[0], np.cumsum(n)[:-1]]), n)
+    return np.arange(n.sum()) + starts

@@ -14,6 +14,7 @@ from .topology import Topology
 __all__ = ["Sorter", "SortResult", "visibility_order"]
 
 BACKENDS = ("auto", "opencl", "numpy")
+MODES = ("auto", "mpvo", "exact", "mpvonc")
 
 
 @dataclass
@@ -25,14 +26,19 @@ class SortResult:
     order : (m,) int32, front-to-back (CONTRACT.md)
     level_starts : (levels + 1,) int64; level k is ``order[level_starts[k]:level_starts[k+1]]``
     released : int, cells released to break visibility cycles (0 when acyclic)
-    timings : dict of seconds: orient, successors, bfs, total
+    timings : dict of seconds: orient, successors, bfs, total (and
+        boundary: the extra edges of the exact non-convex mode)
     backend : str, "opencl" or "numpy"
+    mode : str, "mpvo", "exact" or "mpvonc"
+    extra_edges : int, boundary edges added (exact and mpvonc modes)
     """
     order: np.ndarray
     level_starts: np.ndarray
     released: int
     timings: dict = field(default_factory=dict)
     backend: str = ""
+    mode: str = "mpvo"
+    extra_edges: int = 0
 
     @property
     def n_levels(self):
@@ -94,46 +100,82 @@ class Sorter:
             return np.linalg.norm(c - w, axis=1) if persp else c @ w
         return key
 
-    def sort(self, view_dir=None, eye=None):
+    def sort(self, view_dir=None, eye=None, mode="auto", grid=None):
         """Front-to-back order for an orthographic ``view_dir`` or a perspective ``eye``
-        (user coordinates). Returns a :class:`SortResult`."""
-        return self._run(view_dir, eye, keep_stages=False)[0]
+        (user coordinates). Returns a :class:`SortResult`.
 
-    def stages(self, view_dir=None, eye=None):
+        mode : "auto" | "mpvo" | "exact" | "mpvonc"
+            "mpvo": the adjacency graph alone (exact for convex, connected
+            meshes); "exact": plus the boundary edges of
+            :func:`sorter.nonconvex.boundary_edges` for the pixel rays of
+            ``grid``, exact along every ray of that image; "mpvonc": plus
+            the depth-ordered boundary chain (a heuristic); "auto": "exact"
+            when the mesh is not convex or not connected, else "mpvo".
+        grid : PixelGrid, the image the order must be right for (exact mode);
+            default ``PixelGrid.covering(mesh, view, 512, 512)``.
+        """
+        return self._run(view_dir, eye, keep_stages=False, mode=mode, grid=grid)[0]
+
+    def stages(self, view_dir=None, eye=None, mode="auto", grid=None):
         """The sort with every intermediate array, for stage-by-stage checks:
-        a dict with dec (nf,) int8, indeg (m,) int32, succ (m,) uint8, and
-        result (a :class:`SortResult`)."""
-        res, st = self._run(view_dir, eye, keep_stages=True)
+        a dict with dec (nf,) int8, indeg (m,) int32 (face edges only), succ
+        (m,) uint8, and result (a :class:`SortResult`)."""
+        res, st = self._run(view_dir, eye, keep_stages=True, mode=mode, grid=grid)
         st["result"] = res
         return st
 
-    def _run(self, view_dir, eye, keep_stages):
+    def _extra(self, mode, view_dir, eye, grid):
+        """Resolve ``mode``; the extra edges as (xstart, xsucc, xindeg) or None."""
+        from . import nonconvex
+        from .pixels import PixelGrid
+        if mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+        if mode == "auto":
+            mode = "mpvo" if self.topo.is_convex else "exact"
+        if mode == "mpvo":
+            return mode, None
+        if mode == "mpvonc":
+            src, dst = nonconvex.depth_order_edges(self.topo, view_dir, eye)
+        else:
+            if grid is None:
+                grid = PixelGrid.covering(self.topo.mesh, view_dir, eye)
+            src, dst, _ = nonconvex.boundary_edges(self.topo, grid)
+        return mode, nonconvex.extra_csr(self.topo.n_cells, src, dst)
+
+    def _run(self, view_dir, eye, keep_stages, mode="auto", grid=None):
         persp, w = reference.view_vector(self.topo.mesh, view_dir, eye)
         key = self._depth_key(persp, w)
         t0 = time.perf_counter()
         st = {}
+        mode, extra = self._extra(mode, view_dir, eye, grid)
+        times = {"boundary": time.perf_counter() - t0}
         if self.engine is None:
             t = time.perf_counter()
             dec = reference.orient(self.topo, persp, w)
             t1 = time.perf_counter()
             indeg, succ = reference.successors(self.topo.cface, dec)
             t2 = time.perf_counter()
-            order, starts, released = reference.bfs(self.topo.nbr, succ, indeg, key)
+            total_indeg = indeg if extra is None else indeg + extra[2]
+            order, starts, released = reference.bfs(
+                self.topo.nbr, succ, total_indeg, key, None if extra is None else extra[:2])
             t3 = time.perf_counter()
-            times = {"orient": t1 - t, "successors": t2 - t1, "bfs": t3 - t2}
+            times.update(orient=t1 - t, successors=t2 - t1, bfs=t3 - t2)
             if keep_stages:
                 st.update(dec=dec, indeg=indeg, succ=succ)
         else:
             e = self.engine
-            times = {"orient": e.orient(persp, w)}
+            times["orient"] = e.orient(persp, w)
             if keep_stages:
                 st["dec"] = e.read_dec()
-            times["successors"] = e.successors()
+            times["successors"] = e.successors(extra)
             if keep_stages:
                 st["indeg"], st["succ"] = e.read_successors()
+                if extra is not None:
+                    st["indeg"] = st["indeg"] - extra[2]
             order, starts, released, times["bfs"] = e.bfs.run(key)
         times["total"] = time.perf_counter() - t0
-        res = SortResult(order, starts, released, times, self.backend)
+        res = SortResult(order, starts, released, times, self.backend, mode,
+                         0 if extra is None else len(extra[1]))
         if self.debug:
             self._check_invariants(res, view_dir, eye)
         return res, st
@@ -154,7 +196,7 @@ class Sorter:
 
 
 def visibility_order(points, tets, view_dir=None, eye=None, back_to_front=False,
-                     backend="auto"):
+                     backend="auto", mode="auto", grid=None):
     """Visibility order of the cells of a tetrahedral mesh in one call.
 
     Parameters
@@ -164,11 +206,13 @@ def visibility_order(points, tets, view_dir=None, eye=None, back_to_front=False,
     eye : (3,) float, perspective eye point (exactly one of the two)
     back_to_front : bool, reverse the order
     backend : "auto" | "opencl" | "numpy"
+    mode, grid : see :meth:`Sorter.sort`
 
     Returns
     -------
     (m,) int32 permutation of the cell indices.
     """
     mesh = TetMesh(points, tets)
-    res = Sorter(Topology(mesh), backend=backend).sort(view_dir=view_dir, eye=eye)
+    res = Sorter(Topology(mesh), backend=backend).sort(view_dir=view_dir, eye=eye, mode=mode,
+                                                       grid=grid)
     return res.back_to_front() if back_to_front else res.order

@@ -63,6 +63,7 @@ class Topology:
         if not isinstance(mesh, TetMesh):
             raise TypeError(f"Topology needs a sorter.TetMesh, got {type(mesh).__name__}")
         self.mesh = mesh
+        self._convex = None
         m = self.n_cells = mesh.n_cells
         if m >= 2 ** 29:
             raise ValueError(f"meshes of {m} cells exceed the 2^29 cells of packed face owners")
@@ -189,6 +190,17 @@ class Topology:
     def boundary_cells(self):
         """(nb,) int32: the cell behind each boundary face."""
         return self.boundary >> 2
+
+    @property
+    def is_convex(self):
+        """True when the boundary is one closed convex surface (then MPVO alone
+        is exact). Computed once with ``trimesh`` on the boundary triangles."""
+        if self._convex is None:
+            import trimesh
+            surf = trimesh.Trimesh(self.mesh.local_points, self.boundary_triangles(), process=False)
+            surf.merge_vertices()
+            self._convex = bool(surf.body_count == 1 and surf.is_convex)
+        return self._convex
 
     @property
     def nbytes(self):

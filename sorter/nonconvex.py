@@ -1,0 +1,196 @@
+"""Exact visibility for non-convex and disconnected meshes (image-space MPVO).
+
+MPVO's adjacency graph orders cells that share faces; across a concavity, or
+between two pieces of a mesh, a ray leaves the mesh through a boundary face
+and enters it again through another, and nothing in the graph orders the two
+cells.  Following Cook, Max, Silva & Williams (2004, "Image-space visibility
+ordering for cell projection volume rendering of unstructured data"), the
+boundary faces are scan-converted at the rendering resolution: per pixel the
+boundary fragments are sorted by depth, and for every fragment where the ray
+*exits* the mesh followed by one where it *enters* it again, an edge is added
+from the exiting cell to the entering cell.  With these edges an order
+satisfies every sampled ray: consecutive cells along a ray share a face (an
+adjacency edge) or meet across a gap (a boundary edge).  Cells that overlap
+cyclically along the view now form cycles, which the search breaks by
+releasing cells, as any cycle.
+
+Why this rather than an XMPVO-style sweep: the extra edges feed the same
+device search unchanged (a CSR of extra successors), the cost is one
+vectorised rasterisation of the boundary per view (no per-pixel sorting on
+the device), and exactness is defined by exactly the rays the renderer
+draws.
+
+``depth_order_edges`` is the MPVONC-style heuristic: the cells behind
+front-facing boundary faces are chained in the depth order of those faces'
+centroids (the order in which MPVONC releases sources); no resolution, and
+no guarantee.
+"""
+
+import numpy as np
+
+__all__ = ["boundary_edges", "depth_order_edges", "extra_csr"]
+
+_CHUNK = 2_000_000   # candidate (triangle, pixel) pairs per rasterisation chunk
+
+
+def _facing(topo, grid, tri_pts):
+    """+1 where the ray leaves the mesh through the boundary face (back-facing),
+    -1 where it enters (front-facing), 0 edge-on; (nb,) int8."""
+    p0, p1, p2 = tri_pts
+    n = np.cross(p1 - p0, p2 - p0)                # outward normals
+    if grid.persp:
+        s = np.einsum("ij,ij->i", n, p0 - np.asarray(grid.origin))
+    else:
+        s = n @ np.asarray(grid.forward)
+    scale = np.linalg.norm(n, axis=1) * (np.abs(p0).sum(axis=1) + 1.0) * 1e-14
+    return np.where(s > scale, 1, np.where(s < -scale, -1, 0)).astype(np.int8)
+
+
+def _clip_near(tri, cells, facing, grid, near):
+    """Perspective: clip triangles (k, 3, 3) against the plane depth = near.
+    Triangles wholly behind are dropped, straddling ones split (few)."""
+    z = (tri - np.asarray(grid.origin)) @ np.asarray(grid.forward)
+    front = z > near
+    keep = front.all(axis=1)
+    part = np.flatnonzero(front.any(axis=1) & ~keep)
+    out_t, out_c, out_f = [tri[keep]], [cells[keep]], [facing[keep]]
+    for k in part:
+        poly = []
+        for i in range(3):
+            a, b = tri[k, i], tri[k, (i + 1) % 3]
+            za, zb = z[k, i], z[k, (i + 1) % 3]
+            if za > near:
+                poly.append(a)
+            if (za > near) != (zb > near):
+                poly.append(a + (b - a) * (near - za) / (zb - za))
+        for j in range(1, len(poly) - 1):
+            out_t.append(np.array([[poly[0], poly[j], poly[j + 1]]]))
+            out_c.append(cells[k:k + 1])
+            out_f.append(facing[k:k + 1])
+    return np.concatenate(out_t), np.concatenate(out_c), np.concatenate(out_f)
+
+
+def _fragments(x, y, z, cells, facing, grid):
+    """Pixel-centre coverage of projected triangles (k, 3) -> fragments
+    (pixel (q,) int64, depth (q,), cell (q,), facing (q,)).  Coverage is
+    inclusive on edges (a ray through an edge sees both triangles)."""
+    w, h = grid.width, grid.height
+    i0 = np.clip(np.ceil(x.min(axis=1) - 0.5), 0, w).astype(np.int64)
+    i1 = np.clip(np.floor(x.max(axis=1) - 0.5), -1, w - 1).astype(np.int64)
+    j0 = np.clip(np.ceil(y.min(axis=1) - 0.5), 0, h).astype(np.int64)
+    j1 = np.clip(np.floor(y.max(axis=1) - 0.5), -1, h - 1).astype(np.int64)
+    nw, nh = np.maximum(i1 - i0 + 1, 0), np.maximum(j1 - j0 + 1, 0)
+    area = nw * nh
+    live = np.flatnonzero(area > 0)
+    csum = np.cumsum(area[live])
+    cuts = np.searchsorted(csum, np.arange(_CHUNK, csum[-1] if len(csum) else 0, _CHUNK))
+    bounds = np.unique(np.concatenate([[0], cuts + 1, [len(live)]]).clip(0, len(live)))
+    out = []
+    inv_z = 1.0 / z if grid.persp else None
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        t = live[a:b]
+        cnt = area[t]
+        tt = np.repeat(t, cnt)
+        local = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        pi = i0[tt] + local % nw[tt]
+        pj = j0[tt] + local // nw[tt]
+        px, py = pi + 0.5, pj + 0.5
+        X, Y = x[tt], y[tt]
+        # barycentric coordinates from edge functions
+        e0 = (X[:, 2] - X[:, 1]) * (py - Y[:, 1]) - (Y[:, 2] - Y[:, 1]) * (px - X[:, 1])
+        e1 = (X[:, 0] - X[:, 2]) * (py - Y[:, 2]) - (Y[:, 0] - Y[:, 2]) * (px - X[:, 2])
+        e2 = (X[:, 1] - X[:, 0]) * (py - Y[:, 0]) - (Y[:, 1] - Y[:, 0]) * (px - X[:, 0])
+        tot = e0 + e1 + e2
+        inside = (tot != 0) & (((e0 >= 0) & (e1 >= 0) & (e2 >= 0)) | ((e0 <= 0) & (e1 <= 0) & (e2 <= 0)))
+        tt, pi, pj = tt[inside], pi[inside], pj[inside]
+        l0, l1, l2 = (e[inside] / tot[inside] for e in (e0, e1, e2))
+        if grid.persp:
+            iz = l0 * inv_z[tt, 0] + l1 * inv_z[tt, 1] + l2 * inv_z[tt, 2]
+            depth = 1.0 / iz
+        else:
+            depth = l0 * z[tt, 0] + l1 * z[tt, 1] + l2 * z[tt, 2]
+        out.append((pj * w + pi, depth, cells[tt], facing[tt]))
+    if not out:
+        return (np.zeros(0, np.int64), np.zeros(0), np.zeros(0, np.int32), np.zeros(0, np.int8))
+    return tuple(np.concatenate([o[k] for o in out]) for k in range(4))
+
+
+def boundary_edges(topo, grid):
+    """Extra visibility edges of a non-convex or disconnected mesh for the
+    pixel rays of ``grid`` (a :class:`PixelGrid`).
+
+    Returns ``src, dst`` (k,) int32, unique: ``src`` comes before ``dst``
+    (the ray leaves the mesh through ``src``'s boundary face and next enters
+    it through ``dst``'s), and ``n_fragments``.
+    """
+    mesh = topo.mesh
+    tri = mesh.points[topo.boundary_triangles()]          # (nb, 3, 3) user coordinates
+    cells = topo.boundary_cells()
+    facing = _facing(topo, grid, (tri[:, 0], tri[:, 1], tri[:, 2]))
+    use = facing != 0
+    tri, cells, facing = tri[use], cells[use], facing[use]
+    if grid.persp:
+        size = float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
+        tri, cells, facing = _clip_near(tri, cells, facing, grid, 1e-9 * size)
+    x, y, z = grid.project(tri.reshape(-1, 3))
+    frag = _fragments(x.reshape(-1, 3), y.reshape(-1, 3), z.reshape(-1, 3), cells, facing, grid)
+    pix, depth, cell, face = frag
+    if grid.persp:
+        ok = depth > 0
+        pix, depth, cell, face = pix[ok], depth[ok], cell[ok], face[ok]
+    # per pixel by depth; at equal depth exits before entries (touching pieces)
+    order = np.lexsort((-face, depth, pix))
+    pix, depth, cell, face = pix[order], depth[order], cell[order], face[order]
+    pair = (pix[1:] == pix[:-1]) & (face[:-1] == 1) & (face[1:] == -1) & (cell[:-1] != cell[1:])
+    src, dst = cell[:-1][pair], cell[1:][pair]
+    # A ray through an edge or vertex of the boundary where it turns back on
+    # itself sees an exit and an entry at the same point: no gap, no edge
+    # (the cells share that vertex; pieces that merely touch share none).
+    gap = (depth[1:] - depth[:-1])[pair]
+    scale = float(np.abs(depth).max()) if len(depth) else 1.0
+    tets = mesh.tets
+    touch = (tets[src][:, :, None] == tets[dst][:, None, :]).any(axis=(1, 2))
+    keep = ~((gap <= 1e-6 * scale) & touch)
+    src, dst = src[keep], dst[keep]
+    key = np.unique(src.astype(np.int64) * topo.n_cells + dst)
+    return (key // topo.n_cells).astype(np.int32), (key % topo.n_cells).astype(np.int32), len(pix)
+
+
+def depth_order_edges(topo, view_dir=None, eye=None):
+    """MPVONC-style heuristic edges: the sources of the adjacency graph that
+    lie behind front-facing boundary faces, chained in the depth order of
+    those faces' centroids (the order in which MPVONC releases sources).
+    Returns ``src, dst`` (k,) int32."""
+    from . import reference
+    mesh = topo.mesh
+    persp, w = reference.view_vector(mesh, view_dir, eye)
+    tri = mesh.local_points[topo.boundary_triangles()]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    cen = tri.mean(axis=1)
+    if persp:
+        s, depth = np.einsum("ij,ij->i", n, cen - w), np.linalg.norm(cen - w, axis=1)
+    else:
+        s, depth = n @ w, cen @ w
+    front = np.flatnonzero(s < 0)
+    cells = topo.boundary_cells()[front][np.argsort(depth[front], kind="stable")]
+    _, first = np.unique(cells, return_index=True)
+    cells = cells[np.sort(first)]                       # nearest face first, once each
+    # keep the sources: no neighbour in front across an interior face
+    cf = topo.cface[cells]
+    inner = cf >= 0
+    dec = np.zeros(cf.shape, dtype=np.int8)
+    dec[inner] = reference.orient(topo, persp, w, faces=cf[inner] >> 1)
+    behind = (dec != 0) & ((dec == reference.DEC_AB) != ((cf & 1) == 0))
+    chain = cells[~behind.any(axis=1)]
+    return chain[:-1].astype(np.int32), chain[1:].astype(np.int32)
+
+
+def extra_csr(m, src, dst):
+    """CSR of extra successors: ``xstart`` (m+1,) int32, ``xsucc`` (k,) int32
+    (targets of cell c are ``xsucc[xstart[c]:xstart[c+1]]``), and the extra
+    in-degree ``xindeg`` (m,) int32."""
+    order = np.argsort(src, kind="stable")
+    xsucc = np.ascontiguousarray(dst[order], dtype=np.int32)
+    xstart = np.searchsorted(src[order], np.arange(m + 1)).astype(np.int32)
+    xindeg = np.bincount(dst, minlength=m).astype(np.int32)
+    return xstart, xsucc, xindeg

@@ -1,0 +1,252 @@
+"""The ``vtk`` wheel -> RawMesh: legacy and XML VTK (appended data, pieces,
+multi-block, structured grids) and Exodus II.  Optional dependency."""
+
+import contextlib
+import os
+import warnings
+
+import numpy as np
+
+from ..cells import NODES, VTK_TYPE_NAMES
+from ..errors import MeshFileError
+from . import IO_HINT, CellBlock, RawMesh, one_line
+
+__all__ = ["read_vtk", "EXODUS_EXTS"]
+
+EXODUS_EXTS = (".e", ".ex2", ".exo", ".exii", ".gen")
+
+# fixed node counts of the higher-order types (NODES has the linear ones)
+_FIXED = dict(NODES, vertex=1, pixel=4, tetra10=10, hexahedron20=20, hexahedron24=24,
+              hexahedron27=27, wedge12=12, wedge15=15, wedge18=18, pyramid13=13,
+              pyramid14=14, line3=3, line4=4, triangle6=6, triangle7=7, quad8=8, quad9=9,
+              quad6=6)
+
+
+def _import():
+    try:
+        from vtkmodules.util.numpy_support import vtk_to_numpy
+        from vtkmodules.vtkCommonCore import vtkLogger, vtkOutputWindow, vtkStringOutputWindow
+        from vtkmodules.vtkCommonDataModel import vtkDataSet, vtkUnstructuredGrid
+        from vtkmodules.vtkFiltersCore import vtkAppendFilter
+        from vtkmodules.vtkIOExodus import vtkExodusIIReader
+        from vtkmodules.vtkIOLegacy import vtkDataSetReader
+        from vtkmodules.vtkIOXML import vtkXMLGenericDataObjectReader
+    except ImportError:
+        return None
+    return locals()
+
+
+@contextlib.contextmanager
+def _captured(v):
+    """Route VTK's error output into a string instead of the terminal."""
+    prev, level = v["vtkOutputWindow"].GetInstance(), v["vtkLogger"].GetCurrentVerbosityCutoff()
+    win = v["vtkStringOutputWindow"]()
+    v["vtkOutputWindow"].SetInstance(win)
+    v["vtkLogger"].SetStderrVerbosity(v["vtkLogger"].VERBOSITY_OFF)
+    try:
+        yield win
+    finally:
+        v["vtkOutputWindow"].SetInstance(prev)
+        v["vtkLogger"].SetStderrVerbosity(level)
+
+
+def _first_error(text):
+    lines = [ln.strip() for ln in text.splitlines() if ln.strip()]
+    for i, ln in enumerate(lines):
+        if ln.startswith("ERROR") and i + 1 < len(lines):
+            msg = lines[i + 1]
+            return msg.split("): ", 1)[-1]
+    return None
+
+
+def _kind(path):
+    ext = os.path.splitext(path)[1].lower()
+    return "exodus" if ext in EXODUS_EXTS else "legacy" if ext == ".vtk" else "xml"
+
+
+def _reader(v, path, kind):
+    if kind == "exodus":
+        r = v["vtkExodusIIReader"]()
+        r.SetFileName(path)
+        r.UpdateInformation()
+        r.SetGenerateImplicitNodeIdArray(1)
+        r.SetGenerateObjectIdCellArray(0)
+        r.ApplyDisplacementsOff()
+        for obj in (r.NODAL, r.ELEM_BLOCK):
+            r.SetAllArrayStatus(obj, 1)
+        return r, "vtk ExodusII"
+    if kind == "legacy":
+        r = v["vtkDataSetReader"]()
+        r.SetFileName(path)
+        r.ReadAllScalarsOn()
+        r.ReadAllVectorsOn()
+        r.ReadAllNormalsOn()
+        r.ReadAllTensorsOn()
+        r.ReadAllFieldsOn()
+        return r, "vtk legacy"
+    r = v["vtkXMLGenericDataObjectReader"]()
+    r.SetFileName(path)
+    return r, "vtk XML"
+
+
+def _leaves(obj, v):
+    if obj is None:
+        return []
+    if obj.IsA("vtkDataSet"):
+        return [obj]
+    out = []
+    if obj.IsA("vtkCompositeDataSet"):
+        it = obj.NewIterator()
+        it.InitTraversal()
+        while not it.IsDoneWithTraversal():
+            d = it.GetCurrentDataObject()
+            if d is not None and d.IsA("vtkDataSet"):
+                out.append(d)
+            it.GoToNextItem()
+    return out
+
+
+def _as_ugrid(ds, v):
+    if ds.IsA("vtkUnstructuredGrid"):
+        return ds
+    f = v["vtkAppendFilter"]()
+    f.AddInputData(ds)
+    f.Update()
+    return f.GetOutput()
+
+
+def _arrays(data, v):
+    out = {}
+    for i in range(data.GetNumberOfArrays()):
+        a = data.GetArray(i)  # None for string / non-numeric arrays
+        if a is None or not a.GetName():
+            continue
+        out[a.GetName()] = np.asarray(v["vtk_to_numpy"](a)).copy()
+    return out
+
+
+def _cell_types(ug, v):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            arr = ug.GetCellTypes()
+            if arr is None or not hasattr(arr, "GetNumberOfTuples"):
+                raise TypeError
+        except TypeError:
+            arr = ug.GetCellTypesArray()
+    return np.asarray(v["vtk_to_numpy"](arr), dtype=np.int64)
+
+
+def _blocks(ug, v, point_base, row_base, notes):
+    n = ug.GetNumberOfCells()
+    if n == 0:
+        return []
+    ca = ug.GetCells()
+    conn = np.asarray(v["vtk_to_numpy"](ca.GetConnectivityArray()), dtype=np.int64)
+    offs = np.asarray(v["vtk_to_numpy"](ca.GetOffsetsArray()), dtype=np.int64)
+    types = _cell_types(ug, v)
+    sizes = np.diff(offs)
+    blocks = []
+    for t in np.unique(types):
+        rows = np.flatnonzero(types == t)
+        kind = VTK_TYPE_NAMES.get(int(t), f"vtk_type_{int(t)}")
+        nv = _FIXED.get(kind)
+        c = None
+        if nv is not None and (sizes[rows] == nv).all():
+            c = conn[offs[rows][:, None] + np.arange(nv)] + point_base
+        elif nv is not None:
+            notes.append(f"{int((sizes[rows] != nv).sum())} {kind} cells with a wrong "
+                         "number of nodes ignored")
+        blocks.append(CellBlock(kind, c, rows + row_base))
+    return blocks
+
+
+def read_vtk(path, kind=None):
+    """Read ``path`` with the ``vtk`` wheel.
+
+    Parameters
+    ----------
+    path : str
+    kind : ``"exodus"``, ``"legacy"`` (.vtk), ``"xml"`` (.vtu, .pvtu, .vtm,
+        ...) or None (by extension)
+
+    Returns
+    -------
+    RawMesh; points of all blocks/pieces concatenated (Exodus blocks are
+    re-joined through their node ids).
+
+    Raises
+    ------
+    MeshFileError, one line: vtk is not installed (naming the ``io`` extra),
+    or its reader reported an error, or it read nothing.
+    """
+    v = _import()
+    if v is None:
+        raise MeshFileError(f"{path}: this file needs the optional VTK reader: `{IO_HINT}`")
+    with _captured(v) as win:
+        r, name = _reader(v, path, kind or _kind(path))
+        r.Update()
+        out = r.GetOutputDataObject(0)
+        text = win.GetOutput()
+        err = _first_error(text)
+        if err is not None:
+            raise MeshFileError(f"{path}: {name} reader: {one_line(err, 200)}")
+        leaves = [_as_ugrid(d, v) for d in _leaves(out, v)]
+    leaves = [u for u in leaves if u.GetNumberOfPoints() > 0]
+    if not leaves:
+        raise MeshFileError(f"{path}: {name} reader found no points in it")
+    notes, blocks, pts, pdata, cdata = [], [], [], [], []
+    exodus = name.endswith("ExodusII")
+    base = row = 0
+    for u in leaves:
+        p = np.asarray(v["vtk_to_numpy"](u.GetPoints().GetData()), dtype=np.float64)
+        pd, cd = _arrays(u.GetPointData(), v), _arrays(u.GetCellData(), v)
+        blocks += _blocks(u, v, base, row, notes)
+        pts.append(p)
+        pdata.append(pd)
+        cdata.append((cd, u.GetNumberOfCells()))
+        base += len(p)
+        row += u.GetNumberOfCells()
+    points = np.concatenate(pts)
+    point_data = _join(pdata, [len(p) for p in pts], notes, "point")
+    cell_data = _join([c for c, _ in cdata], [k for _, k in cdata], notes, "cell")
+    ids = point_data.pop("ImplicitNodeId", None)
+    if exodus and ids is not None and len(leaves) > 1:
+        points, point_data, blocks = _rejoin(points, point_data, blocks, ids.astype(np.int64))
+    meta = {}
+    if exodus and r.GetNumberOfTimeSteps() > 1:
+        meta["time_steps"] = int(r.GetNumberOfTimeSteps())
+        notes.append(f"{meta['time_steps']} time steps: the first is read")
+    return RawMesh(points=points, blocks=blocks, point_data=point_data, cell_data=cell_data,
+                   reader=f"{name} (vtk {_version()})", notes=notes, meta=meta)
+
+
+def _version():
+    try:
+        from vtkmodules.vtkCommonCore import vtkVersion
+        return vtkVersion.GetVTKVersion()
+    except ImportError:
+        return "?"
+
+
+def _join(dicts, counts, notes, where):
+    """Concatenate per-block arrays; arrays missing from some blocks are dropped."""
+    if len(dicts) == 1:
+        return dicts[0]
+    names = set().union(*dicts)
+    out = {}
+    for k in sorted(names):
+        have = [d.get(k) for d in dicts]
+        shapes = {a.shape[1:] for a in have if a is not None}
+        if any(a is None for a, n in zip(have, counts) if n) or len(shapes) != 1:
+            notes.append(f"{where} field {k!r} is not defined on every block: left out")
+            continue
+        out[k] = np.concatenate([a for a in have if a is not None])
+    return out
+
+
+def _rejoin(points, point_data, blocks, ids):
+    """Blocks that list the same node (by id) share one point again."""
+    uniq, first, inv = np.unique(ids, return_index=True, return_inverse=True)
+    blocks = [CellBlock(b.kind, None if b.conn is None else inv[b.conn], b.rows) for b in blocks]
+    return points[first], {k: a[first] for k, a in point_data.items()}, blocks

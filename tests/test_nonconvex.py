@@ -1,0 +1,127 @@
+"""The exact mode for non-convex and disconnected meshes: zero ray-order
+violations at the rendering resolution; MPVO alone is not enough there."""
+import numpy as np
+import pytest
+
+import sorter
+from conftest import data_file
+from sorter.check import ray_order_violations
+from sorter.pixels import PixelGrid
+
+
+def two_blocks():
+    p1, t1 = sorter.grid_tets(3, bounds=((0, 0, 0), (1, 1, 1)))
+    p2, t2 = sorter.grid_tets(3, bounds=((0.3, 0.2, 1.5), (1.3, 1.2, 2.5)))
+    return sorter.TetMesh(np.vstack([p1, p2]), np.vstack([t1, t2 + len(p1)]))
+
+
+def ring():
+    """A box with a square hole through it (genus one)."""
+    p, t = sorter.grid_tets(6, scheme=6)
+    c = p[t].mean(axis=1)
+    keep = ~((np.abs(c[:, 0] - 0.5) < 0.2) & (np.abs(c[:, 2] - 0.5) < 0.2))
+    return sorter.TetMesh(p, t[keep])
+
+
+def spherical_hole():
+    """A Delaunay box minus the cells whose centroid lies in a ball (a cavity)."""
+    from scipy.spatial import Delaunay
+    rng = np.random.default_rng(4)
+    pts = np.vstack([rng.random((500, 3)), np.array(np.meshgrid(*[[0, 1]] * 3)).reshape(3, -1).T])
+    t = Delaunay(pts).simplices
+    c = pts[t].mean(axis=1)
+    return sorter.TetMesh(pts, t[np.linalg.norm(c - 0.5, axis=1) > 0.3], drop_degenerate=True)
+
+
+def pinwheel():
+    """Three long thin tets that overlap cyclically seen along z, sharing no face."""
+    pts, tets = [], []
+    for i in range(3):
+        a = 2 * np.pi * i / 3
+        R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+        local = np.array([[-1.0, 0.35, 0.0], [-1.0, 0.55, 0.05], [1.0, 0.42, 1.0], [1.0, 0.48, 0.9]])
+        pts.append(local @ R.T)
+        tets.append(np.arange(4) + 4 * i)
+    return sorter.TetMesh(np.vstack(pts), np.array(tets))
+
+
+MESHES = {"two blocks": two_blocks, "ring": ring, "spherical hole": spherical_hole}
+VIEWS = [dict(view_dir=(0.2, 0.1, 1.0)), dict(view_dir=(1, 0.3, 0.2)), dict(view_dir=(0, 0, -1)),
+         dict(eye=(2.0, 1.8, 3.7)), dict(eye=(0.5, 0.5, 0.5))]
+
+
+@pytest.mark.parametrize("name", MESHES)
+def test_exact_mode_has_no_ray_order_violations(name, backend):
+    mesh = MESHES[name]()
+    topo = sorter.Topology(mesh)
+    assert not topo.is_convex
+    s = sorter.Sorter(topo, backend=backend)
+    worst_mpvo = 0
+    for view in VIEWS:
+        grid = PixelGrid.covering(mesh, width=96, height=96, **view)
+        res = s.sort(mode="exact", grid=grid, **view)
+        assert res.mode == "exact" and res.released == 0
+        assert ray_order_violations(topo, res.order, grid)["violations"] == 0, view
+        assert sorter.check_order(topo, res.order, **view) == 0
+        mpvo = s.sort(mode="mpvo", **view)
+        worst_mpvo = max(worst_mpvo, ray_order_violations(topo, mpvo.order, grid)["violations"])
+    assert worst_mpvo > 0          # the check sees what MPVO alone gets wrong
+
+
+def test_auto_mode_chooses_by_convexity():
+    pts, tets = sorter.grid_tets(3)
+    convex = sorter.Sorter(sorter.TetMesh(pts, tets), backend="numpy")
+    assert convex.topo.is_convex and convex.sort(view_dir=(1, 2, 3)).mode == "mpvo"
+    blocks = sorter.Sorter(two_blocks(), backend="numpy")
+    res = blocks.sort(view_dir=(0.2, 0.1, 1))
+    assert res.mode == "exact" and res.extra_edges > 0 and "boundary" in res.timings
+    with pytest.raises(ValueError, match="mode"):
+        blocks.sort(view_dir=(0, 0, 1), mode="fast")
+
+
+def test_mpvonc_heuristic_is_an_order(backend):
+    mesh = ring()
+    topo = sorter.Topology(mesh)
+    res = sorter.Sorter(topo, backend=backend).sort(view_dir=(0.2, 0.1, 1.0), mode="mpvonc")
+    assert np.array_equal(np.sort(res.order), np.arange(mesh.n_cells)) and res.mode == "mpvonc"
+
+
+def test_pinwheel_cycle_is_broken_by_a_release(backend):
+    mesh = pinwheel()
+    topo = sorter.Topology(mesh)
+    grid = PixelGrid.covering(mesh, view_dir=(0, 0, -1), width=64, height=64)
+    res = sorter.Sorter(topo, backend=backend).sort(view_dir=(0, 0, -1), mode="exact", grid=grid)
+    assert res.extra_edges == 3          # each stick over the next
+    assert res.released > 0 and sorted(res.order.tolist()) == [0, 1, 2]
+    # the adjacency graph alone sees nothing
+    assert sorter.Sorter(topo, backend=backend).sort(view_dir=(0, 0, -1), mode="mpvo").n_levels == 1
+
+
+def test_real_non_convex_meshes_exact(backend):
+    for rel, kw in [("spx/spx.inp", {"drop_degenerate": True}), ("comb/comb_tets.vtu", {})]:
+        mesh = sorter.read_mesh(data_file(rel), **kw)
+        topo = sorter.Topology(mesh)
+        s = sorter.Sorter(topo, backend=backend)
+        for view in (dict(view_dir=(1, 0.3, 0.2)), dict(eye=tuple(mesh.bounds[1] * 1.5 - mesh.bounds[0] * 0.5))):
+            grid = PixelGrid.covering(mesh, width=64, height=64, **view)
+            res = s.sort(grid=grid, **view)
+            assert res.mode == "exact"
+            rv = ray_order_violations(topo, res.order, grid)
+            assert rv["violations"] == 0, (rel, view, rv)
+
+
+def test_pixel_grid_matches_contract_rays():
+    g = PixelGrid.ortho((0, 0, -1), (0, 1, 0), (0, 0, 0), 1.0, 4, 2)
+    o, d, tmin = g.rays()
+    assert tmin is None and np.allclose(d, [0, 0, -1])
+    # pixel (0, 0): left column, top row
+    assert np.allclose(o[0], [(0.5 / 4 * 2 - 1) * 2, 1 - 0.5 / 2 * 2, 0])
+    x, y, z = g.project(o[:1] + 3 * d[:1])
+    assert np.allclose([x[0], y[0], z[0]], [0.5, 0.5, 3])
+    gp = PixelGrid.perspective((0, 0, 5), (0, 0, 0), (0, 1, 0), 60, 8, 8)
+    o, d, tmin = gp.rays()
+    x, y, z = gp.project(o + 2.0 * d)
+    assert tmin == 0.0
+    assert np.allclose(x, np.tile(np.arange(8) + 0.5, 8)) and np.allclose(y, np.repeat(np.arange(8) + 0.5, 8))
+    with pytest.raises(ValueError, match="parallel"):
+        PixelGrid.ortho((0, 1, 0), (0, 2, 0), (0, 0, 0), 1, 4, 4)
