@@ -31,6 +31,16 @@ def _load(path, drop_degenerate=True):
     return sorter.read_mesh(path, drop_degenerate=drop_degenerate)
 
 
+def _size(text):
+    try:
+        w, h = (int(x) for x in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"a size must look like 512x512, got {text!r}") from None
+    if not (0 < w <= 16384 and 0 < h <= 16384):
+        raise ValueError(f"a size must be between 1x1 and 16384x16384, got {text!r}")
+    return w, h
+
+
 def _atomic_save(path, array):
     tmp = f"{path}.tmp{os.getpid()}.npy"
     np.save(tmp, array)
@@ -45,17 +55,25 @@ def cmd_sort(args):
     t_topo = time.perf_counter() - t
     s = sorter.Sorter(topo, backend=args.backend)
     view = dict(view_dir=args.view) if args.view else dict(eye=args.eye)
-    res = s.sort(**view)
+    w, h = _size(args.resolution)
+    grid = sorter.PixelGrid.covering(mesh, width=w, height=h, **view)
+    res = s.sort(mode=args.mode, grid=grid, **view)
     order = res.order[::-1].copy() if args.back_to_front else res.order
     print(f"{mesh.n_cells:,} cells on {s.device_name}: topology {t_topo * 1e3:.1f} ms (once)")
-    for k in ("orient", "successors", "bfs", "total"):
-        print(f"  {k:<11}{res.timings[k] * 1e3:9.2f} ms")
-    print(f"  {res.n_levels} levels, {res.released} cells released, "
+    for k in ("boundary", "orient", "successors", "bfs", "total"):
+        if k != "boundary" or res.mode != "mpvo":
+            print(f"  {k:<11}{res.timings[k] * 1e3:9.2f} ms")
+    extra = f" ({res.extra_edges} boundary edges at {w}x{h})" if res.mode != "mpvo" else ""
+    print(f"  mode {res.mode}{extra}: {res.n_levels} levels, {res.released} cells released, "
           f"{mesh.n_cells / res.timings['total'] / 1e6:.1f} M tets/s")
     if args.check:
+        from sorter.check import ray_order_violations
         bad = sorter.check_order(topo, order, back_to_front=args.back_to_front, **view)
         print(f"  check: {bad} adjacency constraints violated")
-        if bad:
+        rv = ray_order_violations(topo, order, grid, back_to_front=args.back_to_front)
+        print(f"  check: {rv['violations']} ray-order violations in {rv['pairs']:,} consecutive "
+              f"pairs along {rv['n_rays']:,} rays ({rv['overlaps']} overlapping cell pairs)")
+        if bad and not res.released:
             return 1
     if args.output:
         _atomic_save(args.output, order)
@@ -95,7 +113,12 @@ def build_parser():
     s.add_argument("--backend", choices=["auto", "opencl", "numpy"], default="auto")
     s.add_argument("--back-to-front", action="store_true")
     s.add_argument("-o", "--output", help="write the order as a .npy int32 array")
-    s.add_argument("--check", action="store_true", help="count violated adjacency constraints")
+    s.add_argument("--mode", choices=["auto", "mpvo", "exact", "mpvonc"], default="auto",
+                   help="auto: exact for non-convex or disconnected meshes, else mpvo")
+    s.add_argument("--resolution", default="512x512",
+                   help="the image the exact mode must be right for (default 512x512)")
+    s.add_argument("--check", action="store_true",
+                   help="count violated adjacency constraints and ray-order violations")
     s.set_defaults(func=cmd_sort)
 
     i = sub.add_parser("info", help="cells, points, fields, boundary, convexity of a mesh")

@@ -8,14 +8,7 @@ import numpy as np
 __all__ = ["render_command", "demo_command", "sort_table"]
 
 
-def _size(text):
-    try:
-        w, h = (int(x) for x in text.lower().split("x"))
-    except ValueError:
-        raise ValueError(f"--size must look like 512x512, got {text!r}") from None
-    if w <= 0 or h <= 0 or w > 16384 or h > 16384:
-        raise ValueError(f"--size must be between 1x1 and 16384x16384, got {text!r}")
-    return w, h
+from .cli import _size
 
 
 def _transfer(spec, values):
