@@ -1,0 +1,224 @@
+"""Per-tetrahedron vertex data and visibility culling: plain numpy, no GL.
+
+Two resident layouts feed the renderer's one-point-per-tetrahedron draw:
+
+``"compact"`` (the default)
+    The cells as an ``(m, 4) int32`` vertex attribute (16 B/tet) and the
+    points and scalars as two 2D float textures of ``TEXTURE_WIDTH`` texels per
+    row, fetched by index in the vertex stage (12 B and 4 B per vertex). A new
+    time step rewrites the scalar texture only: 4 B per vertex, as DESIGN.md's
+    data flow asks. Least memory; on a CPU rasteriser as fast as the paper's
+    record (the per-point cost dominates, not the fetch).
+``"paper"``
+    Carrard & Juliachs' record: the 4 vertices and 4 scalars of each cell, 16
+    floats = 64 B per tetrahedron, as two vertex streams (positions ``(m, 12)``
+    and scalars ``(m, 4)``) so that a time step moves the scalar stream only,
+    16 B per tetrahedron. :func:`pack_tets` gives the same record interleaved.
+
+Culling functions decide which cells can be left out of the element buffer:
+:func:`visible_mask` (cells the transfer function makes invisible, once per
+field and transfer function) and :func:`classify_cells` (per view: outside the
+frustum, drawable as a point sprite, or needing the screen-quad path), both
+from bounding spheres computed once per mesh by :func:`bounding_spheres`.
+"""
+
+import numpy as np
+
+__all__ = [
+    "TEXTURE_WIDTH", "LAYOUTS", "pack_tets", "pack_positions", "gather_scalars",
+    "texture_rows", "bounding_spheres", "longest_edge", "cell_ranges", "visible_mask",
+    "CULLED", "SPRITE", "QUAD", "NEAR", "classify_cells",
+]
+
+#: Texels per row of the per-vertex textures of the compact layout.
+TEXTURE_WIDTH = 4096
+LAYOUTS = ("compact", "paper")
+
+# Cell classes of classify_cells.
+CULLED, SPRITE, QUAD, NEAR = 0, 1, 2, 3
+
+
+def _tets(tets):
+    t = np.asarray(tets)
+    if t.ndim != 2 or t.shape[1] != 4:
+        raise ValueError(f"tets must have shape (m, 4), got {t.shape}")
+    return t
+
+
+def pack_tets(points32, tets, scalars):
+    """The paper's per-tetrahedron record, interleaved.
+
+    Parameters
+    ----------
+    points32 : (n, 3) float
+        Recentred vertex coordinates (stored as float32).
+    tets : (m, 4) int
+    scalars : (n,) float
+
+    Returns
+    -------
+    (m, 16) float32: ``[x0 y0 z0 s0 x1 y1 z1 s1 x2 y2 z2 s2 x3 y3 z3 s3]``.
+    """
+    t = _tets(tets)
+    p = np.asarray(points32, dtype=np.float32)
+    s = np.asarray(scalars, dtype=np.float32)
+    out = np.empty((len(t), 4, 4), dtype=np.float32)
+    out[:, :, :3] = p[t]
+    out[:, :, 3] = s[t]
+    return out.reshape(len(t), 16)
+
+
+def pack_positions(points32, tets):
+    """(m, 12) float32: the four vertices of each cell, ``[x0 y0 z0 ... x3 y3 z3]``."""
+    t = _tets(tets)
+    return np.asarray(points32, dtype=np.float32)[t].reshape(len(t), 12)
+
+
+def gather_scalars(tets, scalars):
+    """(m, 4) float32: the four vertex scalars of each cell."""
+    return np.asarray(scalars, dtype=np.float32)[_tets(tets)]
+
+
+def texture_rows(values, width=TEXTURE_WIDTH):
+    """Per-vertex values laid out as the rows of a 2D texture.
+
+    values : (n,) or (n, c) float -> (rows, width, c) float32, zero padded,
+    ``rows = ceil(n / width)``; vertex ``i`` is texel ``(i % width, i // width)``.
+    """
+    v = np.asarray(values, dtype=np.float32)
+    if v.ndim == 1:
+        v = v[:, None]
+    n, c = v.shape
+    rows = max(1, -(-n // width))
+    out = np.zeros((rows * width, c), dtype=np.float32)
+    out[:n] = v
+    return out.reshape(rows, width, c)
+
+
+def _corners(points, tets):
+    """The four vertices of every cell: 4 arrays (m, 3) float32."""
+    p = np.asarray(points, dtype=np.float32)
+    return [p[np.ascontiguousarray(tets[:, k])] for k in range(4)]
+
+
+def bounding_spheres(points, tets):
+    """A bounding sphere of every cell: centroid and the farthest vertex.
+
+    points : (n, 3) float (recentred), tets : (m, 4) int.
+
+    Returns
+    -------
+    centres : (m, 3) float32
+    radii : (m,) float32, padded for float32 rounding (relative 1e-6 of the
+        coordinates' size), so that every vertex lies inside.
+    """
+    v = _corners(points, _tets(tets))
+    c = (v[0] + v[1] + v[2] + v[3]) * np.float32(0.25)
+    r2 = np.zeros(len(c), dtype=np.float32)
+    for vk in v:
+        d = vk - c
+        np.maximum(r2, np.einsum("ij,ij->i", d, d), out=r2)
+    r = np.sqrt(r2)
+    size = np.abs(c).max(axis=1) + r
+    return c, (r * np.float32(1 + 1e-5) + np.float32(1e-6) * size + np.float32(1e-30))
+
+
+def longest_edge(points, tets):
+    """Length of the longest cell edge (float, rounded up by 1e-6 relative):
+    the longest chord of any cell."""
+    v = _corners(points, _tets(tets))
+    best = 0.0
+    for a, b in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)):
+        d = v[a] - v[b]
+        best = max(best, float(np.einsum("ij,ij->i", d, d).max()))
+    return float(np.sqrt(best)) * (1 + 1e-6)
+
+
+def cell_ranges(tets, scalars):
+    """(lo, hi): (m,) each, the smallest and largest vertex scalar of every
+    cell (the dtype of ``scalars``), the range a linear field takes inside it."""
+    t = _tets(tets)
+    s = np.asarray(scalars)
+    cols = [s[np.ascontiguousarray(t[:, k])] for k in range(4)]
+    lo = np.minimum(np.minimum(cols[0], cols[1]), np.minimum(cols[2], cols[3]))
+    hi = np.maximum(np.maximum(cols[0], cols[1]), np.maximum(cols[2], cols[3]))
+    return lo, hi
+
+
+def visible_mask(lo, hi, tf):
+    """Cells whose scalar range meets positive extinction.
+
+    A linear field takes every value of ``[lo, hi]`` inside a cell, so the cell
+    is invisible exactly when the extinction is zero on that whole range
+    (emission-absorption: no extinction, no colour) -- not merely at its four
+    vertices, since a transfer function may peak between them.
+
+    lo, hi : (m,) float, per-cell scalar range (:func:`cell_ranges`), field units
+    tf : TransferFunction (its ``transparent(lo, hi)`` decides)
+
+    Returns
+    -------
+    (m,) bool, True where the cell may contribute.
+    """
+    return ~np.asarray(tf.transparent(lo, hi), dtype=bool)
+
+
+def classify_cells(centres, radii, frame, limit, paper_near=False):
+    """Per view: which cells to draw, and through which path.
+
+    Parameters
+    ----------
+    centres : (m, 3) float32, radii : (m,) float32
+        Bounding spheres (:func:`bounding_spheres`), recentred coordinates.
+    frame : dict
+        The view in recentred coordinates: ``origin`` (3,) (ortho: a point on
+        the central ray; perspective: the eye), ``right``, ``up``, ``forward``
+        (3,) orthonormal, ``sx``, ``sy`` (half extents of the image plane:
+        ortho in mesh units, perspective ``tan(fov/2) * aspect`` and
+        ``tan(fov/2)``), ``width``, ``height`` (pixels), ``perspective`` (bool).
+    limit : float
+        Largest point-sprite size in pixels.
+    paper_near : bool
+        Mark cells that reach behind the eye plane ``NEAR`` instead of ``QUAD``
+        (the paper's projection needs every vertex in front of the eye).
+
+    Returns
+    -------
+    (m,) uint8: ``CULLED`` (entirely outside the view: beside the frustum or
+    behind the eye), ``SPRITE`` (bounding box of its projection fits a point
+    sprite), ``QUAD`` (drawn as a screen quad by the geometry-shader path),
+    ``NEAR`` (``paper_near`` only).
+
+    The tests are conservative (spheres): a cell kept may still turn out
+    invisible, a cell culled never is.
+    """
+    c = np.asarray(centres, dtype=np.float32)
+    r = np.asarray(radii, dtype=np.float32)
+    basis = np.stack([frame["right"], frame["up"], frame["forward"]]).astype(np.float32)
+    q = (c - np.asarray(frame["origin"], dtype=np.float32)) @ basis.T
+    x, y, z = q[:, 0], q[:, 1], q[:, 2]
+    sx, sy = np.float32(frame["sx"]), np.float32(frame["sy"])
+    w, h = float(frame["width"]), float(frame["height"])
+    # Pixels per unit of the image plane, and the sprite's padding (pixels).
+    ppu = np.float32(max(0.5 * w / float(sx), 0.5 * h / float(sy)))
+    pad = np.float32(1.0)
+    out = np.full(len(c), SPRITE, dtype=np.uint8)
+    if not frame["perspective"]:
+        outside = (np.abs(x) - r > sx) | (np.abs(y) - r > sy)
+        big = 2 * r * ppu + pad > limit
+        out[big] = QUAD
+        out[outside] = CULLED
+        return out
+    behind = z + r <= 0
+    front = z - r
+    near = front <= 1e-6 * np.maximum(np.abs(z), r)
+    safe = np.where(near, np.float32(1), front)
+    zz = np.where(near, np.float32(1), z)
+    # |X/Z - x/z| <= r |q| / ((z - r) z) for every point of the sphere.
+    rad = r * np.sqrt(x * x + y * y + z * z) / (safe * zz)
+    outside = ~near & ((np.abs(x / zz) - rad > sx) | (np.abs(y / zz) - rad > sy))
+    big = 2 * rad * ppu + pad > limit
+    out[big] = QUAD
+    out[near] = NEAR if paper_near else QUAD
+    out[outside | behind] = CULLED
+    return out

@@ -1,0 +1,426 @@
+// One tetrahedron per GL_POINTS vertex: projected-tetrahedra volume rendering
+// after Carrard & Juliachs (WSCG 2006), section 3.
+//
+// Programs built from this file (defines set by renderer.py):
+//   sprite path   VERTEX_SHADER + FRAGMENT_SHADER: a point sprite covering the
+//                 projection's bounding box (gl_PointSize <= the driver limit).
+//   quad path     QUAD_PATH: VERTEX_SHADER + GEOMETRY_SHADER + FRAGMENT_SHADER;
+//                 the geometry stage turns the same point into a screen quad of
+//                 any size (tets over the sprite limit, tets reaching behind the eye).
+//
+// Defines:
+//   LAYOUT_COMPACT  vertex a_tet = 4 point indices; points and scalars fetched
+//                   from 2D textures TEXTURE_WIDTH (= 1 << TEXTURE_SHIFT) texels wide.
+//   (otherwise)     the paper's record: a_p0..a_p3 (positions) and a_s (scalars).
+//   PERSPECTIVE     0: orthographic rays o = (X, Y, 0) + t (0, 0, 1);
+//                   1: rays from the eye, t (X, Y, 1), t >= 0.
+//   ALG_PLANES      fragment: ray interval from the tet's 4 face planes.
+//   ALG_PAPER       fragment: the paper's normalized barycentric coordinates.
+//   ALG_NULL        fragment: constant colour (the paper's Table 3).
+//   VERTEX_NULL     vertex: projection and sprite size only (the paper's Table 4).
+//   LOG_SCALE       the transfer function's axis is log10 of the field.
+//   LOG_LENGTH      the table's length axis is logarithmic.
+//
+// Camera space (all per-tet constants live there): X along right, Y along up',
+// Z along forward (the view direction); the frame is left-handed. The screen
+// point of a fragment is P = gl_FragCoord.xy * u_pix.xy + u_pix.zw: the image
+// plane coordinates of CONTRACT.md's pixel-centre ray (orthographic: mesh
+// units; perspective: X/Z, Y/Z). Rows are flipped at read-back.
+
+#define BIG 1e30
+
+#if defined ALG_PAPER
+#if PERSPECTIVE
+#define PAPER_W flat vec4 vw;
+#define COPY_PAPER_W(o, i) o.vw = i.vw;
+#else
+#define PAPER_W
+#define COPY_PAPER_W(o, i)
+#endif
+// box: window-space bounding box; lx, ly, lc: edges 01 02 03 12 as lines
+// lx X + ly Y + lc; l4, l5: edges 13 and 23; r0..r3: reciprocals of the
+// opposite line at each vertex of faces 0..3; vz, vs: per-vertex depth and
+// scalar (times vw = 1/Z in perspective); facing: +1 front, -1 back, 0 edge-on.
+#define TET_VARYINGS flat vec4 box; flat vec4 lx; flat vec4 ly; flat vec4 lc; flat vec3 l4; flat vec3 l5; flat vec3 r0; flat vec3 r1; flat vec3 r2; flat vec3 r3; flat vec4 vz; flat vec4 vs; PAPER_W flat vec4 facing;
+#define COPY_VARYINGS(o, i) o.box = i.box; o.lx = i.lx; o.ly = i.ly; o.lc = i.lc; o.l4 = i.l4; o.l5 = i.l5; o.r0 = i.r0; o.r1 = i.r1; o.r2 = i.r2; o.r3 = i.r3; o.vz = i.vz; o.vs = i.vs; COPY_PAPER_W(o, i) o.facing = i.facing;
+#define SUM_VARYINGS(i) (i.box + i.lx + i.ly + i.lc + i.l4.xyzz + i.l5.xyzz + i.r0.xyzz + i.r1.xyzz + i.r2.xyzz + i.r3.xyzz + i.vz + i.vs + i.facing)
+#elif defined VERTEX_NULL
+#define TET_VARYINGS flat vec4 box;
+#define COPY_VARYINGS(o, i) o.box = i.box;
+#define SUM_VARYINGS(i) (i.box)
+#else
+// The four face planes n.x = d (outward n), transposed: nx = (n0.x, n1.x,
+// n2.x, n3.x), ...; grad = (G, g0) with s(x) = G.x + g0.
+#define TET_VARYINGS flat vec4 box; flat vec4 nx; flat vec4 ny; flat vec4 nz; flat vec4 nd; flat vec4 grad;
+#define COPY_VARYINGS(o, i) o.box = i.box; o.nx = i.nx; o.ny = i.ny; o.nz = i.nz; o.nd = i.nd; o.grad = i.grad;
+#define SUM_VARYINGS(i) (i.box + i.nx + i.ny + i.nz + i.nd + i.grad)
+#endif
+
+// ------------------------------------------------------------------ vertex
+#if defined VERTEX_SHADER
+
+uniform vec3 u_origin;      // ortho: centre; perspective: eye (recentred coordinates)
+uniform vec3 u_right;
+uniform vec3 u_up;
+uniform vec3 u_fwd;
+uniform vec2 u_viewport;    // width, height in pixels
+uniform vec2 u_to_window;   // window = P * u_to_window + 0.5 * u_viewport
+
+#if LAYOUT_COMPACT
+in ivec4 a_tet;
+uniform sampler2D u_points;
+uniform sampler2D u_scalars;
+ivec2 texel(int i) { return ivec2(i & (TEXTURE_WIDTH - 1), i >> TEXTURE_SHIFT); }
+#else
+in vec3 a_p0;
+in vec3 a_p1;
+in vec3 a_p2;
+in vec3 a_p3;
+in vec4 a_s;
+#endif
+
+out TetData { TET_VARYINGS } tet;
+
+vec3 to_camera(vec3 p)
+{
+    vec3 d = p - u_origin;
+    return vec3(dot(d, u_right), dot(d, u_up), dot(d, u_fwd));
+}
+
+// Extend the screen box (lo, hi) by the screen point p.
+void extend(inout vec2 lo, inout vec2 hi, vec2 p) { lo = min(lo, p); hi = max(hi, p); }
+
+#if !defined ALG_PAPER && !defined VERTEX_NULL
+bool before(vec3 a, vec3 b)
+{
+    return a.x < b.x || (a.x == b.x && (a.y < b.y || (a.y == b.y && a.z < b.z)));
+}
+
+// The plane (n, d), n.x = d, n outward (away from opp), of face a b c,
+// computed from its vertices sorted lexicographically: the same float
+// operations whichever cell asks, up to an exact change of sign.
+vec4 canonical_plane(vec3 a, vec3 b, vec3 c, vec3 opp)
+{
+    vec3 t;
+    if (before(b, a)) { t = a; a = b; b = t; }
+    if (before(c, b)) { t = b; b = c; c = t; }
+    if (before(b, a)) { t = a; a = b; b = t; }
+    vec3 n = cross(b - a, c - a);
+    float d = dot(n, a);
+    return dot(n, opp) > d ? vec4(-n, -d) : vec4(n, d);
+}
+#endif
+
+#if PERSPECTIVE
+// Edge a-b crossing the eye plane Z = 0: the visible part projects to
+// infinity along the crossing point's (X, Y), so the box opens that way.
+void open_box(inout vec2 lo, inout vec2 hi, vec3 a, vec3 b)
+{
+    if ((a.z > 0.0) == (b.z > 0.0)) return;
+    vec2 c = mix(a.xy, b.xy, a.z / (a.z - b.z));
+    if (c.x > 0.0) hi.x = BIG;
+    if (c.x < 0.0) lo.x = -BIG;
+    if (c.y > 0.0) hi.y = BIG;
+    if (c.y < 0.0) lo.y = -BIG;
+    if (c.x == 0.0 && c.y == 0.0) { lo = vec2(-BIG); hi = vec2(BIG); }
+}
+#endif
+
+void main()
+{
+#if LAYOUT_COMPACT
+    vec3 q0 = to_camera(texelFetch(u_points, texel(a_tet.x), 0).xyz);
+    vec3 q1 = to_camera(texelFetch(u_points, texel(a_tet.y), 0).xyz);
+    vec3 q2 = to_camera(texelFetch(u_points, texel(a_tet.z), 0).xyz);
+    vec3 q3 = to_camera(texelFetch(u_points, texel(a_tet.w), 0).xyz);
+    vec4 s = vec4(texelFetch(u_scalars, texel(a_tet.x), 0).r,
+                  texelFetch(u_scalars, texel(a_tet.y), 0).r,
+                  texelFetch(u_scalars, texel(a_tet.z), 0).r,
+                  texelFetch(u_scalars, texel(a_tet.w), 0).r);
+#else
+    vec3 q0 = to_camera(a_p0);
+    vec3 q1 = to_camera(a_p1);
+    vec3 q2 = to_camera(a_p2);
+    vec3 q3 = to_camera(a_p3);
+    vec4 s = a_s;
+#endif
+
+    // Screen points and their bounding box.
+    vec2 lo = vec2(BIG), hi = vec2(-BIG);
+#if PERSPECTIVE
+    vec4 z = vec4(q0.z, q1.z, q2.z, q3.z);
+    vec2 p0 = q0.xy / q0.z, p1 = q1.xy / q1.z, p2 = q2.xy / q2.z, p3 = q3.xy / q3.z;
+    if (all(greaterThan(z, vec4(0.0)))) {
+        extend(lo, hi, p0); extend(lo, hi, p1); extend(lo, hi, p2); extend(lo, hi, p3);
+    } else {
+        if (z.x > 0.0) extend(lo, hi, p0);
+        if (z.y > 0.0) extend(lo, hi, p1);
+        if (z.z > 0.0) extend(lo, hi, p2);
+        if (z.w > 0.0) extend(lo, hi, p3);
+        if (any(greaterThan(z, vec4(0.0)))) {
+            open_box(lo, hi, q0, q1); open_box(lo, hi, q0, q2); open_box(lo, hi, q0, q3);
+            open_box(lo, hi, q1, q2); open_box(lo, hi, q1, q3); open_box(lo, hi, q2, q3);
+        }
+    }
+#else
+    vec2 p0 = q0.xy, p1 = q1.xy, p2 = q2.xy, p3 = q3.xy;
+    extend(lo, hi, p0); extend(lo, hi, p1); extend(lo, hi, p2); extend(lo, hi, p3);
+#endif
+    // Window pixels, clamped to the viewport (a sprite centred in the visible
+    // part of the box is never dropped by point clipping).
+    vec2 half_vp = 0.5 * u_viewport;
+    vec2 wlo = clamp(lo * u_to_window + half_vp, vec2(0.0), u_viewport);
+    vec2 whi = clamp(hi * u_to_window + half_vp, vec2(0.0), u_viewport);
+    tet.box = vec4(wlo, whi);
+    bool empty = any(greaterThan(wlo, whi)) || any(equal(wlo, u_viewport))
+                 || any(equal(whi, vec2(0.0)));
+    vec2 centre = 0.5 * (wlo + whi);
+    gl_Position = empty ? vec4(2.0, 2.0, 2.0, 1.0)
+                        : vec4(centre / half_vp - 1.0, 0.0, 1.0);
+#if !defined QUAD_PATH
+    // A point covers the pixel centres inside its square; 1/8 px of margin for
+    // the rasteriser's snapping (a centre on the box edge only touches the cell).
+    gl_PointSize = empty ? 1.0 : max(whi.x - wlo.x, whi.y - wlo.y) + 0.125;
+#endif
+
+#if defined ALG_PAPER
+    // Faces k opposite vertex k; outward normals (left-handed camera frame).
+    vec3 e1 = q1 - q0, e2 = q2 - q0, e3 = q3 - q0;
+    vec3 n0 = cross(q3 - q1, q2 - q1), n1 = cross(e2, e3), n2 = cross(e3, e1), n3 = cross(e1, e2);
+#if PERSPECTIVE
+    // Front face: the eye (the origin) on the outer side, n.(0 - q) > 0.
+    vec4 side = -vec4(dot(n0, q1), dot(n1, q0), dot(n2, q0), dot(n3, q0));
+    vec4 tol = 1e-5 * vec4(length(n0) * length(q1), length(n1) * length(q0),
+                           length(n2) * length(q0), length(n3) * length(q0));
+#else
+    vec4 side = -vec4(n0.z, n1.z, n2.z, n3.z);
+    vec4 tol = 1e-5 * vec4(length(n0), length(n1), length(n2), length(n3));
+#endif
+    tet.facing = vec4(greaterThan(side, tol)) - vec4(lessThan(side, -tol));
+    // The 6 projected edges as lines L(P) = cross(b - a, P - a).
+    vec2 d01 = p1 - p0, d02 = p2 - p0, d03 = p3 - p0, d12 = p2 - p1, d13 = p3 - p1, d23 = p3 - p2;
+    tet.lx = vec4(-d01.y, -d02.y, -d03.y, -d12.y);
+    tet.ly = vec4(d01.x, d02.x, d03.x, d12.x);
+    tet.lc = vec4(d01.y * p0.x - d01.x * p0.y, d02.y * p0.x - d02.x * p0.y,
+                  d03.y * p0.x - d03.x * p0.y, d12.y * p1.x - d12.x * p1.y);
+    tet.l4 = vec3(-d13.y, d13.x, d13.y * p1.x - d13.x * p1.y);
+    tet.l5 = vec3(-d23.y, d23.x, d23.y * p2.x - d23.x * p2.y);
+    // Line values at the vertices opposite each edge within its face; the
+    // twelve reciprocals normalize the fragment's distances to barycentrics.
+    float L01_2 = dot(vec3(tet.lx.x, tet.ly.x, tet.lc.x), vec3(p2, 1.0));
+    float L01_3 = dot(vec3(tet.lx.x, tet.ly.x, tet.lc.x), vec3(p3, 1.0));
+    float L02_1 = dot(vec3(tet.lx.y, tet.ly.y, tet.lc.y), vec3(p1, 1.0));
+    float L02_3 = dot(vec3(tet.lx.y, tet.ly.y, tet.lc.y), vec3(p3, 1.0));
+    float L03_1 = dot(vec3(tet.lx.z, tet.ly.z, tet.lc.z), vec3(p1, 1.0));
+    float L03_2 = dot(vec3(tet.lx.z, tet.ly.z, tet.lc.z), vec3(p2, 1.0));
+    float L12_0 = dot(vec3(tet.lx.w, tet.ly.w, tet.lc.w), vec3(p0, 1.0));
+    float L12_3 = dot(vec3(tet.lx.w, tet.ly.w, tet.lc.w), vec3(p3, 1.0));
+    float L13_0 = dot(tet.l4, vec3(p0, 1.0)), L13_2 = dot(tet.l4, vec3(p2, 1.0));
+    float L23_0 = dot(tet.l5, vec3(p0, 1.0)), L23_1 = dot(tet.l5, vec3(p1, 1.0));
+    // Edge-on faces get zero reciprocals (and facing 0): never selected.
+    bvec4 on = notEqual(tet.facing, vec4(0.0));
+    tet.r0 = on.x ? 1.0 / vec3(L23_1, L13_2, L12_3) : vec3(0.0);  // face 0: vertices 1 2 3
+    tet.r1 = on.y ? 1.0 / vec3(L23_0, L03_2, L02_3) : vec3(0.0);  // face 1: vertices 0 2 3
+    tet.r2 = on.z ? 1.0 / vec3(L13_0, L03_1, L01_3) : vec3(0.0);  // face 2: vertices 0 1 3
+    tet.r3 = on.w ? 1.0 / vec3(L12_0, L02_1, L01_2) : vec3(0.0);  // face 3: vertices 0 1 2
+#if PERSPECTIVE
+    // Depth and scalar are not affine in the screen; 1/Z and s/Z are.
+    tet.vw = 1.0 / z;
+    tet.vz = vec4(1.0);
+    tet.vs = s * tet.vw;
+#else
+    tet.vz = vec4(q0.z, q1.z, q2.z, q3.z);
+    tet.vs = s;
+#endif
+#elif !defined VERTEX_NULL
+    // Faces k opposite vertex k; outward normals (the camera frame is
+    // left-handed, so the windings are those of the mirrored tet).
+    vec3 e1 = q1 - q0, e2 = q2 - q0, e3 = q3 - q0;
+    vec3 n0 = cross(q3 - q1, q2 - q1), n1 = cross(e2, e3), n2 = cross(e3, e1), n3 = cross(e1, e2);
+    // The linear field: G.e_k = s_k - s_0 through the dual basis n1, n2, n3.
+    vec3 ds = s.yzw - s.x;
+    vec3 G = (ds.x * n1 + ds.y * n2 + ds.z * n3) / dot(e1, n1);
+    tet.grad = vec4(G, s.x - dot(G, q0));
+    vec4 nd = vec4(dot(n0, q1), dot(n1, q0), dot(n2, q0), dot(n3, q0));
+    // Faces that some rays may run inside (orthographic: parallel to the view;
+    // perspective: through the eye) get their plane again from their vertices
+    // in a canonical order: the two cells sharing such a face then hold exactly
+    // opposite planes, and the fragment stage's tie rule counts a ray lying in
+    // the face once (axis-aligned views of grids are full of such faces).
+    // (|d| <= 1e-5 |n| |q|, resp. |n.z| <= 1e-5 |n|, compared squared.)
+    vec4 nn = vec4(dot(n0, n0), dot(n1, n1), dot(n2, n2), dot(n3, n3));
+#if PERSPECTIVE
+    vec4 par = nd * nd - 1e-10 * nn * vec4(dot(q1, q1), vec3(dot(q0, q0)));
+#else
+    vec4 nz = vec4(n0.z, n1.z, n2.z, n3.z);
+    vec4 par = nz * nz - 1e-10 * nn;
+#endif
+    if (any(lessThanEqual(par, vec4(0.0)))) {
+        vec4 c;
+        if (par.x <= 0.0) { c = canonical_plane(q1, q2, q3, q0); n0 = c.xyz; nd.x = c.w; }
+        if (par.y <= 0.0) { c = canonical_plane(q0, q2, q3, q1); n1 = c.xyz; nd.y = c.w; }
+        if (par.z <= 0.0) { c = canonical_plane(q0, q1, q3, q2); n2 = c.xyz; nd.z = c.w; }
+        if (par.w <= 0.0) { c = canonical_plane(q0, q1, q2, q3); n3 = c.xyz; nd.w = c.w; }
+    }
+    tet.nx = vec4(n0.x, n1.x, n2.x, n3.x);
+    tet.ny = vec4(n0.y, n1.y, n2.y, n3.y);
+    tet.nz = vec4(n0.z, n1.z, n2.z, n3.z);
+    tet.nd = nd;
+#endif
+}
+#endif
+
+// ---------------------------------------------------------------- geometry
+#if defined GEOMETRY_SHADER
+layout(points) in;
+layout(triangle_strip, max_vertices = 4) out;
+
+uniform vec2 u_viewport;
+
+in TetData { TET_VARYINGS } tet_in[];
+out TetData { TET_VARYINGS } tet;
+
+void corner(vec2 w)
+{
+    gl_Position = vec4(w / u_viewport * 2.0 - 1.0, 0.0, 1.0);
+    COPY_VARYINGS(tet, tet_in[0])
+    EmitVertex();
+}
+
+void main()
+{
+    vec4 b = tet_in[0].box;
+    if (b.x > b.z || b.y > b.w) return;
+    // Half a pixel of margin: every pixel centre of the box is covered.
+    vec2 lo = max(b.xy - 0.5, vec2(0.0)), hi = min(b.zw + 0.5, u_viewport);
+    corner(vec2(lo.x, lo.y));
+    corner(vec2(hi.x, lo.y));
+    corner(vec2(lo.x, hi.y));
+    corner(vec2(hi.x, hi.y));
+    EndPrimitive();
+}
+#endif
+
+// ---------------------------------------------------------------- fragment
+#if defined FRAGMENT_SHADER
+in TetData { TET_VARYINGS } tet;
+out vec4 o_color;
+
+uniform vec4 u_pix;         // P = gl_FragCoord.xy * u_pix.xy + u_pix.zw
+uniform sampler3D u_table;  // pre-integrated (s_front, s_back, length) -> premultiplied RGBA
+uniform vec2 u_smap;        // texture coordinate of the TF axis value u: u * x + y
+uniform vec4 u_lmap;        // length: z = log(L) * x + y (log axis) or L * x + y; tc = z * z' + w
+uniform float u_min_length; // segments shorter than this scale the shortest entry
+uniform float u_zero;       // 0: keeps the null program's inputs alive
+uniform float u_smin;       // log scale: the field value of the table's first texel
+
+float table_s(float s)
+{
+#if LOG_SCALE
+    s = log2(max(s, u_smin)) * 0.30102999566398120;  // log10, clamped at the table's start
+#endif
+    return s * u_smap.x + u_smap.y;
+}
+
+vec4 segment(float s_front, float s_back, float len)
+{
+#if LOG_LENGTH
+    float z = log(max(len, u_min_length)) * u_lmap.x + u_lmap.y;
+#else
+    float z = len * u_lmap.x + u_lmap.y;
+#endif
+    vec3 tc = vec3(table_s(s_front), table_s(s_back), clamp(z, 0.0, 1.0) * u_lmap.z + u_lmap.w);
+    vec4 c = texture(u_table, tc);
+#if LOG_LENGTH
+    // Below the table's shortest length the integral is linear in the length.
+    c *= min(len / u_min_length, 1.0);
+#endif
+    return c;
+}
+
+void main()
+{
+    vec2 fc = gl_FragCoord.xy;
+    // Cheapest rejection first: outside the projection's bounding box.
+    if (any(lessThan(fc, tet.box.xy)) || any(greaterThan(fc, tet.box.zw))) discard;
+    vec2 P = fc * u_pix.xy + u_pix.zw;
+#if PERSPECTIVE
+    float dlen = length(vec3(P, 1.0));
+#else
+    const float dlen = 1.0;
+#endif
+
+#if defined ALG_NULL
+    o_color = vec4(1.0);
+    // Never taken at run time; it keeps every input live, so that the linker
+    // does not strip the vertex stage down to the projection.
+    if (u_zero > 0.5) o_color = SUM_VARYINGS(tet);
+#elif defined ALG_PAPER
+    vec4 L = tet.lx * P.x + tet.ly * P.y + tet.lc;          // edges 01 02 03 12
+    float L13 = dot(tet.l4, vec3(P, 1.0)), L23 = dot(tet.l5, vec3(P, 1.0));
+    vec3 b0 = vec3(L23, L13, L.w) * tet.r0;                  // face 0: 1 2 3
+    vec3 b1 = vec3(L23, L.z, L.y) * tet.r1;                  // face 1: 0 2 3
+    vec3 b2 = vec3(L13, L.z, L.x) * tet.r2;                  // face 2: 0 1 3
+    vec3 b3 = vec3(L.w, L.y, L.x) * tet.r3;                  // face 3: 0 1 2
+    vec4 inside = vec4(all(greaterThanEqual(b0, vec3(0.0))), all(greaterThanEqual(b1, vec3(0.0))),
+                       all(greaterThanEqual(b2, vec3(0.0))), all(greaterThanEqual(b3, vec3(0.0))));
+    vec4 hit = inside * tet.facing;                           // +1 entry face, -1 exit face
+    if (!(any(greaterThan(hit, vec4(0.0))) && any(lessThan(hit, vec4(0.0))))) discard;
+    // Interpolate depth and scalar on each face; keep the entry and exit ones.
+    vec4 z4 = vec4(dot(b0, tet.vz.yzw), dot(b1, tet.vz.xzw), dot(b2, tet.vz.xyw), dot(b3, tet.vz.xyz));
+    vec4 s4 = vec4(dot(b0, tet.vs.yzw), dot(b1, tet.vs.xzw), dot(b2, tet.vs.xyw), dot(b3, tet.vs.xyz));
+#if PERSPECTIVE
+    vec4 w4 = vec4(dot(b0, tet.vw.yzw), dot(b1, tet.vw.xzw), dot(b2, tet.vw.xyw), dot(b3, tet.vw.xyz));
+    z4 /= w4;
+    s4 /= w4;
+#endif
+    // Select (not multiply: faces missing the pixel may hold inf or NaN).
+    bvec4 bin = greaterThan(hit, vec4(0.0)), bout = lessThan(hit, vec4(0.0));
+    vec4 zero = vec4(0.0), one = vec4(1.0);
+    // Several faces can hold a pixel on a shared projected edge; they agree there.
+    float nin = dot(mix(zero, one, bin), one), nout = dot(mix(zero, one, bout), one);
+    float z_in = dot(mix(zero, z4, bin), one) / nin, z_out = dot(mix(zero, z4, bout), one) / nout;
+    float s_in = dot(mix(zero, s4, bin), one) / nin, s_out = dot(mix(zero, s4, bout), one) / nout;
+    float len = (z_out - z_in) * dlen;
+    if (!(len > 0.0)) discard;
+    o_color = segment(s_in, s_out, len);
+#else
+    // Each face bounds the ray parameter: t * (n.D) <= d - n.o.
+#if PERSPECTIVE
+    vec3 D = vec3(P, 1.0);
+    vec4 num = tet.nd;
+    vec4 den = tet.nx * P.x + tet.ny * P.y + tet.nz;
+#else
+    vec4 num = tet.nd - tet.nx * P.x - tet.ny * P.y;
+    vec4 den = tet.nz;
+#endif
+    vec4 t = num / den;
+    vec4 t_front = mix(vec4(-BIG), t, lessThan(den, vec4(0.0)));
+    vec4 t_back = mix(vec4(BIG), t, greaterThan(den, vec4(0.0)));
+    float t_in = max(max(t_front.x, t_front.y), max(t_front.z, t_front.w));
+    float t_out = min(min(t_back.x, t_back.y), min(t_back.z, t_back.w));
+    // A face parallel to the ray is a half-plane of the screen; a ray inside
+    // the face belongs to one of its two cells only, by the sign of n.
+    if (any(equal(den, vec4(0.0)))) {
+        vec4 par = vec4(equal(den, vec4(0.0)));
+        vec4 tie = vec4(greaterThan(tet.nx, vec4(0.0))) + vec4(equal(tet.nx, vec4(0.0)))
+                   * (vec4(greaterThan(tet.ny, vec4(0.0)))
+                      + vec4(equal(tet.ny, vec4(0.0))) * vec4(greaterThan(tet.nz, vec4(0.0))));
+        vec4 out_ = vec4(lessThan(num, vec4(0.0))) + vec4(equal(num, vec4(0.0))) * (1.0 - tie);
+        if (dot(par, out_) > 0.0) discard;
+    }
+#if PERSPECTIVE
+    t_in = max(t_in, 0.0);   // the ray starts at the eye
+#endif
+    if (!(t_in < t_out)) discard;
+#if PERSPECTIVE
+    float gd = dot(tet.grad.xyz, D);
+    float s_in = tet.grad.w + gd * t_in, s_out = tet.grad.w + gd * t_out;
+#else
+    float s0 = tet.grad.x * P.x + tet.grad.y * P.y + tet.grad.w;
+    float s_in = s0 + tet.grad.z * t_in, s_out = s0 + tet.grad.z * t_out;
+#endif
+    o_color = segment(s_in, s_out, (t_out - t_in) * dlen);
+#endif
+}
+#endif

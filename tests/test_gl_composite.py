@@ -1,0 +1,151 @@
+"""Compositing on tiny framebuffers against a numpy emulation of the blend.
+
+Stacks of disjoint tetrahedra with one constant scalar each: a pixel's ray
+crosses cell ``k`` over a length ``L_k`` (exact, from the reference's ray
+tracer), the cell's premultiplied colour is the pre-integration table's fetch
+(``table.lookup``, the numpy twin of the texture), and the blend
+``(ONE_MINUS_DST_ALPHA, ONE)`` composites them in the order they are drawn.
+"""
+
+import numpy as np
+import pytest
+
+from renderer.camera import Camera
+from renderer.reference import camera_ray_cells
+from renderer.renderer import Renderer
+from renderer.transfer import TransferFunction
+from sorter.mesh import TetMesh
+
+pytestmark = pytest.mark.gl
+
+_BASE = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+
+
+def stack(sizes, values):
+    """Disjoint tets (cell k scaled by sizes[k]) stacked along z, constant values[k]."""
+    pts, tets, field, z = [], [], [], 0.0
+    for k, (size, v) in enumerate(zip(sizes, values)):
+        pts.append(_BASE * size + [0.0, 0.0, z])
+        tets.append(np.arange(4) + 4 * k)
+        field += [v] * 4
+        z += size + 0.1
+    return TetMesh(np.concatenate(pts), np.array(tets), fields={"s": np.array(field)})
+
+
+# Control points on the table's texel centres (res_s = 4 over [0, 1]).
+TF = TransferFunction([0.0, 1 / 3, 2 / 3, 1.0],
+                      [[0.9, 0.1, 0.1], [0.1, 0.8, 0.2], [0.2, 0.3, 0.9], [0.9, 0.9, 0.2]],
+                      [1.5, 3.0, 0.8, 6.0])
+VALUES = [0.0, 2 / 3, 1 / 3, 1.0, 2 / 3]
+
+
+def emulate(scene, cam, w, h, order, quantize=None):
+    """Front-to-back blend of the table's colours, in draw order: (h, w, 4)."""
+    mesh, table = scene.mesh, scene.table
+    starts, cells, t0, t1 = camera_ray_cells(mesh, cam, w, h)
+    u = TF.coordinate(mesh.field("s")[mesh.tets[:, 0]])
+    rank = np.empty(mesh.n_cells, int)
+    rank[np.asarray(order)] = np.arange(len(order))
+    out = np.zeros((w * h, 4))
+    for p in range(w * h):
+        seg = slice(starts[p], starts[p + 1])
+        c, length = cells[seg], (t1 - t0)[seg]
+        keep = np.isin(c, order)
+        c, length = c[keep], length[keep]
+        acc = np.zeros(4)
+        for k in np.argsort(rank[c]):
+            src = table.lookup(u[c[k]], u[c[k]], length[k])
+            acc = acc + (1 - acc[3]) * src
+            if quantize:
+                acc = np.round(acc * quantize) / quantize
+        out[p] = acc
+    return out.reshape(h, w, 4)
+
+
+@pytest.fixture(scope="module")
+def renderers():
+    rs = {}
+    yield rs
+    for r in rs.values():
+        r.release()
+
+
+def get(renderers, w, h, framebuffer="rgba32f", fragment="planes"):
+    key = (w, h, framebuffer, fragment)
+    if key not in renderers:
+        renderers[key] = Renderer(w, h, framebuffer=framebuffer, fragment=fragment,
+                                  table_res=(4, 16), debug=True)
+    r = renderers[key]
+    assert r.error == "GL_NO_ERROR"
+    return r
+
+
+CAM = Camera.ortho((0.15, 0.1, -1.0), (0, 1, 0), (0.3, 0.3, 2.5), 0.55)
+
+
+@pytest.mark.parametrize("fragment", ["planes", "paper"])
+@pytest.mark.parametrize("size", [(4, 4), (8, 6)])
+def test_blend_follows_the_draw_order(renderers, fragment, size):
+    w, h = size
+    r = get(renderers, w, h, fragment=fragment)
+    mesh = stack([1.0] * 5, VALUES)
+    sc = r.scene(mesh, field="s", tf=TF)
+    for order in ([0, 1, 2, 3, 4], [4, 3, 2, 1, 0], [2, 0, 4], [3]):
+        img = r.render(sc, CAM, order=order).image
+        ref = emulate(sc, CAM, w, h, order)
+        np.testing.assert_allclose(img, ref, rtol=2e-4, atol=2e-5, err_msg=f"order {order}")
+        assert r.error == "GL_NO_ERROR"
+    sc.release()
+
+
+@pytest.mark.parametrize("framebuffer, quantize, atol", [("rgba16f", None, 2e-3),
+                                                         ("rgba8", 255.0, 2.01 / 255)])
+def test_low_precision_framebuffers(renderers, framebuffer, quantize, atol):
+    r = get(renderers, 6, 6, framebuffer=framebuffer)
+    mesh = stack([1.0] * 5, VALUES)
+    sc = r.scene(mesh, field="s", tf=TF)
+    order = [0, 1, 2, 3, 4]
+    img = r.render(sc, CAM, order=order).image
+    assert img.dtype == np.float32 and img.shape == (6, 6, 4)
+    ref = emulate(sc, CAM, 6, 6, order, quantize=quantize)
+    np.testing.assert_allclose(img, ref, rtol=2e-3, atol=atol)
+    sc.release()
+
+
+def test_order_is_kept_across_sprite_and_quad_runs(renderers):
+    """Big and small cells alternate; with a tiny sprite limit the big ones take
+    the geometry-shader path; the runs are drawn in order."""
+    r = get(renderers, 8, 8)
+    mesh = stack([1.0, 0.3, 1.0, 0.3, 0.3, 1.0], [0.0, 1.0, 1 / 3, 2 / 3, 1.0, 2 / 3])
+    sc = r.scene(mesh, field="s", tf=TF)
+    cam = Camera.ortho((0.05, 0.05, -1.0), (0, 1, 0), (0.2, 0.2, 2.5), 0.5)
+    order = np.arange(6)
+    ref = emulate(sc, cam, 8, 8, order)
+    saved = r.max_point_size, r.min_sprite_run
+    try:
+        r.max_point_size, r.min_sprite_run = 8.0, 1
+        frame = r.render(sc, cam, order=order)
+        assert frame.n_sprites == 3 and frame.n_quads == 3 and frame.n_runs == 5
+        np.testing.assert_allclose(frame.image, ref, rtol=2e-4, atol=2e-5)
+        r.max_point_size = 1.0          # everything through the quad path
+        quads = r.render(sc, cam, order=order)
+        assert quads.n_quads == 6 and quads.n_runs == 1
+        np.testing.assert_allclose(quads.image, ref, rtol=2e-4, atol=2e-5)
+    finally:
+        r.max_point_size, r.min_sprite_run = saved
+    sprites = r.render(sc, cam, order=order)
+    assert sprites.n_sprites == 6
+    np.testing.assert_allclose(sprites.image, ref, rtol=2e-4, atol=2e-5)
+    sc.release()
+
+
+def test_rows_are_flipped_so_row_0_is_the_top(renderers):
+    r = get(renderers, 4, 4)
+    mesh = stack([1.0], [1.0])
+    sc = r.scene(mesh, field="s", tf=TF)
+    # Looking down -z at the tet's corner (0, 0): it fills the lower left.
+    cam = Camera.ortho((0, 0, -1.0), (0, 1, 0), (0.5, 0.5, 0.5), 0.5)
+    a = r.render(sc, cam, order=[0]).image[..., 3]
+    assert a[3, 0] > 0 and a[1, 0] > 0 and a[0, 1] == 0 and a[0, 3] == 0
+    np.testing.assert_allclose(a, emulate(sc, cam, 4, 4, [0])[..., 3], rtol=2e-4, atol=2e-5)
+    sc.release()
