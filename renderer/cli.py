@@ -139,6 +139,7 @@ def build_parser():
     r.add_argument("--orbit", type=int, default=0, help="write N frames around the mesh and a GIF")
     r.add_argument("--fragment", choices=["planes", "paper"])
     r.add_argument("--backend", choices=["auto", "opencl", "numpy"], default="auto")
+    r.add_argument("--background", type=_vec3, default=(0.0, 0.0, 0.0), help="r,g,b in [0, 1]")
     r.add_argument("-o", "--output", default="out.png")
     r.set_defaults(func=cmd_render)
 

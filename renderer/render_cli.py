@@ -11,14 +11,18 @@ __all__ = ["render_command", "demo_command", "sort_table"]
 from .cli import _size
 
 
-def _transfer(spec, values):
+def _transfer(spec, values, mesh, field_range=None, opacity=10.0):
+    """A transfer function from a colormap name (an opacity ramp over the
+    field's range, extinction up to ``opacity`` / bounding-box diagonal) or a
+    .json file."""
     from renderer.transfer import TransferFunction
     if spec.endswith(".json") or os.path.exists(spec):
         return TransferFunction.from_json(spec)
-    lo, hi = float(values.min()), float(values.max())
+    lo, hi = field_range or (float(values.min()), float(values.max()))
     if hi <= lo:
         hi = lo + 1.0
-    return TransferFunction.from_colormap(spec, field_range=(lo, hi), tau_max=None)
+    diag = float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
+    return TransferFunction.from_colormap(spec, field_range=(lo, hi), tau_max=opacity / diag)
 
 
 def _camera(args, mesh):
@@ -74,7 +78,7 @@ def render_command(args, load):
     name = args.field or (sorted(mesh.fields)[0] if mesh.fields else None)
     if name is None:
         raise ValueError(f"{args.mesh} has no point field to render")
-    tf = _transfer(args.tf, mesh.field(name))
+    tf = _transfer(args.tf, mesh.field(name), mesh)
     opts = {"fragment": args.fragment} if args.fragment else {}
     with renderer.Renderer(width, height, **opts) as r:
         scene = r.scene(mesh, field=name, tf=tf)
@@ -85,14 +89,14 @@ def render_command(args, load):
             for k in tqdm(range(args.orbit), desc="orbit", unit="frame"):
                 cam = renderer.Camera.orbit(mesh, 360.0 * k / args.orbit, args.elevation)
                 frame = r.render(scene, cam)
-                save_png(frame.image, f"{root}_{k:04d}{ext or '.png'}")
+                save_png(frame.image, f"{root}_{k:04d}{ext or '.png'}", background=args.background)
                 frames.append(frame.image)
-            save_gif(frames, root + ".gif")
+            save_gif(frames, root + ".gif", background=args.background)
             print(f"{args.orbit} frames written to {root}_NNNN{ext or '.png'} and {root}.gif")
             _print_frame(frame, mesh.n_cells)
             return 0
         frame = r.render(scene, _camera(args, mesh))
-        save_png(frame.image, args.output)
+        save_png(frame.image, args.output, background=args.background)
     print(f"{mesh.n_cells:,} tets, field {name!r}, {width}x{height} -> {args.output}")
     _print_frame(frame, mesh.n_cells)
     return 0
@@ -114,12 +118,13 @@ def demo_command(args):
         return 0
     from renderer.image import save_png
     with r:
-        tf = _transfer("viridis", mesh.field("seismic"))
+        peak = float(mesh.field("seismic").max())
+        tf = _transfer("viridis", None, mesh, field_range=(0.08 * peak, 0.7 * peak), opacity=100.0)
         scene = r.scene(mesh, field="seismic", tf=tf)
         cam = renderer.Camera.orbit(mesh, 30.0, 20.0)
         r.render(scene, cam)               # warm-up: shader compilation
         frame = r.render(scene, cam)
-        save_png(frame.image, args.output)
+        save_png(frame.image, args.output, background=(0.05, 0.05, 0.08))
     print(f"rendered {args.size} -> {args.output}")
     _print_frame(frame, mesh.n_cells)
     return 0

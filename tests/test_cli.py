@@ -52,3 +52,18 @@ def test_console_script_runs_as_a_module(tmp_path):
     r = subprocess.run([sys.executable, "-m", "renderer.cli", "sort", str(path)],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "--view" in r.stderr
+
+
+def test_render_writes_png_and_orbit_gif(tmp_path, capsys):
+    from PIL import Image
+    path, m = write_mesh(tmp_path)
+    out = tmp_path / "img.png"
+    assert main(["render", str(path), "--size", "48x32", "--view", "1,1,-1", "-o", str(out)]) == 0
+    assert "M tets/s" in capsys.readouterr().out
+    im = Image.open(out)
+    assert im.size == (48, 32) and np.asarray(im.convert("L")).max() > 0
+    assert main(["render", str(path), "--size", "32x32", "--orbit", "3", "--fragment", "paper",
+                 "-o", str(tmp_path / "orbit.png")]) == 0
+    assert (tmp_path / "orbit.gif").exists() and (tmp_path / "orbit_0002.png").exists()
+    assert Image.open(tmp_path / "orbit.gif").n_frames == 3
+    assert main(["render", str(path), "--size", "big", "-o", str(out)]) == 1
