@@ -193,13 +193,21 @@ class Topology:
 
     @property
     def is_convex(self):
-        """True when the boundary is one closed convex surface (then MPVO alone
-        is exact). Computed once with ``trimesh`` on the boundary triangles."""
+        """True when the cells fill their convex hull (one convex piece: then
+        MPVO alone is exact): the summed cell volumes equal the hull's volume
+        to 1e-10.  Computed once (scipy's Qhull on the boundary vertices)."""
         if self._convex is None:
-            import trimesh
-            surf = trimesh.Trimesh(self.mesh.local_points, self.boundary_triangles(), process=False)
-            surf.merge_vertices()
-            self._convex = bool(surf.body_count == 1 and surf.is_convex)
+            from scipy.spatial import ConvexHull
+            from .mesh import signed_volumes
+            pts = self.mesh.local_points
+            verts = np.unique(self.boundary_triangles())
+            try:
+                hull = ConvexHull(pts[verts]).volume
+            except Exception:  # flat or degenerate point sets have no hull volume
+                self._convex = False
+                return False
+            vol = float(np.abs(signed_volumes(pts, self.mesh.tets)).sum()) / 6.0
+            self._convex = bool(abs(vol - hull) <= 1e-10 * hull)
         return self._convex
 
     @property
