@@ -20,7 +20,7 @@ gl-libs:
 	fi
 
 $(VENV)/.test: setup.cfg pyproject.toml | $(BIN)/python
-	$(PIP) install -q -e '.[test]'
+	$(PIP) install -q -e '.[test,io]'
 	touch $@
 
 $(VENV)/.bench: setup.cfg pyproject.toml | $(BIN)/python
