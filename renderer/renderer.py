@@ -329,16 +329,22 @@ class Scene:
         return self.mesh.n_cells if self._visible is None else int(self._visible.sum())
 
     # ------------------------------------------------------------------ order
-    def sort(self, cam, backend="auto"):
+    def sort(self, cam, backend="auto", mode="auto"):
         """Front-to-back visibility order for ``cam`` from ``sorter.Sorter``:
-        (m,) int32. The topology is built on first use (``timings["topology"]``)."""
+        (m,) int32, exact for the renderer's pixel rays (``mode="auto"`` adds
+        the boundary edges of non-convex and disconnected meshes).  The
+        topology is built on first use (``timings["topology"]``); the last
+        :class:`sorter.SortResult` is kept as ``last_sort``."""
+        import sorter
         if self._sorter is None:
-            import sorter
             t0 = time.perf_counter()
             topo = sorter.Topology(self.mesh)
             self._sorter = sorter.Sorter(topo, backend=backend)
             self.timings["topology"] = time.perf_counter() - t0
-        return np.asarray(self._sorter.sort(**cam.sort_args()).order, dtype=np.int32)
+        r = self._renderer
+        grid = sorter.PixelGrid.from_camera(cam, r.width, r.height)
+        self.last_sort = self._sorter.sort(mode=mode, grid=grid, **cam.sort_args())
+        return np.asarray(self.last_sort.order, dtype=np.int32)
 
     # ------------------------------------------------------------------ GL plumbing
     def _vao(self, key, program):
@@ -469,12 +475,14 @@ class Renderer:
         return sc
 
     @_current
-    def render(self, scene, cam=None, order=None, cull=True, sort_backend="auto"):
+    def render(self, scene, cam=None, order=None, cull=True, sort_backend="auto", sort_mode="auto"):
         """Render ``scene`` seen by ``cam`` (default: ``Camera.default(mesh)``).
 
         order : (k,) int, optional
             Cells to draw, front to back (default: ``scene.sort(cam)``, the
             exact visibility order). Any subset in any order is drawn as given.
+        sort_backend, sort_mode : passed to :meth:`Scene.sort` ("mpvo",
+            "exact", "mpvonc" or "auto": exact when the mesh is not convex).
         cull : bool
             Leave out cells invisible under the transfer function and cells
             outside the view (the order of the others is kept).
@@ -498,7 +506,7 @@ class Renderer:
 
         t0 = time.perf_counter()
         if order is None:
-            order = scene.sort(cam, backend=sort_backend)
+            order = scene.sort(cam, backend=sort_backend, mode=sort_mode)
         else:
             order = np.asarray(order)
             if order.ndim != 1 or (order.size and not np.issubdtype(order.dtype, np.integer)):
@@ -719,6 +727,7 @@ class Renderer:
         key = (tf.key(), res_s, res_l, self.length_axis, s_range, float(max_length), self.table_format)
         hit = self._tables.pop(key, None)
         if hit is None:
+            _warn_if_coarse(tf, s_range, res_s)
             table = tf.preintegrate(res_s=res_s, res_l=res_l, max_length=max_length,
                                     length_axis=self.length_axis, s_range=s_range)
             data = table.rgba if self.table_format == "f4" else table.rgba.astype(np.float16)
@@ -753,6 +762,24 @@ class Renderer:
     def _check_alive(self):
         if self._released:
             raise RuntimeError("this Renderer was released")
+
+
+def _warn_if_coarse(tf, s_range, res_s):
+    """Warn when the transfer function has features (control-point spacings,
+    in its coordinate) narrower than two texels of the table's scalar axes:
+    linear filtering then smears them (the image error grows with it)."""
+    import warnings
+    lo, hi = s_range
+    coord = tf.coordinate(tf.s)
+    inside = (coord[1:] > lo) & (coord[:-1] < hi)
+    spacing = np.diff(coord)[inside]
+    texel = (hi - lo) / (res_s - 1)
+    if len(spacing) and spacing.min() < 2 * texel:
+        need = int(min(4096, 2 ** np.ceil(np.log2(2 * (hi - lo) / spacing.min() + 1))))
+        warnings.warn(
+            f"the transfer function has a feature {spacing.min():.3g} wide on a table axis of "
+            f"{res_s} texels over [{lo:.3g}, {hi:.3g}] ({texel:.3g} per texel): it will be "
+            f"smeared; Renderer(table_res=({need}, ...)) resolves it", RuntimeWarning, stacklevel=4)
 
 
 def _runs(classes, min_sprite_run=_MIN_SPRITE_RUN):

@@ -41,6 +41,8 @@ __all__ = ["TransferFunction", "PreintegrationTable", "COLORMAPS"]
 _LN10 = math.log(10.0)
 _FORMAT = "tetsprite-transfer-function"
 
+# Inside one segment, what lies behind this optical depth is dropped (< 2e-22).
+_DEPTH_CUT = 50.0
 COLORMAPS = ("viridis", "inferno", "magma", "plasma", "cividis", "gray", "coolwarm", "jet")
 
 # viridis (van der Walt & Smith, CC0), 33 evenly spaced samples.
@@ -489,6 +491,10 @@ class TransferFunction:
                 seg, a, b, dt, jj = self._split(seg, a, b, dt, jj, nr, log_int & (nr > 1))
                 log_int = (jj > 0) & (jj < nk)
             d = self._depth_to(1.0, a, b, dt, jj, log_int)
+            nseg = sl.stop - sl.start
+            depth[sl] = np.bincount(seg, d, minlength=nseg)
+            seg, a, b, dt, jj, log_int = self._truncate_opaque(seg, a, b, dt, jj, log_int, d)
+            d = self._depth_to(1.0, a, b, dt, jj, log_int)
             nd = np.clip(np.ceil(d / depth_step), 1, 4096).astype(np.int64)
             seg, a, b, dt, jj = self._split(seg, a, b, dt, jj, nd, np.zeros(len(nd), bool))
             log_int = (self._scale == "log") & (jj > 0) & (jj < nk)
@@ -502,11 +508,31 @@ class TransferFunction:
             att = np.exp(-self._depth_to(phi, a, b, dt, jj, log_int))
             inner = np.einsum("pgc,pg,g->pc", vals[..., :3] * vals[..., 3:], att, wt)
             contrib = inner * (dt * t_start)[:, None]
-            nseg = sl.stop - sl.start
             for c in range(3):
                 rgb[sl, c] = np.bincount(seg, contrib[:, c], minlength=nseg)
-            depth[sl] = np.bincount(seg, d, minlength=nseg)
         return rgb, depth
+
+    def _truncate_opaque(self, seg, a, b, dt, jj, log_int, d):
+        """Drop what lies behind optical depth ``_DEPTH_CUT`` inside each segment
+        (it contributes less than exp(-_DEPTH_CUT) of the colour): pieces that
+        start beyond it go, the piece that crosses it is cut where it does
+        (bisection on the depth along the piece; the field is linear there)."""
+        before = np.cumsum(d) - d
+        before = before - before[np.searchsorted(seg, seg, side="left")]
+        live = before < _DEPTH_CUT
+        over = np.flatnonzero(live & (before + d > _DEPTH_CUT))
+        if len(over):
+            a, b, dt = a.copy(), b.copy(), dt.copy()
+            target = _DEPTH_CUT - before[over]
+            lo, hi = np.zeros(len(over)), np.ones(len(over))
+            args = (a[over], b[over], dt[over], jj[over], log_int[over])
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                below = self._depth_to(mid[:, None], *args)[:, 0] < target
+                lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+            b[over] = a[over] + (b[over] - a[over]) * hi
+            dt[over] = dt[over] * hi
+        return seg[live], a[live], b[live], dt[live], jj[live], log_int[live]
 
     def segment(self, s_front, s_back, length, n=6):
         """Emission-absorption integral of ray segments (the careful engine).
