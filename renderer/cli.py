@@ -82,9 +82,11 @@ def cmd_sort(args):
 
 
 def cmd_info(args):
-    from sorter.info import format_info, mesh_info
-    mesh = _load(args.mesh)
-    print("\n".join(format_info(args.mesh, mesh_info(mesh))))
+    from sorter.info import describe_file, format_info, mesh_info
+    if args.mesh in ("seismic", "default"):
+        print("\n".join(format_info(args.mesh, mesh_info(_load(args.mesh)))))
+    else:
+        print("\n".join(describe_file(args.mesh)))
     return 0
 
 

@@ -12,7 +12,7 @@ from .errors import (
     DegenerateCellError, EmptyMeshError, FieldError, IndexRangeError, KernelBuildError,
     MeshError, MeshFileError, NoDeviceError, NonFiniteError, NonManifoldError, ShapeError,
 )
-from .io import read_mesh
+from .io import read_mesh, read_mesh_report
 from .mesh import TetMesh
 from .pixels import PixelGrid
 from .samples import grid_tets, seismic_grid
@@ -21,7 +21,7 @@ from .topology import Topology
 
 __all__ = [
     "TetMesh", "Topology", "PixelGrid", "Sorter", "SortResult", "visibility_order", "check_order",
-    "read_mesh", "grid_tets", "seismic_grid",
+    "read_mesh", "read_mesh_report", "grid_tets", "seismic_grid",
     "MeshError", "ShapeError", "IndexRangeError", "NonFiniteError", "DegenerateCellError",
     "NonManifoldError", "EmptyMeshError", "FieldError", "MeshFileError", "NoDeviceError",
     "KernelBuildError",

@@ -21,6 +21,15 @@ pyramid 2, a pentagonal prism 9 and a hexagonal prism 12.  Face windings
 below are outward for VTK's reference cells, so the tetrahedra of a properly
 ordered cell are positively oriented.
 
+Mixed meshes sometimes glue a tetrahedron (or a wedge's or pyramid's
+triangle) onto half of a hexahedron's quad face.  Given those triangles as a
+``hint``, the quad is split along the triangle's diagonal instead; the cone is
+then taken from a vertex all of whose faces it fits, and where no vertex fits
+from an added point at the cell's vertex centroid (a Steiner point; fields
+are interpolated there).  Of the 64 diagonal patterns of a hexahedron, 22
+have no such vertex; two of them admit no split without an added point at
+all, the other 20 would need a split that is not a cone.
+
 Cells that repeat a vertex (hexahedra collapsed into wedges or pyramids, as
 hexahedral-only formats encode them) give tetrahedra that repeat a vertex;
 those are left out and counted.
@@ -29,11 +38,14 @@ Quadratic cells are linearised to their corner vertices; ``tetra10`` can be
 subdivided into 8 tetrahedra through its mid-edge nodes instead.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
 __all__ = [
     "FACES", "VOLUME_TYPES", "LINEAR_OF", "VTK_TYPE_NAMES", "WEDGE_FROM_MESHIO_VTK",
-    "split_cells", "cell_faces", "linearise", "subdivide_tetra10",
+    "Split", "split_cells", "cell_faces", "is_volume_kind", "linearise", "subdivide_tetra10",
+    "rows_in",
 ]
 
 _HEX = ((0, 3, 2, 1), (4, 5, 6, 7), (0, 1, 5, 4), (1, 2, 6, 5), (2, 3, 7, 6), (3, 0, 4, 7))
@@ -91,6 +103,16 @@ VTK_TYPE_NAMES = {
 }
 
 
+_VOLUME_WORDS = ("tetra", "hexa", "wedge", "pyramid", "voxel", "prism", "polyhedron")
+
+
+def is_volume_kind(kind):
+    """True for any 3-D cell type name, including those we cannot split
+    (``"polyhedron"``, ``"VTK_LAGRANGE_HEXAHEDRON"``, ...)."""
+    k = kind.lower()
+    return any(w in k for w in _VOLUME_WORDS)
+
+
 def linearise(kind, conn):
     """Corner vertices of higher-order cells.
 
@@ -133,75 +155,168 @@ def subdivide_tetra10(conn):
     return tets, np.repeat(np.arange(k, dtype=np.int64), 8)
 
 
-def _fan(g):
-    """Fan triangles of polygons from their smallest vertex.
+def rows_in(query, table):
+    """Which rows of ``query`` occur in ``table``.
 
-    g : (k, L) int64 global ids of one face per row, in cyclic order.
+    query : (q, 3) int64, table : (t, 3) int64, rows sorted within themselves
+    Returns (q,) bool.
+    """
+    if len(query) == 0 or len(table) == 0:
+        return np.zeros(len(query), dtype=bool)
+    allr = np.concatenate([table, query])
+    src = np.concatenate([np.zeros(len(table), bool), np.ones(len(query), bool)])
+    order = np.lexsort((src, allr[:, 2], allr[:, 1], allr[:, 0]))
+    r, o = allr[order], src[order]
+    same = np.concatenate([[False], (r[1:] == r[:-1]).all(axis=1)])
+    # a query row is in the table when the run it belongs to starts with a table row
+    run = np.cumsum(~same) - 1
+    first_is_table = ~o[np.flatnonzero(~same)]
+    hit = np.zeros(len(query), dtype=bool)
+    hit[order[o] - len(table)] = first_is_table[run[o]]
+    return hit
+
+
+def _fan(g, start=None):
+    """Fan triangles of polygons.
+
+    g : (k, L) int64 global ids of one face per row, in cyclic order
+    start : (k,) int64 local vertex to fan from (default: the smallest id)
     Returns (k, L - 2, 3) int64, same winding as the polygon.
     """
     k, L = g.shape
-    r = np.argmin(g, axis=1)
+    r = np.argmin(g, axis=1) if start is None else start
     rot = g[np.arange(k)[:, None], (r[:, None] + np.arange(L)) % L]
     j = np.arange(1, L - 1)
     return np.stack([np.repeat(rot[:, :1], L - 2, axis=1), rot[:, j], rot[:, j + 1]], axis=2)
 
 
-def cell_faces(kind, conn):
-    """The triangulated faces of cells, as the split rule triangulates them.
+def _quad_start(g, hint):
+    """Fan start of quads: the smallest vertex, unless a triangle of ``hint``
+    lies on the quad, which then decides the diagonal.  Returns (start (k,),
+    forced (k,) bool: the hint changed the diagonal)."""
+    start = np.argmin(g, axis=1)
+    if hint is None or not len(g):
+        return start, np.zeros(len(g), bool)
+    on = []
+    for r in range(2):  # diagonal through local vertices r and r + 2
+        t1 = np.sort(g[:, [r, r + 1, r + 2]], axis=1)
+        t2 = np.sort(g[:, [r + 2, (r + 3) % 4, r]], axis=1)
+        on.append(rows_in(t1, hint) | rows_in(t2, hint))
+    want = np.where(on[0] & ~on[1], 0, np.where(on[1] & ~on[0], 1, -1))
+    forced = (want >= 0) & (start % 2 != want)
+    start = np.where(forced, want, start)
+    return start, forced
+
+
+def cell_faces(kind, conn, hint=None):
+    """The triangulated faces of cells, as :func:`split_cells` triangulates them.
 
     Parameters
     ----------
     kind : str, a key of :data:`FACES` (or ``"voxel"``)
     conn : (k, nv) int64
+    hint : (t, 3) int64 sorted triangles of other cells, or None
 
     Returns
     -------
-    list of (k, L - 2, 3) int64 arrays, one per face: its fan triangles.
+    faces : list of (k, L - 2, 3) int64 arrays, one per face: its triangles
+    forced : (k,) int64, quads per cell whose diagonal a hint triangle chose
     """
     if kind == "voxel":
         kind, conn = "hexahedron", conn[:, VOXEL_TO_HEX]
-    return [_fan(conn[:, list(f)]) for f in FACES[kind]]
+    out, forced = [], np.zeros(len(conn), dtype=np.int64)
+    for f in FACES[kind]:
+        g = conn[:, list(f)]
+        if len(f) == 4:
+            start, fo = _quad_start(g, hint)
+            forced += fo
+            out.append(_fan(g, start))
+        else:
+            out.append(_fan(g))
+    return out, forced
 
 
-def split_cells(kind, conn):
+class Split(NamedTuple):
+    """What :func:`split_cells` returns (see there)."""
+    tets: np.ndarray
+    cell: np.ndarray
+    n_collapsed: int
+    steiner: np.ndarray
+    n_forced: int
+
+
+def split_cells(kind, conn, hint=None, steiner_base=0):
     """Split cells of one linear type into conforming tetrahedra.
 
     Parameters
     ----------
     kind : str, ``"tetra"``, ``"voxel"`` or a key of :data:`FACES`
     conn : (k, nv) integer array of global vertex ids, VTK node order
+    hint : (t, 3) int64 or None, sorted vertex triples of the triangle faces
+        of the other cells: a quad face with one of them on it is split along
+        that triangle's diagonal (a tetrahedron glued onto half a hexahedron's
+        face), whatever the smallest-vertex rule says
+    steiner_base : int, the id of the first added point (see below)
 
     Returns
     -------
+    Split, a named tuple of
     tets : (t, 4) int64, grouped by cell in cell order, positively oriented
         for cells ordered like VTK's reference cells
     cell : (t,) int64, the index (into ``conn``) of the cell of each tet
     n_collapsed : int, tetrahedra left out because the cell repeats a vertex
         (for ``"tetra"`` nothing is left out: that is TetMesh's decision)
+    steiner : (s,) int64, cells that needed an added point at their centre
+        (only when a hint forced diagonals no vertex can be coned over);
+        added point ``steiner_base + i`` belongs to cell ``steiner[i]``
+    n_forced : int, quad faces whose diagonal a hint triangle chose
     """
     conn = np.asarray(conn, dtype=np.int64)
     k = len(conn)
+    none = np.zeros(0, dtype=np.int64)
     if kind == "tetra":
-        return conn.copy(), np.arange(k, dtype=np.int64), 0
+        return Split(conn.copy(), np.arange(k, dtype=np.int64), 0, none, 0)
     if kind == "voxel":
         kind, conn = "hexahedron", conn[:, VOXEL_TO_HEX]
     if kind not in FACES:
         raise ValueError(f"cannot split cells of type {kind!r}")
-    rows = np.arange(k)
-    apex = conn[rows, np.argmin(conn, axis=1)]
-    parts, keep = [], []
-    for tri in cell_faces(kind, conn):
-        nt = tri.shape[1]
-        has_apex = (tri[:, 0, 0] == apex)
-        t = np.empty((k, nt, 4), dtype=np.int64)
-        t[:, :, 0] = apex[:, None]
-        t[:, :, 1:] = tri
-        parts.append(t)
-        keep.append(np.repeat(~has_apex[:, None], nt, axis=1))
-    tets = np.concatenate(parts, axis=1)          # (k, T, 4), per cell
-    keep = np.concatenate(keep, axis=1)           # (k, T)
-    cell = np.repeat(rows, tets.shape[1]).reshape(k, -1)
-    tets, cell = tets[keep], cell[keep]
-    s = np.sort(tets, axis=1)
-    ok = (s[:, 1:] != s[:, :-1]).all(axis=1)
-    return tets[ok], cell[ok].astype(np.int64), int((~ok).sum())
+    faces, forced = cell_faces(kind, conn, hint)
+    tris = np.concatenate(faces, axis=1)                      # (k, T, 3)
+    # faces of each triangle, to test "a face with the apex has it in all triangles"
+    face_of = np.repeat(np.arange(len(faces)), [f.shape[1] for f in faces])
+    apex = conn[np.arange(k), np.argmin(conn, axis=1)]
+    bad = np.zeros(k, dtype=bool)
+    if forced.any():
+        bad = ~_coneable(conn, tris, face_of, apex)
+        for j in range(conn.shape[1]):            # another vertex may do
+            if not bad.any():
+                break
+            idx = np.flatnonzero(bad)
+            ok = _coneable(conn[idx], tris[idx], face_of, conn[idx, j])
+            apex[idx[ok]] = conn[idx[ok], j]
+            bad[idx[ok]] = False
+    steiner = np.flatnonzero(bad)
+    apex[steiner] = steiner_base + np.arange(len(steiner))
+    t = np.empty(tris.shape[:2] + (4,), dtype=np.int64)
+    t[:, :, 0] = apex[:, None]
+    t[:, :, 1:] = tris
+    keep = ~(tris == apex[:, None, None]).any(axis=2)        # cone over faces without apex
+    cell = np.repeat(np.arange(k), tris.shape[1]).reshape(k, -1)
+    tets, cell = t[keep], cell[keep]
+    srt = np.sort(tets, axis=1)
+    ok = (srt[:, 1:] != srt[:, :-1]).all(axis=1)
+    return Split(tets[ok], cell[ok].astype(np.int64), int((~ok).sum()), steiner,
+                 int(forced.sum()))
+
+
+def _coneable(conn, tris, face_of, v):
+    """(k,) bool: every face that contains ``v`` has ``v`` in all its triangles."""
+    has = (tris == v[:, None, None]).any(axis=2)              # (k, T)
+    nf = face_of.max() + 1
+    face_has = np.zeros((len(conn), nf), dtype=bool)
+    face_all = np.ones((len(conn), nf), dtype=bool)
+    for f in range(nf):
+        cols = face_of == f
+        face_has[:, f] = has[:, cols].any(axis=1)
+        face_all[:, f] = has[:, cols].all(axis=1)
+    return (~face_has | face_all).all(axis=1)

@@ -9,7 +9,12 @@ data arrays as the file holds them, nothing converted yet — or raises
                    pieces, Exodus II), optional: ``pip install tetsprite[io]``
 ``exodus``         Exodus II through netCDF4, optional
 ``plot3d``         PLOT3D structured grids and q files (our own reader)
+``small_formats``  KVSML and HAVS ``.off`` tetrahedra (our own readers)
+``vtk_checks``     declared sizes checked before VTK's C++ readers see a file
+``isolate``        VTK's readers run in a forked child: a crash is an error
 ``build``          RawMesh -> tetrahedra, repairs and a report
+``repair``         merging points, non-manifold faces, diagonal hints
+``fields``         file arrays -> scalar point fields
 """
 
 from dataclasses import dataclass, field as _field

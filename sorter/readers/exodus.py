@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import MeshFileError
 from . import IO_HINT, CellBlock, RawMesh, one_line
 
-__all__ = ["read_exodus"]
+__all__ = ["read_exodus", "check_exodus"]
 
 # Exodus element family (prefix of elem_type) -> {nodes per element: meshio type}
 _FAMILIES = {
@@ -35,12 +35,54 @@ def _names(ds, var):
     return [str(s).strip() for s in netCDF4.chartostring(raw)]
 
 
+def _pad4(n):
+    return (n + 3) // 4 * 4
+
+
+def _classic_size(ds):
+    """The least size in bytes of a classic (CDF-1/CDF-2) netCDF file with the
+    schema of ``ds``: its header, written out, plus all variable data.  A file
+    shorter than that is truncated (netCDF reads the missing data as zeros)."""
+    offset = 8 if ds.file_format == "NETCDF3_64BIT_OFFSET" else 4
+
+    def name(s):
+        return 4 + _pad4(len(s.encode()))
+
+    def atts(obj):
+        n = 8
+        for a in obj.ncattrs():
+            v = obj.getncattr(a)
+            size = len(v.encode()) if isinstance(v, str) else np.asarray(v).nbytes
+            n += name(a) + 8 + _pad4(size)
+        return n
+
+    head = 8 + 8 + sum(name(d) + 4 for d in ds.dimensions) + atts(ds) + 8
+    fixed = rec = 0
+    nrec = 0
+    for v in ds.variables.values():
+        head += name(v.name) + 4 + 4 * len(v.dimensions) + atts(v) + 8 + offset
+        dims = [ds.dimensions[d] for d in v.dimensions]
+        per = int(np.prod([len(d) for d in dims if not d.isunlimited()], dtype=np.float64))
+        per *= v.dtype.itemsize
+        if dims and dims[0].isunlimited():
+            rec += _pad4(per)
+            nrec = len(dims[0])
+        else:
+            fixed += _pad4(per)
+    return head + fixed + nrec * rec
+
+
 class _Guard:
-    """Refuses variables that declare more bytes than the file holds."""
+    """Refuses truncated classic files and variables larger than the file."""
 
     def __init__(self, path, ds):
         self.path, self.ds = path, ds
         self.limit = None
+        if ds.file_format in ("NETCDF3_CLASSIC", "NETCDF3_64BIT_OFFSET"):
+            size, need = os.path.getsize(path), _classic_size(ds)
+            if size < need:
+                raise MeshFileError(f"{path}: truncated: {size:,} bytes, its header "
+                                    f"declares at least {need:,}")
         if ds.file_format.startswith("NETCDF3"):
             self.limit = os.path.getsize(path) + 1024
 
@@ -69,15 +111,41 @@ def _kind(elem_type, nodes):
 
 
 def _vectors(fields):
-    """Join ``<base>_X/_Y(/_Z)`` scalars into (n, 2 or 3) vectors."""
+    """Join scalars named ``<base>_X, _Y(, _Z)`` or ``<base>X, Y(, Z)`` into
+    (n, 2 or 3) vectors named ``<base>``."""
     out = dict(fields)
     for name in list(fields):
-        if name[-2:].upper() == "_X":
-            base = name[:-2]
-            comps = [k for s in "XYZ" for k in (base + "_" + s, base + "_" + s.lower()) if k in fields]
-            if len(comps) in (2, 3) and all(c in out for c in comps):
-                out[base] = np.column_stack([out.pop(c) for c in comps])
+        if name[-1:] not in "xX" or len(name) < 2 or name not in out:
+            continue
+        base, up = name[:-1], name[-1] == "X"
+        y, z = base + ("Y" if up else "y"), base + ("Z" if up else "z")
+        label = base[:-1] if base.endswith("_") else base
+        if y not in out or not label or label in out:
+            continue
+        comps = [name, y] + ([z] if z in out else [])
+        out[label] = np.column_stack([out.pop(c) for c in comps])
     return out
+
+
+def check_exodus(path):
+    """Refuse a truncated classic netCDF file before any reader sees it
+    (netCDF reads missing data as zeros).  Does nothing without netCDF4."""
+    try:
+        import netCDF4
+    except ImportError:
+        return
+    try:
+        ds = netCDF4.Dataset(path, "r")
+    except Exception:  # netCDF4 raises many kinds on damaged files: the readers will say
+        return
+    try:
+        _Guard(path, ds)
+    except MeshFileError:
+        raise
+    except Exception:  # a schema too odd to size: the readers will say
+        pass
+    finally:
+        ds.close()
 
 
 def read_exodus(path):
@@ -95,17 +163,19 @@ def read_exodus(path):
     try:
         import netCDF4
     except ImportError:
-        raise MeshFileError(f"{path}: reading Exodus II directly needs netCDF4: `{IO_HINT}`") from None
+        raise MeshFileError(f"{path}: reading Exodus II directly needs netCDF4: "
+                            f"`{IO_HINT}`") from None
     try:
         ds = netCDF4.Dataset(path, "r")
-    except (OSError, RuntimeError, ValueError) as exc:
-        raise MeshFileError(f"{path}: netCDF4 cannot open it: {one_line(exc, 160)}") from None
+    except Exception as exc:  # netCDF4 raises many kinds on damaged files
+        raise MeshFileError(f"{path}: netCDF4 cannot open it: "
+                            f"{type(exc).__name__}: {one_line(exc, 160)}") from None
     try:
         ds.set_auto_mask(False)
         return _read(path, ds)
     except MeshFileError:
         raise
-    except (KeyError, IndexError, ValueError, TypeError, OSError, RuntimeError) as exc:
+    except Exception as exc:  # netCDF4 and numpy on a damaged file
         raise MeshFileError(f"{path}: not a readable Exodus II file: "
                             f"{type(exc).__name__}: {one_line(exc, 160)}") from None
     finally:
@@ -151,7 +221,8 @@ def _read(path, ds):
         blocks.append(CellBlock(kind, c, rows))
         for j, name in enumerate(elem_names, start=1):
             vname = f"vals_elem_var{j}eb{i}"
-            on = table is None or (table.shape[0] >= i and table.shape[1] >= j and table[i - 1, j - 1])
+            on = table is None or (table.shape[0] >= i and table.shape[1] >= j
+                                   and table[i - 1, j - 1])
             if on and vname in var and steps:
                 cell_parts[name].append(g.read(vname, 0).astype(np.float64))
             else:

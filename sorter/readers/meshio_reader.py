@@ -50,7 +50,8 @@ def read_meshio(path, file_format=None):
     try:
         import meshio
     except ImportError:
-        raise MeshFileError(f"{path}: reading mesh files needs meshio: `pip install meshio`") from None
+        raise MeshFileError(f"{path}: reading mesh files needs meshio: "
+                            "`pip install meshio`") from None
     err = io.StringIO()
     try:
         with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()), \
@@ -59,12 +60,13 @@ def read_meshio(path, file_format=None):
             m = meshio.read(path, file_format=file_format)
     except (Exception, SystemExit) as exc:
         text = str(exc) if str(exc) and str(exc) != "1" else err.getvalue()
-        raise MeshFileError(f"{path}: meshio ({file_format or 'by extension'}) cannot read it: "
+        raise MeshFileError(f"{path}: as {file_format or 'its extension says'}: "
                             f"{type(exc).__name__}: {one_line(text, 160)}") from None
     said = err.getvalue()
     pts = np.asarray(m.points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] not in (2, 3):
-        raise MeshFileError(f"{path}: meshio returned points of shape {pts.shape}")
+        raise MeshFileError(f"{path}: as {file_format or 'its extension says'}: points of "
+                            f"shape {pts.shape}")
     if pts.shape[1] == 2:
         pts = np.column_stack([pts, np.zeros(len(pts))])
     fmt = _format_of(path, file_format)

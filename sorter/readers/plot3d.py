@@ -47,10 +47,12 @@ def plot3d_pair(path):
     low = stem.lower()
     if "xyz" in low:
         i = low.rfind("xyz")
-        q = os.path.join(d, stem[:i] + "q" + stem[i + 3:] + ext)
+        letter = "Q" if stem[i:i + 3].isupper() else "q"
+        q = os.path.join(d, stem[:i] + letter + stem[i + 3:] + ext)
         return path, q if os.path.exists(q) else None
     for m in reversed(list(re.finditer("q", low))):
-        g = os.path.join(d, stem[:m.start()] + "xyz" + stem[m.end():] + ext)
+        letters = "XYZ" if stem[m.start()] == "Q" else "xyz"
+        g = os.path.join(d, stem[:m.start()] + letters + stem[m.end():] + ext)
         if os.path.exists(g):
             return g, path
     return path, None

@@ -10,6 +10,8 @@ import numpy as np
 from ..cells import NODES, VTK_TYPE_NAMES
 from ..errors import MeshFileError
 from . import IO_HINT, CellBlock, RawMesh, one_line
+from .isolate import can_isolate, run_isolated
+from .vtk_checks import check_vtk_legacy, check_vtk_xml
 
 __all__ = ["read_vtk", "EXODUS_EXTS"]
 
@@ -23,17 +25,21 @@ _FIXED = dict(NODES, vertex=1, pixel=4, tetra10=10, hexahedron20=20, hexahedron2
 
 
 def _import():
+    """The VTK classes we use, by name, or None without the ``vtk`` wheel."""
     try:
         from vtkmodules.util.numpy_support import vtk_to_numpy
         from vtkmodules.vtkCommonCore import vtkLogger, vtkOutputWindow, vtkStringOutputWindow
-        from vtkmodules.vtkCommonDataModel import vtkDataSet, vtkUnstructuredGrid
         from vtkmodules.vtkFiltersCore import vtkAppendFilter
         from vtkmodules.vtkIOExodus import vtkExodusIIReader
         from vtkmodules.vtkIOLegacy import vtkDataSetReader
         from vtkmodules.vtkIOXML import vtkXMLGenericDataObjectReader
     except ImportError:
         return None
-    return locals()
+    return {"vtk_to_numpy": vtk_to_numpy, "vtkLogger": vtkLogger,
+            "vtkOutputWindow": vtkOutputWindow, "vtkStringOutputWindow": vtkStringOutputWindow,
+            "vtkAppendFilter": vtkAppendFilter, "vtkExodusIIReader": vtkExodusIIReader,
+            "vtkDataSetReader": vtkDataSetReader,
+            "vtkXMLGenericDataObjectReader": vtkXMLGenericDataObjectReader}
 
 
 @contextlib.contextmanager
@@ -151,17 +157,21 @@ def _blocks(ug, v, point_base, row_base, notes):
         rows = np.flatnonzero(types == t)
         kind = VTK_TYPE_NAMES.get(int(t), f"vtk_type_{int(t)}")
         nv = _FIXED.get(kind)
-        c = None
-        if nv is not None and (sizes[rows] == nv).all():
-            c = conn[offs[rows][:, None] + np.arange(nv)] + point_base
-        elif nv is not None:
-            notes.append(f"{int((sizes[rows] != nv).sum())} {kind} cells with a wrong "
-                         "number of nodes ignored")
+        if nv is None:  # polygons, polyhedra, Lagrange cells: counted only
+            blocks.append(CellBlock(kind, None, rows + row_base))
+            continue
+        good = sizes[rows] == nv
+        if not good.all():
+            notes.append(f"{int((~good).sum())} {kind} cells with a wrong number of nodes "
+                         "left out")
+            blocks.append(CellBlock(f"{kind} (malformed)", None, rows[~good] + row_base))
+            rows = rows[good]
+        c = conn[offs[rows][:, None] + np.arange(nv)] + point_base
         blocks.append(CellBlock(kind, c, rows + row_base))
     return blocks
 
 
-def read_vtk(path, kind=None):
+def read_vtk(path, kind=None, isolate=None):
     """Read ``path`` with the ``vtk`` wheel.
 
     Parameters
@@ -169,6 +179,9 @@ def read_vtk(path, kind=None):
     path : str
     kind : ``"exodus"``, ``"legacy"`` (.vtk), ``"xml"`` (.vtu, .pvtu, .vtm,
         ...) or None (by extension)
+    isolate : bool or None; read in a forked child so that a crash of VTK on
+        a damaged file is an error, not the end of this process (default: on
+        Linux)
 
     Returns
     -------
@@ -183,18 +196,32 @@ def read_vtk(path, kind=None):
     v = _import()
     if v is None:
         raise MeshFileError(f"{path}: this file needs the optional VTK reader: `{IO_HINT}`")
+    kind = kind or _kind(path)
+    if kind == "xml":
+        check_vtk_xml(path)
+    elif kind == "legacy":
+        check_vtk_legacy(path)
+    if isolate is None:
+        isolate = can_isolate()
+    if isolate:
+        return run_isolated(_read_here, (path, kind), path, "VTK")
+    return _read_here(path, kind)
+
+
+def _read_here(path, kind):
+    v = _import()
     with _captured(v) as win:
-        r, name = _reader(v, path, kind or _kind(path))
+        r, name = _reader(v, path, kind)
         r.Update()
         out = r.GetOutputDataObject(0)
         text = win.GetOutput()
         err = _first_error(text)
         if err is not None:
-            raise MeshFileError(f"{path}: {name} reader: {one_line(err, 200)}")
+            raise MeshFileError(f"{path}: {name[4:]} reader: {one_line(err, 200)}")
         leaves = [_as_ugrid(d, v) for d in _leaves(out, v)]
     leaves = [u for u in leaves if u.GetNumberOfPoints() > 0]
     if not leaves:
-        raise MeshFileError(f"{path}: {name} reader found no points in it")
+        raise MeshFileError(f"{path}: {name[4:]} reader found no points in it")
     notes, blocks, pts, pdata, cdata = [], [], [], [], []
     exodus = name.endswith("ExodusII")
     base = row = 0
@@ -211,6 +238,10 @@ def read_vtk(path, kind=None):
     point_data = _join(pdata, [len(p) for p in pts], notes, "point")
     cell_data = _join([c for c, _ in cdata], [k for _, k in cdata], notes, "cell")
     ids = point_data.pop("ImplicitNodeId", None)
+    if exodus:  # VTK names the vector of U_X, U_Y, U_Z "U_": call it "U" as netCDF4 does
+        point_data, cell_data = (
+            {(k[:-1] if k.endswith("_") and a.ndim == 2 and a.shape[1] > 1 else k): a
+             for k, a in d.items()} for d in (point_data, cell_data))
     if exodus and ids is not None and len(leaves) > 1:
         points, point_data, blocks = _rejoin(points, point_data, blocks, ids.astype(np.int64))
     meta = {}
