@@ -143,14 +143,12 @@ def boundary_edges(topo, grid):
     pix, depth, cell, face = pix[order], depth[order], cell[order], face[order]
     pair = (pix[1:] == pix[:-1]) & (face[:-1] == 1) & (face[1:] == -1) & (cell[:-1] != cell[1:])
     src, dst = cell[:-1][pair], cell[1:][pair]
-    # A ray through an edge or vertex of the boundary where it turns back on
-    # itself sees an exit and an entry at the same point: no gap, no edge
-    # (the cells share that vertex; pieces that merely touch share none).
-    gap = (depth[1:] - depth[:-1])[pair]
-    scale = float(np.abs(depth).max()) if len(depth) else 1.0
-    tets = mesh.tets
-    touch = (tets[src][:, :, None] == tets[dst][:, None, :]).any(axis=(1, 2))
-    keep = ~((gap <= 1e-6 * scale) & touch)
+    # Two cells sharing a face are already ordered by that face (its plane
+    # separates them, so no ray can see them the other way round): a boundary
+    # edge between them is redundant, or an artefact of a ray grazing the edge
+    # where the boundary turns back on itself.  Cells that only touch (a
+    # T-junction, a shared vertex) keep their edge.
+    keep = ~(topo.nbr[src] == dst[:, None]).any(axis=1)
     src, dst = src[keep], dst[keep]
     key = np.unique(src.astype(np.int64) * topo.n_cells + dst)
     return (key // topo.n_cells).astype(np.int32), (key % topo.n_cells).astype(np.int32), len(pix)

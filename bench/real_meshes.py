@@ -1,0 +1,173 @@
+"""Every file of the real-mesh collection through the whole pipeline.
+
+For each file in ../shared/data (or --data): what was read and repaired,
+cells after tetrahedralization, convexity, sort time per mode (MPVO, exact
+at the rendering resolution, the MPVONC-style heuristic), ray-order
+violations per mode (pixel rays of a --check-size image), render time at
+--size, and a thumbnail.  Writes bench/results/real_meshes.{json,md} and
+bench/results/real_meshes/<name>.png.
+"""
+
+import argparse
+import json
+import os
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+HERE = pathlib.Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+import sorter  # noqa: E402
+from sorter.check import ray_order_violations  # noqa: E402
+from sorter.errors import MeshError  # noqa: E402
+from sorter.io import read_mesh_report  # noqa: E402
+
+MODES = ("mpvo", "exact", "mpvonc")
+SKIP_SUFFIX = (".md", ".txt", ".readme", ".dat", ".kvsml")
+REPAIRS = ("merged_points", "inverted_cells", "flipped_tets", "degenerate_dropped",
+           "collapsed_cells", "steiner_points", "unused_points")
+
+
+def files(data):
+    for p in sorted(data.rglob("*")):
+        if p.is_file() and "_licenses" not in p.parts and not p.name.startswith("LICENSE") \
+                and not p.name.endswith(SKIP_SUFFIX) and not p.name.endswith("q.bin"):
+            yield p
+
+
+def repairs_of(rep):
+    out = []
+    for k in REPAIRS:
+        v = rep.get(k)
+        if isinstance(v, (int, np.integer)) and v:
+            out.append(f"{k.replace('_', ' ')} {int(v):,}")
+    if rep.get("linearised"):
+        out.append("quadratic cells linearised")
+    return ", ".join(out) or "—"
+
+
+def one(path, size, check_size, renderer_obj):
+    row = {"file": str(path), "name": path.name}
+    t = time.perf_counter()
+    try:
+        mesh, rep = read_mesh_report(path, drop_degenerate=True)
+    except MeshError as exc:
+        row["error"] = str(exc).splitlines()[0]
+        return row
+    row.update(read_s=time.perf_counter() - t, reader=str(rep.get("reader", "")),
+               cells_in_file=str(rep.get("cells_in_file", "")), repairs=repairs_of(rep),
+               tets=mesh.n_cells, fields=sorted(mesh.fields))
+    topo = sorter.Topology(mesh)
+    row["convex"] = bool(topo.is_convex)
+    s = sorter.Sorter(topo)
+    from renderer.camera import Camera
+    cam = Camera.orbit(mesh, 30, 20)
+    grid = sorter.PixelGrid.from_camera(cam, *size)
+    check = sorter.PixelGrid.from_camera(cam, *check_size)
+    row["modes"] = {}
+    for mode in MODES:
+        s.sort(mode=mode, grid=grid, **grid.view)           # warm-up
+        res = s.sort(mode=mode, grid=grid, **grid.view)
+        res_c = s.sort(mode=mode, grid=check, **check.view) if mode == "exact" else res
+        rv = ray_order_violations(topo, res_c.order, check)
+        row["modes"][mode] = {"sort_ms": res.timings["total"] * 1e3, "released": res.released,
+                              "extra_edges": res.extra_edges, "ray_violations": rv["violations"],
+                              "ray_pairs": rv["pairs"], "overlaps": rv["overlaps"]}
+    if renderer_obj is not None and mesh.fields:
+        from renderer.image import save_png
+        from renderer.transfer import TransferFunction
+        field = next((f for f in ("density", "seismic", "scalars", "Pressure", "Temp", "value")
+                      if f in mesh.fields), sorted(mesh.fields)[0])
+        v = mesh.field(field)
+        lo, hi = float(v.min()), float(v.max())
+        if hi <= lo:
+            hi = lo + 1
+        diag = float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
+        tf = TransferFunction.from_colormap("viridis", field_range=(lo, hi), tau_max=12 / diag)
+        r_big, r_small = renderer_obj
+        sc = r_big.scene(mesh, field=field, tf=tf)
+        r_big.render(sc, cam)
+        t = time.perf_counter()
+        frame = r_big.render(sc, cam)
+        row["render_ms"] = (time.perf_counter() - t) * 1e3
+        row["field"] = field
+        sc.release()
+        sc = r_small.scene(mesh, field=field, tf=tf)
+        thumb = HERE / "results" / "real_meshes" / (path.parent.name + "_" + path.stem + ".png")
+        thumb.parent.mkdir(parents=True, exist_ok=True)
+        save_png(r_small.render(sc, cam).image, thumb, background=(0.05, 0.05, 0.08))
+        sc.release()
+        row["thumbnail"] = str(thumb.relative_to(HERE / "results"))
+        row["drawn"] = int(frame.n_drawn)
+    return row
+
+
+def write_md(rows, meta, path):
+    out = ["# Real meshes through the pipeline", "",
+           f"Machine: {meta['machine']}; sort on {meta['device']}; GL: {meta['gl']}. Sort times "
+           f"per view at {meta['size']} (exact mode: boundary edges for that image); ray-order "
+           f"violations counted on the pixel rays of a {meta['check']} image of the same camera "
+           "(an orbit view, azimuth 30°, elevation 20°), pairs of overlapping cells (mesh defects) "
+           "left out; render time of one frame at "
+           f"{meta['size']} after a warm-up. Files read with `drop_degenerate=True`.", "",
+           "| file | read by | file cells | repairs | tets | convex | sort ms mpvo / exact / mpvonc "
+           "| ray-order violations mpvo / exact / mpvonc | released (exact) | render ms | picture |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        name = pathlib.Path(r["file"]).parent.name + "/" + r["name"]
+        if "error" in r:
+            out.append(f"| {name} | — | — | {r['error']} | — | | | | | | |")
+            continue
+        m = r["modes"]
+        sort = " / ".join(f"{m[k]['sort_ms']:.1f}" for k in MODES)
+        viol = " / ".join(f"{m[k]['ray_violations']:,}" for k in MODES)
+        pic = f"![]({r['thumbnail']})" if "thumbnail" in r else ""
+        out.append(f"| {name} | {r['reader']} | {r['cells_in_file']} | {r['repairs']} | "
+                   f"{r['tets']:,} | {'yes' if r['convex'] else 'no'} | {sort} | {viol} | "
+                   f"{m['exact']['released']} | {r.get('render_ms', float('nan')):.0f} | {pic} |")
+    path.write_text("\n".join(out) + "\n")
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--data", default=str(HERE.parent.parent / "shared" / "data"))
+    p.add_argument("--size", default="512x512")
+    p.add_argument("--check-size", default="128x128")
+    p.add_argument("--out", default=str(HERE / "results"))
+    a = p.parse_args(argv)
+    data = pathlib.Path(a.data)
+    if not data.exists():
+        print(f"no data folder {data}: nothing to do")
+        return 0
+    size = tuple(int(x) for x in a.size.split("x"))
+    check = tuple(int(x) for x in a.check_size.split("x"))
+    try:
+        from renderer.renderer import Renderer
+        rs = (Renderer(*size), Renderer(160, 160))
+        gl = rs[0].info.get("GL_RENDERER", "?") if hasattr(rs[0], "info") else "?"
+    except Exception as exc:  # no GL: sort columns only
+        print(f"rendering skipped: {exc}")
+        rs, gl = None, "none"
+    rows = []
+    for f in files(data):
+        t = time.perf_counter()
+        rows.append(one(f, size, check, rs))
+        print(f"{f.relative_to(data)}: {time.perf_counter() - t:.1f} s "
+              f"{rows[-1].get('error', '')}", flush=True)
+    meta = {"machine": f"{os.cpu_count()} cores", "device": sorter.Sorter(
+        sorter.TetMesh(*sorter.grid_tets(1))).device_name, "gl": gl, "size": a.size,
+            "check": a.check_size}
+    out = pathlib.Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "real_meshes.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1,
+                                                     default=str))
+    write_md(rows, meta, out / "real_meshes.md")
+    print((out / "real_meshes.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
