@@ -95,6 +95,28 @@ def cmd_render(args):
     return render_command(args, _load)
 
 
+BENCHES = {"sort": "sort_throughput.py", "render": "render_throughput.py",
+           "speed-vs-error": "speed_vs_error.py", "real-meshes": "real_meshes.py"}
+
+
+def cmd_bench(args):
+    """Run one of the benchmark scripts of the source tree's bench/ folder."""
+    import pathlib
+    import runpy
+    bench = pathlib.Path(__file__).resolve().parents[1] / "bench"
+    script = bench / BENCHES[args.which]
+    if not script.exists():
+        raise FileNotFoundError(f"{script} not found: the benchmarks live in the bench/ folder "
+                                "of a source checkout (pip install -e .[bench])")
+    sys.argv = [str(script)] + list(args.rest)
+    sys.path.insert(0, str(bench))
+    try:
+        runpy.run_path(str(script), run_name="__main__")
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    return 0
+
+
 def cmd_demo(args):
     from renderer.render_cli import demo_command
     return demo_command(args)
@@ -144,6 +166,11 @@ def build_parser():
     r.add_argument("--background", type=_vec3, default=(0.0, 0.0, 0.0), help="r,g,b in [0, 1]")
     r.add_argument("-o", "--output", default="out.png")
     r.set_defaults(func=cmd_render)
+
+    b = sub.add_parser("bench", help="run a benchmark (writes bench/results/)")
+    b.add_argument("which", choices=sorted(BENCHES))
+    b.add_argument("rest", nargs=argparse.REMAINDER, help="arguments of the benchmark (--help)")
+    b.set_defaults(func=cmd_bench)
 
     d = sub.add_parser("demo", help="sort and render the embedded 1.25M-tet seismic grid")
     d.add_argument("-o", "--output", default="demo.png")

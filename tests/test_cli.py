@@ -67,3 +67,9 @@ def test_render_writes_png_and_orbit_gif(tmp_path, capsys):
     assert (tmp_path / "orbit.gif").exists() and (tmp_path / "orbit_0002.png").exists()
     assert Image.open(tmp_path / "orbit.gif").n_frames == 3
     assert main(["render", str(path), "--size", "big", "-o", str(out)]) == 1
+
+
+def test_bench_runs_a_benchmark_script(tmp_path, capsys):
+    assert main(["bench", "sort", "--grids", "3", "--repeat", "1", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "sort_throughput.md").exists() and (tmp_path / "sort_throughput.json").exists()
+    assert "Sort throughput" in capsys.readouterr().out
