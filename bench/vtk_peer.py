@@ -1,0 +1,748 @@
+"""VTK's unstructured-grid volume mappers as peers, on our mesh, transfer function and camera.
+
+    peer = VtkPeer(mesh, "seismic", tf, 512, 512, mapper="projected")
+    image, seconds = peer.render(cam)      # CONTRACT.md image, wall time of one Render()
+    peer.release()
+
+Mappers: ``"projected"`` (``vtkProjectedTetrahedraMapper``: Shirley-Tuchman
+projected tetrahedra after a centroid depth sort, what ParaView uses for
+unstructured volumes), ``"raycast"`` (``vtkUnstructuredGridVolumeRayCastMapper``,
+Bunyk's ray caster) and ``"zsweep"`` (``vtkUnstructuredGridVolumeZSweepMapper``).
+Rendering is offscreen through ``vtkEGLRenderWindow`` (Mesa llvmpipe on a
+machine without a GPU); :func:`vtk_available` says whether that works here
+and, if it does not, why (OSMesa is tried second).  By default a peer runs
+VTK in a child process (``isolate=True``): VTK's EGL window and moderngl's
+EGL contexts do not survive each other in one process (see
+:class:`VtkPeer`).  The child is also what makes the time cap (``cap_s``)
+hard: a mapper that does not poll VTK's abort check is killed.
+
+Transfer function (ours: control points ``s_i`` with colour ``c_i`` and
+extinction ``tau_i`` per unit length, linear between them, held outside)
+-> VTK:
+
+* colour: a ``vtkColorTransferFunction`` in RGB space (no HSV blending) with
+  one point ``(s_i, c_i)`` per control point, clamping on (VTK holds the end
+  colours outside the range, as we do).
+* extinction: VTK's unstructured-grid mappers read the scalar opacity value
+  ``v`` as an *attenuation* coefficient per ``ScalarOpacityUnitDistance``
+  ``d``: ``tau = v / d``.  The ray integrators divide by ``d`` and integrate
+  ``exp(-int tau)`` (``vtkUnstructuredGridPartialPreIntegration``,
+  ``vtkUnstructuredGridLinearRayIntegrator``), and the projected-tetrahedra
+  fragment shader computes ``alpha = 1 - exp(-v * thickness / d)``.  So we set
+  ``d = 1 / tau_max`` and ``v_i = tau_i * d = tau_i / tau_max`` in [0, 1]
+  (``vtkPiecewiseFunction``, clamping on).  The form ``v = 1 - exp(-tau d)``
+  ("opacity accumulated over the unit distance") is what VTK's image-data
+  ray casters use; for these mappers it would under-state ``tau`` by
+  ``-ln(1 - v) / v`` (1.58x at v = 0.63).  :func:`opacity_calibration`
+  measures which reading VTK follows: for a slab of optical depth ~1 the
+  exact alpha is 0.638; VTK gives 0.639 (projected), 0.635 (raycast), 0.659
+  (zsweep) with ``v = tau d``, and 0.47-0.49 with ``v = 1 - exp(-tau d)``.
+* log-scale transfer functions (linear in ``log10 s``) have no VTK
+  equivalent for opacity: they are resampled at 256 points evenly spaced in
+  ``log10 s`` and given to VTK as a linear function of ``s``.
+
+What VTK still does differently (so its error against the exact image is
+expected, and the benchmark measures it):
+
+* projected: the transfer function is evaluated at the *vertices* only; colour
+  and attenuation are then interpolated across the projected triangles, and
+  the ray through the thick vertex gets the mean of its front and back values,
+  so every ray segment is integrated with one constant colour and attenuation
+  (no pre-integration: a transfer-function feature between the vertex values
+  is missed); colours and opacities are quantized to 8 bits on the way
+  (``floor(255.9999 v)``); the cells are ordered by a centroid depth sort
+  (``vtkCellCenterDepthSort``), which is not exact; perspective thickness
+  goes through a 2048-entry square-root table; a cell with a vertex in front
+  of the near plane is dropped.
+* raycast / zsweep: exact ray-cell geometry with
+  ``vtkUnstructuredGridLinearRayIntegrator`` (each segment is cut at the
+  control points and integrated with linear colour and attenuation, up to
+  its psi table; ``vtkUnstructuredGridPartialPreIntegration`` crashes VTK
+  9.7's multi-threaded ray caster); the image is assembled on the CPU and
+  shown through an 8-bit texture.
+* all: the framebuffer VTK reads back is 8 bits per channel (quantization
+  <= 0.5/255).
+
+Camera (CONTRACT.md) -> ``vtkCamera``, in the mesh's recentred coordinates
+(``mesh.local_points``, the camera moved by ``-mesh.offset``): orthographic:
+``ParallelProjectionOn``, focal point = ``center``, position = ``center -
+view_dir * D`` (D beyond the mesh: it only sets the clipping range), view up
+= ``up'``, ``ParallelScale = half_height``; perspective: position = ``eye``,
+focal point = ``target``, view up = ``up'``, ``ViewAngle = fov_y`` (vertical).
+VTK's aspect is the viewport's ``width / height`` and its pixel centres are
+OpenGL's, as in CONTRACT.md (the ray caster's are half a pixel off: its
+window centre is moved to compensate, see ``_HALF_PIXEL_SHIFT``); the
+clipping range is reset to the mesh's bounds for each view.  The read-back
+image is flipped so that row 0 is the top.  :func:`alignment_check` renders
+an opaque, asymmetric test mesh with both VTK and the exact reference and
+compares the silhouettes (at 64x48 a vertical flip makes ~570 pixels differ,
+a one-pixel shift ~140).  Measured: projected 0 pixels differ (orthographic
+and perspective), raycast 2-10, zsweep 43-68 (its own scan conversion: a
+silhouette about a quarter pixel off and thinner, not corrected).
+
+Run as a script (``python bench/vtk_peer.py``) to print the availability,
+the alignment check and the opacity calibration.
+"""
+
+import json
+import os
+import sys
+import time
+
+os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+if os.path.dirname(HERE) not in sys.path:
+    sys.path.insert(0, os.path.dirname(HERE))
+
+__all__ = ["VtkPeer", "vtk_available", "PeerTimeout", "MAPPERS", "alignment_check",
+           "opacity_calibration", "volume_property", "tf_control_points"]
+
+MAPPERS = {
+    "projected": "vtkProjectedTetrahedraMapper",
+    "raycast": "vtkUnstructuredGridVolumeRayCastMapper",
+    "zsweep": "vtkUnstructuredGridVolumeZSweepMapper",
+}
+_LOG_SAMPLES = 256
+# Bunyk's ray caster casts its rays through pixel corners, not centres: its
+# camera is moved by half a pixel (in units of 1/width, 1/height of the NDC
+# window centre) so that its image lines up with CONTRACT.md's pixel centres
+# (measured by alignment_check: 87 -> 10 silhouette pixels differ at 64x48).
+_HALF_PIXEL_SHIFT = {"raycast": (1.0, 1.0)}
+_WINDOW_CLASSES = ("vtkEGLRenderWindow", "vtkOSOpenGLRenderWindow")
+_available = None    # vtk_available(), from a child process
+_probed = None       # _probe(), in this process
+
+
+class PeerTimeout(RuntimeError):
+    """A VTK frame ran past its time cap (the render was aborted, or finished late)."""
+
+
+def _import_vtk():
+    import vtkmodules.vtkRenderingVolumeOpenGL2  # noqa: F401  (registers the GL mappers)
+    import vtkmodules.vtkRenderingOpenGL2  # noqa: F401
+    import vtk
+    return vtk
+
+
+def _make_window(vtk, cls_name=None):
+    """An offscreen render window of class ``cls_name`` (default: the factory's)."""
+    if cls_name is None:
+        rw = vtk.vtkRenderWindow()
+    else:
+        cls = getattr(vtk, cls_name, None)
+        if cls is None:
+            raise RuntimeError(f"this VTK build has no {cls_name}")
+        rw = cls()
+    rw.SetOffScreenRendering(1)
+    rw.SetAlphaBitPlanes(1)
+    rw.SetMultiSamples(0)
+    return rw
+
+
+def _gl_strings(rw):
+    """(GL_RENDERER, GL_VERSION) parsed from the window's capability report."""
+    rep = rw.ReportCapabilities() or ""
+    get = lambda key: next((ln.split(":", 1)[1].strip() for ln in rep.splitlines()  # noqa: E731
+                            if ln.startswith(key)), "")
+    return get("OpenGL renderer string"), get("OpenGL version string")
+
+
+def _probe():
+    """The in-process check behind :func:`vtk_available` (cached): creates
+    and renders a tiny offscreen window."""
+    global _probed
+    if _probed is not None:
+        return _probed
+    try:
+        vtk = _import_vtk()
+    except ImportError as exc:
+        _probed = (False, f"the vtk wheel is not installed ({exc}); pip install vtk")
+        return _probed
+    reasons = []
+    for cls_name in _WINDOW_CLASSES:
+        try:
+            rw = _make_window(vtk, cls_name)
+            rw.SetSize(8, 8)
+            if not rw.SupportsOpenGL():
+                reasons.append(f"{cls_name}: no OpenGL context (SupportsOpenGL() == 0)")
+                continue
+            ren = vtk.vtkRenderer()
+            rw.AddRenderer(ren)
+            rw.Render()
+            gl_renderer, gl_version = _gl_strings(rw)
+            rw.Finalize()
+            if not gl_renderer:
+                reasons.append(f"{cls_name}: rendered, but reported no GL_RENDERER")
+                continue
+            os.environ["VTK_DEFAULT_OPENGL_WINDOW"] = cls_name
+            _probed = (True, f"VTK {vtk.vtkVersion.GetVTKVersion()}, {cls_name}, "
+                             f"{gl_renderer}, OpenGL {gl_version}")
+            return _probed
+        except Exception as exc:  # a missing libEGL / libOSMesa surfaces as a plain error
+            reasons.append(f"{cls_name}: {type(exc).__name__}: {exc}")
+    _probed = (False, "no offscreen VTK window works here: " + "; ".join(reasons))
+    return _probed
+
+
+def vtk_available():
+    """``(True, description)`` when VTK can render offscreen here, else
+    ``(False, reason)``.  Tries ``vtkEGLRenderWindow``, then OSMesa's
+    ``vtkOSOpenGLRenderWindow``, in a child process (a VTK window in this
+    process would upset moderngl's contexts, see :class:`VtkPeer`); the
+    answer is cached for the process."""
+    global _available
+    if _available is not None:
+        return _available
+    import subprocess
+    try:
+        proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--probe"],
+                              capture_output=True, text=True, timeout=300, env=_child_env())
+        last = (proc.stdout.strip().splitlines() or [""])[-1]
+        if proc.returncode == 0 and last.startswith("["):
+            ok, why = json.loads(last)
+            _available = (bool(ok), why)
+        else:
+            _available = (False, f"the VTK probe process failed (exit {proc.returncode}): "
+                                 f"{(proc.stderr.strip() or proc.stdout.strip())[-500:]}")
+    except subprocess.TimeoutExpired:
+        _available = (False, "the VTK probe process did not finish within 300 s")
+    return _available
+
+
+def _child_env():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([os.path.dirname(HERE)] + [p for p in [env.get("PYTHONPATH")] if p])
+    return env
+
+
+def _vtk_grid(vtk, points, tets, values):
+    from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
+    ug = vtk.vtkUnstructuredGrid()
+    pts = vtk.vtkPoints()
+    pts.SetData(numpy_to_vtk(np.ascontiguousarray(points, dtype=np.float64), deep=True))
+    ug.SetPoints(pts)
+    m = len(tets)
+    conn = numpy_to_vtkIdTypeArray(np.ascontiguousarray(tets, dtype=np.int64).ravel(), deep=True)
+    offs = numpy_to_vtkIdTypeArray(np.arange(0, 4 * m + 1, 4, dtype=np.int64), deep=True)
+    cells = vtk.vtkCellArray()
+    cells.SetData(offs, conn)
+    ug.SetCells(vtk.VTK_TETRA, cells)
+    arr = numpy_to_vtk(np.ascontiguousarray(values, dtype=np.float64), deep=True)
+    arr.SetName("values")
+    ug.GetPointData().SetScalars(arr)
+    return ug
+
+
+def tf_control_points(tf):
+    """The transfer function as VTK gets it: ``(s, rgb, tau)`` control points
+    on a linear axis (log-scale functions resampled, see the module doc)."""
+    if tf.scale == "log":
+        w = np.linspace(*tf.coordinate_range, _LOG_SAMPLES)
+        s = 10.0 ** w
+        rgb, tau = tf.evaluate(s)
+        s[0], s[-1] = tf.s[0], tf.s[-1]
+        return s, np.asarray(rgb), np.asarray(tau)
+    return np.asarray(tf.s), np.asarray(tf.rgb), np.asarray(tf.tau)
+
+
+def volume_property(vtk, tf, opacity_mode="attenuation"):
+    """A ``vtkVolumeProperty`` for ``tf`` (see the module doc).
+
+    opacity_mode : "attenuation" (``v = tau d``, what VTK's unstructured
+    mappers read) or "opacity" (``v = 1 - exp(-tau d)``, for the calibration).
+    Returns (property, unit distance d)."""
+    s, rgb, tau = tf_control_points(tf)
+    tau_max = float(tau.max())
+    d = 1.0 / tau_max if tau_max > 0 else 1.0
+    ctf = vtk.vtkColorTransferFunction()
+    ctf.SetColorSpaceToRGB()
+    ctf.ClampingOn()
+    otf = vtk.vtkPiecewiseFunction()
+    otf.ClampingOn()
+    for si, ci, ti in zip(s, rgb, tau):
+        ctf.AddRGBPoint(float(si), float(ci[0]), float(ci[1]), float(ci[2]))
+        v = ti * d if opacity_mode == "attenuation" else -np.expm1(-ti * d)
+        otf.AddPoint(float(si), float(v))
+    prop = vtk.vtkVolumeProperty()
+    prop.SetColor(ctf)
+    prop.SetScalarOpacity(otf)
+    prop.SetScalarOpacityUnitDistance(d)
+    prop.SetInterpolationTypeToLinear()
+    prop.ShadeOff()
+    prop.IndependentComponentsOn()
+    return prop, d
+
+
+class _LocalPeer:
+    """One VTK unstructured-grid volume mapper on one mesh, field and
+    transfer function, in this process (see :class:`VtkPeer` for why it is
+    not the default).
+
+    Parameters
+    ----------
+    mesh : sorter.TetMesh
+    field : str or (n,) float, the point field (name or values)
+    tf : renderer.TransferFunction
+    width, height : int
+    mapper : "projected" | "raycast" | "zsweep"
+    cap_s : float, optional
+        A frame longer than this raises :class:`PeerTimeout` (the render is
+        aborted through VTK's abort check where the mapper polls it, which
+        the projected-tetrahedra mapper does every 1000 cells).
+    threads : int, optional
+        Threads of the ray caster (default: all cores).
+    opacity_mode : see :func:`volume_property`.
+
+    Attributes: ``info`` (dict: VTK version, window class, GL renderer and
+    version, mapper class, unit distance), ``last`` (dict of the last frame's
+    ``render`` and ``readback`` wall seconds and ``cpu``, the process's CPU
+    seconds during ``Render()``, all threads).
+    """
+
+    def __init__(self, mesh, field, tf, width, height, mapper="projected", cap_s=None,
+                 threads=None, opacity_mode="attenuation"):
+        ok, why = _probe()
+        if not ok:
+            raise RuntimeError(why)
+        if mapper not in MAPPERS:
+            raise ValueError(f"mapper must be one of {', '.join(MAPPERS)}, got {mapper!r}")
+        vtk = _import_vtk()
+        self._vtk = vtk
+        self.mesh, self.width, self.height, self.mapper_name = mesh, int(width), int(height), mapper
+        self.cap_s = cap_s
+        values = mesh.field(field) if isinstance(field, str) else np.asarray(field, dtype=np.float64)
+        if values.shape != (mesh.n_points,):
+            raise ValueError(f"field values must have shape ({mesh.n_points},), got {values.shape}")
+        self._grid = _vtk_grid(vtk, mesh.local_points, mesh.tets, values)
+        self._prop, unit = volume_property(vtk, tf, opacity_mode)
+        m = getattr(vtk, MAPPERS[mapper])()
+        m.SetInputData(self._grid)
+        if mapper in ("raycast", "zsweep"):
+            # (PartialPreIntegration crashes the multi-threaded ray caster of VTK 9.7.)
+            m.SetRayIntegrator(vtk.vtkUnstructuredGridLinearRayIntegrator())
+            m.SetImageSampleDistance(1.0)
+            m.AutoAdjustSampleDistancesOff()
+        if mapper == "raycast":
+            m.SetNumberOfThreads(int(threads or os.cpu_count() or 1))
+        self._mapper = m
+        self._volume = vtk.vtkVolume()
+        self._volume.SetMapper(m)
+        self._volume.SetProperty(self._prop)
+        self._ren = vtk.vtkRenderer()
+        self._ren.SetBackground(0.0, 0.0, 0.0)
+        self._ren.SetBackgroundAlpha(0.0)
+        self._ren.AddVolume(self._volume)
+        self._rw = _make_window(vtk)
+        self._rw.SetSize(self.width, self.height)
+        self._rw.AddRenderer(self._ren)
+        self._pixels = vtk.vtkFloatArray()
+        self._deadline = None
+        self._aborted = False
+        self._rw.AddObserver("AbortCheckEvent", self._abort_check)
+        self._rw.Render()                      # creates the context (nothing to draw yet)
+        gl_renderer, gl_version = _gl_strings(self._rw)
+        self.info = {"vtk": vtk.vtkVersion.GetVTKVersion(), "window": self._rw.GetClassName(),
+                     "gl_renderer": gl_renderer, "gl_version": gl_version,
+                     "mapper": m.GetClassName(), "unit_distance": unit,
+                     "integrator": ("vtkUnstructuredGridLinearRayIntegrator"
+                                    if mapper != "projected" else None)}
+        self.last = {}
+        self._warm = False
+
+    # ------------------------------------------------------------------ camera
+    def set_camera(self, cam):
+        """Point VTK's camera as ``cam`` (a renderer.Camera, user coordinates)."""
+        local = cam.to_local(self.mesh)
+        right, upp, fwd = local.basis()
+        vc = self._ren.GetActiveCamera()
+        radius = float(np.linalg.norm(self.mesh.local_points, axis=1).max())
+        if local.is_ortho:
+            c = np.asarray(local.center)
+            dist = float(np.linalg.norm(c)) + 2.0 * radius + 1.0
+            vc.ParallelProjectionOn()
+            vc.SetFocalPoint(*c)
+            vc.SetPosition(*(c - fwd * dist))
+            vc.SetParallelScale(float(local.half_height))
+        else:
+            vc.ParallelProjectionOff()
+            vc.SetPosition(*local.eye)
+            vc.SetFocalPoint(*local.target)
+            vc.SetViewAngle(float(local.fov_y))
+            vc.UseHorizontalViewAngleOff()
+        vc.SetViewUp(*upp)
+        sx, sy = _HALF_PIXEL_SHIFT.get(self.mapper_name, (0.0, 0.0))
+        vc.SetWindowCenter(sx / self.width, sy / self.height)
+        self._ren.ResetCameraClippingRange(*self._grid.GetBounds())
+
+    # ------------------------------------------------------------------ frames
+    def _abort_check(self, obj, event):
+        if self._deadline is not None and time.perf_counter() > self._deadline:
+            self._aborted = True
+            obj.SetAbortRender(1)
+
+    def _render_once(self):
+        self._aborted = False
+        self._deadline = None if self.cap_s is None else time.perf_counter() + self.cap_s
+        t0, c0 = time.perf_counter(), time.process_time()
+        self._rw.Render()
+        wait = getattr(self._rw, "WaitForCompletion", None)
+        if wait is not None:
+            wait()
+        secs = time.perf_counter() - t0
+        self.last["cpu"] = time.process_time() - c0      # all threads, llvmpipe's included
+        self._deadline = None
+        if self._aborted or (self.cap_s is not None and secs > self.cap_s):
+            raise PeerTimeout(f"{self.info['mapper']} frame at {self.width}x{self.height} "
+                              f"{'aborted after' if self._aborted else 'took'} {secs:.1f} s "
+                              f"(cap {self.cap_s:.1f} s)")
+        return secs
+
+    def _read(self):
+        t0 = time.perf_counter()
+        w, h = self.width, self.height
+        self._rw.GetRGBAPixelData(0, 0, w - 1, h - 1, 0, self._pixels)
+        from vtkmodules.util.numpy_support import vtk_to_numpy
+        img = vtk_to_numpy(self._pixels).reshape(h, w, 4)[::-1]
+        self.last["readback"] = time.perf_counter() - t0
+        return np.ascontiguousarray(img, dtype=np.float32)
+
+    def render(self, cam, warm_up=None):
+        """``(image, seconds)``: the (h, w, 4) float32 premultiplied RGBA image
+        (row 0 at the top, over transparent black) and the wall time of one
+        ``Render()`` finished with ``WaitForCompletion()`` (read-back not
+        included; it is in ``last["readback"]``).  The first call renders once
+        more before timing (colour mapping, shader build) unless
+        ``warm_up=False``; ``warm_up=True`` forces an extra frame."""
+        self.set_camera(cam)
+        if warm_up or (warm_up is None and not self._warm):
+            self._render_once()
+        secs = self._render_once()
+        self._warm = True
+        self.last["render"] = secs
+        return self._read(), secs
+
+    def release(self):
+        if self._rw is not None:
+            self._rw.Finalize()
+            self._rw = None
+            self._ren = self._volume = self._mapper = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.release()
+
+
+# ---------------------------------------------------------------------- isolation
+def _cam_dict(cam):
+    return {k: getattr(cam, k) for k in ("kind", "view_dir", "up", "center", "half_height",
+                                         "eye", "target", "fov_y")}
+
+
+def _cam_from(d):
+    from renderer import Camera
+    if d["kind"] == "ortho":
+        return Camera.ortho(d["view_dir"], d["up"], d["center"], d["half_height"])
+    return Camera.perspective(d["eye"], d["target"], d["up"], d["fov_y"])
+
+
+class VtkPeer:
+    """One VTK unstructured-grid volume mapper on one mesh, field and transfer function.
+
+    Parameters
+    ----------
+    mesh : sorter.TetMesh
+    field : str or (n,) float, the point field (name or values)
+    tf : renderer.TransferFunction
+    width, height : int
+    mapper : "projected" | "raycast" | "zsweep"
+    cap_s : float, optional
+        A frame longer than this raises :class:`PeerTimeout`: VTK's abort
+        check stops the render where the mapper polls it (the projected
+        tetrahedra mapper does every 1000 cells), and an isolated peer's
+        child process is killed ``cap_s + 30`` seconds into a frame that
+        does not stop (the peer is then closed).
+    isolate : bool, default True
+        Run VTK in a child process.  VTK's EGL window and moderngl's EGL
+        contexts (the renderer's) break each other in one process: with VTK's
+        window created first, moderngl's second context cannot build a
+        program and its first one draws nothing; with moderngl first, its
+        next draw after a VTK frame crashes the process.  A child keeps the
+        two apart; frames still alternate with the caller's, never overlap,
+        and ``seconds`` is measured in the child around ``Render()`` alone.
+        ``isolate=False`` is for processes that never create a moderngl context.
+    threads, opacity_mode : see :class:`_LocalPeer`.
+
+    Attributes: ``info`` (VTK version, window class, GL renderer, mapper
+    class, unit distance, integrator), ``last`` (the last frame's ``render``
+    and ``readback`` wall seconds and ``cpu``: CPU seconds of VTK's process
+    during ``Render()``, all its threads).
+    """
+
+    def __init__(self, mesh, field, tf, width, height, mapper="projected", cap_s=None,
+                 isolate=True, threads=None, opacity_mode="attenuation", init_timeout_s=600.0):
+        if mapper not in MAPPERS:
+            raise ValueError(f"mapper must be one of {', '.join(MAPPERS)}, got {mapper!r}")
+        self.mesh, self.width, self.height, self.mapper_name = mesh, int(width), int(height), mapper
+        self.cap_s = cap_s
+        self._local = self._proc = None
+        if not isolate:
+            self._local = _LocalPeer(mesh, field, tf, width, height, mapper, cap_s, threads, opacity_mode)
+            self.info, self.last = self._local.info, self._local.last
+            return
+        import subprocess
+        import tempfile
+        values = mesh.field(field) if isinstance(field, str) else np.asarray(field, dtype=np.float64)
+        if values.shape != (mesh.n_points,):
+            raise ValueError(f"field values must have shape ({mesh.n_points},), got {values.shape}")
+        self._tmp = tempfile.TemporaryDirectory(prefix="vtk_peer_")
+        data = os.path.join(self._tmp.name, "mesh.npz")
+        np.savez(data, points=mesh.points, tets=mesh.tets, values=values)
+        self._err = open(os.path.join(self._tmp.name, "stderr.txt"), "w+")
+        self._proc = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--serve"],
+                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._err,
+                                      env=_child_env(), text=True, bufsize=1)
+        self.last = {}
+        self.info = self._call({"cmd": "init", "mesh": data, "tf": tf.to_json(), "width": self.width,
+                                "height": self.height, "mapper": mapper, "cap_s": cap_s,
+                                "threads": threads, "opacity_mode": opacity_mode},
+                               timeout=init_timeout_s)["info"]
+
+    def _call(self, msg, timeout):
+        import select
+        if self._proc is None:
+            raise RuntimeError("this VtkPeer was released (or its process was stopped)")
+        try:
+            self._proc.stdin.write(json.dumps(msg) + "\n")
+            self._proc.stdin.flush()
+        except BrokenPipeError:
+            pass
+        ready, _, _ = select.select([self._proc.stdout], [], [], timeout)
+        line = self._proc.stdout.readline() if ready else ""
+        if not ready or not line:
+            what = "did not answer" if not ready else "exited"
+            self._kill()
+            if not ready:
+                raise PeerTimeout(f"{MAPPERS[self.mapper_name]} at {self.width}x{self.height}: {msg['cmd']} "
+                                  f"took over {timeout:.0f} s; its process was stopped")
+            raise RuntimeError(f"the VTK process {what} ({msg['cmd']}): {self._stderr_tail()}")
+        reply = json.loads(line)
+        if "error" in reply:
+            if reply.get("timeout"):
+                raise PeerTimeout(reply["error"])
+            raise RuntimeError(f"VTK process: {reply['error']}")
+        return reply
+
+    def _stderr_tail(self):
+        try:
+            self._err.flush()
+            self._err.seek(0)
+            return self._err.read()[-800:].strip() or "(no output)"
+        except (OSError, ValueError):
+            return "(no output)"
+
+    def set_camera(self, cam):
+        if self._local is not None:
+            self._local.set_camera(cam)
+        # (an isolated peer sets the camera with each render)
+
+    def render(self, cam, warm_up=None):
+        """``(image, seconds)``: the (h, w, 4) float32 premultiplied RGBA image
+        (row 0 at the top, over transparent black) and the wall time of one
+        ``Render()`` finished with ``WaitForCompletion()`` (read-back not
+        included: ``last["readback"]``).  The first call renders once more
+        before timing (colour mapping, shader build, the mappers' own
+        set-up) unless ``warm_up=False`` (that frame then counts as the
+        warm-up); ``warm_up=True`` forces an extra frame for this call too."""
+        if self._local is not None:
+            return self._local.render(cam, warm_up)
+        cap = self.cap_s if self.cap_s is not None else 3600.0
+        reply = self._call({"cmd": "render", "cam": _cam_dict(cam), "warm_up": warm_up},
+                           timeout=(2 if warm_up is not False else 1) * cap + 30.0)
+        img = np.load(reply["image"])
+        os.unlink(reply["image"])
+        self.last.clear()
+        self.last.update(reply["last"])
+        return img, float(reply["seconds"])
+
+    def _kill(self):
+        if self._proc is not None:
+            self._proc.kill()
+            self._proc.wait()
+            self._proc = None
+
+    def release(self):
+        if self._local is not None:
+            self._local.release()
+            self._local = None
+        if self._proc is not None:
+            try:
+                self._proc.stdin.write(json.dumps({"cmd": "quit"}) + "\n")
+                self._proc.stdin.flush()
+                self._proc.wait(timeout=10)
+            except Exception:
+                pass
+            self._kill()
+        if getattr(self, "_err", None) is not None:
+            self._err.close()
+            self._err = None
+            self._tmp.cleanup()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.release()
+
+    def __del__(self):
+        try:
+            self.release()
+        except Exception:
+            pass
+
+
+def _serve():
+    """The child side of an isolated :class:`VtkPeer`: JSON lines on stdin,
+    answers on the original stdout (library output goes to stderr)."""
+    proto = os.fdopen(os.dup(1), "w", buffering=1)
+    os.dup2(2, 1)
+    peer = None
+    tmp = None
+    for line in sys.stdin:
+        msg = json.loads(line)
+        try:
+            if msg["cmd"] == "init":
+                import sorter
+                from renderer import TransferFunction
+                z = np.load(msg["mesh"])
+                tmp = os.path.dirname(msg["mesh"])
+                mesh = sorter.TetMesh(z["points"], z["tets"], fields={"values": z["values"]})
+                tf = TransferFunction.from_json(msg["tf"])
+                peer = _LocalPeer(mesh, "values", tf, msg["width"], msg["height"], msg["mapper"],
+                                  msg["cap_s"], msg["threads"], msg["opacity_mode"])
+                reply = {"info": peer.info}
+            elif msg["cmd"] == "render":
+                img, secs = peer.render(_cam_from(msg["cam"]), msg["warm_up"])
+                path = os.path.join(tmp, f"frame_{time.monotonic_ns()}.npy")
+                np.save(path, img)
+                reply = {"seconds": secs, "image": path, "last": dict(peer.last)}
+            elif msg["cmd"] == "quit":
+                break
+            else:
+                reply = {"error": f"unknown command {msg['cmd']!r}"}
+        except PeerTimeout as exc:
+            reply = {"error": str(exc), "timeout": True}
+        except Exception as exc:
+            reply = {"error": f"{type(exc).__name__}: {exc}"}
+        proto.write(json.dumps(reply) + "\n")
+    proto.flush()
+    sys.stderr.flush()
+    # Tearing down the z-sweep mapper's structures for a million cells takes
+    # about a minute; the child has nothing left to do.
+    os._exit(0)
+
+
+# ---------------------------------------------------------------------- checks
+def _test_mesh():
+    """An asymmetric, off-centre mesh: an L-shaped block of a tetrahedrized
+    grid (one corner column cut away), with a linear field."""
+    import sorter
+    pts, tets = sorter.grid_tets(6, 6, 3, bounds=((0.2, -0.1, 0.0), (1.4, 1.1, 0.6)))
+    c = pts[tets].mean(axis=1)
+    keep = ~((c[:, 0] > 0.8) & (c[:, 1] > 0.5))
+    used = np.unique(tets[keep])
+    remap = -np.ones(len(pts), np.int64)
+    remap[used] = np.arange(len(used))
+    p = pts[used]
+    return sorter.TetMesh(p, remap[tets[keep]], fields={"f": p[:, 0] + 0.5 * p[:, 1]})
+
+
+def alignment_check(mapper="projected", size=(64, 48), perspective=False, isolate=True,
+                    return_images=False):
+    """Silhouette of an opaque L-shaped block, VTK vs the exact reference.
+
+    Returns a dict: ``mismatch`` (pixels whose coverage, alpha > 0.5,
+    differs), ``mismatch_flipped`` (the same with VTK's image flipped
+    vertically), ``boundary`` (silhouette-edge pixels of the reference, for
+    scale), ``shift_px`` (VTK's coverage centroid minus the reference's,
+    (dx, dy) in pixels, +y down) and ``rmse_255``.  A flip shows as
+    mismatch ~ mismatch_flipped >> boundary, a shift as |shift_px| ~ 1.
+    ``return_images=True``: ``(dict, vtk_image, reference_image)``.
+    """
+    from renderer import Camera, TransferFunction, image_error, render_reference
+    mesh = _test_mesh()
+    tf = TransferFunction.from_colormap("viridis", field_range=(0.2, 2.0), tau_max=400.0,
+                                        opacity="flat")
+    cam = Camera.orbit(mesh, 25.0, 20.0, perspective=perspective)
+    w, h = size
+    ref = render_reference(mesh, "f", tf, cam, w, h)
+    with VtkPeer(mesh, "f", tf, w, h, mapper=mapper, isolate=isolate) as peer:
+        img, _ = peer.render(cam)
+    a, b = img[..., 3] > 0.5, ref[..., 3] > 0.5
+
+    def centroid(m):
+        y, x = np.nonzero(m)
+        return np.array([x.mean(), y.mean()]) if len(x) else np.array([np.nan, np.nan])
+
+    edge = (b ^ np.roll(b, 1, 0)) | (b ^ np.roll(b, 1, 1))
+    out = {"mapper": mapper, "perspective": perspective, "size": [w, h],
+            "mismatch": int((a ^ b).sum()), "mismatch_flipped": int((a[::-1] ^ b).sum()),
+            "boundary": int(edge.sum()), "covered_ref": int(b.sum()), "covered_vtk": int(a.sum()),
+            "shift_px": [round(float(x), 3) for x in centroid(a) - centroid(b)],
+            "rmse_255": round(image_error(img, ref)["rmse_255"], 3)}
+    return (out, img, ref) if return_images else out
+
+
+def opacity_calibration(mapper="projected", tau_d=1.0, isolate=True,
+                        modes=("attenuation", "opacity")):
+    """Which extinction VTK integrates: a slab of constant field (thickness
+    0.25, extinction ``tau_d / 0.25``) seen slightly off its normal, so
+    that no face of the cells is edge-on.  Returns the median alpha over the
+    central 8x8 pixels from VTK under both readings of the opacity value (see
+    :func:`volume_property`) and from the exact reference."""
+    import sorter
+    from renderer import Camera, TransferFunction, render_reference
+    pts, tets = sorter.grid_tets(3, 3, 3, bounds=((0, 0, 0), (1, 1, 0.25)))
+    mesh = sorter.TetMesh(pts, tets, fields={"f": np.full(len(pts), 0.5)})
+    tf = TransferFunction([0.0, 1.0], [[1, 1, 1], [1, 1, 1]], [tau_d / 0.25] * 2)
+    cam = Camera.ortho((0.15, 0.1, -1.0), (0, 1, 0), (0.5, 0.5, 0.125), 0.7)
+    centre = (slice(12, 20), slice(12, 20), 3)
+    ref = render_reference(mesh, "f", tf, cam, 32, 32)
+    out = {"mapper": mapper, "optical_depth_normal": tau_d,
+           "exact_alpha": round(float(np.median(ref[centre])), 4)}
+    for mode in modes:
+        with VtkPeer(mesh, "f", tf, 32, 32, mapper=mapper, opacity_mode=mode, isolate=isolate) as peer:
+            img, _ = peer.render(cam)
+        out[f"alpha_{mode}_reading"] = round(float(np.median(img[centre])), 4)
+    return out
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--serve"]:
+        _serve()
+        return 0
+    if argv[:1] == ["--probe"]:
+        sys.stdout.flush()
+        out = os.fdopen(os.dup(1), "w")
+        os.dup2(2, 1)            # library chatter to stderr; the answer alone on stdout
+        out.write(json.dumps(list(_probe())) + "\n")
+        out.flush()
+        os._exit(0)
+    ok, why = vtk_available()
+    print(("available: " if ok else "unavailable: ") + why)
+    if not ok:
+        return 1
+    for mapper in MAPPERS:
+        for persp in (False, True):
+            print(json.dumps(alignment_check(mapper, perspective=persp)))
+        print(json.dumps(opacity_calibration(mapper)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,60 @@
+"""The render benchmark's machinery on a small mesh: the VTK peer (image
+convention, camera alignment, opacity reading) and one tiny run of
+bench/render_throughput.py.  No timing is asserted."""
+
+import json
+import os
+import sys
+
+import numpy as np
+import pytest
+
+BENCH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "bench")
+sys.path.insert(0, BENCH)
+
+import vtk_peer  # noqa: E402
+
+pytestmark = pytest.mark.gl
+
+
+@pytest.fixture(scope="module")
+def vtk_ok():
+    ok, why = vtk_peer.vtk_available()
+    if not ok:
+        pytest.skip(why)
+    return why
+
+
+def test_peer_image_and_camera(vtk_ok):
+    r, img, ref = vtk_peer.alignment_check("projected", size=(64, 48), perspective=True,
+                                           return_images=True)
+    assert img.shape == ref.shape == (48, 64, 4) and img.dtype == np.float32
+    assert np.isfinite(img).all() and img.min() >= 0 and img[..., 3].max() <= 1
+    assert (img[..., :3] <= img[..., 3:] + 2 / 255).all()     # premultiplied
+    # Same silhouette as the exact image: not flipped, not shifted.
+    assert r["covered_ref"] > 500 and r["mismatch"] <= 3, r
+    assert r["mismatch_flipped"] > 10 * max(r["mismatch"], 1), r
+    assert max(abs(x) for x in r["shift_px"]) < 0.25, r
+
+
+def test_peer_reads_opacity_as_attenuation(vtk_ok):
+    r = vtk_peer.opacity_calibration("projected", modes=("attenuation",))
+    assert abs(r["alpha_attenuation_reading"] - r["exact_alpha"]) < 0.02, r
+
+
+def test_render_throughput_runs(tmp_path):
+    import render_throughput
+    render_throughput.main(["--quick", "--grid", "4", "--views", "2", "--sizes", "32", "48",
+                            "--vtk-sizes", "32", "--error-size", "16", "--out", str(tmp_path)])
+    for ext in ("json", "md", "png"):
+        assert (tmp_path / f"render_throughput.{ext}").stat().st_size > 0
+    rep = json.loads((tmp_path / "render_throughput.json").read_text())
+    t = rep["tables"]
+    assert [r["size"] for r in t["table2"]] == [32, 48]
+    assert len(t["table3"]) == 2 and all("compact" in r and "paper" in r for r in t["table4"])
+    assert set(t["variants"]["32"]) == {"planes", "paper", "planes_nocull"}
+    assert "ours_planes" in rep["errors"]["methods"]
+    if vtk_peer.vtk_available()[0]:
+        assert "vtk_tets_per_s" in t["vtk"][0]
+        assert "rmse_255" in rep["errors"]["methods"]["vtk_projected"]
+    assert rep["machine"]["gl_renderer"] and rep["machine"]["cpu_count"]
