@@ -147,7 +147,7 @@ def main(argv=None):
     try:
         from renderer.renderer import Renderer
         rs = (Renderer(*size), Renderer(160, 160))
-        gl = rs[0].info.get("GL_RENDERER", "?") if hasattr(rs[0], "info") else "?"
+        gl = rs[0].info.get("renderer", "?")
     except Exception as exc:  # no GL: sort columns only
         print(f"rendering skipped: {exc}")
         rs, gl = None, "none"
