@@ -1,0 +1,166 @@
+"""The machinery of bench/speed_vs_error.py (not the benchmark itself): the
+on-disk reference cache, the reference's error against itself, the banded
+orthographic reference, the Pareto front, and one tiny end-to-end scene."""
+
+import os
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "bench"))
+
+import speed_vs_error as sve  # noqa: E402
+from renderer import reference as refmod  # noqa: E402
+from renderer.camera import Camera  # noqa: E402
+from renderer.image import image_error  # noqa: E402
+from sorter.mesh import TetMesh  # noqa: E402
+from sorter.samples import grid_tets, seismic_field  # noqa: E402
+
+W = H = 32
+
+
+def tiny_scene(name="tiny", n=4, size=(W, H), perspective=False):
+    pts, tets = grid_tets(n)
+    mesh = TetMesh(pts, tets, fields={"seismic": seismic_field(pts)})
+    tf = sve.band_tf(mesh.field("seismic"), center=0.3, width=0.2, tau_max=15.0)
+    cam = Camera.orbit(mesh, 30, 20, perspective=perspective)
+    return sve.BenchScene(name, mesh, "seismic", tf, cam, size[0], size[1], "a 4^3 grid")
+
+
+@pytest.fixture
+def counted(monkeypatch):
+    """Count the calls of renderer.reference.render_reference."""
+    calls = []
+    real = refmod.render_reference
+
+    def counting(*args, **kwargs):
+        calls.append(args[4:6])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(refmod, "render_reference", counting)
+    return calls
+
+
+def test_reference_is_cached_on_disk_and_reused(tmp_path, counted):
+    scene = tiny_scene()
+    img1, info1 = sve.cached_reference(scene, cache_dir=str(tmp_path))
+    assert not info1["cached"] and len(counted) == 1
+    assert os.path.exists(info1["path"]) and os.path.dirname(info1["path"]) == str(tmp_path)
+    img2, info2 = sve.cached_reference(scene, cache_dir=str(tmp_path))
+    assert info2["cached"] and len(counted) == 1, "the second call must not recompute"
+    assert info2["key"] == info1["key"]
+    np.testing.assert_array_equal(img1, img2)
+    assert img1.shape == (H, W, 4) and img1.dtype == np.float32
+    assert img1[..., 3].max() > 0.05, "the scene should not be empty"
+
+
+def test_cache_key_follows_what_the_image_depends_on(tmp_path, counted):
+    scene = tiny_scene()
+    k = sve.reference_key(scene)
+    assert sve.reference_key(tiny_scene()) == k                     # same scene, same key
+    other_tf = sve.band_tf(scene.mesh.field("seismic"), center=0.5, width=0.2, tau_max=15.0)
+    other_cam = Camera.orbit(scene.mesh, 31, 20)
+    moved = TetMesh(scene.mesh.points * 1.01, scene.mesh.tets,
+                    fields={"seismic": scene.mesh.field("seismic")})
+    variants = [sve.BenchScene(**{**scene.__dict__, "tf": other_tf}),
+                sve.BenchScene(**{**scene.__dict__, "cam": other_cam}),
+                sve.BenchScene(**{**scene.__dict__, "width": W + 1}),
+                sve.BenchScene(**{**scene.__dict__, "mesh": moved})]
+    keys = {sve.reference_key(v) for v in variants}
+    assert k not in keys and len(keys) == len(variants)
+    sve.cached_reference(scene, cache_dir=str(tmp_path))
+    sve.cached_reference(variants[0], cache_dir=str(tmp_path))
+    assert len(counted) == 2
+
+
+def test_reference_error_against_itself_is_zero(tmp_path):
+    img, _ = sve.cached_reference(tiny_scene(), cache_dir=str(tmp_path))
+    err = image_error(img, img)
+    assert err == {"rmse_255": 0.0, "max_255": 0.0}
+
+
+def test_banded_orthographic_reference_equals_the_whole_image(counted):
+    scene = tiny_scene(size=(24, 40))
+    whole = refmod.render_reference(scene.mesh, scene.field, scene.tf, scene.cam, 24, 40)
+    counted.clear()
+    banded = sve.tiled_reference(scene.mesh, scene.field, scene.tf, scene.cam, 24, 40, tile_rows=16)
+    assert len(counted) == 3 and [c[1] for c in counted] == [16, 16, 8]
+    err = image_error(banded, whole)
+    assert err["max_255"] < 1e-3, err
+
+
+def test_pareto_front_with_ties_and_dominated_points():
+    #          0    1    2    3    4    5    6    7    8
+    times = [1.0, 2.0, 2.0, 3.0, 1.0, 4.0, 2.0, 5.0, np.nan]
+    errs = [5.0, 3.0, 3.0, 1.0, 6.0, 1.0, 4.0, 0.5, 0.1]
+    front = sve.pareto_front(times, errs)
+    # 1 and 2 are equal (both kept); 4 is dominated by 0 (same time, larger
+    # error); 5 by 3 (same error, slower); 6 by 1; 8 is not finite.
+    assert front == [0, 1, 2, 3, 7]
+    assert sve.pareto_front([], []) == []
+    assert sve.pareto_front([1.0], [1.0]) == [0]
+    assert sve.pareto_front([1.0, 1.0], [1.0, 1.0]) == [0, 1]
+    # A single best point dominates everything else.
+    assert sve.pareto_front([1, 2, 3], [1, 2, 3]) == [0]
+    with pytest.raises(ValueError):
+        sve.pareto_front([1, 2], [1])
+
+
+def test_centroid_order_is_front_to_back_by_centroid_depth():
+    scene = tiny_scene()
+    mesh = scene.mesh
+    cents = mesh.local_points[mesh.tets].mean(axis=1)
+    order = sve.centroid_order(cents, scene.cam.view_dir)
+    assert order.dtype == np.int32 and np.array_equal(np.sort(order), np.arange(mesh.n_cells))
+    depth = cents[order] @ np.asarray(scene.cam.view_dir)
+    assert (np.diff(depth) >= 0).all()
+
+
+def test_configurations_vary_one_axis_at_a_time():
+    configs = sve.configurations()
+    names = [c.name for c in configs]
+    assert len(names) == len(set(names)) and configs[0] == sve.DEFAULT
+    fields = ("framebuffer", "fragment", "table_res", "length_axis", "sort", "primitive")
+    for c in configs:
+        changed = [f for f in fields if getattr(c, f) != getattr(sve.DEFAULT, f)]
+        if c.axis == "table":
+            assert set(changed) <= {"table_res", "length_axis"} and changed
+        elif c.axis not in ("default", "combo"):
+            assert len(changed) == 1, (c.name, changed)
+    assert {c.sort for c in configs} == set(sve.SORTS)
+
+
+def test_missing_peer_module_is_a_reason_not_an_error(monkeypatch):
+    monkeypatch.setitem(sys.modules, "vtk_peer", None)      # import vtk_peer -> ImportError
+    mod, reason = sve._peer_module()
+    assert mod is None and "vtk_peer" in reason
+
+
+@pytest.mark.gl
+def test_tiny_scene_end_to_end(tmp_path):
+    from renderer.context import GLUnavailableError
+    try:
+        from renderer.context import create_context
+        create_context().release()
+    except GLUnavailableError as exc:
+        pytest.skip(f"no OpenGL: {exc}")
+    scene = tiny_scene()
+    configs = [sve.DEFAULT,
+               sve.Config(name="none sort", axis="sort", sort="none"),
+               sve.Config(name="quads", axis="primitive", primitive="quads")]
+    res = sve.run_scene(scene, configs, frames=1, peers=[], quick=True, peer_cap=10.0,
+                        cache_dir=str(tmp_path), workdir=str(tmp_path))
+    assert [r["name"] for r in res["rows"]] == ["default", "none sort", "quads"]
+    d = res["rows"][0]
+    assert d["rmse_255"] < 1.0 and d["frame_s"] > 0 and d["n_quads"] == 0
+    assert res["rows"][2]["n_quads"] == res["rows"][2]["n_drawn"] > 0
+    assert any(r["pareto"] for r in res["rows"]) and res["front"]
+    # The report writers accept it.
+    report = {"date": "-", "quick": True, "frames": 1, "peer_cap": 10.0, "configs": [],
+              "scenes": [res], "skipped_scenes": [{"scene": "x", "reason": "absent"}],
+              "peer_note": "", "wall_s": 1.0,
+              "machine": sve._machine("cpu", d["gl_renderer"], d["gl_version"])}
+    sve.write_md(report, str(tmp_path / "r.md"))
+    assert "| default |" in (tmp_path / "r.md").read_text()
