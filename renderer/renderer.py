@@ -765,21 +765,40 @@ class Renderer:
 
 
 def _warn_if_coarse(tf, s_range, res_s):
-    """Warn when the transfer function has features (control-point spacings,
-    in its coordinate) narrower than two texels of the table's scalar axes:
-    linear filtering then smears them (the image error grows with it)."""
+    """Warn when the table's scalar axes are too coarse for the transfer
+    function: sampled at the texels and interpolated linearly (what the
+    texture does), the extinction or the emission departs from the transfer
+    function by more than 10 % of its maximum somewhere in ``s_range``."""
     import warnings
     lo, hi = s_range
-    coord = tf.coordinate(tf.s)
-    inside = (coord[1:] > lo) & (coord[:-1] < hi)
-    spacing = np.diff(coord)[inside]
-    texel = (hi - lo) / (res_s - 1)
-    if len(spacing) and spacing.min() < 2 * texel:
-        need = int(min(4096, 2 ** np.ceil(np.log2(2 * (hi - lo) / spacing.min() + 1))))
+    u_tex = np.linspace(lo, hi, res_s)
+    knots = tf.coordinate(tf.s)
+    knots = knots[(knots > lo) & (knots < hi)]
+    u_fine = np.union1d(np.linspace(lo, hi, 16 * (res_s - 1) + 1), knots)
+    inv = (lambda u: 10.0 ** u) if tf.scale == "log" else (lambda u: u)
+
+    def em(u):
+        rgb, tau = tf.evaluate(inv(u))
+        return np.column_stack([rgb * tau[:, None], tau])
+    exact, coarse = em(u_fine), em(u_tex)
+    interp = np.column_stack([np.interp(u_fine, u_tex, coarse[:, k]) for k in range(4)])
+    scale = max(float(exact[:, 3].max()), 1e-300)
+    dev = float(np.abs(interp - exact).max()) / scale
+    if dev > 0.1:
+        need = res_s
+        while need < 4096:
+            need *= 2
+            ut = np.linspace(lo, hi, need)
+            c = em(ut)
+            uf = np.union1d(np.linspace(lo, hi, 4 * (need - 1) + 1), knots)
+            e = em(uf)
+            i = np.column_stack([np.interp(uf, ut, c[:, k]) for k in range(4)])
+            if float(np.abs(i - e).max()) / scale <= 0.1:
+                break
         warnings.warn(
-            f"the transfer function has a feature {spacing.min():.3g} wide on a table axis of "
-            f"{res_s} texels over [{lo:.3g}, {hi:.3g}] ({texel:.3g} per texel): it will be "
-            f"smeared; Renderer(table_res=({need}, ...)) resolves it", RuntimeWarning, stacklevel=4)
+            f"the transfer function has features narrower than the pre-integration table's "
+            f"{res_s} texels over [{lo:.3g}, {hi:.3g}] (up to {dev:.0%} of its extinction is "
+            f"smeared); Renderer(table_res=({need}, ...)) resolves it", RuntimeWarning, stacklevel=4)
 
 
 def _runs(classes, min_sprite_run=_MIN_SPRITE_RUN):

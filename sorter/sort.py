@@ -132,8 +132,8 @@ class Sorter:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         if mode == "auto":
             mode = "mpvo" if self.topo.is_convex else "exact"
-        if mode == "mpvo":
-            return mode, None
+        if mode == "mpvo" or (mode == "exact" and self.topo.is_convex):
+            return mode, None     # a convex piece: every ray enters once and leaves once
         if mode == "mpvonc":
             src, dst = nonconvex.depth_order_edges(self.topo, view_dir, eye)
         else:

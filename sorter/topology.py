@@ -193,21 +193,26 @@ class Topology:
 
     @property
     def is_convex(self):
-        """True when the cells fill their convex hull (one convex piece: then
-        MPVO alone is exact): the summed cell volumes equal the hull's volume
-        to 1e-10.  Computed once (scipy's Qhull on the boundary vertices)."""
+        """True when the cells fill their convex hull and their boundary is the
+        hull's surface (one convex piece with no inner boundary: then MPVO
+        alone is exact): summed cell volumes and boundary areas equal the
+        hull's to 1e-10 and 1e-9.  Computed once (scipy's Qhull)."""
         if self._convex is None:
             from scipy.spatial import ConvexHull
             from .mesh import signed_volumes
             pts = self.mesh.local_points
             verts = np.unique(self.boundary_triangles())
             try:
-                hull = ConvexHull(pts[verts]).volume
+                ch = ConvexHull(pts[verts])
             except Exception:  # flat or degenerate point sets have no hull volume
                 self._convex = False
                 return False
             vol = float(np.abs(signed_volumes(pts, self.mesh.tets)).sum()) / 6.0
-            self._convex = bool(abs(vol - hull) <= 1e-10 * hull)
+            tri = pts[self.boundary_triangles()]
+            area = 0.5 * float(np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]),
+                                              axis=1).sum())
+            self._convex = bool(abs(vol - ch.volume) <= 1e-10 * ch.volume
+                                and abs(area - ch.area) <= 1e-9 * ch.area)
         return self._convex
 
     @property

@@ -125,3 +125,19 @@ def test_pixel_grid_matches_contract_rays():
     assert np.allclose(x, np.tile(np.arange(8) + 0.5, 8)) and np.allclose(y, np.repeat(np.arange(8) + 0.5, 8))
     with pytest.raises(ValueError, match="parallel"):
         PixelGrid.ortho((0, 1, 0), (0, 2, 0), (0, 0, 0), 1, 4, 4)
+
+
+def test_touching_pieces_that_share_no_vertex(backend):
+    """Two blocks meeting along a face with different grids (a non-conforming
+    interface): they fill their hull, but the interface is inner boundary, so
+    the mesh is not 'convex' for the sort and the exact mode orders across it."""
+    p1, t1 = sorter.grid_tets(2, bounds=((0, 0, 0), (1, 1, 1)))
+    p2, t2 = sorter.grid_tets(3, bounds=((0, 0, 1), (1, 1, 2)))
+    mesh = sorter.TetMesh(np.vstack([p1, p2]), np.vstack([t1, t2 + len(p1)]))
+    topo = sorter.Topology(mesh)
+    assert not topo.is_convex
+    view = dict(view_dir=(0.1, 0.2, 1.0))
+    grid = PixelGrid.covering(mesh, width=64, height=64, **view)
+    res = sorter.Sorter(topo, backend=backend).sort(grid=grid, **view)
+    assert res.mode == "exact" and res.extra_edges > 0
+    assert ray_order_violations(topo, res.order, grid)["violations"] == 0
