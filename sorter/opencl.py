@@ -14,7 +14,10 @@ __all__ = ["OpenCLEngine", "BfsBuffers"]
 
 WG = 256                     # work-group size of kernels 1, 2 and bfs_level
 COUNT_MASK, SUCC_SHIFT, RELEASED_COUNT = 0x0FFFFFFF, 28, 0x04000000   # as kernels/common.h
-ST_HEAD, ST_TAIL, ST_DONE, ST_LEVEL_END, ST_NLEVELS, ST_STATUS, ST_LEVEL_CAP, ST_WORKERS = range(8)
+# as kernels/bfs_state.h: one cache line per counter the workers write
+ST_HEAD, ST_TAIL, ST_DONE, ST_LEVEL_END, ST_NLEVELS, ST_STATUS, ST_LEVEL_CAP, ST_WORKERS = (
+    0, 16, 32, 48, 64, 80, 81, 96)
+ST_SIZE = 112
 STATUS_LEVELS_FULL = 1
 
 
@@ -54,7 +57,7 @@ class BfsBuffers:
         m = max(self.m, 1)
         self.cell = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
         self.order = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
-        self.state = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * 8)
+        self.state = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * ST_SIZE)
         self.level_cap = int(level_capacity or min(self.m + 2, 4096) + 64)
         self.levels = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * self.level_cap)
         self.set_extra(None)
@@ -82,13 +85,13 @@ class BfsBuffers:
     # -------------------------------------------------------------- state
     def reset_state(self):
         """Writes state: HEAD = TAIL = DONE = 0, LEVEL_END = -1 (before kernel 2)."""
-        st = np.zeros(8, dtype=np.int32)
+        st = np.zeros(ST_SIZE, dtype=np.int32)
         st[ST_LEVEL_END] = -1
         st[ST_LEVEL_CAP] = self.level_cap
         self.env.cl.enqueue_copy(self.env.queue, self.state, st)
 
     def _read_state(self):
-        st = np.empty(8, dtype=np.int32)
+        st = np.empty(ST_SIZE, dtype=np.int32)
         self.env.cl.enqueue_copy(self.env.queue, st, self.state)
         return st
 
