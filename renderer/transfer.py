@@ -29,7 +29,6 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -319,16 +318,8 @@ class TransferFunction:
         """JSON text of this function; with ``path``, also written there atomically."""
         text = json.dumps(self.to_dict(), indent=1)
         if path is not None:
-            path = Path(path)
-            fd, tmp = tempfile.mkstemp(dir=path.parent or ".", prefix=path.name + ".", suffix=".tmp")
-            try:
-                with os.fdopen(fd, "w") as f:
-                    f.write(text)
-                os.replace(tmp, path)
-            except BaseException:
-                if os.path.exists(tmp):
-                    os.unlink(tmp)
-                raise
+            from .image import _atomic_save
+            _atomic_save(path, lambda f: f.write(text.encode("utf-8")))
         return text
 
     @classmethod
