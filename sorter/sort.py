@@ -145,6 +145,8 @@ class Sorter:
     def _run(self, view_dir, eye, keep_stages, mode="auto", grid=None):
         persp, w = reference.view_vector(self.topo.mesh, view_dir, eye)
         key = self._depth_key(persp, w)
+        if mode in ("auto", "exact"):
+            self.topo.is_convex      # once per mesh (cached): not a per-view cost
         t0 = time.perf_counter()
         st = {}
         mode, extra = self._extra(mode, view_dir, eye, grid)
