@@ -36,14 +36,15 @@ def key_of(m):
     return lambda cells: depth[cells]
 
 
-def run_both(nbr, succ, indeg, key):
-    out = {"numpy": reference.bfs(nbr, succ, indeg, key)}
+def run_both(nbr, succ, indeg, key, extra=None):
+    out = {"numpy": reference.bfs(nbr, succ, indeg, key, extra)}
     from sorter.device import opencl_available
     if opencl_available():
         from sorter.device import get_env
         from sorter.opencl import BfsBuffers
         for strategy in ("persistent", "levels"):
             b = BfsBuffers(get_env(), nbr, strategy=strategy, level_capacity=8)
+            b.set_extra(extra)
             b.upload(succ, indeg)
             order, starts, released, _ = b.run(key)
             out[strategy] = (order, starts, released)
@@ -91,3 +92,40 @@ def test_long_chain_grows_level_buffer():
     for name, (order, starts, released) in run_both(nbr, succ, indeg, key_of(m)).items():
         assert order.tolist() == list(range(m)), name
         assert len(starts) == m + 1 and released == 0, name
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_extra_successors_csr_both_backends(seed):
+    """The boundary edges of the exact mode reach kernel 3 as a CSR of extra
+    successors on top of the face table: both drivers agree with the twin."""
+    from sorter.nonconvex import extra_csr
+    m = 2000
+    nbr, succ, indeg = random_cyclic(m, seed)
+    rng = np.random.default_rng(100 + seed)
+    src = rng.integers(0, m, 1500).astype(np.int32)
+    dst = rng.integers(0, m, 1500).astype(np.int32)
+    keep = src != dst
+    key = np.unique(src[keep].astype(np.int64) * m + dst[keep])
+    xstart, xsucc, xindeg = extra_csr(m, (key // m).astype(np.int32), (key % m).astype(np.int32))
+    results = run_both(nbr, succ, indeg + xindeg, key_of(m), (xstart, xsucc))
+    ref_order, ref_starts, ref_released = results["numpy"]
+    assert ref_released > 0
+    for name, (order, starts, released) in results.items():
+        assert np.array_equal(np.sort(order), np.arange(m)), name
+        assert released == ref_released and np.array_equal(starts, ref_starts), name
+        for k in range(len(starts) - 1):
+            a, b = starts[k], starts[k + 1]
+            assert set(order[a:b].tolist()) == set(ref_order[a:b].tolist()), (name, k)
+
+
+def test_bad_search_inputs():
+    from sorter.opencl import RELEASED_COUNT, pack_cells
+    with pytest.raises(ValueError, match="in-degrees"):
+        pack_cells(np.array([0, -1]), np.zeros(2, np.uint8))
+    with pytest.raises(ValueError, match="in-degrees"):
+        pack_cells(np.array([RELEASED_COUNT]), np.zeros(1, np.uint8))
+    from sorter.device import get_env, opencl_available
+    if opencl_available():
+        from sorter.opencl import BfsBuffers
+        with pytest.raises(ValueError, match="strategy"):
+            BfsBuffers(get_env(), np.full((3, 4), -1, np.int32), strategy="fast")

@@ -141,3 +141,23 @@ def test_touching_pieces_that_share_no_vertex(backend):
     res = sorter.Sorter(topo, backend=backend).sort(grid=grid, **view)
     assert res.mode == "exact" and res.extra_edges > 0
     assert ray_order_violations(topo, res.order, grid)["violations"] == 0
+
+
+def test_exact_mode_stages_opencl_against_numpy():
+    from sorter.device import opencl_available
+    if not opencl_available():
+        pytest.skip("no OpenCL device")
+    mesh = ring()
+    topo = sorter.Topology(mesh)
+    for view in (dict(view_dir=(0.2, 0.1, 1.0)), dict(eye=(2.0, 1.8, 3.7))):
+        grid = PixelGrid.covering(mesh, width=64, height=64, **view)
+        a = sorter.Sorter(topo, backend="numpy").stages(mode="exact", grid=grid, **view)
+        b = sorter.Sorter(topo, backend="opencl").stages(mode="exact", grid=grid, **view)
+        assert np.array_equal(a["dec"], b["dec"])
+        assert np.array_equal(a["indeg"], b["indeg"]) and np.array_equal(a["succ"], b["succ"])
+        ra, rb = a["result"], b["result"]
+        assert ra.extra_edges == rb.extra_edges > 0
+        assert np.array_equal(ra.level_starts, rb.level_starts)
+        for k in range(ra.n_levels):
+            s, e = ra.level_starts[k], ra.level_starts[k + 1]
+            assert set(ra.order[s:e].tolist()) == set(rb.order[s:e].tolist())
