@@ -17,13 +17,11 @@ import time
 
 import numpy as np
 
-HERE = pathlib.Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
-
-import sorter  # noqa: E402
-from sorter.check import ray_order_violations  # noqa: E402
-from sorter.errors import MeshError  # noqa: E402
-from sorter.io import read_mesh_report  # noqa: E402
+from .. import sorter
+from ..sorter.check import ray_order_violations
+from ..sorter.errors import MeshError
+from ..sorter.io import read_mesh_report
+from . import data_dir, results_dir
 
 MODES = ("mpvo", "exact", "mpvonc")
 SKIP_SUFFIX = (".md", ".txt", ".readme", ".dat", ".kvsml")
@@ -63,7 +61,7 @@ def one(path, size, check_size, renderer_obj):
     topo = sorter.Topology(mesh)
     row["convex"] = bool(topo.is_convex)
     s = sorter.Sorter(topo)
-    from renderer.camera import Camera
+    from ..sorter.view import Camera
     cam = Camera.orbit(mesh, 30, 20)
     grid = sorter.PixelGrid.from_camera(cam, *size)
     check = sorter.PixelGrid.from_camera(cam, *check_size)
@@ -77,8 +75,8 @@ def one(path, size, check_size, renderer_obj):
                               "extra_edges": res.extra_edges, "ray_violations": rv["violations"],
                               "ray_pairs": rv["pairs"], "overlaps": rv["overlaps"]}
     if renderer_obj is not None and mesh.fields:
-        from renderer.image import save_png
-        from renderer.transfer import TransferFunction
+        from ..renderer.image import save_png
+        from ..renderer.transfer import TransferFunction
         field = next((f for f in ("density", "seismic", "scalars", "Pressure", "Temp", "value")
                       if f in mesh.fields), sorted(mesh.fields)[0])
         v = mesh.field(field)
@@ -96,11 +94,11 @@ def one(path, size, check_size, renderer_obj):
         row["field"] = field
         sc.release()
         sc = r_small.scene(mesh, field=field, tf=tf)
-        thumb = HERE / "results" / "real_meshes" / (path.parent.name + "_" + path.stem + ".png")
+        thumb = results_dir() / "real_meshes" / (path.parent.name + "_" + path.stem + ".png")
         thumb.parent.mkdir(parents=True, exist_ok=True)
         save_png(r_small.render(sc, cam).image, thumb, background=(0.05, 0.05, 0.08))
         sc.release()
-        row["thumbnail"] = str(thumb.relative_to(HERE / "results"))
+        row["thumbnail"] = str(thumb.relative_to(results_dir()))
         row["drawn"] = int(frame.n_drawn)
     return row
 
@@ -133,10 +131,10 @@ def write_md(rows, meta, path):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--data", default=str(HERE.parent.parent / "shared" / "data"))
+    p.add_argument("--data", default=str(data_dir()))
     p.add_argument("--size", default="512x512")
     p.add_argument("--check-size", default="128x128")
-    p.add_argument("--out", default=str(HERE / "results"))
+    p.add_argument("--out", default=str(results_dir()))
     a = p.parse_args(argv)
     data = pathlib.Path(a.data)
     if not data.exists():
@@ -145,7 +143,7 @@ def main(argv=None):
     size = tuple(int(x) for x in a.size.split("x"))
     check = tuple(int(x) for x in a.check_size.split("x"))
     try:
-        from renderer.renderer import Renderer
+        from ..renderer.draw import Renderer
         rs = (Renderer(*size), Renderer(160, 160))
         gl = rs[0].info.get("renderer", "?")
     except Exception as exc:  # no GL: sort columns only

@@ -47,14 +47,10 @@ import time
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-sys.path.insert(0, HERE)
+from .. import renderer, sorter
+from . import results_dir
 
-import renderer  # noqa: E402
-import sorter  # noqa: E402
-
-import vtk_peer  # noqa: E402
+from . import vtk_peer
 
 SIZES = (256, 512, 768, 1024)
 VTK_SIZES = (256, 512)
@@ -548,7 +544,7 @@ def main(argv=None):
                    help="resolutions at which VTK's projected tetrahedra run beside ours")
     p.add_argument("--no-vtk", action="store_true")
     p.add_argument("--no-zsweep", action="store_true")
-    p.add_argument("--out", default=os.path.join(HERE, "results"))
+    p.add_argument("--out", default=str(results_dir()))
     a = p.parse_args(argv)
     n_views = a.views or (3 if a.quick else 8)
     sizes = a.sizes or ([256, 512] if a.quick else list(SIZES))

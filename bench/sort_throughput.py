@@ -28,12 +28,10 @@ import time
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-sys.path.insert(0, os.path.dirname(HERE))
-
-import sorter  # noqa: E402
-from sorter.device import opencl_available  # noqa: E402
-from sorter.samples import grid_tets, seismic_field  # noqa: E402
+from .. import sorter
+from ..sorter.device import opencl_available
+from ..sorter.samples import grid_tets, seismic_field
+from . import HERE, cache_dir, results_dir
 
 VIEWS = [(0.3, 0.5, -0.8), (-0.6, 0.2, -0.7)]
 PAPER = {  # Table 1 of Carrard & Juliachs 2006 (sorted nodes/s)
@@ -48,7 +46,7 @@ def build_kahn():
     cc = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
     if cc is None:
         return None, "no C compiler"
-    out = os.path.join(HERE, "build", "libkahn.so")
+    out = os.path.join(cache_dir(), "build", "libkahn.so")
     os.makedirs(os.path.dirname(out), exist_ok=True)
     src = os.path.join(HERE, "kahn.c")
     if not os.path.exists(out) or os.path.getmtime(out) < os.path.getmtime(src):
@@ -269,7 +267,7 @@ def main(argv=None):
     p.add_argument("--large", action="store_true", help="add 100^3 and 150^3")
     p.add_argument("--repeat", type=int, default=5)
     p.add_argument("--numpy-max", type=int, default=2_000_000, help="largest mesh for the numpy twin")
-    p.add_argument("--out", default=os.path.join(HERE, "results"))
+    p.add_argument("--out", default=str(results_dir()))
     a = p.parse_args(argv)
     grids = a.grids + ([100, 150] if a.large else [])
     lib, cc = build_kahn()

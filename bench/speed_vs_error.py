@@ -49,16 +49,11 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(HERE)
-for _p in (ROOT, HERE):
-    if _p not in sys.path:
-        sys.path.insert(0, _p)
-
-import sorter  # noqa: E402
-from renderer.camera import Camera  # noqa: E402
-from renderer.image import image_error  # noqa: E402
-from renderer.transfer import TransferFunction  # noqa: E402
+from .. import sorter
+from ..renderer.image import image_error
+from ..renderer.transfer import TransferFunction
+from ..sorter.view import Camera
+from . import HERE, cache_dir, data_dir, results_dir
 
 __all__ = ["SCENES", "Config", "BenchScene", "build_scene", "configurations", "reference_key",
            "cached_reference", "tiled_reference", "measure_sorts", "measure_configs",
@@ -66,14 +61,15 @@ __all__ = ["SCENES", "Config", "BenchScene", "build_scene", "configurations", "r
 
 log = logging.getLogger("tetsprite.bench.speed_vs_error")
 
-DATA = os.environ.get("TETSPRITE_DATA", os.path.join(os.path.dirname(ROOT), "shared", "data"))
-RESULTS = os.path.join(HERE, "results")
-CACHE = os.path.join(HERE, "cache")
+DATA = str(data_dir())
+RESULTS = str(results_dir())
+CACHE = str(cache_dir())
 SCENES = ("seismic", "comb", "delaunay", "spx")
 PEERS = ("projected", "raycast", "zsweep")
 SORTS = ("exact", "mpvo", "centroid", "none")
 # Source files whose change invalidates cached references.
-REFERENCE_SOURCES = ("renderer/reference.py", "renderer/transfer.py", "sorter/rays.py")
+REFERENCE_SOURCES = ("renderer/exact.py", "renderer/segments.py", "renderer/transfer.py",
+                     "sorter/rays.py")
 # Rows per tile of an orthographic reference (bounds its memory: ~1 GB per 64k rays
 # through a 1.25M-tet grid).
 TILE_ROWS = 128
@@ -183,7 +179,7 @@ def mesh_digest(mesh, field_name):
 def _code_digest():
     h = hashlib.sha256()
     for rel in REFERENCE_SOURCES:
-        p = os.path.join(ROOT, rel)
+        p = os.path.join(HERE.parent, rel)
         h.update(rel.encode())
         if os.path.exists(p):
             with open(p, "rb") as f:
@@ -194,7 +190,7 @@ def _code_digest():
 def reference_key(scene, n_gauss=6):
     """The cache key of ``scene``'s reference image (24 hex digits)."""
     ident = {"scene": scene.name, "mesh": mesh_digest(scene.mesh, scene.field),
-             "field": scene.field, "camera": asdict(scene.cam), "size": [scene.width, scene.height],
+             "field": scene.field, "camera": scene.cam.to_dict(), "size": [scene.width, scene.height],
              "tf": scene.tf.key(), "n_gauss": int(n_gauss), "code": _code_digest()}
     text = json.dumps(ident, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:24]
@@ -204,7 +200,7 @@ def tiled_reference(mesh, field_name, tf, cam, width, height, tile_rows=TILE_ROW
     """``renderer.render_reference``, in bands of ``tile_rows`` rows for an
     orthographic camera (each band is an orthographic camera whose pixel rays
     are exactly the band's rays of the full image), whole for a perspective one."""
-    from renderer import reference as refmod
+    from ..renderer import exact as refmod
     if cam.kind != "ortho" or height <= tile_rows:
         return refmod.render_reference(mesh, field_name, tf, cam, width, height, n_gauss=n_gauss)
     _, upp, _ = cam.basis()
@@ -264,7 +260,7 @@ def cached_reference(scene, cache_dir=CACHE, n_gauss=6):
     img = np.ascontiguousarray(img, dtype=np.float32)
     _atomic_write(path, lambda f: np.save(f, img))
     meta = {"scene": scene.name, "size": [scene.width, scene.height], "tf": scene.tf.key(),
-            "camera": asdict(scene.cam), "seconds": secs, "n_gauss": n_gauss}
+            "camera": scene.cam.to_dict(), "seconds": secs, "n_gauss": n_gauss}
     _atomic_write(meta_path, lambda f: f.write(json.dumps(meta, indent=1, default=str).encode()))
     return img, {"key": key, "path": path, "cached": False, "seconds": secs}
 
@@ -416,7 +412,7 @@ def measure_configs(scene, configs, orders, frames, ref=None):
     (Frame.timings["total"]: cull, upload, draw finished, read-back), draw
     seconds, one-off setup and table seconds, counts, the error against ``ref``.
     """
-    from renderer.renderer import Renderer
+    from ..renderer.draw import Renderer
     live = []
     try:
         for cfg in configs:
@@ -485,8 +481,9 @@ def pareto_front(times, errors):
 # ---------------------------------------------------------------------- peers
 def _peer_module():
     """(vtk_peer module or None, reason)."""
+    import importlib
     try:
-        import vtk_peer
+        vtk_peer = importlib.import_module(f"{__package__}.vtk_peer")
     except Exception as exc:    # missing, or failing at import
         return None, f"bench/vtk_peer.py unavailable ({type(exc).__name__}: {exc})"
     try:
@@ -557,7 +554,7 @@ def run_peer(scene, mapper, quick, frames, cap, ref, workdir):
     result = os.path.join(workdir, f"{scene.name}-{mapper}.npz")
     spec = {"scene": scene.name, "quick": quick, "size": [scene.width, scene.height],
             "mapper": mapper, "frames": frames, "cap": cap, "progress": progress, "result": result}
-    cmd = [sys.executable, os.path.abspath(__file__), "--peer-worker", json.dumps(spec)]
+    cmd = [sys.executable, "-m", "tetsprite.bench.speed_vs_error", "--peer-worker", json.dumps(spec)]
     env = dict(os.environ)
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env)
     row = {"name": f"VTK {mapper}", "peer": mapper}
@@ -614,7 +611,7 @@ def run_scene(scene, configs, frames, peers, quick, peer_cap, cache_dir, workdir
     log.info("%s: reference %s (%.1f s)", scene.name, "from cache" if rinfo["cached"] else "computed",
              rinfo["seconds"] or float("nan"))
     if images_dir is not None:
-        from renderer.image import save_png
+        from ..renderer.image import save_png
         save_png(ref, os.path.join(images_dir, f"{scene.name}-reference.png"))
     sorts = measure_sorts(scene, frames, sorted({c.sort for c in configs}, key=SORTS.index))
     measured = measure_configs(scene, configs, {k: v["order"] for k, v in sorts.items()
@@ -629,14 +626,14 @@ def run_scene(scene, configs, frames, peers, quick, peer_cap, cache_dir, workdir
         log.info("%s: %-28s frame %7.1f ms  rmse %7.3f  max %6.1f", scene.name, cfg.name,
                  1e3 * row["frame_s"], row["rmse_255"], row["max_255"])
         if images_dir is not None:
-            from renderer.image import save_png
+            from ..renderer.image import save_png
             save_png(img, os.path.join(images_dir, f"{scene.name}-{_slug(cfg.name)}.png"))
     peer_rows, skipped = [], []
     for mapper in peers:
         pr = run_peer(scene, mapper, quick, frames, peer_cap, ref, workdir)
         img = pr.pop("_image", None)
         if images_dir is not None and img is not None:
-            from renderer.image import save_png
+            from ..renderer.image import save_png
             save_png(img, os.path.join(images_dir, f"{scene.name}-vtk-{mapper}.png"))
         if "skipped" in pr:
             log.warning("%s: peer %s skipped: %s", scene.name, mapper, pr["skipped"])
@@ -653,7 +650,7 @@ def run_scene(scene, configs, frames, peers, quick, peer_cap, cache_dir, workdir
     return {
         "name": scene.name, "description": scene.description, "n_tets": int(mesh.n_cells),
         "n_points": int(mesh.n_points), "field": scene.field, "width": scene.width,
-        "height": scene.height, "camera": asdict(scene.cam), "tf": scene.tf.to_dict(),
+        "height": scene.height, "camera": scene.cam.to_dict(), "tf": scene.tf.to_dict(),
         "tf_key": scene.tf.key(), "convex": sorts.get("_convex"),
         "topology_s": sorts.get("_topology_s"), "sort_device": sorts.get("_device"),
         "sort_info": {k: {kk: vv for kk, vv in v.items() if kk != "order"}

@@ -93,9 +93,6 @@ os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
 
 import numpy as np
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-if os.path.dirname(HERE) not in sys.path:
-    sys.path.insert(0, os.path.dirname(HERE))
 
 __all__ = ["VtkPeer", "vtk_available", "PeerTimeout", "MAPPERS", "alignment_check",
            "opacity_calibration", "volume_property", "tf_control_points"]
@@ -198,7 +195,7 @@ def vtk_available():
         return _available
     import subprocess
     try:
-        proc = subprocess.run([sys.executable, os.path.abspath(__file__), "--probe"],
+        proc = subprocess.run([sys.executable, "-m", "tetsprite.bench.vtk_peer", "--probe"],
                               capture_output=True, text=True, timeout=300, env=_child_env())
         last = (proc.stdout.strip().splitlines() or [""])[-1]
         if proc.returncode == 0 and last.startswith("["):
@@ -213,9 +210,7 @@ def vtk_available():
 
 
 def _child_env():
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([os.path.dirname(HERE)] + [p for p in [env.get("PYTHONPATH")] if p])
-    return env
+    return dict(os.environ)
 
 
 def _vtk_grid(vtk, points, tets, values):
@@ -439,15 +434,12 @@ class _LocalPeer:
 
 # ---------------------------------------------------------------------- isolation
 def _cam_dict(cam):
-    return {k: getattr(cam, k) for k in ("kind", "view_dir", "up", "center", "half_height",
-                                         "eye", "target", "fov_y")}
+    return cam.to_dict()
 
 
 def _cam_from(d):
-    from renderer import Camera
-    if d["kind"] == "ortho":
-        return Camera.ortho(d["view_dir"], d["up"], d["center"], d["half_height"])
-    return Camera.perspective(d["eye"], d["target"], d["up"], d["fov_y"])
+    from ..sorter.view import Camera
+    return Camera.from_dict(d)
 
 
 class VtkPeer:
@@ -503,7 +495,7 @@ class VtkPeer:
         data = os.path.join(self._tmp.name, "mesh.npz")
         np.savez(data, points=mesh.points, tets=mesh.tets, values=values)
         self._err = open(os.path.join(self._tmp.name, "stderr.txt"), "w+")
-        self._proc = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--serve"],
+        self._proc = subprocess.Popen([sys.executable, "-m", "tetsprite.bench.vtk_peer", "--serve"],
                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._err,
                                       env=_child_env(), text=True, bufsize=1)
         self.last = {}
@@ -616,8 +608,8 @@ def _serve():
         msg = json.loads(line)
         try:
             if msg["cmd"] == "init":
-                import sorter
-                from renderer import TransferFunction
+                from .. import sorter
+                from ..renderer import TransferFunction
                 z = np.load(msg["mesh"])
                 tmp = os.path.dirname(msg["mesh"])
                 mesh = sorter.TetMesh(z["points"], z["tets"], fields={"values": z["values"]})
@@ -650,7 +642,7 @@ def _serve():
 def _test_mesh():
     """An asymmetric, off-centre mesh: an L-shaped block of a tetrahedrized
     grid (one corner column cut away), with a linear field."""
-    import sorter
+    from .. import sorter
     pts, tets = sorter.grid_tets(6, 6, 3, bounds=((0.2, -0.1, 0.0), (1.4, 1.1, 0.6)))
     c = pts[tets].mean(axis=1)
     keep = ~((c[:, 0] > 0.8) & (c[:, 1] > 0.5))
@@ -673,7 +665,7 @@ def alignment_check(mapper="projected", size=(64, 48), perspective=False, isolat
     mismatch ~ mismatch_flipped >> boundary, a shift as |shift_px| ~ 1.
     ``return_images=True``: ``(dict, vtk_image, reference_image)``.
     """
-    from renderer import Camera, TransferFunction, image_error, render_reference
+    from ..renderer import Camera, TransferFunction, image_error, render_reference
     mesh = _test_mesh()
     tf = TransferFunction.from_colormap("viridis", field_range=(0.2, 2.0), tau_max=400.0,
                                         opacity="flat")
@@ -704,8 +696,8 @@ def opacity_calibration(mapper="projected", tau_d=1.0, isolate=True,
     that no face of the cells is edge-on.  Returns the median alpha over the
     central 8x8 pixels from VTK under both readings of the opacity value (see
     :func:`volume_property`) and from the exact reference."""
-    import sorter
-    from renderer import Camera, TransferFunction, render_reference
+    from .. import sorter
+    from ..renderer import Camera, TransferFunction, render_reference
     pts, tets = sorter.grid_tets(3, 3, 3, bounds=((0, 0, 0), (1, 1, 0.25)))
     mesh = sorter.TetMesh(pts, tets, fields={"f": np.full(len(pts), 0.5)})
     tf = TransferFunction([0.0, 1.0], [[1, 1, 1], [1, 1, 1]], [tau_d / 0.25] * 2)

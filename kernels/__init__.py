@@ -1,10 +1,16 @@
 """OpenCL C sources of tetsprite, shipped as package data.
 
-``source(name, defines)`` returns the text of ``<name>.cl`` with ``common.h``
-inlined and ``#define`` lines prepended.  Building programs (once per
-context) is the job of the host code that owns the context
-(``sorter.device``); this module only reads files, so it needs no OpenCL.
+``source(name)`` returns the text of ``<name>.cl`` with its headers inlined;
+``build_options(defines)`` turns a dict of preprocessor values into the
+``-D`` options of a build.  Building programs (once per context, with the
+constants of :mod:`tetsprite.sorter.constants`) is the job of the host code
+that owns the context (:mod:`tetsprite.sorter.device`); this module only
+reads files, so it needs no OpenCL.
 """
+
+if __name__ != "tetsprite.kernels":  # the folder is only ever loaded as part of tetsprite
+    raise ImportError("this folder is the package tetsprite.kernels: import it as `tetsprite.kernels` "
+                      "(in a source checkout, `make test` or `pip install -e .` installs it)")
 
 import functools
 import re
@@ -12,7 +18,7 @@ from importlib import resources
 
 _INCLUDE = re.compile(r'^\s*#include\s+"([A-Za-z0-9_]+\.h)"\s*$')
 
-__all__ = ["source", "names", "path_of"]
+__all__ = ["source", "names", "path_of", "build_options"]
 
 
 @functools.lru_cache(maxsize=None)
@@ -31,13 +37,32 @@ def path_of(name):
     return str(resources.files(__name__).joinpath(name + ".cl"))
 
 
+_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
 @functools.lru_cache(maxsize=None)
-def _source(name, defines):
+def source(name):
+    """Source text of kernel file ``<name>.cl``, headers inlined (cached)."""
     if name not in names():
         raise KeyError(f"no OpenCL source named {name!r} (have: {', '.join(names())})")
-    text = _read(name + ".cl")
-    lines = [f"#define {k} {v}" for k, v in defines]
-    return "\n".join(lines + _inline(text, set())) + "\n"
+    return "\n".join(_inline(_read(name + ".cl"), set())) + "\n"
+
+
+def build_options(defines):
+    """``["-DNAME=VALUE", ...]`` for a dict of preprocessor values, sorted by name.
+
+    Values are ints, floats or text without whitespace (one option each, so
+    no shell quoting is involved).
+    """
+    out = []
+    for key, value in sorted((defines or {}).items()):
+        key, text = str(key), str(value)
+        if not _NAME.match(key):
+            raise ValueError(f"not a preprocessor name: {key!r}")
+        if not text or any(c.isspace() for c in text):
+            raise ValueError(f"the value of {key} must be non-empty text without spaces, got {text!r}")
+        out.append(f"-D{key}={text}")
+    return out
 
 
 def _inline(text, seen):
@@ -53,12 +78,3 @@ def _inline(text, seen):
         else:
             out.append(line)
     return out
-
-
-def source(name, defines=None):
-    """Source text of kernel file ``name`` with ``defines`` (dict) prepended.
-
-    The result is cached per ``(name, defines)``.
-    """
-    items = tuple(sorted((str(k), str(v)) for k, v in (defines or {}).items()))
-    return _source(name, items)

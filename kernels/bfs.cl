@@ -34,7 +34,6 @@
 #define CHUNK 512
 #endif
 #define BUFCAP 128
-#define LEVEL_MARGIN 64
 
 /* One expansion of the edge u -> s: true when it was the last one s waited for.
  * A count read as 1 means this expansion is the last one outstanding: no

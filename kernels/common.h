@@ -19,15 +19,16 @@ typedef double real64;
 typedef float real64;
 #endif
 
-/* Per-cell search word: in-degree still to come in the low 28 bits, the
- * successor mask (bit j: the neighbour across slot j is behind) in the top 4.
- * A cell released to break a cycle gets the count RELEASED_COUNT, which its
- * remaining predecessors can never bring down to zero. */
-#define COUNT_MASK 0x0FFFFFFFu
-#define SUCC_SHIFT 28
-#define RELEASED_COUNT 0x04000000u
-
-#define DEC_NONE 0
-#define DEC_AB 1
-#define DEC_BA (-1)
-#define DEC_UNDECIDED 2
+/* The per-cell search word, the face decisions and the rounding bounds come
+ * from the host's one table (tetsprite.sorter.constants) as -D options:
+ *   COUNT_MASK, SUCC_SHIFT, RELEASED_COUNT   in-degree | successor mask << 28;
+ *                                            a released cell's count
+ *   DEC_NONE, DEC_AB, DEC_BA, DEC_UNDECIDED  face decisions
+ *   GAMMA32, GAMMA64                         relative rounding bounds
+ *   FACE_VERTS_INIT                          outward face vertex triples
+ *   LEVEL_MARGIN, ST_*, STATUS_*             the search state (bfs_state.h) */
+#if !defined(COUNT_MASK) || !defined(SUCC_SHIFT) || !defined(RELEASED_COUNT) || \
+    !defined(DEC_NONE) || !defined(DEC_AB) || !defined(DEC_BA) || !defined(DEC_UNDECIDED) || \
+    !defined(GAMMA32) || !defined(GAMMA64) || !defined(FACE_VERTS_INIT) || !defined(LEVEL_MARGIN)
+#error "build with tetsprite.sorter.constants.kernel_defines() as -D options"
+#endif

@@ -14,11 +14,8 @@
  */
 #include "common.h"
 
-#define GAMMA32 1.0e-6f
-#define GAMMA64 2.0e-15
-
 /* Outward vertex triples of the faces of a positively oriented tet. */
-__constant int FACE_VERTS[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
+__constant int FACE_VERTS[4][3] = FACE_VERTS_INIT;
 
 #ifdef HAVE_FP64
 /* Float64 decision for face f owned by slot (owner & 3) of cell owner >> 2. */

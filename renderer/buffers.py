@@ -1,4 +1,4 @@
-"""Per-tetrahedron vertex data and visibility culling: plain numpy, no GL.
+"""Per-tetrahedron vertex data: plain numpy, no GL.
 
 Two resident layouts feed the renderer's one-point-per-tetrahedron draw:
 
@@ -15,27 +15,21 @@ Two resident layouts feed the renderer's one-point-per-tetrahedron draw:
     and scalars ``(m, 4)``) so that a time step moves the scalar stream only,
     16 B per tetrahedron. :func:`pack_tets` gives the same record interleaved.
 
-Culling functions decide which cells can be left out of the element buffer:
-:func:`visible_mask` (cells the transfer function makes invisible, once per
-field and transfer function) and :func:`classify_cells` (per view: outside the
-frustum, drawable as a point sprite, or needing the screen-quad path), both
-from bounding spheres computed once per mesh by :func:`bounding_spheres`.
+Bounding spheres (:func:`bounding_spheres`, once per mesh) and per-cell
+scalar ranges (:func:`cell_ranges`, once per field) feed the culling of
+:mod:`tetsprite.renderer.cull`.
 """
 
 import numpy as np
 
 __all__ = [
     "TEXTURE_WIDTH", "LAYOUTS", "pack_tets", "pack_positions", "gather_scalars",
-    "texture_rows", "bounding_spheres", "longest_edge", "cell_ranges", "visible_mask",
-    "CULLED", "SPRITE", "QUAD", "NEAR", "classify_cells",
+    "texture_rows", "bounding_spheres", "longest_edge", "cell_ranges",
 ]
 
 #: Texels per row of the per-vertex textures of the compact layout.
 TEXTURE_WIDTH = 4096
 LAYOUTS = ("compact", "paper")
-
-# Cell classes of classify_cells.
-CULLED, SPRITE, QUAD, NEAR = 0, 1, 2, 3
 
 
 def _tets(tets):
@@ -143,82 +137,3 @@ def cell_ranges(tets, scalars):
     lo = np.minimum(np.minimum(cols[0], cols[1]), np.minimum(cols[2], cols[3]))
     hi = np.maximum(np.maximum(cols[0], cols[1]), np.maximum(cols[2], cols[3]))
     return lo, hi
-
-
-def visible_mask(lo, hi, tf):
-    """Cells whose scalar range meets positive extinction.
-
-    A linear field takes every value of ``[lo, hi]`` inside a cell, so the cell
-    is invisible exactly when the extinction is zero on that whole range
-    (emission-absorption: no extinction, no colour) -- not merely at its four
-    vertices, since a transfer function may peak between them.
-
-    lo, hi : (m,) float, per-cell scalar range (:func:`cell_ranges`), field units
-    tf : TransferFunction (its ``transparent(lo, hi)`` decides)
-
-    Returns
-    -------
-    (m,) bool, True where the cell may contribute.
-    """
-    return ~np.asarray(tf.transparent(lo, hi), dtype=bool)
-
-
-def classify_cells(centres, radii, frame, limit, paper_near=False):
-    """Per view: which cells to draw, and through which path.
-
-    Parameters
-    ----------
-    centres : (m, 3) float32, radii : (m,) float32
-        Bounding spheres (:func:`bounding_spheres`), recentred coordinates.
-    frame : dict
-        The view in recentred coordinates: ``origin`` (3,) (ortho: a point on
-        the central ray; perspective: the eye), ``right``, ``up``, ``forward``
-        (3,) orthonormal, ``sx``, ``sy`` (half extents of the image plane:
-        ortho in mesh units, perspective ``tan(fov/2) * aspect`` and
-        ``tan(fov/2)``), ``width``, ``height`` (pixels), ``perspective`` (bool).
-    limit : float
-        Largest point-sprite size in pixels.
-    paper_near : bool
-        Mark cells that reach behind the eye plane ``NEAR`` instead of ``QUAD``
-        (the paper's projection needs every vertex in front of the eye).
-
-    Returns
-    -------
-    (m,) uint8: ``CULLED`` (entirely outside the view: beside the frustum or
-    behind the eye), ``SPRITE`` (bounding box of its projection fits a point
-    sprite), ``QUAD`` (drawn as a screen quad by the geometry-shader path),
-    ``NEAR`` (``paper_near`` only).
-
-    The tests are conservative (spheres): a cell kept may still turn out
-    invisible, a cell culled never is.
-    """
-    c = np.asarray(centres, dtype=np.float32)
-    r = np.asarray(radii, dtype=np.float32)
-    basis = np.stack([frame["right"], frame["up"], frame["forward"]]).astype(np.float32)
-    q = (c - np.asarray(frame["origin"], dtype=np.float32)) @ basis.T
-    x, y, z = q[:, 0], q[:, 1], q[:, 2]
-    sx, sy = np.float32(frame["sx"]), np.float32(frame["sy"])
-    w, h = float(frame["width"]), float(frame["height"])
-    # Pixels per unit of the image plane, and the sprite's padding (pixels).
-    ppu = np.float32(max(0.5 * w / float(sx), 0.5 * h / float(sy)))
-    pad = np.float32(1.0)
-    out = np.full(len(c), SPRITE, dtype=np.uint8)
-    if not frame["perspective"]:
-        outside = (np.abs(x) - r > sx) | (np.abs(y) - r > sy)
-        big = 2 * r * ppu + pad > limit
-        out[big] = QUAD
-        out[outside] = CULLED
-        return out
-    behind = z + r <= 0
-    front = z - r
-    near = front <= 1e-6 * np.maximum(np.abs(z), r)
-    safe = np.where(near, np.float32(1), front)
-    zz = np.where(near, np.float32(1), z)
-    # |X/Z - x/z| <= r |q| / ((z - r) z) for every point of the sphere.
-    rad = r * np.sqrt(x * x + y * y + z * z) / (safe * zz)
-    outside = ~near & ((np.abs(x / zz) - rad > sx) | (np.abs(y / zz) - rad > sy))
-    big = 2 * rad * ppu + pad > limit
-    out[big] = QUAD
-    out[near] = NEAR if paper_near else QUAD
-    out[outside | behind] = CULLED
-    return out

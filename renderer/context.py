@@ -1,15 +1,21 @@
-"""The one place where OpenGL contexts are made.
+"""The one place where OpenGL contexts are made, and the guards around them.
 
 :func:`create_context` returns a headless moderngl context on EGL (OpenGL 3.3+
 core): Mesa llvmpipe on a machine without a GPU (``LP_NUM_THREADS`` sets its
 thread count), the vendor driver where there is one. Everything else in the
-renderer receives its context from here.
+renderer receives its context from here.  :func:`current` makes a method run
+with its object's context current; :func:`check_error` turns the GL error
+state into :class:`GLError`.
 """
 
 import ctypes
 import ctypes.util
+import functools
 
-__all__ = ["GLUnavailableError", "create_context", "context_info", "max_point_size"]
+from ..errors import TetspriteError
+
+__all__ = ["GLUnavailableError", "GLError", "create_context", "context_info", "max_point_size",
+           "current", "check_error"]
 
 _INSTALL_HINT = (
     "tetsprite renders through a headless EGL OpenGL 3.3+ context. Install the "
@@ -23,8 +29,32 @@ _INSTALL_HINT = (
 _GL_ALIASED_POINT_SIZE_RANGE = 0x846D
 
 
-class GLUnavailableError(RuntimeError):
+class GLUnavailableError(TetspriteError, RuntimeError):
     """No OpenGL 3.3+ context could be created (EGL, Mesa or moderngl missing)."""
+
+
+class GLError(TetspriteError, RuntimeError):
+    """OpenGL reported an error, or a GL object could not be made."""
+
+
+def current(method):
+    """Run ``method`` with its object's GL context current (several renderers,
+    each with its own context, may live in one process).  The object has
+    ``gl_context()`` (the moderngl context) and ``check_alive()`` (raises once
+    it was released)."""
+    @functools.wraps(method)
+    def wrapper(self, *args, **kwargs):
+        self.check_alive()
+        with self.gl_context():
+            return method(self, *args, **kwargs)
+    return wrapper
+
+
+def check_error(ctx, what):
+    """Raise :class:`GLError` naming ``what`` unless ``ctx`` reports GL_NO_ERROR."""
+    err = ctx.error
+    if err != "GL_NO_ERROR":
+        raise GLError(f"{err} after {what}")
 
 
 def create_context(require=330, device_index=None):

@@ -6,11 +6,9 @@ temporary file in the destination folder, then renamed over the target, so
 a failed write never leaves a half-written file behind.
 """
 
-import os
-import tempfile
-from pathlib import Path
-
 import numpy as np
+
+from ..output import atomic_write
 
 __all__ = ["composite_over", "to_rgb8", "save_png", "save_gif", "image_error"]
 
@@ -47,32 +45,13 @@ def to_rgb8(image, background=(0.0, 0.0, 0.0)):
     return np.round(np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.uint8)
 
 
-def _atomic_save(path, write):
-    """Call ``write(file_object)`` on a temporary file next to ``path``, then
-    rename it to ``path``; on any error remove the temporary file."""
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise FileNotFoundError(f"cannot write {str(path)!r}: folder {str(folder)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix="." + path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
-
-
 def save_png(image, path, background=(0.0, 0.0, 0.0)):
     """Write ``image`` (h, w, 4) float premultiplied RGBA as an 8-bit RGB PNG,
     composited over ``background`` (3,) in [0, 1].  Atomic; returns the Path."""
     from PIL import Image
 
     rgb = to_rgb8(image, background)
-    return _atomic_save(path, lambda f: Image.fromarray(rgb).save(f, format="PNG"))
+    return atomic_write(path, lambda f: Image.fromarray(rgb).save(f, format="PNG"))
 
 
 def save_gif(frames, path, duration_ms=100, background=(0.0, 0.0, 0.0), loop=0):
@@ -97,7 +76,7 @@ def save_gif(frames, path, duration_ms=100, background=(0.0, 0.0, 0.0), loop=0):
         images[0].save(f, format="GIF", save_all=True, append_images=images[1:],
                        duration=int(round(duration_ms)), loop=int(loop))
 
-    return _atomic_save(path, write)
+    return atomic_write(path, write)
 
 
 def image_error(image, ref):

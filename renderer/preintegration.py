@@ -14,12 +14,10 @@ import math
 
 import numpy as np
 
-__all__ = ["preintegrate", "PreintegrationTable"]
+from ..sorter.arrays import readonly
 
+__all__ = ["preintegrate", "PreintegrationTable", "table_smearing"]
 
-def _readonly(a):
-    a.setflags(write=False)
-    return a
 
 
 def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
@@ -73,7 +71,7 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
     if not (np.isfinite(lo) and np.isfinite(hi)) or not lo < hi:
         raise ValueError(f"s_range must be finite with lo < hi, got {(lo, hi)!r}")
     u = np.linspace(lo, hi, res_s)
-    sig_axis = 10.0 ** u if tf._scale == "log" else u
+    sig_axis = 10.0 ** u if tf.scale == "log" else u
     if n_steps is None:
         n_steps = int(np.clip(np.ceil(12 * np.sqrt(tf.tau_max * max_length)), 24, 128))
     rgba = np.empty((res_l, res_s, res_s, 4), dtype=np.float32)
@@ -86,7 +84,7 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
         ds = sb - sf                                       # (nb, res_s)
         sig = sf[..., None] + ds[..., None] * q            # (nb, res_s, N+1)
         sig[..., -1] = np.broadcast_to(sb, ds.shape)
-        dF = np.diff(tf._antiderivative(sig), axis=-2)   # (nb, res_s, N, 4)
+        dF = np.diff(tf.antiderivative(sig), axis=-2)   # (nb, res_s, N, 4)
         flat = np.abs(ds) <= 1e-9 * np.maximum(np.maximum(np.abs(sb), np.abs(sf)), span)
         with np.errstate(divide="ignore", invalid="ignore"):
             per_u = dF / np.where(flat, 1.0, ds)[..., None, None]
@@ -109,7 +107,7 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
             out = rgba[l0, b0:b0 + nb].reshape(nb * res_s, 4)
             out[:, :3] = np.matmul(wgt[:, None, :], cavg)[:, 0]
             out[:, 3] = 1.0 - trans[:, -1]
-    return PreintegrationTable(rgba, (lo, hi), length_axis, min_length, max_length, tf._scale)
+    return PreintegrationTable(rgba, (lo, hi), length_axis, min_length, max_length, tf.scale)
 
 
 
@@ -142,17 +140,17 @@ class PreintegrationTable:
     """
 
     def __init__(self, rgba, s_range, length_axis, min_length, max_length, scale="linear"):
-        self.rgba = _readonly(np.ascontiguousarray(rgba, dtype=np.float32))
+        self.rgba = readonly(np.ascontiguousarray(rgba, dtype=np.float32))
         res_l, res_s = self.rgba.shape[0], self.rgba.shape[1]
         self.s_range = (float(s_range[0]), float(s_range[1]))
         self.length_axis, self.scale = length_axis, scale
         self.min_length, self.max_length = float(min_length), float(max_length)
-        self.s_axis = _readonly(np.linspace(*self.s_range, res_s))
+        self.s_axis = readonly(np.linspace(*self.s_range, res_s))
         if length_axis == "log":
             r = self.max_length / self.min_length
-            self.lengths = _readonly(self.min_length * r ** (np.arange(res_l) / (res_l - 1)))
+            self.lengths = readonly(self.min_length * r ** (np.arange(res_l) / (res_l - 1)))
         else:
-            self.lengths = _readonly(self.max_length * np.arange(res_l) / (res_l - 1))
+            self.lengths = readonly(self.max_length * np.arange(res_l) / (res_l - 1))
 
     @property
     def shape(self):
@@ -212,3 +210,37 @@ class PreintegrationTable:
         res_l, res_s = self.rgba.shape[0], self.rgba.shape[1]
         return (f"PreintegrationTable({res_s}x{res_s}x{res_l}, s_range={self.s_range}, "
                 f"length_axis={self.length_axis!r}, lengths {self.min_length:.3g}..{self.max_length:.3g})")
+
+
+def table_smearing(tf, s_range, res_s):
+    """How much a table of ``res_s`` texels over the TF-axis range ``s_range``
+    smears ``tf``: sampled at the texels and interpolated linearly (what the
+    texture does), the largest departure of the extinction or the emission
+    from the transfer function, as a fraction of its largest extinction;
+    and the smallest power-of-two resolution (up to 4096) that brings it to
+    10 % or less.  Returns ``(deviation, resolution)``."""
+    lo, hi = s_range
+    knots = tf.coordinate(tf.s)
+    knots = knots[(knots > lo) & (knots < hi)]
+    inv = (lambda u: 10.0 ** u) if tf.scale == "log" else (lambda u: u)
+
+    def em(u):
+        rgb, tau = tf.evaluate(inv(u))
+        return np.column_stack([rgb * tau[:, None], tau])
+
+    def deviation(res, oversample):
+        u_tex = np.linspace(lo, hi, res)
+        u_fine = np.union1d(np.linspace(lo, hi, oversample * (res - 1) + 1), knots)
+        exact, coarse = em(u_fine), em(u_tex)
+        interp = np.column_stack([np.interp(u_fine, u_tex, coarse[:, k]) for k in range(4)])
+        return float(np.abs(interp - exact).max()), float(exact[:, 3].max())
+
+    dev, top = deviation(res_s, 16)
+    scale = max(top, 1e-300)
+    need = res_s
+    if dev / scale > 0.1:
+        while need < 4096:
+            need *= 2
+            if deviation(need, 4)[0] / scale <= 0.1:
+                break
+    return dev / scale, need

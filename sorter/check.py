@@ -2,7 +2,8 @@
 
 import numpy as np
 
-from .reference import DEC_AB, DEC_BA, decide64, view_vector
+from .twin import DEC_AB, DEC_BA, decide64
+from .view import local_projection
 
 __all__ = ["check_order", "order_positions", "ray_order_violations"]
 
@@ -45,11 +46,11 @@ def check_order(topo, order, view_dir=None, eye=None, back_to_front=False):
     -------
     int, the number of violated face constraints (0 for a valid order).
     """
-    persp, w = view_vector(topo.mesh, view_dir, eye)
+    view = local_projection(topo.mesh, view_dir, eye)
     pos = order_positions(order, topo.n_cells)
     if back_to_front:
         pos = topo.n_cells - 1 - pos
-    d = decide64(topo, np.arange(topo.n_interior), persp, w)
+    d = decide64(topo, np.arange(topo.n_interior), view)
     pa, pb = pos[topo.a], pos[topo.b]
     bad = ((d == DEC_AB) & (pa > pb)) | ((d == DEC_BA) & (pb > pa))
     return int(bad.sum())

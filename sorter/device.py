@@ -6,8 +6,8 @@ import re
 import tempfile
 import warnings
 
-import kernels
-
+from .. import kernels
+from .constants import kernel_defines
 from .errors import KernelBuildError, NoDeviceError
 
 __all__ = ["ClEnv", "get_env", "opencl_available"]
@@ -43,26 +43,32 @@ class ClEnv:
         self._programs = {}
 
     def program(self, name, defines=None):
-        """The built program of ``kernels/<name>.cl`` with ``defines``, memoised."""
-        defines = dict(defines or {})
+        """The built program of ``kernels/<name>.cl``, memoised per (name, defines).
+
+        The build gets the shared constants (:func:`kernel_defines`), then
+        ``HAVE_FP64`` where the device has it, then ``defines`` (which win),
+        all as ``-D`` options.
+        """
+        merged = dict(kernel_defines())
         if self.has_fp64:
-            defines.setdefault("HAVE_FP64", 1)
-        key = (name, tuple(sorted(defines.items())))
+            merged["HAVE_FP64"] = 1
+        merged.update(defines or {})
+        key = (name, tuple(sorted((k, str(v)) for k, v in merged.items())))
         prg = self._programs.get(key)
         if prg is None:
-            src = kernels.source(name, defines)
+            src = kernels.source(name)
+            options = kernels.build_options(merged)
             try:
-                prg = self.cl.Program(self.ctx, src).build()
+                prg = self.cl.Program(self.ctx, src).build(options=options)
             except self.cl.RuntimeError as exc:
                 fd, path = tempfile.mkstemp(prefix=f"tetsprite-{name}-", suffix=".cl")
                 with os.fdopen(fd, "w") as f:
-                    f.write(src)
+                    f.write(f"/* build options: {' '.join(options)} */\n{src}")
                 raise KernelBuildError(
-                    f"building {kernels.path_of(name)} with defines {defines} failed on "
-                    f"{self.name}; full source saved to {path}:\n{exc}") from exc
+                    f"building {kernels.path_of(name)} with defines {dict(defines or {})} failed "
+                    f"on {self.name}; full source and options saved to {path}:\n{exc}") from exc
             self._programs[key] = prg
         return prg
-
 
     def kernel(self, name, kernel_name, defines=None):
         """A new kernel object (kernels carry their arguments, so each user

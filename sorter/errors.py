@@ -1,12 +1,15 @@
-"""Named exceptions of tetsprite.
+"""Named exceptions of the sorter.
 
 Every failure a user can provoke with bad input raises a subclass of
-:class:`MeshError` (itself a :class:`ValueError`) whose message says what is
-wrong and where (which cell, which face, which file) and how to fix it.
+:class:`MeshError` (a :class:`ValueError` and a
+:class:`~tetsprite.TetspriteError`) whose message says what is wrong and
+where (which cell, which face, which file) and how to fix it.
 """
 
+from ..errors import TetspriteError
 
-class MeshError(ValueError):
+
+class MeshError(TetspriteError, ValueError):
     """Base class for invalid meshes and unreadable mesh files."""
 
 
@@ -42,9 +45,9 @@ class MeshFileError(MeshError):
     """A mesh file cannot be read, or holds no tetrahedral cells."""
 
 
-class NoDeviceError(RuntimeError):
+class NoDeviceError(TetspriteError, RuntimeError):
     """``backend="opencl"`` was asked for but no OpenCL device is available."""
 
 
-class KernelBuildError(RuntimeError):
+class KernelBuildError(TetspriteError, RuntimeError):
     """An OpenCL program failed to build (the message says which file and options)."""

@@ -1,13 +1,16 @@
 """TetMesh: validated, positively oriented, recentred tetrahedral mesh."""
 
+from fractions import Fraction
+
 import numpy as np
 
+from .arrays import readonly
 from .errors import (
     DegenerateCellError, EmptyMeshError, FieldError, IndexRangeError,
     NonFiniteError, ShapeError,
 )
 
-__all__ = ["TetMesh", "signed_volumes"]
+__all__ = ["TetMesh", "signed_volumes", "orientations"]
 
 
 def signed_volumes(points, tets):
@@ -30,6 +33,52 @@ def signed_volumes(points, tets):
     return np.einsum("ij,ij->i", a, np.cross(b, c))
 
 
+# Shewchuk's bound for the float64 orientation determinant of differences:
+# |det - exact| <= (7 + 56 eps) eps * permanent.  Below it the sign is decided
+# exactly.
+_ORIENT_BOUND = (7.0 + 56.0 * 2.0 ** -53) * 2.0 ** -53
+
+
+def _exact_sign(p):
+    """Sign of det[p1 - p0, p2 - p0, p3 - p0] for (4, 3) float64 points, exactly."""
+    q = [[Fraction(float(x)) for x in row] for row in p]
+    a = [q[1][k] - q[0][k] for k in range(3)]
+    b = [q[2][k] - q[0][k] for k in range(3)]
+    c = [q[3][k] - q[0][k] for k in range(3)]
+    det = (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+           + a[2] * (b[0] * c[1] - b[1] * c[0]))
+    return (det > 0) - (det < 0)
+
+
+def orientations(points, tets, vol6=None, flat=False):
+    """The orientation of each cell, exactly: the sign of
+    ``det[p1 - p0, p2 - p0, p3 - p0]`` of the float64 coordinates as given.
+
+    The float64 determinant decides wherever it exceeds its rounding bound;
+    the few cells within it (slivers flat to rounding) are decided in exact
+    rational arithmetic, so a cell's orientation, and with it the side of
+    each face its outward normal points to, is never rounding noise.
+
+    points : (n, 3) float64; tets : (m, 4) int; vol6 : (m,) float64, the
+    float64 determinants if already computed.
+    Returns (m,) int8 in {-1, 0, 1}, and with ``flat=True`` also (m,) bool:
+    the cells decided exactly (flat to float64 rounding).
+    """
+    p = [np.take(points, np.ascontiguousarray(tets[:, k]), axis=0) for k in range(4)]
+    a, b, c = p[1] - p[0], p[2] - p[0], p[3] - p[0]
+    if vol6 is None:
+        vol6 = np.einsum("ij,ij->i", a, np.cross(b, c))
+    aa, ab, ac = np.abs(a), np.abs(b), np.abs(c)
+    perm = (aa[:, 0] * (ab[:, 1] * ac[:, 2] + ab[:, 2] * ac[:, 1])
+            + aa[:, 1] * (ab[:, 0] * ac[:, 2] + ab[:, 2] * ac[:, 0])
+            + aa[:, 2] * (ab[:, 0] * ac[:, 1] + ab[:, 1] * ac[:, 0]))
+    sign = np.sign(vol6).astype(np.int8)
+    unsure = np.abs(vol6) <= _ORIENT_BOUND * perm
+    for i in np.flatnonzero(unsure):
+        sign[i] = _exact_sign(points[tets[i]])
+    return (sign, unsure) if flat else sign
+
+
 def _volumes_and_longest_edge2(points, tets):
     """(6 V, squared longest edge) of each cell, both (m,) float64."""
     p = [np.take(points, np.ascontiguousarray(tets[:, k]), axis=0) for k in range(4)]
@@ -40,10 +89,6 @@ def _volumes_and_longest_edge2(points, tets):
         np.maximum(longest2, np.einsum("ij,ij->i", u, u), out=longest2)
     return vol6, longest2
 
-
-def _readonly(a):
-    a.setflags(write=False)
-    return a
 
 
 class TetMesh:
@@ -74,6 +119,9 @@ class TetMesh:
     n_flipped : int, cells whose orientation was reversed
     n_dropped : int, degenerate cells dropped (``drop_degenerate=True``)
     kept_cells : (m,) int64, index in the input of each kept cell
+    flat_cells : (m,) bool, cells flat to float64 rounding (kept only with a
+        tiny ``rel_volume_tol``): their orientation was decided exactly, and
+        the sort decides their faces from the neighbour's side
 
     The inputs are never modified; all arrays are copies.
     """
@@ -116,7 +164,7 @@ class TetMesh:
 
         s = np.sort(cells, axis=1)
         repeated = (s[:, 1:] == s[:, :-1]).any(axis=1)
-        self.offset = _readonly(0.5 * (pts.min(axis=0) + pts.max(axis=0)))
+        self.offset = readonly(0.5 * (pts.min(axis=0) + pts.max(axis=0)))
         local = pts - self.offset
         vol6, longest2 = _volumes_and_longest_edge2(local, cells)
         degenerate = repeated | (np.abs(vol6) <= rel_volume_tol * longest2 ** 1.5)
@@ -134,14 +182,16 @@ class TetMesh:
         else:
             keep = np.arange(m)
         self.n_dropped = int(m - len(keep))
-        neg = vol6 < 0
+        sign, flat = orientations(local, cells, vol6, flat=True)
+        neg = sign < 0
         self.n_flipped = int(neg.sum())
         if self.n_flipped:
             cells[neg, 0], cells[neg, 1] = cells[neg, 1], cells[neg, 0].copy()
-        self.kept_cells = _readonly(keep)
-        self.points = _readonly(pts)
-        self.local_points = _readonly(local)
-        self.tets = _readonly(cells.astype(np.int32))
+        self.kept_cells = readonly(keep)
+        self.flat_cells = readonly(flat)
+        self.points = readonly(pts)
+        self.local_points = readonly(local)
+        self.tets = readonly(cells.astype(np.int32))
         self.fields = {}
         for name, values in (fields or {}).items():
             self.add_field(name, values)
@@ -157,7 +207,7 @@ class TetMesh:
         if not np.isfinite(v).all():
             i = int(np.flatnonzero(~np.isfinite(v))[0])
             raise NonFiniteError(f"field {name!r} has NaN or infinite values (first at point {i})")
-        self.fields[name] = _readonly(v)
+        self.fields[name] = readonly(v)
 
     def field(self, name):
         """The point field ``name`` as (n,) float64; a clear error if absent."""

@@ -26,9 +26,26 @@ centroids (the order in which MPVONC releases sources); no resolution, and
 no guarantee.
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
-__all__ = ["boundary_edges", "depth_order_edges", "extra_csr"]
+from . import twin
+from .view import Perspective, local_projection
+
+__all__ = ["boundary_edges", "depth_order_edges", "extra_csr", "ExtraEdges"]
+
+
+class ExtraEdges(NamedTuple):
+    """Extra successors of the search, as a CSR: the targets of cell ``c`` are
+    ``succ[start[c]:start[c + 1]]``.
+
+    start : (m+1,) int32; succ : (k,) int32; indeg : (m,) int32, the extra
+    in-degree of each cell.
+    """
+    start: np.ndarray
+    succ: np.ndarray
+    indeg: np.ndarray
 
 _CHUNK = 2_000_000   # candidate (triangle, pixel) pairs per rasterisation chunk
 
@@ -159,9 +176,9 @@ def depth_order_edges(topo, view_dir=None, eye=None):
     lie behind front-facing boundary faces, chained in the depth order of
     those faces' centroids (the order in which MPVONC releases sources).
     Returns ``src, dst`` (k,) int32."""
-    from . import reference
     mesh = topo.mesh
-    persp, w = reference.view_vector(mesh, view_dir, eye)
+    view = local_projection(mesh, view_dir, eye)
+    persp, w = isinstance(view, Perspective), view.vector
     tri = mesh.local_points[topo.boundary_triangles()]
     n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     cen = tri.mean(axis=1)
@@ -177,18 +194,17 @@ def depth_order_edges(topo, view_dir=None, eye=None):
     cf = topo.cface[cells]
     inner = cf >= 0
     dec = np.zeros(cf.shape, dtype=np.int8)
-    dec[inner] = reference.orient(topo, persp, w, faces=cf[inner] >> 1)
-    behind = (dec != 0) & ((dec == reference.DEC_AB) != ((cf & 1) == 0))
+    dec[inner] = twin.orient(topo, view, faces=cf[inner] >> 1)
+    behind = (dec != 0) & ((dec == twin.DEC_AB) != ((cf & 1) == 0))
     chain = cells[~behind.any(axis=1)]
     return chain[:-1].astype(np.int32), chain[1:].astype(np.int32)
 
 
 def extra_csr(m, src, dst):
-    """CSR of extra successors: ``xstart`` (m+1,) int32, ``xsucc`` (k,) int32
-    (targets of cell c are ``xsucc[xstart[c]:xstart[c+1]]``), and the extra
-    in-degree ``xindeg`` (m,) int32."""
+    """The edges ``src[i] -> dst[i]`` ((k,) int each) among ``m`` cells as
+    :class:`ExtraEdges`."""
     order = np.argsort(src, kind="stable")
     xsucc = np.ascontiguousarray(dst[order], dtype=np.int32)
     xstart = np.searchsorted(src[order], np.arange(m + 1)).astype(np.int32)
     xindeg = np.bincount(dst, minlength=m).astype(np.int32)
-    return xstart, xsucc, xindeg
+    return ExtraEdges(xstart, xsucc, xindeg)

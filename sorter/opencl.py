@@ -1,24 +1,25 @@
 """The OpenCL engine of the sort: resident buffers and the three kernels.
 
 Each method says what it reads and writes on the device.  The host-side
-level loop (releases on cycles, growing the level buffer) lives here too;
-``sorter.sort`` chooses between this engine and the numpy twin.
+level loop (releases on cycles, growing the level buffer) lives here too.
+:class:`OpenCLEngine` has the interface of the numpy twin's
+:class:`~tetsprite.sorter.twin.NumpyEngine`; the driver
+(:mod:`tetsprite.sorter.sort`) runs either through one path.  Constants
+shared with the kernels come from :mod:`tetsprite.sorter.constants`.
 """
 
 import numpy as np
 
-from . import reference
+from . import twin
+from .constants import (
+    COUNT_MASK, LEVEL_MARGIN, RELEASED_COUNT, ST_DONE, ST_HEAD, ST_LEVEL_CAP, ST_LEVEL_END,
+    ST_NLEVELS, ST_SIZE, ST_STATUS, ST_TAIL, STATUS_LEVELS_FULL, SUCC_SHIFT,
+)
 from .device import get_env
 
-__all__ = ["OpenCLEngine", "BfsBuffers"]
+__all__ = ["OpenCLEngine", "BfsBuffers", "pack_cells"]
 
 WG = 256                     # work-group size of kernels 1, 2 and bfs_level
-COUNT_MASK, SUCC_SHIFT, RELEASED_COUNT = 0x0FFFFFFF, 28, 0x04000000   # as kernels/common.h
-# as kernels/bfs_state.h: one cache line per counter the workers write
-ST_HEAD, ST_TAIL, ST_DONE, ST_LEVEL_END, ST_NLEVELS, ST_STATUS, ST_LEVEL_CAP, ST_WORKERS = (
-    0, 16, 32, 48, 64, 80, 81, 96)
-ST_SIZE = 112
-STATUS_LEVELS_FULL = 1
 
 
 def _roundup(n, k=WG):
@@ -58,7 +59,7 @@ class BfsBuffers:
         self.cell = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
         self.order = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
         self.state = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * ST_SIZE)
-        self.level_cap = int(level_capacity or min(self.m + 2, 4096) + 64)
+        self.level_cap = int(level_capacity or min(self.m + 2, 4096) + LEVEL_MARGIN)
         self.levels = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * self.level_cap)
         self.set_extra(None)
         self.k_persistent = env.kernel("bfs", "bfs_persistent", {"WG": WG})
@@ -150,7 +151,7 @@ class BfsBuffers:
             # frontier empty with cells left: release one (deterministic rule)
             indeg, succ = self.read_cells()
             placed = (indeg == 0) | (indeg >= RELEASED_COUNT)
-            c = reference.release_candidate(indeg, placed, depth_key)
+            c = twin.release_candidate(indeg, placed, depth_key)
             released += 1
             self._write_int(self.order, tail, c)
             word = np.array([RELEASED_COUNT | (int(succ[c]) << SUCC_SHIFT)], dtype=np.uint32)
@@ -210,7 +211,7 @@ class BfsBuffers:
         return st, seconds
 
     def _ensure_levels(self, need):
-        if need + 64 <= self.level_cap:
+        if need + LEVEL_MARGIN <= self.level_cap:
             return
         cl = self.env.cl
         cap = max(2 * self.level_cap, need + 128)
@@ -220,7 +221,13 @@ class BfsBuffers:
 
 
 class OpenCLEngine:
-    """Resident topology buffers and kernels 1 and 2 for one :class:`Topology`."""
+    """Resident topology buffers and the three kernels for one :class:`Topology`.
+
+    The engine interface (as :class:`~tetsprite.sorter.twin.NumpyEngine`):
+    ``orient(view)`` -> seconds, ``successors(extra)`` -> seconds,
+    ``search(depth_key)`` -> (order, level_starts, released, seconds),
+    ``read_decisions()``, ``read_cells()``.  Seconds are device time.
+    """
 
     def __init__(self, topo, strategy=None):
         env = self.env = get_env()
@@ -228,6 +235,7 @@ class OpenCLEngine:
         mf = cl.mem_flags
         host = mf.USE_HOST_PTR if env.is_cpu else mf.COPY_HOST_PTR
         self.topo = topo
+        self.name = env.name
         self.m, self.nf = topo.n_cells, topo.n_interior
         real = np.float64 if env.has_fp64 else np.float32
         self._keep = {
@@ -247,45 +255,48 @@ class OpenCLEngine:
         self.k_succ = env.kernel("successors", "successors", {"WG": WG})
         self.real = real
 
-    def orient(self, persp, w):
-        """Kernel 1. The fast path reads plane and writes dec; the float64 path
-        reads dec, owner, tets, pts and rewrites undecided faces. Returns seconds."""
+    def orient(self, view):
+        """Kernel 1 for ``view`` (a Projection in the recentred frame). The fast
+        path reads plane and writes dec; the float64 path reads dec, owner,
+        tets, pts and rewrites undecided faces. Returns seconds."""
+        twin._check_view(view)
         if self.nf == 0:
             return 0.0
+        kind, w = view.kernel_kind, view.vector
         v = w.astype(np.float32)
         q, gs = self.env.queue, (_roundup(self.nf),)
-        ev = self.k_orient[persp](q, gs, (WG,), self.buf["plane"], self.dec, np.int32(self.nf),
-                                  v[0], v[1], v[2])
+        ev = self.k_orient[kind](q, gs, (WG,), self.buf["plane"], self.dec, np.int32(self.nf),
+                                 v[0], v[1], v[2])
         if self.k_resolve is None:
             ev.wait()
-            return _elapsed(ev) + self._resolve_on_host(persp, w)
-        ev2 = self.k_resolve[persp](q, gs, (WG,), self.buf["owner"], self.buf["tets"],
-                                    self.buf["pts"], self.dec, np.int32(self.nf),
-                                    *(self.real(x) for x in w))
+            return _elapsed(ev) + self._resolve_on_host(view)
+        ev2 = self.k_resolve[kind](q, gs, (WG,), self.buf["owner"], self.buf["tets"],
+                                   self.buf["pts"], self.dec, np.int32(self.nf),
+                                   *(self.real(x) for x in w))
         ev2.wait()
         return _elapsed(ev) + _elapsed(ev2)
 
-    def _resolve_on_host(self, persp, w):
+    def _resolve_on_host(self, view):
         """Faces the device marked undecided (no fp64): decided here in float64."""
-        dec = self.read_dec()
+        dec = self.read_decisions()
         unsure = np.flatnonzero(dec == 2)
         if len(unsure):
-            dec[unsure] = reference.decide64(self.topo, unsure, persp, w)
+            dec[unsure] = twin.decide64(self.topo, unsure, view)
             self.env.cl.enqueue_copy(self.env.queue, self.dec, dec)
         return 0.0
 
     def successors(self, extra=None):
         """Kernel 2. Reads cface, dec (and the extra in-degrees); writes the
         cell words, the sources at the head of order and state[TAIL].
-        ``extra`` is None or (xstart, xsucc, xindeg) of the boundary edges.
-        Returns seconds."""
+        ``extra`` is None or the :class:`~tetsprite.sorter.nonconvex.ExtraEdges`
+        of the boundary.  Returns seconds."""
         cl, mf = self.env.cl, self.env.cl.mem_flags
-        self.bfs.set_extra(None if extra is None else extra[:2])
+        self.bfs.set_extra(None if extra is None else (extra.start, extra.succ))
         if extra is None:
             xindeg, has = self.bfs.xstart, np.int32(0)
         else:
             xindeg = cl.Buffer(self.env.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
-                               hostbuf=np.ascontiguousarray(extra[2], dtype=np.int32))
+                               hostbuf=np.ascontiguousarray(extra.indeg, dtype=np.int32))
             has = np.int32(1)
         self.bfs.reset_state()
         ev = self.k_succ(self.env.queue, (_roundup(self.m),), (WG,), self.buf["cface"], self.dec,
@@ -294,11 +305,18 @@ class OpenCLEngine:
         ev.wait()
         return _elapsed(ev)
 
+    def search(self, depth_key):
+        """Kernel 3 and its host loop (releases on cycles): ``(order (m,) int32,
+        level_starts (k+1,) int64, released, seconds)``."""
+        return self.bfs.run(depth_key)
+
     # ------------------------------------------------ reads (tests, debugging)
-    def read_dec(self):
+    def read_decisions(self):
+        """(nf,) int8, the face decisions on the device."""
         dec = np.empty(max(self.nf, 1), dtype=np.int8)
         self.env.cl.enqueue_copy(self.env.queue, dec, self.dec)
         return dec[:self.nf]
 
-    def read_successors(self):
+    def read_cells(self):
+        """(indeg (m,) int32, extra edges included; succ (m,) uint8) on the device."""
         return self.bfs.read_cells()

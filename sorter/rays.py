@@ -20,10 +20,15 @@ check of a visibility order (``sorter.check.ray_order_violations``).
 
 import numpy as np
 
+from .mesh import orientations
+
 __all__ = ["ray_cells", "tet_planes", "trace"]
 
-# Face i of a tet is opposite its vertex i.
+# Face i of a tet is opposite its vertex i, its vertices in increasing local
+# order.  For a positively oriented cell the normal (p1 - p0) x (p2 - p0) of
+# that order points out of the cell for faces 0 and 2, into it for 1 and 3.
 _FACES = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
+_ODD_FACE_SIGN = np.array([1, -1, 1, -1], dtype=np.int8)
 _CANDIDATES_PER_CHUNK = 400_000
 
 
@@ -42,14 +47,28 @@ def tet_planes(points, tets):
     vertices in ascending index order; ``sign`` is +1 where ``n`` points out
     of the cell, -1 where it points in.  ``-sign * (n . x - d)`` is six times
     the cell's volume times the barycentric coordinate of ``x`` for vertex ``i``.
+
+    The signs follow from the cell's orientation (the sign of its volume,
+    decided once per cell, exactly: :func:`~tetsprite.sorter.mesh.orientations`) and the parity of the sort that puts each face's
+    vertices in ascending order -- never from evaluating a plane at the
+    opposite vertex, which rounding gets wrong for slivers (a nearly flat
+    cell would then show four exits and no entry).  So the four faces of a
+    cell always agree, and two cells sharing a face see it with opposite
+    signs.
     """
     tets = np.asarray(tets)
     ids = np.sort(tets[:, _FACES], axis=-1)                       # (m, 4, 3)
     p = points[ids]                                               # (m, 4, 3, 3)
     n = np.cross(p[..., 1, :] - p[..., 0, :], p[..., 2, :] - p[..., 0, :])
     d = _dot3(n, p[..., 0, :])
-    side = _dot3(n, points[tets]) - d                             # opposite vertex
-    return n, d, np.where(side < 0, 1, -1).astype(np.int8)
+    # The canonical normal differs from the local-order one by the parity of
+    # the sort; the local-order one is outward by _ODD_FACE_SIGN.
+    t = tets[:, _FACES]                                           # (m, 4, 3) global ids
+    inversions = ((t[..., 0] > t[..., 1]).astype(np.int8) + (t[..., 0] > t[..., 2])
+                  + (t[..., 1] > t[..., 2]))
+    outward_if_positive = np.where(inversions % 2 == 0, 1, -1) * _ODD_FACE_SIGN
+    sign = outward_if_positive * np.where(orientations(points, tets) < 0, -1, 1)[:, None]
+    return n, d, sign.astype(np.int8)
 
 
 def _basis(f):
@@ -237,7 +256,9 @@ def _clip(planes, vals, origins, dirs, rays, cells, tmin, scale_pts):
     # Crossings shorter than rounding (a ray through a vertex or along an edge
     # grazes the cells around it) are dropped: they carry nothing.
     min_len = 1e-12 * scale[:, 0] / np.abs(v[:, 0]).max(axis=-1)
-    hit = par_ok & (t_out - t_in > min_len)
+    # A crossing needs an entry and an exit: a ray seeing no entering face (a
+    # flat sliver whose faces all lie within rounding of the ray) misses it.
+    hit = par_ok & (t_out - t_in > min_len) & np.isfinite(t_in) & np.isfinite(t_out)
     t_in, t_out = t_in[hit], t_out[hit]
     if vals is None:
         return hit, t_in, t_out, None, None

@@ -1,15 +1,30 @@
-"""Sorter, SortResult and visibility_order: the per-view driver."""
+"""Sorter, SortResult and visibility_order: the per-view driver.
 
+CONTROL FLOW of one view (:meth:`Sorter.sort`), the same for both engines
+(the OpenCL kernels or their numpy twin, :mod:`tetsprite.sorter.twin`):
+
+1. the view is validated and recentred (:func:`~tetsprite.sorter.view.local_projection`);
+2. non-convex meshes get the extra boundary edges of the exact mode
+   (:mod:`tetsprite.sorter.nonconvex`), as a CSR;
+3. ``engine.orient(view)``: one decision per interior face;
+4. ``engine.successors(extra)``: in-degree and successor mask per cell;
+5. ``engine.search(depth_key)``: Kahn's search, level by level, releasing
+   the cell nearest the eye whenever a cycle stops it.
+"""
+
+import logging
 import time
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import reference
 from .errors import NoDeviceError
 from .mesh import TetMesh
 from .topology import Topology
+from .twin import NumpyEngine
+from .view import local_projection
+
+log = logging.getLogger(__name__)
 
 __all__ = ["Sorter", "SortResult", "visibility_order"]
 
@@ -57,47 +72,54 @@ class Sorter:
     topo : Topology (or a TetMesh, whose topology is then built)
     backend : "auto" | "opencl" | "numpy"
         "auto" uses OpenCL when a device exists and falls back to numpy with
-        one warning; "opencl" raises :class:`NoDeviceError` without a device.
+        one logged warning; "opencl" raises :class:`NoDeviceError` without a device.
     strategy : None | "persistent" | "levels"
         OpenCL search driver: one launch with a worker per compute unit (the
         default on CPU devices) or one launch per level (GPU devices).
+    engine : optional, an engine object to use instead of ``backend``
+        (:class:`~tetsprite.sorter.twin.NumpyEngine` or
+        :class:`~tetsprite.sorter.opencl.OpenCLEngine` of the same topology).
     debug : bool
         Check the invariants of every result (a permutation; level
         boundaries increasing; no adjacency constraint violated when no cell
         was released) and raise AssertionError naming the one that failed.
     """
 
-    def __init__(self, topo, backend="auto", strategy=None, debug=False):
+    def __init__(self, topo, backend="auto", strategy=None, debug=False, engine=None):
         if isinstance(topo, TetMesh):
             topo = Topology(topo)
         if not isinstance(topo, Topology):
-            raise TypeError(f"Sorter needs a sorter.Topology, got {type(topo).__name__}")
+            raise TypeError(f"Sorter needs a tetsprite.sorter.Topology, got {type(topo).__name__}")
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
         self.topo = topo
         self.debug = debug
-        self.engine = None
+        if engine is None:
+            engine = self._make_engine(topo, backend, strategy)
+        self.engine = engine
+        self.backend = "numpy" if isinstance(engine, NumpyEngine) else "opencl"
+
+    @staticmethod
+    def _make_engine(topo, backend, strategy):
         if backend in ("auto", "opencl"):
             try:
                 from .opencl import OpenCLEngine
-                self.engine = OpenCLEngine(topo, strategy=strategy)
+                return OpenCLEngine(topo, strategy=strategy)
             except NoDeviceError as exc:
                 if backend == "opencl":
                     raise
-                warnings.warn(f"no OpenCL device, sorting with numpy (slower): {exc}",
-                              RuntimeWarning, stacklevel=2)
-        self.backend = "opencl" if self.engine is not None else "numpy"
+                log.warning("no OpenCL device, sorting with numpy (slower): %s", exc)
+        return NumpyEngine(topo)
 
     @property
     def device_name(self):
-        return self.engine.env.name if self.engine else "numpy (host)"
+        return self.engine.name
 
-    def _depth_key(self, persp, w):
+    def _depth_key(self, view):
         tets, pts = self.topo.mesh.tets, self.topo.mesh.local_points
 
         def key(cells):
-            c = pts[tets[cells]].mean(axis=1)
-            return np.linalg.norm(c - w, axis=1) if persp else c @ w
+            return view.depth(pts[tets[cells]].mean(axis=1))
         return key
 
     def sort(self, view_dir=None, eye=None, mode="auto", grid=None):
@@ -107,10 +129,10 @@ class Sorter:
         mode : "auto" | "mpvo" | "exact" | "mpvonc"
             "mpvo": the adjacency graph alone (exact for convex, connected
             meshes); "exact": plus the boundary edges of
-            :func:`sorter.nonconvex.boundary_edges` for the pixel rays of
-            ``grid``, exact along every ray of that image; "mpvonc": plus
-            the depth-ordered boundary chain (a heuristic); "auto": "exact"
-            when the mesh is not convex or not connected, else "mpvo".
+            :func:`tetsprite.sorter.nonconvex.boundary_edges` for the pixel
+            rays of ``grid``, exact along every ray of that image; "mpvonc":
+            plus the depth-ordered boundary chain (a heuristic); "auto":
+            "exact" when the mesh is not convex or not connected, else "mpvo".
         grid : PixelGrid, the image the order must be right for (exact mode);
             default ``PixelGrid.covering(mesh, view, 512, 512)``.
         """
@@ -125,9 +147,9 @@ class Sorter:
         return st
 
     def _extra(self, mode, view_dir, eye, grid):
-        """Resolve ``mode``; the extra edges as (xstart, xsucc, xindeg) or None."""
+        """Resolve ``mode``; the extra edges (an ExtraEdges) or None."""
         from . import nonconvex
-        from .pixels import PixelGrid
+        from .view import PixelGrid
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
         if mode == "auto":
@@ -143,41 +165,26 @@ class Sorter:
         return mode, nonconvex.extra_csr(self.topo.n_cells, src, dst)
 
     def _run(self, view_dir, eye, keep_stages, mode="auto", grid=None):
-        persp, w = reference.view_vector(self.topo.mesh, view_dir, eye)
-        key = self._depth_key(persp, w)
+        view = local_projection(self.topo.mesh, view_dir, eye)
         if mode in ("auto", "exact"):
             self.topo.is_convex      # once per mesh (cached): not a per-view cost
+        e = self.engine
         t0 = time.perf_counter()
         st = {}
         mode, extra = self._extra(mode, view_dir, eye, grid)
         times = {"boundary": time.perf_counter() - t0}
-        if self.engine is None:
-            t = time.perf_counter()
-            dec = reference.orient(self.topo, persp, w)
-            t1 = time.perf_counter()
-            indeg, succ = reference.successors(self.topo.cface, dec)
-            t2 = time.perf_counter()
-            total_indeg = indeg if extra is None else indeg + extra[2]
-            order, starts, released = reference.bfs(
-                self.topo.nbr, succ, total_indeg, key, None if extra is None else extra[:2])
-            t3 = time.perf_counter()
-            times.update(orient=t1 - t, successors=t2 - t1, bfs=t3 - t2)
-            if keep_stages:
-                st.update(dec=dec, indeg=indeg, succ=succ)
-        else:
-            e = self.engine
-            times["orient"] = e.orient(persp, w)
-            if keep_stages:
-                st["dec"] = e.read_dec()
-            times["successors"] = e.successors(extra)
-            if keep_stages:
-                st["indeg"], st["succ"] = e.read_successors()
-                if extra is not None:
-                    st["indeg"] = st["indeg"] - extra[2]
-            order, starts, released, times["bfs"] = e.bfs.run(key)
+        times["orient"] = e.orient(view)
+        if keep_stages:
+            st["dec"] = e.read_decisions()
+        times["successors"] = e.successors(extra)
+        if keep_stages:
+            st["indeg"], st["succ"] = e.read_cells()
+            if extra is not None:
+                st["indeg"] = st["indeg"] - extra.indeg
+        order, starts, released, times["bfs"] = e.search(self._depth_key(view))
         times["total"] = time.perf_counter() - t0
         res = SortResult(order, starts, released, times, self.backend, mode,
-                         0 if extra is None else len(extra[1]))
+                         0 if extra is None else len(extra.succ))
         if self.debug:
             self._check_invariants(res, view_dir, eye)
         return res, st

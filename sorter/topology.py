@@ -7,23 +7,17 @@ boundary face, three or more a non-manifold face (an error naming it).
 
 import numpy as np
 
+from .arrays import readonly
+from .constants import FACE_VERTS
 from .errors import NonManifoldError
 from .mesh import TetMesh
 
 __all__ = ["Topology", "FACE_VERTS"]
 
-# Outward vertex triples of the four faces of a positively oriented tet:
-# face j is opposite vertex j and (p1 - p0) x (p2 - p0) points out of the cell.
-FACE_VERTS = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]])
-
 # A face whose normal direction is known to fewer digits than the float32
 # fast path assumes (|e1| |e2| / |n| above this) always takes the float64 path.
 _SLIVER_CONDITION = 1.0e6
 
-
-def _readonly(a):
-    a.setflags(write=False)
-    return a
 
 
 def _progress(enabled, total, desc):
@@ -79,13 +73,20 @@ class Topology:
             self._raise_non_manifold(rec, starts, counts)
         inner = starts[counts == 2]
         ra, rb = rec[inner], rec[inner + 1]
-        self.boundary = _readonly(rec[starts[counts == 1]].astype(np.int32))
+        # A face's plane and decision come from its owner a.  A cell flat to
+        # rounding has no trustworthy inside: where it meets a proper cell,
+        # the proper cell owns the face (its outward normal is the geometry).
+        flat = mesh.flat_cells
+        if flat.any():
+            swap = flat[ra >> 2] & ~flat[rb >> 2]
+            ra, rb = np.where(swap, rb, ra), np.where(swap, ra, rb)
+        self.boundary = readonly(rec[starts[counts == 1]].astype(np.int32))
         del rec, new, starts, counts, inner
         if bar: bar.update(1)
 
         nf = len(ra)
         a, b = (ra >> 2).astype(np.int32), (rb >> 2).astype(np.int32)
-        self.owner = _readonly(ra.astype(np.int32))
+        self.owner = readonly(ra.astype(np.int32))
         nbr = np.full(4 * m, -1, dtype=np.int32)
         nbr[ra] = b
         nbr[rb] = a
@@ -93,8 +94,8 @@ class Topology:
         cface = np.full(4 * m, -1, dtype=np.int32)
         cface[ra] = fid << 1
         cface[rb] = (fid << 1) | 1
-        self.nbr = _readonly(nbr.reshape(m, 4))
-        self.cface = _readonly(cface.reshape(m, 4))
+        self.nbr = readonly(nbr.reshape(m, 4))
+        self.cface = readonly(cface.reshape(m, 4))
         del a, b, fid, rb
         self._planes(mesh.local_points, tets, ra)
         if bar:
@@ -163,7 +164,7 @@ class Topology:
         p32[:, :3] = unit
         p32[:, 3] = d
         p32[cond > _SLIVER_CONDITION] = 0.0
-        self.plane32 = _readonly(p32)
+        self.plane32 = readonly(p32)
         self.n_slivers = int((cond > _SLIVER_CONDITION).sum())
 
     # ------------------------------------------------------------------ queries

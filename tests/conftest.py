@@ -1,24 +1,11 @@
-import os
-import pathlib
+"""Fixtures shared by the suite: sort backends, a seeded generator, and the one
+GL fixture (renderers shared across the session, the GL error state checked
+before and after every test that uses one)."""
 
 import numpy as np
 import pytest
 
-DATA = pathlib.Path(os.environ.get("TETSPRITE_DATA", pathlib.Path(__file__).resolve().parents[2] / "shared" / "data"))
-
-
-def data_file(rel):
-    """Path of a file of the shared real-mesh collection, or skip the test."""
-    p = DATA / rel
-    if not p.exists():
-        pytest.skip(f"real-mesh collection not found: {p} (set TETSPRITE_DATA)")
-    return p
-
-
-def opencl_ok():
-    from sorter.device import opencl_available
-    return opencl_available()
-
+from tetsprite.testing import opencl_ok
 
 BACKENDS = ["numpy", pytest.param("opencl", marks=pytest.mark.opencl)]
 
@@ -33,3 +20,44 @@ def backend(request):
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session")
+def _renderers():
+    cache = {}
+    yield cache
+    for r in cache.values():
+        r.release()
+
+
+@pytest.fixture
+def renderer(_renderers):
+    """``renderer(width, height, **options)``: a ``Renderer(..., debug=True)``
+    shared by every test asking for the same options; skips the test where no
+    EGL context can be made.  Its GL error state must be clean when the test
+    gets it and when the test ends."""
+    from tetsprite.renderer.context import GLUnavailableError
+    from tetsprite.renderer.draw import Renderer
+    used = []
+
+    def get(width, height, **options):
+        key = (int(width), int(height), tuple(sorted(options.items())))
+        if key not in _renderers:
+            try:
+                _renderers[key] = Renderer(width, height, debug=True, **options)
+            except GLUnavailableError as exc:
+                pytest.skip(str(exc))
+        r = _renderers[key]
+        assert r.error == "GL_NO_ERROR", f"GL error left by an earlier test: {r.error}"
+        used.append(r)
+        return r
+
+    yield get
+    for r in used:
+        assert r.error == "GL_NO_ERROR", f"GL error after the test: {r.error}"
+
+
+@pytest.fixture
+def gl_context(renderer):
+    """The raw moderngl context of a small shared renderer (same checks)."""
+    return renderer(8, 8).ctx

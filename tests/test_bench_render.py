@@ -4,15 +4,11 @@ bench/render_throughput.py.  No timing is asserted."""
 
 import json
 import os
-import sys
 
 import numpy as np
 import pytest
 
-BENCH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "bench")
-sys.path.insert(0, BENCH)
-
-import vtk_peer  # noqa: E402
+from tetsprite.bench import vtk_peer
 
 pytestmark = pytest.mark.gl
 
@@ -43,7 +39,7 @@ def test_peer_reads_opacity_as_attenuation(vtk_ok):
 
 
 def test_render_throughput_runs(tmp_path):
-    import render_throughput
+    from tetsprite.bench import render_throughput
     render_throughput.main(["--quick", "--grid", "4", "--views", "2", "--sizes", "32", "48",
                             "--vtk-sizes", "32", "--error-size", "16", "--out", str(tmp_path)])
     for ext in ("json", "md", "png"):

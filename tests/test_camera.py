@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from hypothesis import assume, given, settings, strategies as st
 
-from renderer.camera import Camera
-from sorter.mesh import TetMesh
-from sorter.samples import grid_tets
+from tetsprite import Camera
+from tetsprite.sorter.mesh import TetMesh
+from tetsprite.sorter.samples import grid_tets
 
 BOX = np.array([[0.0, -1.0, 2.0], [2.0, 3.0, 3.0]])
 

@@ -5,9 +5,9 @@ import itertools
 import numpy as np
 import pytest
 
-from sorter.cells import (FACES, Split, cell_faces, linearise, rows_in, split_cells,
+from tetsprite.sorter.cells import (FACES, Split, cell_faces, linearise, rows_in, split_cells,
                           subdivide_tetra10)
-from sorter.mesh import signed_volumes
+from tetsprite.sorter.mesh import signed_volumes
 
 HEX = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
                 [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], float)

@@ -3,8 +3,8 @@ import sys
 
 import numpy as np
 
-import sorter
-from renderer.cli import main
+from tetsprite import sorter
+from tetsprite.cli import main
 
 
 def write_mesh(tmp_path):
@@ -46,10 +46,10 @@ def test_errors_are_one_line_and_non_zero(tmp_path, capsys):
 
 def test_console_script_runs_as_a_module(tmp_path):
     path, _ = write_mesh(tmp_path)
-    r = subprocess.run([sys.executable, "-m", "renderer.cli", "sort", str(path), "--view", "0,0,1"],
+    r = subprocess.run([sys.executable, "-m", "tetsprite", "sort", str(path), "--view", "0,0,1"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and "levels" in r.stdout
-    r = subprocess.run([sys.executable, "-m", "renderer.cli", "sort", str(path)],
+    r = subprocess.run([sys.executable, "-m", "tetsprite", "sort", str(path)],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "--view" in r.stderr
 

@@ -3,7 +3,7 @@ exactly once, cycles are broken by releases, both backends agree."""
 import numpy as np
 import pytest
 
-from sorter import reference
+from tetsprite.sorter import twin as reference
 
 
 def table(m, edges):
@@ -38,10 +38,10 @@ def key_of(m):
 
 def run_both(nbr, succ, indeg, key, extra=None):
     out = {"numpy": reference.bfs(nbr, succ, indeg, key, extra)}
-    from sorter.device import opencl_available
+    from tetsprite.sorter.device import opencl_available
     if opencl_available():
-        from sorter.device import get_env
-        from sorter.opencl import BfsBuffers
+        from tetsprite.sorter.device import get_env
+        from tetsprite.sorter.opencl import BfsBuffers
         for strategy in ("persistent", "levels"):
             b = BfsBuffers(get_env(), nbr, strategy=strategy, level_capacity=8)
             b.set_extra(extra)
@@ -98,7 +98,7 @@ def test_long_chain_grows_level_buffer():
 def test_extra_successors_csr_both_backends(seed):
     """The boundary edges of the exact mode reach kernel 3 as a CSR of extra
     successors on top of the face table: both drivers agree with the twin."""
-    from sorter.nonconvex import extra_csr
+    from tetsprite.sorter.nonconvex import extra_csr
     m = 2000
     nbr, succ, indeg = random_cyclic(m, seed)
     rng = np.random.default_rng(100 + seed)
@@ -119,13 +119,13 @@ def test_extra_successors_csr_both_backends(seed):
 
 
 def test_bad_search_inputs():
-    from sorter.opencl import RELEASED_COUNT, pack_cells
+    from tetsprite.sorter.opencl import RELEASED_COUNT, pack_cells
     with pytest.raises(ValueError, match="in-degrees"):
         pack_cells(np.array([0, -1]), np.zeros(2, np.uint8))
     with pytest.raises(ValueError, match="in-degrees"):
         pack_cells(np.array([RELEASED_COUNT]), np.zeros(1, np.uint8))
-    from sorter.device import get_env, opencl_available
+    from tetsprite.sorter.device import get_env, opencl_available
     if opencl_available():
-        from sorter.opencl import BfsBuffers
+        from tetsprite.sorter.opencl import BfsBuffers
         with pytest.raises(ValueError, match="strategy"):
             BfsBuffers(get_env(), np.full((3, 4), -1, np.int32), strategy="fast")

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-import sorter
-from conftest import DATA
+from tetsprite import sorter
+from tetsprite.testing import DATA
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
                                 reason="the isolation of each read uses fork")
@@ -88,7 +88,7 @@ def check(outcome, path):
 
 def _small_plot3d(folder):
     """A 4 x 3 x 3 corner of the Combustion Chamber grid and its q file."""
-    from sorter.readers.plot3d import read_plot3d
+    from tetsprite.sorter.readers.plot3d import read_plot3d
     raw = read_plot3d(str(DATA / "comb" / "combxyz.bin"))
     a, b, c = raw.meta["dims"][0]
     i, j, k = np.meshgrid(np.arange(4), np.arange(3), np.arange(3), indexing="ij")
@@ -226,7 +226,7 @@ def _sleep():
 
 
 def test_isolated_readers_that_crash_or_hang_become_errors(monkeypatch, tmp_path):
-    from sorter.readers import isolate
+    from tetsprite.sorter.readers import isolate
     path = str(tmp_path / "x.vtu")
     with pytest.raises(sorter.MeshFileError, match=r"x.vtu: the VTK reader crashed on this "
                                                    r"file \(signal 6\)"):

@@ -3,12 +3,14 @@
 import numpy as np
 import pytest
 
-from renderer import buffers
-from renderer.camera import Camera
-from renderer.renderer import _camera_frame, _runs
-from renderer.transfer import TransferFunction
-from sorter.mesh import TetMesh
-from sorter.samples import grid_tets
+from tetsprite.renderer import buffers
+from tetsprite import Camera
+from tetsprite.renderer import cull
+from tetsprite.renderer.cull import runs as _runs
+from tetsprite.sorter.view import PixelGrid
+from tetsprite.renderer.transfer import TransferFunction
+from tetsprite.sorter.mesh import TetMesh
+from tetsprite.sorter.samples import grid_tets
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +62,7 @@ def test_visible_mask_sees_a_peak_between_the_vertex_values():
     tf = TransferFunction([0.0, 0.4, 0.5, 0.6, 1.0], np.full((5, 3), 0.5), [0, 0, 3, 0, 0])
     lo = np.array([0.1, 0.0, 0.61, 0.45, 0.5])
     hi = np.array([0.9, 0.4, 1.00, 0.45, 0.5])
-    np.testing.assert_array_equal(buffers.visible_mask(lo, hi, tf), [True, False, False, True, True])
+    np.testing.assert_array_equal(cull.visible_mask(lo, hi, tf), [True, False, False, True, True])
 
 
 def test_cell_ranges(grid):
@@ -73,17 +75,17 @@ def test_cell_ranges(grid):
 def _projected_boxes(mesh, frame):
     """Exact pixel bounding boxes of the cells in front of the eye, (m, 4), and
     whether every vertex is in front (perspective)."""
-    basis = np.stack([frame["right"], frame["up"], frame["forward"]])
-    q = (mesh.local_points - frame["origin"]) @ basis.T
+    basis = np.stack([frame.right, frame.up, frame.forward])
+    q = (mesh.local_points - frame.origin) @ basis.T
     q = q[mesh.tets]                                             # (m, 4, 3)
-    if frame["perspective"]:
+    if frame.perspective:
         front = (q[..., 2] > 0).all(axis=1)
         xy = q[..., :2] / np.where(q[..., 2:] > 0, q[..., 2:], 1.0)
     else:
         front = np.ones(len(q), bool)
         xy = q[..., :2]
-    s = np.array([frame["sx"], frame["sy"]])
-    px = (xy / s + 1) * 0.5 * np.array([frame["width"], frame["height"]])
+    s = np.array([frame.sx, frame.sy])
+    px = (xy / s + 1) * 0.5 * np.array([frame.width, frame.height])
     return px.min(axis=1), px.max(axis=1), front
 
 
@@ -98,29 +100,29 @@ def test_classify_cells_is_conservative(cam_kind):
     else:
         cam = Camera.perspective((0.55, 0.45, 0.5), (0.9, 0.3, 0.1), (0, 1, 0), 60)
     w, h = 64, 48
-    frame = _camera_frame(cam, mesh, w, h)
+    frame = PixelGrid(cam, w, h).local_frame(mesh.offset)
     c, r = buffers.bounding_spheres(mesh.local_points, mesh.tets)
     limit = 20.0
-    cls = buffers.classify_cells(c, r, frame, limit, paper_near=True)
+    cls = cull.classify_cells(c, r, frame, limit, paper_near=True)
     lo, hi, front = _projected_boxes(mesh, frame)
     # Culled cells are off screen (or wholly behind the eye).
     off = (hi[:, 0] < 0) | (lo[:, 0] > w) | (hi[:, 1] < 0) | (lo[:, 1] > h)
-    culled = cls == buffers.CULLED
+    culled = cls == cull.CULLED
     assert (off[culled & front]).all()
     if cam_kind == "perspective":
         assert culled.any()
     # Sprites: every vertex in front and the clipped box fits the limit.
-    sprite = cls == buffers.SPRITE
+    sprite = cls == cull.SPRITE
     assert front[sprite].all()
     ext = np.minimum(hi, [w, h]) - np.maximum(lo, 0)
     assert (ext[sprite].max(axis=1) + 1 <= limit).all()
     # Cells reaching behind the eye are never sprites; NEAR with paper_near.
-    assert set(np.unique(cls[~front & ~culled])) <= {buffers.NEAR}
-    assert (cls == buffers.QUAD).any() or (cls == buffers.NEAR).any()
+    assert set(np.unique(cls[~front & ~culled])) <= {cull.NEAR}
+    assert (cls == cull.QUAD).any() or (cls == cull.NEAR).any()
 
 
 def test_runs_keep_order_and_absorb_short_sprite_runs():
-    S, Q, N = buffers.SPRITE, buffers.QUAD, buffers.NEAR
+    S, Q, N = cull.SPRITE, cull.QUAD, cull.NEAR
     cls = np.array([Q] * 3 + [S] * 5 + [Q] * 2 + [S] * 1000 + [N] * 4, np.uint8)
     runs = _runs(cls)
     assert runs == [(Q, 0, 10), (S, 10, 1000), (N, 1010, 4)]

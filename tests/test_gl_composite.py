@@ -10,11 +10,11 @@ tracer), the cell's premultiplied colour is the pre-integration table's fetch
 import numpy as np
 import pytest
 
-from renderer.camera import Camera
-from renderer.reference import camera_ray_cells
-from renderer.renderer import Renderer
-from renderer.transfer import TransferFunction
-from sorter.mesh import TetMesh
+from tetsprite import Camera
+from tetsprite.renderer.exact import camera_ray_cells
+from tetsprite.renderer.draw import Renderer
+from tetsprite.renderer.transfer import TransferFunction
+from tetsprite.sorter.mesh import TetMesh
 
 pytestmark = pytest.mark.gl
 
@@ -62,22 +62,8 @@ def emulate(scene, cam, w, h, order, quantize=None):
     return out.reshape(h, w, 4)
 
 
-@pytest.fixture(scope="module")
-def renderers():
-    rs = {}
-    yield rs
-    for r in rs.values():
-        r.release()
-
-
-def get(renderers, w, h, framebuffer="rgba32f", fragment="planes"):
-    key = (w, h, framebuffer, fragment)
-    if key not in renderers:
-        renderers[key] = Renderer(w, h, framebuffer=framebuffer, fragment=fragment,
-                                  table_res=(4, 16), debug=True)
-    r = renderers[key]
-    assert r.error == "GL_NO_ERROR"
-    return r
+def get(renderer, w, h, framebuffer="rgba32f", fragment="planes"):
+    return renderer(w, h, framebuffer=framebuffer, fragment=fragment, table_res=(4, 16))
 
 
 CAM = Camera.ortho((0.15, 0.1, -1.0), (0, 1, 0), (0.3, 0.3, 2.5), 0.55)
@@ -85,9 +71,9 @@ CAM = Camera.ortho((0.15, 0.1, -1.0), (0, 1, 0), (0.3, 0.3, 2.5), 0.55)
 
 @pytest.mark.parametrize("fragment", ["planes", "paper"])
 @pytest.mark.parametrize("size", [(4, 4), (8, 6)])
-def test_blend_follows_the_draw_order(renderers, fragment, size):
+def test_blend_follows_the_draw_order(renderer, fragment, size):
     w, h = size
-    r = get(renderers, w, h, fragment=fragment)
+    r = get(renderer, w, h, fragment=fragment)
     mesh = stack([1.0] * 5, VALUES)
     sc = r.scene(mesh, field="s", tf=TF)
     for order in ([0, 1, 2, 3, 4], [4, 3, 2, 1, 0], [2, 0, 4], [3]):
@@ -100,8 +86,8 @@ def test_blend_follows_the_draw_order(renderers, fragment, size):
 
 @pytest.mark.parametrize("framebuffer, quantize, atol", [("rgba16f", None, 2e-3),
                                                          ("rgba8", 255.0, 2.01 / 255)])
-def test_low_precision_framebuffers(renderers, framebuffer, quantize, atol):
-    r = get(renderers, 6, 6, framebuffer=framebuffer)
+def test_low_precision_framebuffers(renderer, framebuffer, quantize, atol):
+    r = get(renderer, 6, 6, framebuffer=framebuffer)
     mesh = stack([1.0] * 5, VALUES)
     sc = r.scene(mesh, field="s", tf=TF)
     order = [0, 1, 2, 3, 4]
@@ -112,10 +98,10 @@ def test_low_precision_framebuffers(renderers, framebuffer, quantize, atol):
     sc.release()
 
 
-def test_order_is_kept_across_sprite_and_quad_runs(renderers):
+def test_order_is_kept_across_sprite_and_quad_runs(renderer):
     """Big and small cells alternate; with a tiny sprite limit the big ones take
     the geometry-shader path; the runs are drawn in order."""
-    r = get(renderers, 8, 8)
+    r = get(renderer, 8, 8)
     mesh = stack([1.0, 0.3, 1.0, 0.3, 0.3, 1.0], [0.0, 1.0, 1 / 3, 2 / 3, 1.0, 2 / 3])
     sc = r.scene(mesh, field="s", tf=TF)
     cam = Camera.ortho((0.05, 0.05, -1.0), (0, 1, 0), (0.2, 0.2, 2.5), 0.5)
@@ -139,8 +125,8 @@ def test_order_is_kept_across_sprite_and_quad_runs(renderers):
     sc.release()
 
 
-def test_rows_are_flipped_so_row_0_is_the_top(renderers):
-    r = get(renderers, 4, 4)
+def test_rows_are_flipped_so_row_0_is_the_top(renderer):
+    r = get(renderer, 4, 4)
     mesh = stack([1.0], [1.0])
     sc = r.scene(mesh, field="s", tf=TF)
     # Looking down -z at the tet's corner (0, 0): it fills the lower left.

@@ -4,7 +4,7 @@ import sys
 
 import pytest
 
-from renderer import context, shaders
+from tetsprite.renderer import context, shaders
 
 pytestmark = pytest.mark.gl
 

@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 from scipy.spatial import Delaunay
 
-from renderer.camera import Camera
-from renderer.image import image_error, save_png
-from renderer.reference import render_reference
-from renderer.renderer import Renderer
-from renderer.transfer import TransferFunction
-from sorter.mesh import TetMesh
-from sorter.samples import grid_tets, seismic_field
+from tetsprite import Camera
+from tetsprite.renderer.image import image_error, save_png
+from tetsprite.renderer.exact import render_reference
+from tetsprite.renderer.draw import Renderer
+from tetsprite.renderer.transfer import TransferFunction
+from tetsprite.sorter.mesh import TetMesh
+from tetsprite.sorter.samples import grid_tets, seismic_field
 
 pytestmark = pytest.mark.gl
 
@@ -72,29 +72,12 @@ def check(img, ref, tmp_path, name, rmse=RMSE, mx=MAX):
 
 
 # ---------------------------------------------------------------- fixtures
-@pytest.fixture(scope="module")
-def renderers():
-    rs = {}
-    yield rs
-    for r in rs.values():
-        r.release()
-
-
 @pytest.fixture
-def gl(renderers):
-    """Renderers by fragment algorithm; the GL error state is clean before and after."""
+def gl(renderer):
+    """Renderers of this module's size by fragment algorithm (conftest's GL fixture)."""
     def get(fragment="planes", **kw):
-        key = (fragment, tuple(sorted(kw.items())))
-        if key not in renderers:
-            renderers[key] = Renderer(W, H, fragment=fragment, debug=True, **kw)
-        r = renderers[key]
-        assert r.error == "GL_NO_ERROR"
-        get.used.append(r)
-        return r
-    get.used = []
-    yield get
-    for r in get.used:
-        assert r.error == "GL_NO_ERROR"
+        return renderer(W, H, fragment=fragment, **kw)
+    return get
 
 
 CASES = {

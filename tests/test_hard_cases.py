@@ -5,32 +5,9 @@ import numpy as np
 import pytest
 from scipy.spatial import Delaunay
 
-import sorter
-from sorter import reference
-
-
-def sliver_mesh(seed=0, squash=1e-9):
-    """A jittered grid in which interior vertices are pushed almost onto the
-    opposite face of one of their cells: slivers and caps of volume ~1e-9 of
-    the median, next to ordinary cells (every cell still positive)."""
-    rng = np.random.default_rng(seed)
-    pts, tets = sorter.grid_tets(5, scheme=6)
-    pts = pts + 0.02 * rng.standard_normal(pts.shape) * (np.abs(pts - 0.5) < 0.45).all(axis=1)[:, None]
-    vol = lambda p: sorter.mesh.signed_volumes(p, tets)  # noqa: E731
-    interior = np.flatnonzero((np.abs(pts - 0.5) < 0.45).all(axis=1))
-    for v in rng.permutation(interior):
-        for c in np.flatnonzero((tets == v).any(axis=1)):
-            others = [u for u in tets[c] if u != v]
-            a, b, d = pts[others]
-            n = np.cross(b - a, d - a)
-            n /= np.linalg.norm(n)
-            h = (pts[v] - a) @ n
-            trial = pts.copy()
-            trial[v] = pts[v] - n * h * (1 - squash)
-            if (vol(trial) > 0).all():
-                pts = trial
-                break
-    return sorter.TetMesh(pts, tets, rel_volume_tol=1e-22)
+from tetsprite import sorter
+from tetsprite.sorter import twin as reference
+from tetsprite.sorter.hard_cases import sliver_mesh
 
 
 def test_slivers_are_present_and_sorted_exactly(backend):
@@ -88,7 +65,7 @@ def test_views_perturbed_from_axes(tilt, backend):
 
 
 def test_backends_agree_on_sliver_decisions():
-    from sorter.device import opencl_available
+    from tetsprite.sorter.device import opencl_available
     if not opencl_available():
         pytest.skip("no OpenCL device")
     topo = sorter.Topology(sliver_mesh(3))

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-import renderer.image as image_mod
-from renderer.image import composite_over, image_error, save_gif, save_png, to_rgb8
+import tetsprite.renderer.image as image_mod
+from tetsprite.renderer.image import composite_over, image_error, save_gif, save_png, to_rgb8
 
 
 def sample_image():
@@ -55,8 +55,8 @@ def test_failed_write_leaves_nothing_and_keeps_old_file(tmp_path, monkeypatch):
             raise OSError("disk full")
         return original(path, failing)
 
-    original = image_mod._atomic_save
-    monkeypatch.setattr(image_mod, "_atomic_save", broken)
+    original = image_mod.atomic_write
+    monkeypatch.setattr(image_mod, "atomic_write", broken)
     with pytest.raises(OSError, match="disk full"):
         save_png(np.ones((2, 2, 4)), path)
     assert path.read_bytes() == before

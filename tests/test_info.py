@@ -3,9 +3,9 @@ mesh_info, and format_info with and without a read report."""
 import numpy as np
 import pytest
 
-import sorter
-from conftest import data_file
-from sorter.info import count_coincident, describe_file, format_info, mesh_info
+from tetsprite import sorter
+from tetsprite.testing import data_file
+from tetsprite.sorter.info import count_coincident, describe_file, format_info, mesh_info
 
 VOLUME_FILES = [
     "bluntfin/bluntfinxyz.bin", "can/can.vtu", "comb/comb_tets.vtu", "comb/combxyz.bin",

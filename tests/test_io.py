@@ -8,11 +8,11 @@ import sys
 import numpy as np
 import pytest
 
-import sorter
-import sorter.info
-from conftest import data_file
-from sorter.cells import FACES, VOXEL_TO_HEX, rows_in
-from sorter.io import read_mesh_report, read_raw
+from tetsprite import sorter
+import tetsprite.sorter.info  # noqa: F401
+from tetsprite.testing import data_file
+from tetsprite.sorter.cells import FACES, VOXEL_TO_HEX, rows_in
+from tetsprite.sorter.io import read_mesh_report, read_raw
 
 # file, read options, tetrahedra, points, reader (prefix), volume tolerance of the split
 CASES = [
@@ -287,8 +287,8 @@ def test_kvsml_damage_is_named(tmp_path):
 
 def test_exodus_read_by_netcdf4_matches_vtk_and_joins_vector_fields():
     pytest.importorskip("vtkmodules")
-    from sorter.readers.exodus import read_exodus
-    from sorter.readers.vtk_reader import read_vtk
+    from tetsprite.sorter.readers.exodus import read_exodus
+    from tetsprite.sorter.readers.vtk_reader import read_vtk
     path = str(data_file("disk_out_ref/disk_out_ref.ex2"))
     a, b = read_exodus(path), read_vtk(path)
     ca, cb = a.blocks[0].conn, b.blocks[0].conn       # VTK numbers the nodes its own way
@@ -302,7 +302,7 @@ def test_exodus_read_by_netcdf4_matches_vtk_and_joins_vector_fields():
 
 
 def test_missing_optional_readers_name_the_extra(monkeypatch):
-    import sorter.readers.vtk_reader as vr
+    import tetsprite.sorter.readers.vtk_reader as vr
     monkeypatch.setattr(vr, "_import", lambda: None)
     monkeypatch.setitem(sys.modules, "netCDF4", None)
     for rel in ("can/can.vtu", "disk_out_ref/disk_out_ref.ex2"):
@@ -329,7 +329,7 @@ def test_truncated_classic_netcdf_is_refused_before_any_reader(tmp_path):
 
 
 def test_plot3d_pairs_grids_with_their_q_files():
-    from sorter.readers.plot3d import plot3d_pair
+    from tetsprite.sorter.readers.plot3d import plot3d_pair
     mesh, rep = read("comb/combxyz.bin")
     assert rep["cells_in_file"] == {"hexahedron": 43_008} and rep["dims"] == [(57, 33, 25)]
     assert rep["q"].endswith("combq.bin") and "big-endian" in rep["layout"]
@@ -554,8 +554,8 @@ def test_exodus_blocks_join_and_carry_their_variables(tmp_path):
     assert mesh.fields["P"][0] == 1 and mesh.fields["P"][8] == 3     # hexa only, wedge only
     assert 1 < mesh.fields["P"][1] < 3                              # shared: volume-weighted
     pytest.importorskip("vtkmodules")
-    from sorter.readers.build import build_mesh
-    from sorter.readers.vtk_reader import read_vtk
+    from tetsprite.sorter.readers.build import build_mesh
+    from tetsprite.sorter.readers.vtk_reader import read_vtk
     other, rep2 = build_mesh(read_vtk(str(path)), str(path))       # blocks re-joined by node id
     assert other.n_cells == 9 and other.n_points == 10 and rep2["merged_points"] == 0
     assert sorter.Topology(other).n_interior == 10 and set(other.fields) == set(mesh.fields)

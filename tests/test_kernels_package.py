@@ -1,49 +1,78 @@
-"""kernels/ is a real package: sources load by name, headers are inlined, and
-a non-editable wheel ships the .cl and .h files."""
-import pathlib
-import subprocess
-import sys
-import zipfile
+"""The kernel sources and the one table of shared constants: sources load by
+name with their headers inlined, builds get the table as -D options, a
+source can never hard-code a constant the host also defines."""
+import re
 
 import pytest
 
-import kernels
+from tetsprite import kernels
+from tetsprite.sorter import constants
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
 
-
-def test_sources_and_defines():
+def test_sources_inline_headers_and_are_cached():
     assert {"orient", "successors", "bfs"} <= set(kernels.names())
-    src = kernels.source("bfs", {"WG": 64, "CHUNK": 128})
-    assert src.startswith("#define CHUNK 128\n#define WG 64\n")
+    src = kernels.source("bfs")
     assert '#include "' not in src and "ST_LEVEL_END" in src and "typedef" in src
-    assert kernels.source("bfs", {"WG": 64, "CHUNK": 128}) is src       # cached
+    assert kernels.source("bfs") is src                                  # cached
     with pytest.raises(KeyError, match="no OpenCL source"):
         kernels.source("nope")
 
 
-def test_build_error_names_file_and_saves_source(monkeypatch):
-    from sorter.device import get_env, opencl_available
-    from sorter.errors import KernelBuildError
+def test_build_options_are_one_define_each():
+    opts = kernels.build_options({"WG": 64, "B": "0x0Fu", "FACE_VERTS_INIT": "{{1,2},{3,4}}"})
+    assert opts == ["-DB=0x0Fu", "-DFACE_VERTS_INIT={{1,2},{3,4}}", "-DWG=64"]
+    with pytest.raises(ValueError, match="preprocessor name"):
+        kernels.build_options({"1X": 1})
+    with pytest.raises(ValueError, match="without spaces"):
+        kernels.build_options({"X": "int int"})
+
+
+def test_the_sources_define_none_of_the_shared_constants():
+    table = constants.kernel_defines()
+    for name in kernels.names():
+        src = kernels.source(name)
+        for key in table:
+            assert not re.search(rf"^\s*#\s*define\s+{key}\b", src, re.M), (name, key)
+            assert not re.search(rf"\b(int|uint|float|double)\s+{key}\s*=", src), (name, key)
+
+
+def test_every_constant_the_sources_require_is_in_the_table():
+    table = constants.kernel_defines()
+    required = set()
+    for name in kernels.names():
+        for block in re.findall(r"#if (!defined\(.*?)\n#error", kernels.source(name), re.S):
+            required |= set(re.findall(r"defined\((\w+)\)", block))
+    assert required and required <= set(table), required - set(table)
+
+
+def test_table_values_match_the_host_values():
+    t = constants.kernel_defines()
+    assert int(t["COUNT_MASK"].rstrip("u"), 16) == constants.COUNT_MASK
+    assert int(t["RELEASED_COUNT"].rstrip("u"), 16) == constants.RELEASED_COUNT
+    assert int(t["ST_TAIL"]) == constants.ST_TAIL and int(t["ST_SIZE"]) == constants.ST_SIZE
+    assert float(t["GAMMA32"].rstrip("f")) == constants.GAMMA32
+    rows = re.findall(r"\{(\d+),(\d+),(\d+)\}", t["FACE_VERTS_INIT"])
+    assert [[int(x) for x in r] for r in rows] == constants.FACE_VERTS.tolist()
+
+
+def test_build_without_the_table_stops_with_the_reason():
+    from tetsprite.sorter.device import get_env, opencl_available
+    if not opencl_available():
+        pytest.skip("no OpenCL device")
+    env = get_env()
+    with pytest.raises(env.cl.RuntimeError, match="kernel_defines"):
+        env.cl.Program(env.ctx, kernels.source("orient")).build()
+
+
+def test_build_error_names_file_and_saves_source():
+    from tetsprite.sorter.device import get_env, opencl_available
+    from tetsprite.sorter.errors import KernelBuildError
     if not opencl_available():
         pytest.skip("no OpenCL device")
     env = get_env()
     with pytest.raises(KernelBuildError) as info:
-        env.program("orient", {"float4": "int int"})
+        env.program("orient", {"float4": "int"})
     msg = str(info.value)
-    assert "orient.cl" in msg and "full source saved to" in msg
-
-
-@pytest.mark.slow
-def test_wheel_ships_kernel_sources(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
-                        "-q", "-w", str(tmp_path), str(ROOT)], capture_output=True, text=True,
-                       timeout=300)
-    if r.returncode != 0 and "No module named" in r.stderr:
-        pytest.skip(f"cannot build a wheel here: {r.stderr.strip().splitlines()[-1]}")
-    assert r.returncode == 0, r.stderr
-    (whl,) = tmp_path.glob("tetsprite-*.whl")
-    names = zipfile.ZipFile(whl).namelist()
-    for f in ("kernels/__init__.py", "kernels/bfs.cl", "kernels/orient.cl", "kernels/successors.cl",
-              "kernels/common.h", "kernels/bfs_state.h", "sorter/sort.py", "renderer/cli.py"):
-        assert f in names, f
+    assert "orient.cl" in msg and "saved to" in msg
+    path = msg.split("saved to ")[1].split(":")[0]
+    assert "-Dfloat4=int" in open(path).read()

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-import sorter
-from sorter.mesh import signed_volumes
+from tetsprite import sorter
+from tetsprite.sorter.mesh import signed_volumes
 
 P = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 1]], dtype=float)
 T = np.array([[0, 1, 2, 3], [1, 2, 3, 4]])

@@ -3,46 +3,11 @@ violations at the rendering resolution; MPVO alone is not enough there."""
 import numpy as np
 import pytest
 
-import sorter
-from conftest import data_file
-from sorter.check import ray_order_violations
-from sorter.pixels import PixelGrid
-
-
-def two_blocks():
-    p1, t1 = sorter.grid_tets(3, bounds=((0, 0, 0), (1, 1, 1)))
-    p2, t2 = sorter.grid_tets(3, bounds=((0.3, 0.2, 1.5), (1.3, 1.2, 2.5)))
-    return sorter.TetMesh(np.vstack([p1, p2]), np.vstack([t1, t2 + len(p1)]))
-
-
-def ring():
-    """A box with a square hole through it (genus one)."""
-    p, t = sorter.grid_tets(6, scheme=6)
-    c = p[t].mean(axis=1)
-    keep = ~((np.abs(c[:, 0] - 0.5) < 0.2) & (np.abs(c[:, 2] - 0.5) < 0.2))
-    return sorter.TetMesh(p, t[keep])
-
-
-def spherical_hole():
-    """A Delaunay box minus the cells whose centroid lies in a ball (a cavity)."""
-    from scipy.spatial import Delaunay
-    rng = np.random.default_rng(4)
-    pts = np.vstack([rng.random((500, 3)), np.array(np.meshgrid(*[[0, 1]] * 3)).reshape(3, -1).T])
-    t = Delaunay(pts).simplices
-    c = pts[t].mean(axis=1)
-    return sorter.TetMesh(pts, t[np.linalg.norm(c - 0.5, axis=1) > 0.3], drop_degenerate=True)
-
-
-def pinwheel():
-    """Three long thin tets that overlap cyclically seen along z, sharing no face."""
-    pts, tets = [], []
-    for i in range(3):
-        a = 2 * np.pi * i / 3
-        R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
-        local = np.array([[-1.0, 0.35, 0.0], [-1.0, 0.55, 0.05], [1.0, 0.42, 1.0], [1.0, 0.48, 0.9]])
-        pts.append(local @ R.T)
-        tets.append(np.arange(4) + 4 * i)
-    return sorter.TetMesh(np.vstack(pts), np.array(tets))
+from tetsprite import sorter
+from tetsprite.testing import data_file
+from tetsprite.sorter.check import ray_order_violations
+from tetsprite.sorter import PixelGrid
+from tetsprite.sorter.hard_cases import pinwheel, ring, spherical_hole, two_blocks
 
 
 MESHES = {"two blocks": two_blocks, "ring": ring, "spherical hole": spherical_hole}
@@ -144,7 +109,7 @@ def test_touching_pieces_that_share_no_vertex(backend):
 
 
 def test_exact_mode_stages_opencl_against_numpy():
-    from sorter.device import opencl_available
+    from tetsprite.sorter.device import opencl_available
     if not opencl_available():
         pytest.skip("no OpenCL device")
     mesh = ring()

@@ -4,8 +4,8 @@ adjacency check is what holds here)."""
 import numpy as np
 import pytest
 
-import sorter
-from conftest import data_file
+from tetsprite import sorter
+from tetsprite.testing import data_file
 
 CASES = [
     ("comb/comb_tets.vtu", {}, 215_040),

@@ -5,11 +5,11 @@ import pytest
 from hypothesis import assume, given, settings, strategies as st
 from scipy.spatial import Delaunay
 
-from renderer.camera import Camera
-from renderer.reference import camera_ray_cells, ray_cells, render_reference, tet_planes
-from renderer.transfer import TransferFunction
-from sorter.mesh import TetMesh
-from sorter.samples import grid_tets
+from tetsprite import Camera
+from tetsprite.renderer.exact import camera_ray_cells, ray_cells, render_reference, tet_planes
+from tetsprite.renderer.transfer import TransferFunction
+from tetsprite.sorter.mesh import TetMesh
+from tetsprite.sorter.samples import grid_tets
 
 UNIT_TET = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
 COLOUR = np.array([0.2, 0.5, 0.9])

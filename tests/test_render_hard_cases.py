@@ -8,24 +8,22 @@ import numpy as np
 import pytest
 from scipy.spatial import Delaunay
 
-import sorter
-from renderer.camera import Camera
-from renderer.image import image_error
-from renderer.reference import render_reference
-from renderer.renderer import Renderer
-from renderer.transfer import TransferFunction
-from test_hard_cases import sliver_mesh
-from test_nonconvex import pinwheel, ring, two_blocks
+from tetsprite import sorter
+from tetsprite import Camera
+from tetsprite.renderer.image import image_error
+from tetsprite.renderer.exact import render_reference
+from tetsprite.renderer.draw import Renderer
+from tetsprite.renderer.transfer import TransferFunction
+from tetsprite.sorter.hard_cases import sliver_mesh
+from tetsprite.sorter.hard_cases import pinwheel, ring, two_blocks
 
 pytestmark = pytest.mark.gl
 W = H = 96
 
 
-@pytest.fixture(scope="module")
-def r():
-    with Renderer(W, H, debug=True) as rr:
-        yield rr
-        assert rr.error == "GL_NO_ERROR"
+@pytest.fixture
+def r(renderer):
+    return renderer(W, H)
 
 
 def ramp(mesh, field, tau, scale="linear", lo=None, hi=None):

@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-import sorter
+from tetsprite import sorter
+from tetsprite.sorter import twin
 
 VIEWS = [(0, 0, -1), (0, 0, 1), (1, 0, 0), (0, -1, 0), (1, 1, 0), (1, 1, 1), (-1, 2, 0.5),
          (0.3, -0.7, 0.2)]
@@ -55,7 +56,7 @@ def test_grid_2x2x2_levels_are_antichains(backend):
         for k, (a, b) in enumerate(zip(res.level_starts[:-1], res.level_starts[1:])):
             level[res.order[a:b]] = k
         # cells of one level never constrain each other: every edge goes to a later level
-        dec = sorter.reference.decide64(topo, np.arange(topo.n_interior), False, np.asarray(v, float))
+        dec = twin.decide64(topo, np.arange(topo.n_interior), sorter.Orthographic(tuple(v)))
         la, lb = level[topo.a], level[topo.b]
         assert (la[dec == 1] < lb[dec == 1]).all() and (lb[dec == -1] < la[dec == -1]).all()
 
@@ -104,15 +105,16 @@ def test_check_order_rejects_non_permutations():
     assert sorter.check_order(topo, np.array([1, 0]), view_dir=(1, 1, 1)) == 1
 
 
-def test_no_device_errors(monkeypatch):
-    from sorter import device
+def test_no_device_errors(monkeypatch, caplog):
+    from tetsprite.sorter import device
     device.get_env.cache_clear()
     monkeypatch.setenv("TETSPRITE_OPENCL_DEVICE", "no-such-device-anywhere")
     try:
         with pytest.raises(sorter.NoDeviceError, match="pocl-binary-distribution"):
             sorter.Sorter(two_tets(), backend="opencl")
-        with pytest.warns(RuntimeWarning, match="numpy"):
+        with caplog.at_level("WARNING", logger="tetsprite"):
             s = sorter.Sorter(two_tets(), backend="auto")
+        assert any("sorting with numpy" in r.getMessage() for r in caplog.records)
         assert s.backend == "numpy"
         assert s.sort(view_dir=(1, 1, 1)).order.tolist() == [0, 1]
     finally:
@@ -125,7 +127,7 @@ def test_debug_mode_checks_invariants(backend):
     s = sorter.Sorter(sorter.TetMesh(pts, tets), backend=backend, debug=True)
     assert s.sort(view_dir=(1, 2, 3)).released == 0
     # a sabotaged successor table must be caught and the stage named
-    from sorter.sort import SortResult
+    from tetsprite.sorter.sort import SortResult
     bad = SortResult(np.zeros(len(tets), np.int32), np.array([0, len(tets)]), 0)
     with pytest.raises(AssertionError, match="permutation"):
         s._check_invariants(bad, (1, 2, 3), None)

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 from scipy.spatial import Delaunay
 
-import sorter
+from tetsprite import sorter
 
 _CACHE = {}
 
@@ -22,7 +22,7 @@ def delaunay(seed, n=150):
 
 
 def _ocl():
-    from sorter.device import opencl_available
+    from tetsprite.sorter.device import opencl_available
     return opencl_available()
 
 

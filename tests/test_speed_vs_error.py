@@ -8,15 +8,12 @@ import sys
 import numpy as np
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "bench"))
-
-import speed_vs_error as sve  # noqa: E402
-from renderer import reference as refmod  # noqa: E402
-from renderer.camera import Camera  # noqa: E402
-from renderer.image import image_error  # noqa: E402
-from sorter.mesh import TetMesh  # noqa: E402
-from sorter.samples import grid_tets, seismic_field  # noqa: E402
+from tetsprite import Camera
+from tetsprite.bench import speed_vs_error as sve
+from tetsprite.renderer import exact as refmod
+from tetsprite.renderer.image import image_error
+from tetsprite.sorter.mesh import TetMesh
+from tetsprite.sorter.samples import grid_tets, seismic_field
 
 W = H = 32
 
@@ -133,16 +130,16 @@ def test_configurations_vary_one_axis_at_a_time():
 
 
 def test_missing_peer_module_is_a_reason_not_an_error(monkeypatch):
-    monkeypatch.setitem(sys.modules, "vtk_peer", None)      # import vtk_peer -> ImportError
+    monkeypatch.setitem(sys.modules, "tetsprite.bench.vtk_peer", None)   # -> ImportError
     mod, reason = sve._peer_module()
     assert mod is None and "vtk_peer" in reason
 
 
 @pytest.mark.gl
 def test_tiny_scene_end_to_end(tmp_path):
-    from renderer.context import GLUnavailableError
+    from tetsprite.renderer.context import GLUnavailableError
     try:
-        from renderer.context import create_context
+        from tetsprite.renderer.context import create_context
         create_context().release()
     except GLUnavailableError as exc:
         pytest.skip(f"no OpenGL: {exc}")

@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
-import sorter
-from sorter import reference
+from tetsprite import sorter
+from tetsprite.sorter import twin as reference
+from tetsprite.sorter.view import local_projection
 
 TIE_VIEWS = [(0, 0, -1), (1, 0, 0), (0, 1, 0), (1, 1, 0), (1, 0, 1), (0, 1, -1),
              (1, 1, 1), (-1, 1, 1), (1, -1, 1), (1e-7, 0, -1), (1, 1e-7, 0), (1, 1, 1 + 1e-7)]
@@ -23,8 +24,8 @@ def test_axis_and_diagonal_views_have_no_violations(grid, v, backend):
 
 
 def test_axis_views_make_many_exact_ties(grid):
-    persp, w = reference.view_vector(grid.mesh, (0, 0, -1))
-    dec = reference.orient(grid, persp, w)
+    view = local_projection(grid.mesh, (0, 0, -1))
+    dec = reference.orient(grid, view)
     assert (dec == 0).sum() > grid.n_interior // 4   # thousands of faces edge-on
 
 
@@ -45,7 +46,7 @@ def _level_sizes(res):
                                   dict(eye=(0.4, 2.7, 3.3))])
 @pytest.mark.parametrize("strategy", ["persistent", "levels"])
 def test_opencl_matches_numpy_stage_by_stage(grid, view, strategy):
-    from sorter.device import opencl_available
+    from tetsprite.sorter.device import opencl_available
     if not opencl_available():
         pytest.skip("no OpenCL device")
     a = sorter.Sorter(grid, backend="numpy").stages(**view)
@@ -70,7 +71,7 @@ def test_float32_fast_path_agrees_with_float64(grid):
     rng = np.random.default_rng(0)
     for _ in range(5):
         v = rng.normal(size=3)
-        persp, w = reference.view_vector(grid.mesh, v)
-        fast = reference.orient(grid, persp, w)
-        exact = reference.decide64(grid, np.arange(grid.n_interior), persp, w)
+        view = local_projection(grid.mesh, v)
+        fast = reference.orient(grid, view)
+        exact = reference.decide64(grid, np.arange(grid.n_interior), view)
         assert np.array_equal(fast, exact)

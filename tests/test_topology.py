@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-import sorter
-from sorter.topology import FACE_VERTS
+from tetsprite import sorter
+from tetsprite.sorter.topology import FACE_VERTS
 
 
 def two_tets():

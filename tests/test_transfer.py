@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from renderer.transfer import COLORMAPS, PreintegrationTable, TransferFunction
+from tetsprite.renderer.transfer import COLORMAPS, PreintegrationTable, TransferFunction
 
 
 def riemann(tf, s_front, s_back, length, n=200_000):

@@ -1,48 +1,42 @@
 """The numpy twin of every kernel stage: the specification and the test oracle.
 
 Each function mirrors one kernel of ``kernels/`` with the same inputs and the
-same outputs, written for clarity; ``sorter.sort`` drives either these or the
-OpenCL kernels through the same stages.
+same outputs, written for clarity, and :class:`NumpyEngine` strings them
+together behind the interface of the OpenCL engine
+(:class:`~tetsprite.sorter.opencl.OpenCLEngine`): ``orient``,
+``successors``, ``search`` and the two reads.  The driver
+(:mod:`tetsprite.sorter.sort`) runs either engine through one path, and a
+test can swap one for the other.
 """
+
+import time
 
 import numpy as np
 
-__all__ = ["GAMMA32", "GAMMA64", "view_vector", "orient", "decide64", "successors",
-           "bfs", "release_candidate", "DEC_NONE", "DEC_AB", "DEC_BA"]
+from .constants import DEC_AB, DEC_BA, DEC_NONE, GAMMA32 as _GAMMA32, GAMMA64
+from .view import Orthographic, Perspective
 
-DEC_NONE, DEC_AB, DEC_BA = 0, 1, -1
-GAMMA32 = np.float32(1.0e-6)   # relative rounding bound of the float32 fast path
-GAMMA64 = 2.0e-15              # relative rounding bound of the float64 path
+__all__ = ["GAMMA32", "GAMMA64", "orient", "decide64", "successors", "bfs",
+           "release_candidate", "DEC_NONE", "DEC_AB", "DEC_BA", "NumpyEngine"]
 
-
-def view_vector(mesh, view_dir=None, eye=None):
-    """Validate a view and express it in the recentred frame.
-
-    Returns ``(persp, w)``: ``persp`` False and ``w`` the (3,) float64 view
-    direction, or ``persp`` True and ``w`` the eye point minus ``mesh.offset``.
-    """
-    if (view_dir is None) == (eye is None):
-        raise ValueError("give exactly one of view_dir= (orthographic) or eye= (perspective)")
-    w = np.asarray(view_dir if eye is None else eye, dtype=np.float64)
-    what = "view_dir" if eye is None else "eye"
-    if w.shape != (3,):
-        raise ValueError(f"{what} must be 3 numbers, got shape {w.shape}")
-    if not np.isfinite(w).all():
-        raise ValueError(f"{what} must be finite, got {w.tolist()}")
-    if eye is None:
-        if not np.any(w):
-            raise ValueError("view_dir must not be the zero vector")
-        return False, w
-    return True, w - mesh.offset
+GAMMA32 = np.float32(_GAMMA32)   # relative rounding bound of the float32 fast path
 
 
-def decide64(topo, faces, persp, w):
-    """Float64 decision for the interior faces ``faces`` (k,) of ``topo``.
+def _check_view(view):
+    if not isinstance(view, (Orthographic, Perspective)):
+        raise TypeError(f"expected an Orthographic or Perspective projection, got {view!r}")
+    return isinstance(view, Perspective), view.vector
+
+
+def decide64(topo, faces, view):
+    """Float64 decision for the interior faces ``faces`` (k,) of ``topo`` seen
+    in ``view`` (a :class:`Projection` in the recentred frame).
 
     Returns (k,) int8 in {DEC_AB, DEC_BA, DEC_NONE}; DEC_NONE when the value
     is within the float64 rounding bound (the face is edge-on to the view or
     its plane contains the eye).
     """
+    persp, w = _check_view(view)
     p0, e1, e2 = topo.face_geometry(faces)
     n = np.cross(e1, e2)
     scale = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
@@ -57,20 +51,20 @@ def decide64(topo, faces, persp, w):
     return d
 
 
-def orient(topo, persp, w, faces=None):
+def orient(topo, view, faces=None):
     """Kernel 1: one decision per interior face.
 
     Parameters
     ----------
     topo : Topology
-    persp : bool
-    w : (3,) float64, view direction, or eye in the recentred frame
+    view : Orthographic or Perspective, in the recentred frame
     faces : None, or (k,) int indices of the faces to decide
 
     Returns
     -------
     dec : (nf,) (or (k,)) int8, +1 edge a -> b, -1 edge b -> a, 0 no edge
     """
+    persp, w = _check_view(view)
     p = topo.plane32 if faces is None else topo.plane32[faces]
     v = w.astype(np.float32)
     t = [p[:, k] * v[k] for k in range(3)]
@@ -83,7 +77,7 @@ def orient(topo, persp, w, faces=None):
     dec = np.where(s > 0, DEC_AB, DEC_BA).astype(np.int8)
     unsure = np.flatnonzero(np.abs(s) <= bound)
     if len(unsure):
-        dec[unsure] = decide64(topo, unsure if faces is None else np.asarray(faces)[unsure], persp, w)
+        dec[unsure] = decide64(topo, unsure if faces is None else np.asarray(faces)[unsure], view)
     return dec
 
 
@@ -179,3 +173,54 @@ def _ranges(a, b):
         return np.zeros(0, dtype=np.int64)
     starts = np.repeat(a - np.concatenate([[0], np.cumsum(n)[:-1]]), n)
     return np.arange(n.sum()) + starts
+
+
+class NumpyEngine:
+    """The numpy twin behind the engine interface of the driver.
+
+    ``orient(view)`` -> seconds, ``successors(extra)`` -> seconds,
+    ``search(depth_key)`` -> (order, level_starts, released, seconds),
+    ``read_decisions()`` and ``read_cells()``: exactly as
+    :class:`~tetsprite.sorter.opencl.OpenCLEngine`, with host arrays for
+    state.  Seconds are wall time here, device time there.
+    """
+
+    name = "numpy (host)"
+
+    def __init__(self, topo):
+        self.topo = topo
+        self._dec = self._indeg = self._succ = self._extra = None
+
+    def orient(self, view):
+        """Kernel 1: decides every interior face for ``view`` (recentred frame)."""
+        t = time.perf_counter()
+        self._dec = orient(self.topo, view)
+        return time.perf_counter() - t
+
+    def successors(self, extra=None):
+        """Kernel 2: in-degrees (plus ``extra.indeg``) and successor masks.
+
+        extra : None or an :class:`~tetsprite.sorter.nonconvex.ExtraEdges`
+        """
+        t = time.perf_counter()
+        indeg, self._succ = successors(self.topo.cface, self._dec)
+        self._indeg = indeg if extra is None else indeg + extra.indeg
+        self._extra = extra
+        return time.perf_counter() - t
+
+    def search(self, depth_key):
+        """Kernel 3 and the releases: ``(order (m,) int32, level_starts (k+1,)
+        int64, released, seconds)``."""
+        t = time.perf_counter()
+        extra = None if self._extra is None else (self._extra.start, self._extra.succ)
+        order, starts, released = bfs(self.topo.nbr, self._succ, self._indeg, depth_key, extra)
+        return order, starts, released, time.perf_counter() - t
+
+    def read_decisions(self):
+        """(nf,) int8, the face decisions of the last :meth:`orient`."""
+        return self._dec.copy()
+
+    def read_cells(self):
+        """(indeg (m,) int32, extra edges included; succ (m,) uint8) of the last
+        :meth:`successors`."""
+        return self._indeg.astype(np.int32), self._succ.copy()

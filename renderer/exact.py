@@ -9,12 +9,13 @@ segment is integrated with the continuous transfer function by
 :meth:`TransferFunction.segment`'s engine, then composited front to back.
 
 The ray-cell geometry (watertight face planes, a fixed tie rule for rays
-lying in a face plane, footprint binning) lives in :mod:`sorter.rays`.
+lying in a face plane, footprint binning) lives in :mod:`tetsprite.sorter.rays`.
 """
 
 import numpy as np
 
-from sorter.rays import _rays_array, ray_cells, tet_planes, trace as _trace
+from ..sorter.rays import ray_cells, tet_planes, trace as _trace
+from ..sorter.view import Camera
 
 from .transfer import TransferFunction
 
@@ -47,6 +48,8 @@ def render_reference(mesh, field, tf, cam, width, height, progress=False, n_gaus
     """
     if not isinstance(tf, TransferFunction):
         raise ValueError(f"tf must be a TransferFunction, got {type(tf).__name__}")
+    if not isinstance(cam, Camera):
+        raise ValueError(f"cam must be a tetsprite Camera, got {type(cam).__name__}")
     values = mesh.field(field) if isinstance(field, str) else np.asarray(field, dtype=np.float64)
     if values.shape != (mesh.n_points,):
         raise ValueError(f"field values must have shape ({mesh.n_points},), got {values.shape}")

@@ -1,0 +1,55 @@
+"""tetsprite's benchmarks, importable as :mod:`tetsprite.bench`.
+
+Each module has ``main(argv)`` and runs as ``tetsprite bench NAME`` or
+``python -m tetsprite.bench.MODULE``: ``sort_throughput``,
+``render_throughput``, ``speed_vs_error``, ``real_meshes``; ``vtk_peer``
+runs VTK's mappers in a child process; ``kahn.c`` is the compiled
+single-thread baseline.  Results go to ``bench/results/`` in a source
+checkout and to ``./tetsprite-bench-results`` for an installed package
+(``--out`` chooses); compiled baselines and cached references live in
+:func:`cache_dir`.
+"""
+
+if __name__ != "tetsprite.bench":  # the folder is only ever loaded as part of tetsprite
+    raise ImportError("this folder is the package tetsprite.bench: import it as `tetsprite.bench` "
+                      "(in a source checkout, `make test` or `pip install -e .` installs it)")
+
+import os
+import pathlib
+
+__all__ = ["HERE", "in_checkout", "results_dir", "cache_dir", "data_dir"]
+
+#: The folder of the benchmark modules.
+HERE = pathlib.Path(__file__).resolve().parent
+
+
+def in_checkout() -> bool:
+    """True when the benchmarks run from a source checkout (editable install)."""
+    return (HERE / "results").is_dir() and (HERE.parent / "setup.cfg").is_file()
+
+
+def results_dir() -> pathlib.Path:
+    """Default output folder: ``bench/results`` of a checkout, else
+    ``./tetsprite-bench-results``."""
+    return HERE / "results" if in_checkout() else pathlib.Path.cwd() / "tetsprite-bench-results"
+
+
+def cache_dir() -> pathlib.Path:
+    """Where compiled baselines and cached references go: ``$TETSPRITE_CACHE``,
+    else ``bench/cache`` of a checkout, else ``~/.cache/tetsprite``."""
+    env = os.environ.get("TETSPRITE_CACHE")
+    if env:
+        return pathlib.Path(env)
+    if in_checkout():
+        return HERE / "cache"
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return pathlib.Path(base) / "tetsprite"
+
+
+def data_dir() -> pathlib.Path:
+    """The real-mesh collection: ``$TETSPRITE_DATA``, else ``../shared/data``
+    beside a checkout."""
+    env = os.environ.get("TETSPRITE_DATA")
+    if env:
+        return pathlib.Path(env)
+    return HERE.parent.parent / "shared" / "data"

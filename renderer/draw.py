@@ -1,0 +1,298 @@
+"""Renderer: the one class that draws.
+
+One tetrahedron is one ``GL_POINTS`` vertex (Carrard & Juliachs 2006, section 3).
+A :class:`~tetsprite.renderer.scene.Scene` holds what is resident on the GPU
+for one mesh, field and transfer function; per view only the visibility
+order travels, as the element buffer (4 B per drawn tetrahedron)::
+
+    r = Renderer(512, 512)                    # one headless EGL context
+    scene = r.scene(mesh, field="seismic", tf=tf)
+    frame = r.render(scene, cam)              # frame.image: (h, w, 4) float32
+    scene.set_field(values)                   # a new time step: the scalars only
+    r.release()
+
+Per frame: sort (``Scene.sort``, or an explicit ``order``), cull
+(:mod:`~tetsprite.renderer.cull`: cells the transfer function makes
+invisible, cells outside the view; the order of the rest is kept), upload
+the order, draw it as runs of consecutive cells sharing a program
+(:mod:`~tetsprite.renderer.programs`), read back (rows flipped: row 0 is the
+top, CONTRACT.md).
+
+Decisions worth knowing:
+
+* **Rays.** The fragment stage rebuilds CONTRACT.md's pixel-centre ray from
+  ``gl_FragCoord`` in camera coordinates of the recentred mesh (float32 is
+  then enough far from the origin). ``planes`` clips it by the four face
+  planes (perspective: ``t >= 0``, so cells around the eye are exact);
+  ``paper`` interpolates on the projected faces, with ``1/Z`` and ``s/Z`` in
+  perspective (cells reaching behind the eye go through ``planes``). Faces
+  that contain rays (seen edge-on: axis-aligned views of grids) get canonical
+  planes and a tie rule in ``planes``, so such a ray counts once; ``paper``
+  may count it twice (a limitation of edge-based coverage).
+* **Sprite limit.** Per view, each cell's bounding sphere decides (numpy,
+  conservative) whether its projection fits a point sprite of at most
+  :attr:`Renderer.max_point_size` pixels; cells that do not, and cells
+  reaching behind the eye, are drawn by a geometry shader that expands the
+  same point into a screen quad (clipped to the part of the cone in front of
+  the eye). Runs of consecutive cells share a program, so the order holds
+  across the switch; short sprite runs between quads are drawn as quads.
+* **Bytes.** Resident: compact layout 16 B/tet + 16 B/vertex, paper layout
+  64 B/tet. Per view: the element buffer, 4 B per drawn cell, plus ~150 B of
+  uniforms. Per time step (:meth:`Scene.set_field`): 4 B/vertex (compact) or
+  16 B/tet (paper).
+
+Compositing is front to back with premultiplied colour, blend
+``(ONE_MINUS_DST_ALPHA, ONE)`` for colour and alpha, into RGBA32F (default),
+RGBA16F or RGBA8, over transparent black.
+"""
+
+import time
+
+import numpy as np
+
+from . import buffers, cull as culling
+from ..sorter.view import Camera, PixelGrid
+from .context import GLError, check_error, context_info, create_context, current
+from .frame import Frame
+from .programs import ProgramCache, program_key, uniforms
+from .scene import Scene
+from .tables import TableCache
+
+__all__ = ["Renderer", "GLError", "FRAGMENTS", "VERTICES", "FRAMEBUFFERS"]
+
+FRAGMENTS = ("planes", "paper", "null")
+VERTICES = ("full", "null")
+FRAMEBUFFERS = {"rgba32f": "f4", "rgba16f": "f2", "rgba8": "f1"}
+
+
+class Renderer:
+    """Draws scenes into an offscreen framebuffer of one headless EGL context.
+
+    Parameters
+    ----------
+    width, height : int
+        Image size in pixels.
+    framebuffer : {"rgba32f", "rgba16f", "rgba8"}
+        Accumulation format (8-bit bands visibly; 32-bit float is the default).
+    fragment : {"planes", "paper", "null"}
+        planes: the tet as four half-spaces cut by the pixel's ray (exact for
+        orthographic and perspective rays); paper: section 3's normalized
+        barycentric coordinates from the 6 projected edges and 12 reciprocals
+        (perspective-correct via 1/Z; cells reaching behind the eye are drawn
+        with planes); null: constant colour (benchmarks, the paper's Table 3).
+    vertex : {"full", "null"}
+        null: projection and sprite size only (the paper's Table 4); it
+        computes no per-tet constants, so it needs ``fragment="null"``.
+    table_res : (res_s, res_l)
+        Pre-integration texels per scalar axis and along the length axis.
+    length_axis : {"log", "linear"}
+        The table's length axis (logarithmic by default, Kraus et al. 2004).
+    layout : {"compact", "paper"}
+        Default resident layout of scenes (see :mod:`tetsprite.renderer.buffers`).
+    table_format : {"f4", "f2"}
+        Texel type of the 3D table texture.
+    debug : bool
+        Check the GL error state after every draw (raises :class:`GLError`).
+    """
+
+    def __init__(self, width, height, framebuffer="rgba32f", fragment=None, vertex="full",
+                 table_res=(128, 64), length_axis="log", layout="compact", table_format="f4",
+                 debug=False):
+        for name, v in (("width", width), ("height", height)):
+            if isinstance(v, bool) or int(v) != v or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        if framebuffer not in FRAMEBUFFERS:
+            raise ValueError(f"framebuffer must be one of {sorted(FRAMEBUFFERS)}, got {framebuffer!r}")
+        if vertex not in VERTICES:
+            raise ValueError(f"vertex must be one of {VERTICES}, got {vertex!r}")
+        if fragment is None:
+            fragment = "null" if vertex == "null" else "planes"
+        if fragment not in FRAGMENTS:
+            raise ValueError(f"fragment must be one of {FRAGMENTS}, got {fragment!r}")
+        if vertex == "null" and fragment != "null":
+            raise ValueError("vertex='null' computes no per-tet constants for the fragment "
+                             f"stage; use fragment='null' with it, not {fragment!r}")
+        if layout not in buffers.LAYOUTS:
+            raise ValueError(f"layout must be one of {buffers.LAYOUTS}, got {layout!r}")
+        if length_axis not in ("log", "linear"):
+            raise ValueError(f"length_axis must be 'log' or 'linear', got {length_axis!r}")
+        if table_format not in ("f4", "f2"):
+            raise ValueError(f"table_format must be 'f4' or 'f2', got {table_format!r}")
+        self.width, self.height = int(width), int(height)
+        self.framebuffer, self.fragment, self.vertex = framebuffer, fragment, vertex
+        self.table_res = (int(table_res[0]), int(table_res[1]))
+        self.length_axis, self.layout, self.table_format = length_axis, layout, table_format
+        self.debug = bool(debug)
+        self._released = True            # until the context exists
+        self.ctx = create_context()      # GLUnavailableError, with an install hint
+        self._released = False
+        import moderngl
+        self.moderngl = moderngl
+        self.info = context_info(self.ctx)
+        #: Largest point sprite (pixels) before a cell takes the quad path
+        #: (the driver's limit; lower it to send more cells through quads).
+        self.max_point_size = self.info["max_point_size"]
+        #: Sprite runs shorter than this between quad runs are drawn as quads.
+        self.min_sprite_run = culling.MIN_SPRITE_RUN
+        self.programs = ProgramCache(self.ctx)
+        self.tables = TableCache(self.ctx, moderngl, self.table_res, length_axis, table_format)
+        self._scenes = []
+        ctx = self.ctx
+        self._color = ctx.texture((self.width, self.height), 4, dtype=FRAMEBUFFERS[framebuffer])
+        self._fbo = ctx.framebuffer(color_attachments=[self._color])
+
+    # ------------------------------------------------------------------ guards
+    def gl_context(self):
+        return self.ctx
+
+    def check_alive(self):
+        if self._released:
+            raise RuntimeError("this Renderer was released")
+
+    # ------------------------------------------------------------------ public
+    @current
+    def scene(self, mesh, field=None, tf=None, layout=None, values=None):
+        """Upload ``mesh`` with ``field`` (a name, or ``values`` (n,) float) and
+        ``tf`` (a :class:`~tetsprite.renderer.transfer.TransferFunction`);
+        returns a :class:`~tetsprite.renderer.scene.Scene`."""
+        if tf is None:
+            raise ValueError("scene() needs a transfer function: tf=TransferFunction(...)")
+        self._scenes = [sc for sc in self._scenes if not sc.released]
+        sc = Scene(self, mesh, field=field, tf=tf, layout=layout or self.layout, values=values)
+        self._scenes.append(sc)
+        return sc
+
+    def table_for(self, tf, s_range, max_length):
+        """(PreintegrationTable, 3D texture) from this context's table cache."""
+        live = [sc.table_texture for sc in self._scenes if not sc.released and sc.table_texture]
+        return self.tables.get(tf, s_range, max_length, in_use=live)
+
+    @current
+    def render(self, scene, cam=None, order=None, cull=True, sort_backend="auto", sort_mode="auto"):
+        """Render ``scene`` seen by ``cam`` (default: ``Camera.default(mesh)``).
+
+        order : (k,) int, optional
+            Cells to draw, front to back (default: ``scene.sort(cam)``, the
+            exact visibility order). Any subset in any order is drawn as given.
+        sort_backend, sort_mode : passed to :meth:`Scene.sort` ("mpvo",
+            "exact", "mpvonc" or "auto": exact when the mesh is not convex).
+        cull : bool
+            Leave out cells invisible under the transfer function and cells
+            outside the view (the order of the others is kept).
+
+        Returns a :class:`~tetsprite.renderer.frame.Frame`.
+        """
+        scene.check_alive()
+        if scene.renderer is not self:
+            raise ValueError("this scene belongs to another Renderer")
+        mgl, ctx, mesh = self.moderngl, self.ctx, scene.mesh
+        if cam is None:
+            cam = Camera.default(mesh)
+        if not isinstance(cam, Camera):
+            raise TypeError(f"cam must be a tetsprite Camera, got {type(cam).__name__}")
+        timings = {}
+        t_start = time.perf_counter()
+        frame = PixelGrid(cam, self.width, self.height).local_frame(mesh.offset)
+
+        t0 = time.perf_counter()
+        order = scene.sort(cam, backend=sort_backend, mode=sort_mode) if order is None \
+            else _checked_order(order, mesh.n_cells)
+        timings["sort"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        paper_near = self.fragment == "paper" and frame.perspective
+        drawn, classes, n_tf, n_view = culling.cull(
+            order, frame, scene.centres, scene.radii, scene.mesh_radius, scene.visible,
+            self.max_point_size, paper_near, enabled=cull)
+        runs = culling.runs(classes, self.min_sprite_run)
+        timings["cull"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        n_bytes = scene.upload_order(drawn)
+        timings["upload"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        self._fbo.use()
+        ctx.viewport = (0, 0, self.width, self.height)
+        self._fbo.clear(0.0, 0.0, 0.0, 0.0)
+        ctx.disable(mgl.DEPTH_TEST | mgl.CULL_FACE)
+        ctx.enable(mgl.BLEND | mgl.PROGRAM_POINT_SIZE)
+        ctx.blend_equation = mgl.FUNC_ADD
+        ctx.blend_func = (mgl.ONE_MINUS_DST_ALPHA, mgl.ONE)
+        scene.bind_textures()
+        prepared = set()
+        n_sprites = n_quads = 0
+        for cls, start, count in runs:
+            key = program_key(cls, frame.perspective, self.fragment, self.vertex, scene.layout,
+                              scene.tf.scale == "log", scene.table.length_axis == "log")
+            prog = self.programs.get(key)
+            if key not in prepared:
+                n_bytes += uniforms(prog, frame, scene.table, scene.tf)
+                prepared.add(key)
+            scene.vertex_array(key, prog).render(mgl.POINTS, vertices=int(count), first=int(start))
+            if cls == culling.SPRITE:
+                n_sprites += int(count)
+            else:
+                n_quads += int(count)
+            if self.debug:
+                check_error(ctx, f"drawing {count} cells with {dict(key)}")
+        ctx.finish()
+        timings["draw"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        image = self._read()
+        timings["readback"] = time.perf_counter() - t0
+        timings["total"] = time.perf_counter() - t_start
+        return Frame(image=image, timings=timings, bytes_uploaded=n_bytes,
+                     n_drawn=len(drawn), n_sprites=n_sprites, n_quads=n_quads, n_runs=len(runs),
+                     n_culled_tf=n_tf, n_culled_view=n_view, camera=cam)
+
+    @property
+    def error(self):
+        """``glGetError`` of this renderer's context ("GL_NO_ERROR" when clean)."""
+        self.check_alive()
+        with self.ctx:
+            return self.ctx.error
+
+    def release(self):
+        """Free every GL object and the context (idempotent)."""
+        if self._released:
+            return
+        self.ctx.__enter__()
+        for sc in self._scenes:
+            sc.release()
+        self.tables.release()
+        self.programs.release()
+        self._fbo.release()
+        self._color.release()
+        self.ctx.__exit__(None, None, None)
+        self.ctx.release()
+        self._released = True
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.release()
+
+    def __repr__(self):
+        return (f"Renderer({self.width}x{self.height}, {self.framebuffer}, fragment={self.fragment!r}, "
+                f"vertex={self.vertex!r}, on {self.info['renderer']!r})")
+
+    def _read(self):
+        dtype = FRAMEBUFFERS[self.framebuffer]
+        raw = self._fbo.read(components=4, dtype=dtype, alignment=1)
+        img = np.frombuffer(raw, dtype=np.dtype(dtype) if dtype != "f1" else np.uint8)
+        img = img.reshape(self.height, self.width, 4)[::-1]
+        if dtype == "f1":
+            return img.astype(np.float32) / 255.0
+        return np.ascontiguousarray(img, dtype=np.float32)
+
+
+def _checked_order(order, m):
+    order = np.asarray(order)
+    if order.ndim != 1 or (order.size and not np.issubdtype(order.dtype, np.integer)):
+        raise ValueError(f"order must be a 1D integer array, got {order.dtype} {order.shape}")
+    if order.size and (order.min() < 0 or order.max() >= m):
+        raise ValueError(f"order holds cell ids outside 0..{m - 1}")
+    return order.astype(np.int32, copy=False)

@@ -1,0 +1,105 @@
+"""The renderer's GL programs: one per (path, projection, fragment algorithm,
+vertex stage, layout, scales), built once per context from
+``shaders/tet.glsl`` with ``#define`` lines, and their per-frame uniforms."""
+
+from typing import Dict, Tuple
+
+import numpy as np
+
+from . import buffers
+from .context import GLError
+from .cull import NEAR, SPRITE
+from .shaders import program_sources
+
+__all__ = ["ProgramCache", "program_key", "uniforms"]
+
+SHADER = "tet.glsl"
+_TEXTURE_SHIFT = int(np.log2(buffers.TEXTURE_WIDTH))
+
+
+def program_key(cls, perspective, fragment, vertex, layout, log_scale, log_length):
+    """A hashable key naming one program: a tuple of (name, value) pairs.
+
+    cls : the cell class of the run (SPRITE draws points; QUAD and NEAR the
+    geometry-shader quad path; NEAR cells always take ``planes``)."""
+    alg = "planes" if cls == NEAR else fragment
+    return (("quad", cls != SPRITE), ("persp", bool(perspective)), ("alg", alg),
+            ("vertex", vertex), ("layout", layout), ("log_scale", bool(log_scale)),
+            ("log_length", bool(log_length)))
+
+
+class ProgramCache:
+    """Programs of one GL context, built on first use and kept."""
+
+    def __init__(self, ctx):
+        self.ctx = ctx
+        self._programs: Dict[Tuple, object] = {}
+
+    def get(self, key):
+        """The program for ``key`` (:func:`program_key`); raises GLError naming
+        the defines when the driver refuses it."""
+        prog = self._programs.get(key)
+        if prog is None:
+            k = dict(key)
+            defines = {
+                "PERSPECTIVE": int(k["persp"]),
+                "LAYOUT_COMPACT": int(k["layout"] == "compact"),
+                "TEXTURE_WIDTH": buffers.TEXTURE_WIDTH,
+                "TEXTURE_SHIFT": _TEXTURE_SHIFT,
+                "LOG_SCALE": int(k["log_scale"]),
+                "LOG_LENGTH": int(k["log_length"]),
+                "QUAD_PATH": True if k["quad"] else None,
+                "VERTEX_NULL": True if k["vertex"] == "null" else None,
+                f"ALG_{k['alg'].upper()}": True,
+            }
+            src = program_sources(SHADER, defines, geometry=k["quad"])
+            try:
+                prog = self.ctx.program(**src)
+            except Exception as exc:
+                raise GLError(f"building {SHADER} with {defines} failed: {exc}") from exc
+            self._programs[key] = prog
+        return prog
+
+    def release(self):
+        for prog in self._programs.values():
+            prog.release()
+        self._programs.clear()
+
+
+def uniforms(prog, frame, table, tf):
+    """Write the per-frame uniforms of ``prog`` for ``frame`` (LocalFrame),
+    the pre-integration ``table`` and transfer function ``tf``; returns the
+    bytes written."""
+    w, h = frame.width, frame.height
+    sx, sy = frame.sx, frame.sy
+    res_l, res_s = table.rgba.shape[0], table.rgba.shape[1]
+    lo, hi = table.s_range
+    a = (res_s - 1) / (res_s * (hi - lo))
+    if table.length_axis == "log":
+        k = 1.0 / np.log(table.max_length / table.min_length)
+        lmap = (k, -np.log(table.min_length) * k)
+    else:
+        lmap = (1.0 / table.max_length, 0.0)
+    values = {
+        "u_origin": tuple(frame.origin),
+        "u_right": tuple(frame.right),
+        "u_up": tuple(frame.up),
+        "u_fwd": tuple(frame.forward),
+        "u_viewport": (float(w), float(h)),
+        "u_to_window": (0.5 * w / sx, 0.5 * h / sy),
+        "u_pix": (2 * sx / w, 2 * sy / h, -sx, -sy),
+        "u_smap": (a, 0.5 / res_s - lo * a),
+        "u_lmap": (lmap[0], lmap[1], (res_l - 1) / res_l, 0.5 / res_l),
+        "u_min_length": float(max(table.min_length, 1e-30)),
+        "u_smin": float(10.0 ** lo) if tf.scale == "log" else 0.0,
+        "u_zero": 0.0,
+        "u_table": 0,
+        "u_points": 1,
+        "u_scalars": 2,
+    }
+    nbytes = 0
+    for name, v in values.items():
+        if name in prog:
+            prog[name].value = v
+            nbytes += 4 * (len(v) if isinstance(v, tuple) else 1)
+    return nbytes

@@ -1,0 +1,284 @@
+"""Scene: a mesh, one scalar field and a transfer function, resident on the GPU.
+
+Made by :meth:`Renderer.scene <tetsprite.renderer.draw.Renderer.scene>`.
+Resident buffers (see :mod:`tetsprite.renderer.buffers` for the layouts)
+are uploaded once; :meth:`Scene.set_field` refreshes the scalars only (a new
+time step: 4 B per vertex) and :meth:`Scene.set_tf` the pre-integration
+table and the culling mask.  Per view the scene sorts its cells
+(:meth:`Scene.sort`, the topology built on first use) and holds the element
+buffer the renderer draws from.
+
+The raw field values are interpolated linearly in the cell (as the field
+is); the TF coordinate (``log10`` for a log scale) is taken at entry and exit
+in the shader, and the pre-integration table integrates the transfer
+function with the *field* linear between the two, so log scales are exact up
+to the table's resolution.  The table's scalar axes cover the field's range
+and the control points together, so segments that leave the control points
+are integrated right too.
+"""
+
+import time
+
+import numpy as np
+
+from . import buffers
+from .context import current
+from .cull import visible_mask
+
+__all__ = ["Scene"]
+
+
+class Scene:
+    """A mesh, one scalar field and a transfer function, resident on the GPU.
+
+    Attributes
+    ----------
+    mesh : TetMesh
+    field : str or None, the name of the current field (None for an array)
+    tf : TransferFunction
+    layout : "compact" or "paper"
+    bytes_resident : int, bytes of geometry and scalars on the GPU
+    bytes_field : int, bytes the last :meth:`set_field` uploaded
+    timings : dict, seconds of the scene's one-off work (``upload``,
+        ``spheres``, ``field``, ``table``, ``topology``)
+    last_sort : the SortResult of the last :meth:`sort`
+    """
+
+    def __init__(self, renderer, mesh, field=None, tf=None, layout="compact", values=None):
+        if layout not in buffers.LAYOUTS:
+            raise ValueError(f"layout must be one of {buffers.LAYOUTS}, got {layout!r}")
+        self.renderer = renderer
+        self.mesh = mesh
+        self.layout = layout
+        self.timings = {}
+        self.last_sort = None
+        self._sorter = None
+        self._vaos = {}
+        self._released = False
+        ctx = renderer.ctx
+        m, n = mesh.n_cells, mesh.n_points
+        t0 = time.perf_counter()
+        self.centres, self.radii = buffers.bounding_spheres(mesh.local_points, mesh.tets)
+        #: Radius of the mesh about the recentred origin.
+        self.mesh_radius = float(np.linalg.norm(mesh.local_points, axis=1).max())
+        #: The longest chord of any cell (the table's longest segment).
+        self.max_length = buffers.longest_edge(mesh.local_points, mesh.tets) * (1 + 1e-6)
+        self.timings["spheres"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        points32 = mesh.local_points.astype(np.float32)
+        self._gl = []
+        if layout == "compact":
+            rows = -(-n // buffers.TEXTURE_WIDTH)
+            limit = renderer.info["max_texture_size"]
+            if rows > limit:
+                raise ValueError(f"{n} points exceed the per-vertex texture capacity "
+                                 f"({buffers.TEXTURE_WIDTH} x {limit}); use layout='paper'")
+            self._tet_buf = self._keep(ctx.buffer(np.ascontiguousarray(mesh.tets, dtype=np.int32)))
+            self._points_tex = self._keep(self._texture(buffers.texture_rows(points32), 3))
+            self._scalar_tex = self._keep(self._texture(buffers.texture_rows(np.zeros(n)), 1))
+            self.bytes_resident = 16 * m + 16 * rows * buffers.TEXTURE_WIDTH
+        else:
+            self._pos_buf = self._keep(ctx.buffer(buffers.pack_positions(points32, mesh.tets)))
+            self._scal_buf = self._keep(ctx.buffer(reserve=16 * m, dynamic=True))
+            self.bytes_resident = 64 * m
+        #: The element buffer: the cells to draw, front to back (4 B per cell).
+        self.index_buffer = self._keep(ctx.buffer(reserve=4 * m, dynamic=True))
+        self.timings["upload"] = time.perf_counter() - t0
+
+        self.tf = None
+        self.table = None
+        self.table_texture = None
+        self._visible = None
+        self._values = None
+        self.field = None
+        if values is None:
+            if field is None:
+                if not mesh.fields:
+                    raise ValueError("the mesh has no fields; pass field= or values=")
+                field = sorted(mesh.fields)[0]
+            values = field
+        self.set_field(values, _tf=tf)
+
+    # ------------------------------------------------------------------ guards
+    def gl_context(self):
+        return self.renderer.ctx
+
+    def check_alive(self):
+        self.renderer.check_alive()
+        if self._released:
+            raise RuntimeError("this scene was released")
+
+    @property
+    def released(self):
+        return self._released
+
+    # ------------------------------------------------------------------ resident data
+    def _keep(self, obj):
+        self._gl.append(obj)
+        return obj
+
+    def _texture(self, rows, components):
+        tex = self.renderer.ctx.texture(
+            (rows.shape[1], rows.shape[0]), components, np.ascontiguousarray(rows), dtype="f4")
+        tex.filter = (self.renderer.moderngl.NEAREST, self.renderer.moderngl.NEAREST)
+        return tex
+
+    @current
+    def set_field(self, values, _tf=None):
+        """A new time step: upload the scalars, nothing else.
+
+        values : (n,) float, or the name of a field of the mesh.
+
+        Compact layout: 4 B per vertex travel (``bytes_field``); paper layout:
+        the per-tet scalar stream, 16 B per tetrahedron. The transfer-function
+        culling mask is recomputed on the CPU, and so is the pre-integration
+        table if the new values leave the range it covers.
+        """
+        mesh = self.mesh
+        if isinstance(values, str):
+            name, v = values, mesh.field(values)
+        else:
+            name, v = None, np.asarray(values, dtype=np.float64)
+            if v.shape != (mesh.n_points,):
+                raise ValueError(f"values must have one value per point, shape "
+                                 f"({mesh.n_points},); got {v.shape}")
+            if not np.isfinite(v).all():
+                i = int(np.flatnonzero(~np.isfinite(v))[0])
+                raise ValueError(f"values has NaN or infinite entries (first at point {i})")
+        t0 = time.perf_counter()
+        v32 = v.astype(np.float32)
+        if self.layout == "compact":
+            self._scalar_tex.write(np.ascontiguousarray(buffers.texture_rows(v32)))
+            self.bytes_field = 4 * mesh.n_points
+        else:
+            per_tet = buffers.gather_scalars(mesh.tets, v32)
+            self._scal_buf.write(per_tet)
+            self.bytes_field = per_tet.nbytes
+        self.timings["field_upload"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        self._values = v
+        self.field = name
+        self._lo, self._hi = buffers.cell_ranges(mesh.tets, v32)
+        self._field_range = (float(v32.min()), float(v32.max()))
+        self.timings["field"] = time.perf_counter() - t0
+        tf = _tf if _tf is not None else self.tf
+        if tf is not None:
+            self.set_tf(tf)
+
+    @current
+    def set_tf(self, tf):
+        """Use transfer function ``tf``: its pre-integration table (cached by
+        ``tf.key()`` and the range it covers) and the culling mask."""
+        t0 = time.perf_counter()
+        self.tf = tf
+        self.table, self.table_texture = self.renderer.table_for(tf, self._s_range(tf),
+                                                                 self.max_length)
+        self.timings["table"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        self._visible = visible_mask(self._lo, self._hi, tf)
+        if self._visible.all():
+            self._visible = None
+        self.timings["tf_cull"] = time.perf_counter() - t0
+
+    def _s_range(self, tf):
+        """The TF-coordinate range the table must cover: the transfer
+        function's control points and the field's values together, so that the
+        table integrates segments that leave the control points exactly."""
+        lo, hi = tf.coordinate_range
+        fmin, fmax = self._field_range
+        if tf.scale == "log":
+            # Below s[0] the function is constant; two decades of it are
+            # tabulated (a segment from further down differs only in the part
+            # spent there), values <= 0 take the axis' lowest value.
+            tiny = 10.0 ** (lo - 2)
+            flo, fhi = np.log10(max(fmin, tiny)), np.log10(max(fmax, tiny))
+        else:
+            flo, fhi = fmin, fmax
+        lo, hi = min(lo, float(flo)), max(hi, float(fhi))
+        # Round outwards so that small changes of the field reuse the table.
+        span = hi - lo
+        step = 2.0 ** np.floor(np.log2(span)) / 8
+        return float(np.floor(lo / step) * step), float(np.ceil(hi / step) * step)
+
+    @property
+    def values(self):
+        """(n,) float64, the current scalars."""
+        return self._values
+
+    @property
+    def visible(self):
+        """(m,) bool, the cells the transfer function leaves visible, or None
+        when it leaves every cell visible."""
+        return self._visible
+
+    @property
+    def n_visible(self):
+        """Cells the current transfer function leaves visible."""
+        return self.mesh.n_cells if self._visible is None else int(self._visible.sum())
+
+    # ------------------------------------------------------------------ order
+    def sort(self, cam, backend="auto", mode="auto"):
+        """Front-to-back visibility order for ``cam`` from ``Sorter``:
+        (m,) int32, exact for the renderer's pixel rays (``mode="auto"`` adds
+        the boundary edges of non-convex and disconnected meshes).  The
+        topology is built on first use (``timings["topology"]``); the result
+        is kept as :attr:`last_sort`."""
+        from ..sorter import PixelGrid, Sorter, Topology
+        if self._sorter is None or (backend != "auto" and self._sorter.backend != backend):
+            t0 = time.perf_counter()
+            topo = self._sorter.topo if self._sorter is not None else Topology(self.mesh)
+            self._sorter = Sorter(topo, backend=backend)
+            self.timings["topology"] = time.perf_counter() - t0
+        r = self.renderer
+        grid = PixelGrid(cam, r.width, r.height)
+        self.last_sort = self._sorter.sort(mode=mode, grid=grid, **cam.sort_args())
+        return np.asarray(self.last_sort.order, dtype=np.int32)
+
+    # ------------------------------------------------------------------ drawing
+    def upload_order(self, cells):
+        """Write ``cells`` ((k,) int32, front to back) into the element buffer;
+        returns the bytes written."""
+        if len(cells):
+            self.index_buffer.write(np.ascontiguousarray(cells, dtype=np.int32))
+        return 4 * len(cells)
+
+    def bind_textures(self):
+        """Bind the table (unit 0) and, in the compact layout, the points (1) and
+        scalars (2) for drawing."""
+        self.table_texture.use(location=0)
+        if self.layout == "compact":
+            self._points_tex.use(location=1)
+            self._scalar_tex.use(location=2)
+
+    def vertex_array(self, key, program):
+        """The vertex array of ``program`` over this scene's resident buffers and
+        element buffer (made once per program key)."""
+        vao = self._vaos.get(key)
+        if vao is None:
+            if self.layout == "compact":
+                content = [(self._tet_buf, "4i", "a_tet")]
+            else:
+                content = [(self._pos_buf, "3f 3f 3f 3f", "a_p0", "a_p1", "a_p2", "a_p3"),
+                           (self._scal_buf, "4f", "a_s")]
+            vao = self.renderer.ctx.vertex_array(program, content, index_buffer=self.index_buffer,
+                                                 index_element_size=4, skip_errors=True)
+            self._vaos[key] = vao
+        return vao
+
+    def release(self):
+        """Free the scene's GL objects (also done by :meth:`Renderer.release`)."""
+        if self._released:
+            return
+        with self.renderer.ctx:
+            for vao in self._vaos.values():
+                vao.release()
+            for obj in self._gl:
+                obj.release()
+        self._vaos.clear()
+        self._gl.clear()
+        self._released = True
+
+    def __repr__(self):
+        return (f"Scene({self.mesh!r}, field={self.field!r}, layout={self.layout!r}, "
+                f"{self.n_visible} visible cells)")

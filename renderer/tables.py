@@ -1,0 +1,88 @@
+"""Pre-integration tables as 3D textures, cached per GL context.
+
+A table depends on the transfer function, the range of the TF axis it
+covers, the longest segment and the table's resolution and format; the cache
+keeps the most recently used ones (each is ``res_s**2 * res_l`` texels of
+16 B) and releases the least recently used that no live scene holds.
+"""
+
+import logging
+import warnings
+
+import numpy as np
+
+from .preintegration import table_smearing
+
+__all__ = ["TableCache", "MAX_TABLES"]
+
+log = logging.getLogger(__name__)
+
+#: Tables kept per context (least recently used released first).
+MAX_TABLES = 8
+
+
+class TableCache:
+    """Tables of one GL context.
+
+    ctx : moderngl context; moderngl : the module (for filter constants)
+    table_res : (res_s, res_l); length_axis : "log" | "linear"
+    table_format : "f4" | "f2"
+    """
+
+    def __init__(self, ctx, moderngl, table_res, length_axis, table_format):
+        self.ctx, self._mgl = ctx, moderngl
+        self.res_s, self.res_l = int(table_res[0]), int(table_res[1])
+        self.length_axis, self.table_format = length_axis, table_format
+        self._tables = {}
+
+    def get(self, tf, s_range, max_length, in_use=()):
+        """(PreintegrationTable, 3D texture) for ``tf`` over ``s_range`` with
+        segments up to ``max_length``.  ``in_use``: textures live scenes hold
+        (never released)."""
+        key = (tf.key(), self.res_s, self.res_l, self.length_axis, s_range, float(max_length),
+               self.table_format)
+        hit = self._tables.pop(key, None)
+        if hit is None:
+            _warn_if_coarse(tf, s_range, self.res_s)
+            table = tf.preintegrate(res_s=self.res_s, res_l=self.res_l, max_length=max_length,
+                                    length_axis=self.length_axis, s_range=s_range)
+            data = table.rgba if self.table_format == "f4" else table.rgba.astype(np.float16)
+            tex = self.ctx.texture3d((self.res_s, self.res_s, self.res_l), 4,
+                                     np.ascontiguousarray(data), dtype=self.table_format)
+            tex.filter = (self._mgl.LINEAR, self._mgl.LINEAR)
+            tex.repeat_x = tex.repeat_y = tex.repeat_z = False
+            hit = (table, tex)
+        self._tables[key] = hit            # most recently used last
+        self._evict({id(hit[1])} | {id(t) for t in in_use})
+        return hit
+
+    def _evict(self, keep_ids):
+        if len(self._tables) <= MAX_TABLES:
+            return
+        for key in list(self._tables):
+            if len(self._tables) <= MAX_TABLES:
+                break
+            tex = self._tables[key][1]
+            if id(tex) not in keep_ids:
+                tex.release()
+                del self._tables[key]
+
+    def __len__(self):
+        return len(self._tables)
+
+    def release(self):
+        for _, tex in self._tables.values():
+            tex.release()
+        self._tables.clear()
+
+
+def _warn_if_coarse(tf, s_range, res_s):
+    """Warn (the user should change the table size) when sampling the transfer
+    function at the table's texels smears more than 10 % of its extinction."""
+    dev, need = table_smearing(tf, s_range, res_s)
+    if dev > 0.1:
+        lo, hi = s_range
+        warnings.warn(
+            f"the transfer function has features narrower than the pre-integration table's "
+            f"{res_s} texels over [{lo:.3g}, {hi:.3g}] (up to {dev:.0%} of its extinction is "
+            f"smeared); Renderer(table_res=({need}, ...)) resolves it", RuntimeWarning, stacklevel=5)

@@ -1,0 +1,84 @@
+"""Constants shared by the host code and the OpenCL kernels: one table.
+
+Every kernel build gets :func:`kernel_defines` as ``-D`` options, so the
+kernels' ``ST_*``, ``COUNT_MASK`` or ``FACE_VERTS`` can never drift from the
+values the host and the numpy twin use; the kernel sources define none of
+them (``kernels/common.h`` stops the build with ``#error`` when one is
+missing).
+"""
+
+from typing import Dict
+
+import numpy as np
+
+__all__ = [
+    "COUNT_MASK", "SUCC_SHIFT", "RELEASED_COUNT", "DEC_NONE", "DEC_AB", "DEC_BA",
+    "DEC_UNDECIDED", "GAMMA32", "GAMMA64", "LEVEL_MARGIN", "FACE_VERTS", "ST_HEAD", "ST_TAIL",
+    "ST_DONE", "ST_LEVEL_END", "ST_NLEVELS", "ST_STATUS", "ST_LEVEL_CAP", "ST_WORKERS",
+    "ST_SIZE", "STATUS_OK", "STATUS_LEVELS_FULL", "kernel_defines",
+]
+
+# Per-cell search word: the in-degree still to come in the low 28 bits, the
+# successor mask (bit j: the neighbour across slot j is behind) in the top 4.
+# A cell released to break a cycle gets the count RELEASED_COUNT, which its
+# remaining predecessors can never bring down to zero.
+COUNT_MASK = 0x0FFFFFFF
+SUCC_SHIFT = 28
+RELEASED_COUNT = 0x04000000
+
+# Face decisions (one int8 per interior face): edge a -> b, b -> a, none;
+# UNDECIDED marks faces the float32 fast path leaves to the float64 path.
+DEC_NONE, DEC_AB, DEC_BA, DEC_UNDECIDED = 0, 1, -1, 2
+
+# Relative rounding bounds of the float32 fast path and of the float64 path.
+GAMMA32 = 1.0e-6
+GAMMA64 = 2.0e-15
+
+# The search stops to let the host grow the level buffer this many entries
+# before it is full.
+LEVEL_MARGIN = 64
+
+# Outward vertex triples of the four faces of a positively oriented tet:
+# face j is opposite vertex j and (p1 - p0) x (p2 - p0) points out of the cell.
+FACE_VERTS = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]], dtype=np.int64)
+FACE_VERTS.setflags(write=False)
+
+# The search state block (int32 entries).  Each counter the workers write has
+# a 64-byte cache line of its own, so that a worker waiting on one does not
+# steal the line another is updating.
+ST_HEAD = 0          # next position of the order to claim
+ST_TAIL = 16         # number of cells appended to the order
+ST_DONE = 32         # number of cells whose successors were expanded
+ST_LEVEL_END = 48    # end of the level being expanded
+ST_NLEVELS = 64      # level boundaries recorded in levels[1 ..]
+ST_STATUS = 80       # STATUS_OK running or finished, STATUS_LEVELS_FULL
+ST_LEVEL_CAP = 81    # capacity of levels[] (entries)
+ST_WORKERS = 96      # workers that joined (diagnostics)
+ST_SIZE = 112
+STATUS_OK, STATUS_LEVELS_FULL = 0, 1
+
+
+def kernel_defines() -> Dict[str, str]:
+    """The table as OpenCL C preprocessor values: name -> text.
+
+    Unsigned masks carry a ``u`` suffix, float32 bounds an ``f``, negative
+    values parentheses, and ``FACE_VERTS_INIT`` is the initialiser of a
+    ``[4][3]`` array.
+    """
+    out = {
+        "COUNT_MASK": f"0x{COUNT_MASK:08X}u",
+        "SUCC_SHIFT": str(SUCC_SHIFT),
+        "RELEASED_COUNT": f"0x{RELEASED_COUNT:08X}u",
+        "DEC_NONE": str(DEC_NONE), "DEC_AB": str(DEC_AB), "DEC_BA": f"({DEC_BA})",
+        "DEC_UNDECIDED": str(DEC_UNDECIDED),
+        "GAMMA32": f"{GAMMA32!r}f", "GAMMA64": repr(GAMMA64),
+        "LEVEL_MARGIN": str(LEVEL_MARGIN),
+        "FACE_VERTS_INIT": "{" + ",".join("{" + ",".join(str(int(v)) for v in row) + "}"
+                                          for row in FACE_VERTS) + "}",
+        "STATUS_OK": str(STATUS_OK), "STATUS_LEVELS_FULL": str(STATUS_LEVELS_FULL),
+        "ST_SIZE": str(ST_SIZE),
+    }
+    for name in ("ST_HEAD", "ST_TAIL", "ST_DONE", "ST_LEVEL_END", "ST_NLEVELS", "ST_STATUS",
+                 "ST_LEVEL_CAP", "ST_WORKERS"):
+        out[name] = str(globals()[name])
+    return out

@@ -1,0 +1,92 @@
+"""What a user installs: one top-level package, every subpackage and every
+kernel and shader source in the wheel, the folders importable only as parts
+of tetsprite, and nothing heavy loaded by `import tetsprite`."""
+import pathlib
+import subprocess
+import sys
+import zipfile
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+FOLDERS = {"tetsprite": "tetsprite", "kernels": "tetsprite/kernels", "sorter": "tetsprite/sorter",
+           "renderer": "tetsprite/renderer", "bench": "tetsprite/bench"}
+
+
+def _python(code, cwd):
+    return subprocess.run([sys.executable, "-c", code], cwd=cwd, capture_output=True, text=True,
+                          timeout=120)
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory):
+    out = tmp_path_factory.mktemp("wheel")
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
+                        "-q", "-w", str(out), str(ROOT)], capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    (whl,) = out.glob("tetsprite-*.whl")
+    return zipfile.ZipFile(whl)
+
+
+def _expected_files(suffixes):
+    for folder, inside in FOLDERS.items():
+        for p in (ROOT / folder).rglob("*"):
+            if p.suffix in suffixes and "__pycache__" not in p.parts and "results" not in p.parts \
+                    and "cache" not in p.parts and "build" not in p.parts:
+                yield inside + "/" + p.relative_to(ROOT / folder).as_posix()
+
+
+@pytest.mark.slow
+def test_wheel_holds_every_subpackage_and_source(wheel):
+    names = set(wheel.namelist())
+    missing = [f for f in _expected_files({".py", ".cl", ".h", ".glsl", ".c", ".typed"})
+               if f not in names]
+    assert not missing, missing
+    for must in ("tetsprite/kernels/bfs.cl", "tetsprite/kernels/common.h",
+                 "tetsprite/renderer/shaders/tet.glsl", "tetsprite/sorter/readers/__init__.py",
+                 "tetsprite/py.typed", "tetsprite/bench/kahn.c", "tetsprite/cli/__init__.py"):
+        assert must in names, must
+
+
+@pytest.mark.slow
+def test_wheel_installs_one_top_level_name(wheel):
+    tops = {n.split("/")[0] for n in wheel.namelist()}
+    assert tops == {"tetsprite", next(t for t in tops if t.endswith(".dist-info"))}
+    info = next(n for n in wheel.namelist() if n.endswith("top_level.txt"))
+    assert wheel.read(info).decode().split() == ["tetsprite"]
+    entry = next(n for n in wheel.namelist() if n.endswith("entry_points.txt"))
+    assert "tetsprite = tetsprite.cli:main" in wheel.read(entry).decode()
+
+
+@pytest.mark.parametrize("folder", ["sorter", "renderer", "kernels", "bench"])
+def test_folders_are_not_importable_under_their_own_names(folder):
+    r = _python(f"import {folder}", cwd=ROOT)
+    assert r.returncode != 0 and f"import it as `tetsprite.{folder}`" in r.stderr
+
+
+def test_a_checkout_loads_each_module_once():
+    code = ("import sys, tetsprite.sorter, tetsprite.renderer.transfer, tetsprite.cli; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('sorter', 'renderer', 'kernels', 'bench')))")
+    r = _python(code, cwd=ROOT)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r.stderr
+
+
+def test_import_tetsprite_loads_neither_gl_nor_opencl(tmp_path):
+    code = ("import sys, tetsprite; tetsprite.TetMesh; tetsprite.Camera; tetsprite.cli; "
+            "print([m for m in ('moderngl', 'pyopencl', 'glcontext') if m in sys.modules])")
+    r = _python(code, cwd=tmp_path)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r.stderr
+
+
+def test_version_and_root_exception():
+    import tetsprite
+    from tetsprite.renderer.context import GLError, GLUnavailableError
+    from tetsprite.sorter.errors import KernelBuildError, MeshError, NoDeviceError
+    r = subprocess.run([sys.executable, "-m", "tetsprite", "--version"], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 0 and r.stdout.strip() == f"tetsprite {tetsprite.__version__}"
+    for exc in (MeshError, NoDeviceError, KernelBuildError, GLError, GLUnavailableError):
+        assert issubclass(exc, tetsprite.TetspriteError), exc
+    assert issubclass(MeshError, ValueError) and issubclass(NoDeviceError, RuntimeError)
