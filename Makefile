@@ -1,12 +1,20 @@
-# make test  - create .venv, install tetsprite with its test extra, run the suite
-# make demo  - sort and render the embedded 1.25M-tet seismic grid to demo.png
-# make bench - the throughput benchmarks (writes bench/results/)
+# make test         - create .venv, install tetsprite (editable) with the versions of
+#                     constraints.txt, run the whole suite
+# make test-fast    - the same without the tests marked slow
+# make test-latest  - the suite against the newest release of every dependency (.venv-latest)
+# make demo         - sort and render the embedded 1.25M-tet seismic grid to demo.png
+# make bench        - every benchmark, one after the other (writes bench/results/)
+# make wheel-check  - build the wheel, install it in a fresh venv, run the command line from
+#                     outside the checkout
+# make constraints  - record the versions of .venv as constraints.txt
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 PIP    := $(BIN)/python -m pip
+LATEST := .venv-latest
+DATA   ?= ../shared/data
 
-.PHONY: test demo bench clean gl-libs
+.PHONY: test test-fast test-latest demo bench wheel-check constraints clean gl-libs
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -19,22 +27,46 @@ gl-libs:
 	  apt-get update -qq && apt-get install -y -qq libegl1 libegl-mesa0 libgl1-mesa-dri; \
 	fi
 
-$(VENV)/.test: setup.cfg pyproject.toml | $(BIN)/python
-	$(PIP) install -q -e '.[test,io]'
+$(VENV)/.test: setup.cfg setup.py pyproject.toml constraints.txt | $(BIN)/python
+	$(PIP) install -q -c constraints.txt -e '.[test,io]'
 	touch $@
 
-$(VENV)/.bench: setup.cfg pyproject.toml | $(BIN)/python
-	$(PIP) install -q -e '.[test,bench]'
+$(VENV)/.bench: setup.cfg setup.py pyproject.toml constraints.txt | $(BIN)/python
+	$(PIP) install -q -c constraints.txt -e '.[test,io,bench]'
 	touch $@
 
 test: gl-libs $(VENV)/.test
 	$(BIN)/python -m pytest -q
 
+test-fast: gl-libs $(VENV)/.test
+	$(BIN)/python -m pytest -q -m "not slow"
+
+test-latest: gl-libs
+	test -x $(LATEST)/bin/python || $(PYTHON) -m venv $(LATEST)
+	$(LATEST)/bin/python -m pip install -q --upgrade pip
+	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e '.[test,io]'
+	@$(LATEST)/bin/python -m pip freeze --exclude-editable | sort > $(LATEST)/versions.txt
+	@echo "newer than constraints.txt:"; grep -v -x -F -f constraints.txt $(LATEST)/versions.txt || true
+	$(LATEST)/bin/python -m pytest -q
+
 demo: gl-libs $(VENV)/.test
 	$(BIN)/tetsprite demo -o demo.png
 
+# Every benchmark, in this order (each writes bench/results/<name>.{json,md,png}):
+# sort throughput, render throughput, speed against error, real meshes; then the
+# README's measured tables are regenerated from those files.
 bench: gl-libs $(VENV)/.bench
-	$(BIN)/python bench/sort_throughput.py
+	$(BIN)/tetsprite bench sort
+	$(BIN)/tetsprite bench render
+	$(BIN)/tetsprite bench speed-vs-error
+	$(BIN)/tetsprite bench real-meshes --data $(DATA)
+	$(BIN)/python -m tetsprite.bench.readme README.md
+
+wheel-check: $(BIN)/python
+	$(BIN)/python .ci/wheel_check.py --data $(DATA)
+
+constraints: $(VENV)/.test
+	$(PIP) freeze --exclude-editable | sort > constraints.txt
 
 clean:
-	rm -rf $(VENV) build *.egg-info bench/build demo.png
+	rm -rf $(VENV) $(LATEST) build dist *.egg-info bench/build bench/cache demo.png
