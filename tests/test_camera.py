@@ -205,3 +205,71 @@ def test_immutable_hashable_and_readable():
                          "half_height=2.29129)")
     assert repr(Camera.perspective((0, 0, 5), (0, 0, 0), (0, 1, 0), 45)) == \
         "Camera.perspective(eye=(0, 0, 5), target=(0, 0, 0), up=(0, 1, 0), fov_y=45)"
+
+
+# ---------------------------------------------------------------- the one view model
+def test_projection_types_and_validation():
+    from tetsprite.sorter.view import Orthographic, Perspective, Projection
+    o = Projection.of(view_dir=(0, 0, -2))
+    assert isinstance(o, Orthographic) and o.direction == (0.0, 0.0, -1.0) and o.kernel_kind == 0
+    p = Projection.of(eye=(1, 2, 3))
+    assert isinstance(p, Perspective) and p.kernel_kind == 1
+    assert p.local((1, 1, 1)).eye == (0.0, 1.0, 2.0) and o.local((5, 5, 5)) is o
+    huge = Projection.of(view_dir=(1e308, 1e308, 0))       # no overflow in the norm
+    np.testing.assert_allclose(huge.direction, [2 ** -0.5, 2 ** -0.5, 0], rtol=1e-15)
+    tiny = Projection.of(view_dir=(0, 5e-324, 0))
+    assert tiny.direction == (0.0, 1.0, 0.0)
+    far = Projection.of(eye=(1e308,) * 3, center=(0.5, 0.5, 0.5), radius=0.9)
+    assert isinstance(far, Orthographic)                     # parallel rays to float64 precision
+    np.testing.assert_allclose(far.direction, [-(3 ** -0.5)] * 3, rtol=1e-15)
+    near = Projection.of(eye=(1e6, 0, 0), center=(0, 0, 0), radius=1.0)
+    assert isinstance(near, Perspective)
+    for bad, msg in [(dict(), "exactly one"), (dict(view_dir=(0, 0, 0)), "zero vector"),
+                     (dict(view_dir=(np.inf, 0, 0)), "finite"), (dict(eye=(np.nan, 0, 0)), "finite"),
+                     (dict(view_dir=(1, 2)), "3 numbers")]:
+        with pytest.raises(ValueError, match=msg):
+            Projection.of(**bad)
+
+
+def test_camera_types_dicts_and_framing():
+    from tetsprite.sorter.view import Camera, OrthoCamera, PerspectiveCamera, default_up
+    o = Camera.default(BOX)
+    p = Camera.orbit(BOX, 30, 20, perspective=True)
+    assert isinstance(o, OrthoCamera) and isinstance(p, PerspectiveCamera)
+    assert o.kind == "ortho" and p.kind == "perspective"
+    for cam in (o, p):
+        assert Camera.from_dict(cam.to_dict()) == cam
+    assert default_up((0, 0, -1)) == (0.0, 1.0, 0.0) and default_up((0, -1, 0.1)) == (0.0, 0.0, 1.0)
+    f = Camera.framing(BOX, view_dir=(0, -1, 0))              # looking down y: z is up
+    assert f.up == (0.0, 0.0, 1.0) and f.half_height == pytest.approx(o.half_height)
+    wide = Camera.framing(BOX, view_dir=(1, 0, 0), aspect=0.5)
+    assert wide.half_height == pytest.approx(2 * o.half_height)
+    e = Camera.framing(BOX, eye=(10, 10, 10))
+    r = 0.5 * np.linalg.norm(BOX[1] - BOX[0])
+    d = np.linalg.norm(np.array([10, 10, 10]) - BOX.mean(axis=0))
+    assert e.fov_y == pytest.approx(2 * np.degrees(np.arcsin(r / d)))
+
+
+@pytest.mark.parametrize("perspective", [False, True])
+def test_pixel_grid_and_local_frame_agree_with_the_camera(perspective):
+    from tetsprite.sorter.view import PixelGrid
+    cam = Camera.orbit(BOX, 40, -25, perspective=perspective)
+    grid = PixelGrid(cam, 5, 3)
+    o, d, tmin = grid.rays()
+    co, cd = cam.rays(5, 3)
+    np.testing.assert_array_equal(o, co.reshape(-1, 3))
+    np.testing.assert_array_equal(d, cd.reshape(-1, 3))
+    assert tmin == cam.ray_tmin()
+    # every ray's points project back to its own pixel centre
+    x, y, z = grid.project(o + 2.0 * d)
+    np.testing.assert_allclose(x, np.tile(np.arange(5) + 0.5, 3), atol=1e-9)
+    np.testing.assert_allclose(y, np.repeat(np.arange(3) + 0.5, 5), atol=1e-9)
+    offset = np.array([1.0, -2.0, 0.5])
+    lf = grid.local_frame(offset)
+    assert lf.perspective == perspective and (lf.width, lf.height) == (5, 3)
+    np.testing.assert_allclose(lf.origin, grid.origin - offset)
+    np.testing.assert_allclose(np.stack([lf.right, lf.up, lf.forward]), np.stack(cam.basis()))
+    assert (lf.sx, lf.sy) == pytest.approx(grid.half_extent)
+    (k, v), = grid.view.items()
+    assert k == ("eye" if perspective else "view_dir")
+    np.testing.assert_array_equal(v, cam.eye if perspective else cam.view_dir)

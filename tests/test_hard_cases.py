@@ -85,3 +85,62 @@ def test_eye_at_cell_centroids(backend):
         assert sorter.check_order(topo, res.order, eye=eye) == 0
         # the cell holding the eye has no cell in front: it is a source
         assert c in res.order[:res.level_starts[1]]
+
+
+def test_flat_cells_keep_consistent_face_signs():
+    """A cell flat to rounding: evaluating each face plane at the opposite
+    vertex gets the side wrong (four exits, no entry, and the exact reference
+    produced NaN).  Signs from the exact orientation and the face parity make
+    the outward area vectors of every cell sum to zero."""
+    from tetsprite.sorter import rays
+    mesh = sliver_mesh(2)
+    assert mesh.flat_cells.any()
+    n, d, sg = rays.tet_planes(mesh.local_points, mesh.tets)
+    total = (sg[..., None] * n).sum(axis=1)
+    scale = np.abs(n).sum(axis=(1, 2))
+    assert (np.abs(total).max(axis=1) <= 1e-12 * scale).all()
+    side = rays._dot3(n, mesh.local_points[mesh.tets]) - d
+    naive = np.where(side < 0, 1, -1)
+    assert ((naive != sg).any(axis=1) & mesh.flat_cells).any()     # the case that broke
+
+
+def test_faces_of_flat_cells_are_decided_from_the_proper_neighbour(backend):
+    """A cell flat to rounding folded between proper cells has no trustworthy
+    inside: its faces take the plane of the proper cell across them, and the
+    order is then right along every pixel ray (87 ray-order violations with
+    numpy, 65 with OpenCL, when the flat cell owned its faces)."""
+    from tetsprite import Camera
+    from tetsprite.sorter.check import ray_order_violations
+    mesh = sliver_mesh(2)
+    topo = sorter.Topology(mesh)
+    flat = mesh.flat_cells
+    assert flat.any() and not (flat[topo.a] & ~flat[topo.b]).any()
+    cam = Camera.orbit(mesh, 25, 15)
+    res = sorter.Sorter(topo, backend=backend).sort(**cam.sort_args())
+    assert sorter.check_order(topo, res.order, **cam.sort_args()) == 0
+    rv = ray_order_violations(topo, res.order, sorter.PixelGrid(cam, 96, 96))
+    assert rv["pairs"] > 40_000 and rv["violations"] == 0, rv
+
+
+def test_orientation_of_flat_cells_is_exact():
+    """Cells whose fourth vertex lies on the plane of the other three up to
+    rounding: the orientation agrees with an independent exact computation
+    (integers scaled by 2^80), where the float64 determinant is noise."""
+    from tetsprite.sorter.mesh import orientations
+    rng = np.random.default_rng(7)
+    base = rng.random((200, 3, 3))
+    st = rng.random((200, 2))
+    p3 = base[:, 0] + st[:, :1] * (base[:, 1] - base[:, 0]) + st[:, 1:] * (base[:, 2] - base[:, 0])
+    pts = np.concatenate([base, p3[:, None]], axis=1).reshape(-1, 3)
+    tets = np.arange(len(pts)).reshape(-1, 4)
+
+    def exact(q):
+        z = [[int(x * 2.0 ** 80) for x in row] for row in q]       # exact for these magnitudes
+        a, b, c = ([z[k][i] - z[0][i] for i in range(3)] for k in (1, 2, 3))
+        det = (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+               + a[2] * (b[0] * c[1] - b[1] * c[0]))
+        return (det > 0) - (det < 0)
+
+    sign, flat = orientations(pts, tets, flat=True)
+    assert flat.mean() > 0.9
+    assert [exact(pts[t]) for t in tets] == sign.tolist()

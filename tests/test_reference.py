@@ -363,3 +363,16 @@ def test_linear_field_image_does_not_depend_on_the_tetrahedrization():
         assert imgs[0][..., 3].max() > 0.5
         for other in imgs[1:]:
             np.testing.assert_allclose(other, imgs[0], atol=2e-6)
+
+
+def test_reference_is_finite_on_cells_flat_to_rounding():
+    """The oracle of every image test never produces NaN: the sliver mesh has
+    cells whose four vertices are coplanar to rounding (it did, before the
+    face signs came from the exact orientation)."""
+    from tetsprite.sorter.hard_cases import sliver_mesh
+    mesh = sliver_mesh(2)
+    mesh.add_field("f", np.sin(4 * mesh.points[:, 0]) + mesh.points[:, 2])
+    tf = TransferFunction.from_colormap("viridis", field_range=(-1.0, 2.0), tau_max=6.0)
+    for cam in (Camera.orbit(mesh, 25, 15), Camera.orbit(mesh, 60, -10, perspective=True)):
+        img = render_reference(mesh, "f", tf, cam, 48, 48)
+        assert np.isfinite(img).all() and img[..., 3].max() > 0.1

@@ -75,3 +75,36 @@ def test_float32_fast_path_agrees_with_float64(grid):
         fast = reference.orient(grid, view)
         exact = reference.decide64(grid, np.arange(grid.n_interior), view)
         assert np.array_equal(fast, exact)
+
+
+def test_engines_are_interchangeable_stage_by_stage(grid):
+    """Both engines have one interface: the same calls, the same results (the
+    order compared level by level as sets), and the driver takes either."""
+    from tetsprite.sorter.nonconvex import ExtraEdges
+    from tetsprite.sorter.twin import NumpyEngine
+    from tetsprite.testing import opencl_ok
+    if not opencl_ok():
+        pytest.skip("no OpenCL device")
+    from tetsprite.sorter.opencl import OpenCLEngine
+    engines = [NumpyEngine(grid), OpenCLEngine(grid)]
+    view = local_projection(grid.mesh, (0.3, -0.5, 0.8))
+    key = lambda cells: view.depth(grid.mesh.local_points[grid.mesh.tets[cells]].mean(axis=1))  # noqa: E731
+    m = grid.n_cells
+    extra = ExtraEdges(np.zeros(m + 1, np.int32), np.zeros(0, np.int32), np.zeros(m, np.int32))
+    out = []
+    for e in engines:
+        assert isinstance(e.orient(view), float)
+        dec = e.read_decisions()
+        assert isinstance(e.successors(extra), float)
+        indeg, succ = e.read_cells()
+        order, starts, released, seconds = e.search(key)
+        levels = [frozenset(order[a:b].tolist()) for a, b in zip(starts[:-1], starts[1:])]
+        out.append((dec, indeg, succ, levels, released))
+    (d0, i0, s0, l0, r0), (d1, i1, s1, l1, r1) = out
+    np.testing.assert_array_equal(d0, d1)
+    np.testing.assert_array_equal(i0, i1)
+    np.testing.assert_array_equal(s0, s1)
+    assert l0 == l1 and r0 == r1 == 0
+    for e in engines:
+        res = sorter.Sorter(grid, engine=e).sort(view_dir=(0.3, -0.5, 0.8))
+        assert sorter.check_order(grid, res.order, view_dir=(0.3, -0.5, 0.8)) == 0
