@@ -9,8 +9,7 @@ bench/results/real_meshes/<name>.png.
 """
 
 import argparse
-import json
-import os
+import logging
 import pathlib
 import sys
 import time
@@ -21,7 +20,9 @@ from .. import sorter
 from ..sorter.check import ray_order_violations
 from ..sorter.errors import MeshError
 from ..sorter.io import read_mesh_report
-from . import data_dir, results_dir
+from . import data_dir, report, results_dir
+
+log = logging.getLogger(__name__)
 
 MODES = ("mpvo", "exact", "mpvonc")
 SKIP_SUFFIX = (".md", ".txt", ".readme", ".dat", ".kvsml")
@@ -47,7 +48,7 @@ def repairs_of(rep):
     return ", ".join(out) or "—"
 
 
-def one(path, size, check_size, renderer_obj):
+def one(path, size, check_size, renderer_obj, out):
     row = {"file": str(path), "name": path.name}
     t = time.perf_counter()
     try:
@@ -94,76 +95,93 @@ def one(path, size, check_size, renderer_obj):
         row["field"] = field
         sc.release()
         sc = r_small.scene(mesh, field=field, tf=tf)
-        thumb = results_dir() / "real_meshes" / (path.parent.name + "_" + path.stem + ".png")
+        thumb = out / "real_meshes" / (path.parent.name + "_" + path.stem + ".png")
         thumb.parent.mkdir(parents=True, exist_ok=True)
         save_png(r_small.render(sc, cam).image, thumb, background=(0.05, 0.05, 0.08))
         sc.release()
-        row["thumbnail"] = str(thumb.relative_to(results_dir()))
+        row["thumbnail"] = str(thumb.relative_to(out))
         row["drawn"] = int(frame.n_drawn)
     return row
 
 
-def write_md(rows, meta, path):
+def markdown(doc):
+    """The results table of a results document (:mod:`tetsprite.bench.report`)."""
+    r = doc["results"]
+    st, rows = r["settings"], r["rows"]
     out = ["# Real meshes through the pipeline", "",
-           f"Machine: {meta['machine']}; sort on {meta['device']}; GL: {meta['gl']}. Sort times "
-           f"per view at {meta['size']} (exact mode: boundary edges for that image); ray-order "
-           f"violations counted on the pixel rays of a {meta['check']} image of the same camera "
-           "(an orbit view, azimuth 30°, elevation 20°), pairs of overlapping cells (mesh defects) "
-           "left out; render time of one frame at "
-           f"{meta['size']} after a warm-up. Files read with `drop_degenerate=True`.", "",
+           f"Sort times per view at {st['size']} (exact mode: boundary edges for that image); "
+           f"ray-order violations counted on the pixel rays of a {st['check']} image of the same "
+           "camera (an orbit view, azimuth 30°, elevation 20°), pairs of overlapping cells (mesh "
+           f"defects) left out; render time of one frame at {st['size']} after a warm-up. Files "
+           "read with `drop_degenerate=True`.", "",
            "| file | read by | file cells | repairs | tets | convex | sort ms mpvo / exact / mpvonc "
            "| ray-order violations mpvo / exact / mpvonc | released (exact) | render ms | picture |",
            "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        name = pathlib.Path(r["file"]).parent.name + "/" + r["name"]
-        if "error" in r:
-            out.append(f"| {name} | — | — | {r['error']} | — | | | | | | |")
+    for row in rows:
+        name = pathlib.Path(row["file"]).parent.name + "/" + row["name"]
+        if "error" in row:
+            out.append(f"| {name} | — | — | {row['error']} | — | | | | | | |")
             continue
-        m = r["modes"]
+        m = row["modes"]
         sort = " / ".join(f"{m[k]['sort_ms']:.1f}" for k in MODES)
         viol = " / ".join(f"{m[k]['ray_violations']:,}" for k in MODES)
-        pic = f"![]({r['thumbnail']})" if "thumbnail" in r else ""
-        out.append(f"| {name} | {r['reader']} | {r['cells_in_file']} | {r['repairs']} | "
-                   f"{r['tets']:,} | {'yes' if r['convex'] else 'no'} | {sort} | {viol} | "
-                   f"{m['exact']['released']} | {r.get('render_ms', float('nan')):.0f} | {pic} |")
-    path.write_text("\n".join(out) + "\n")
+        pic = f"![]({row['thumbnail']})" if "thumbnail" in row else ""
+        out.append(f"| {name} | {row['reader']} | {row['cells_in_file']} | {row['repairs']} | "
+                   f"{row['tets']:,} | {'yes' if row['convex'] else 'no'} | {sort} | {viol} | "
+                   f"{m['exact']['released']} | {row.get('render_ms', float('nan')):.0f} | {pic} |")
+    return "\n".join(out) + "\n"
+
+
+def readme_block(doc, key):
+    """README blocks: ``summary`` (one line per file: tets, ray-order violations
+    of MPVO alone and of the exact mode, cells released)."""
+    if key != "summary":
+        raise KeyError(f"real_meshes has no README block {key!r}")
+    out = ["| file | tets | convex | ray-order violations, MPVO alone | exact mode | released |",
+           "|---|---|---|---|---|---|"]
+    for row in doc["results"]["rows"]:
+        if "error" in row:
+            continue
+        m = row["modes"]
+        out.append(f"| {pathlib.Path(row['file']).parent.name}/{row['name']} | {row['tets']:,} | "
+                   f"{'yes' if row['convex'] else 'no'} | {m['mpvo']['ray_violations']:,} | "
+                   f"{m['exact']['ray_violations']:,} | {m['exact']['released']} |")
+    return "\n".join(out) + "\n"
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--data", default=str(data_dir()))
-    p.add_argument("--size", default="512x512")
-    p.add_argument("--check-size", default="128x128")
-    p.add_argument("--out", default=str(results_dir()))
+    p = argparse.ArgumentParser(prog="tetsprite bench real-meshes",
+                                description=__doc__.splitlines()[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--data", default=str(data_dir()), help="the real-mesh collection")
+    p.add_argument("--size", default="512x512", help="render and exact-mode resolution")
+    p.add_argument("--check-size", default="128x128", help="resolution of the ray-order check")
+    p.add_argument("--out", default=str(results_dir()), help="output folder")
     a = p.parse_args(argv)
     data = pathlib.Path(a.data)
-    if not data.exists():
-        print(f"no data folder {data}: nothing to do")
-        return 0
+    if not data.is_dir():
+        print(f"tetsprite bench real-meshes: error: no data folder {data} (--data)", file=sys.stderr)
+        return 2
     size = tuple(int(x) for x in a.size.split("x"))
     check = tuple(int(x) for x in a.check_size.split("x"))
+    out = pathlib.Path(a.out)
     try:
         from ..renderer.draw import Renderer
         rs = (Renderer(*size), Renderer(160, 160))
-        gl = rs[0].info.get("renderer", "?")
     except Exception as exc:  # no GL: sort columns only
-        print(f"rendering skipped: {exc}")
-        rs, gl = None, "none"
+        log.warning("rendering skipped: %s", exc)
+        rs = None
     rows = []
     for f in files(data):
         t = time.perf_counter()
-        rows.append(one(f, size, check, rs))
-        print(f"{f.relative_to(data)}: {time.perf_counter() - t:.1f} s "
-              f"{rows[-1].get('error', '')}", flush=True)
-    meta = {"machine": f"{os.cpu_count()} cores", "device": sorter.Sorter(
-        sorter.TetMesh(*sorter.grid_tets(1))).device_name, "gl": gl, "size": a.size,
-            "check": a.check_size}
-    out = pathlib.Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "real_meshes.json").write_text(json.dumps({"meta": meta, "rows": rows}, indent=1,
-                                                     default=str))
-    write_md(rows, meta, out / "real_meshes.md")
-    print((out / "real_meshes.md").read_text())
+        rows.append(one(f, size, check, rs, out))
+        log.info("%s: %.1f s %s", f.relative_to(data), time.perf_counter() - t,
+                 rows[-1].get("error", ""))
+    env = report.environment(gl=rs[0] if rs else None)
+    results = {"settings": {"size": a.size, "check": a.check_size}, "rows": rows}
+    doc = {"environment": env, "results": results}
+    _, md = report.write(out, "real_meshes", results, markdown(doc), env)
+    print(md.read_text())
     return 0
 
 

@@ -23,7 +23,6 @@ import platform
 import shutil
 import statistics
 import subprocess
-import sys
 import time
 
 import numpy as np

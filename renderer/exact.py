@@ -12,11 +12,14 @@ The ray-cell geometry (watertight face planes, a fixed tie rule for rays
 lying in a face plane, footprint binning) lives in :mod:`tetsprite.sorter.rays`.
 """
 
+from typing import Union
+
 import numpy as np
+from numpy.typing import ArrayLike
 
-from ..sorter.rays import ray_cells, tet_planes, trace as _trace
+from ..sorter.rays import ray_cells, tet_planes
+from ..sorter.rays import trace as _trace
 from ..sorter.view import Camera
-
 from .transfer import TransferFunction
 
 __all__ = ["render_reference", "ray_cells", "camera_ray_cells", "tet_planes"]
@@ -29,7 +32,9 @@ def camera_ray_cells(mesh, cam, width, height):
     return np.searchsorted(ray, np.arange(width * height + 1)), cell, t0, t1
 
 
-def render_reference(mesh, field, tf, cam, width, height, progress=False, n_gauss=6):
+def render_reference(mesh, field: Union[str, ArrayLike], tf: TransferFunction, cam: Camera,
+                     width: int, height: int, progress: bool = False,
+                     n_gauss: int = 6) -> np.ndarray:
     """The exact image of CONTRACT.md.
 
     Parameters

@@ -6,6 +6,10 @@ temporary file in the destination folder, then renamed over the target, so
 a failed write never leaves a half-written file behind.
 """
 
+import os
+from pathlib import Path
+from typing import Dict, Sequence, Union
+
 import numpy as np
 
 from ..output import atomic_write
@@ -31,7 +35,7 @@ def _check_background(background):
     return bg
 
 
-def composite_over(image, background=(0.0, 0.0, 0.0)):
+def composite_over(image: np.ndarray, background: Sequence[float] = (0.0, 0.0, 0.0)) -> np.ndarray:
     """Premultiplied ``image`` (h, w, 4) float over an opaque ``background``
     colour (3,) in [0, 1]: ``C + (1 - A) * background`` -> (h, w, 3) float64."""
     a = _check_image(image).astype(np.float64)
@@ -45,7 +49,8 @@ def to_rgb8(image, background=(0.0, 0.0, 0.0)):
     return np.round(np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.uint8)
 
 
-def save_png(image, path, background=(0.0, 0.0, 0.0)):
+def save_png(image: np.ndarray, path: Union[str, os.PathLike],
+             background: Sequence[float] = (0.0, 0.0, 0.0)) -> Path:
     """Write ``image`` (h, w, 4) float premultiplied RGBA as an 8-bit RGB PNG,
     composited over ``background`` (3,) in [0, 1].  Atomic; returns the Path."""
     from PIL import Image
@@ -79,7 +84,7 @@ def save_gif(frames, path, duration_ms=100, background=(0.0, 0.0, 0.0), loop=0):
     return atomic_write(path, write)
 
 
-def image_error(image, ref):
+def image_error(image: np.ndarray, ref: np.ndarray) -> Dict[str, float]:
     """Error of ``image`` against ``ref``, both (h, w, 4) float premultiplied RGBA.
 
     Returns ``{"rmse_255": float, "max_255": float}``: root-mean-square and

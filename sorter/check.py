@@ -1,6 +1,9 @@
 """Checks of a visibility order against CONTRACT.md."""
 
+from typing import Optional
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .twin import DEC_AB, DEC_BA, decide64
 from .view import local_projection
@@ -8,7 +11,7 @@ from .view import local_projection
 __all__ = ["check_order", "order_positions", "ray_order_violations"]
 
 
-def order_positions(order, m):
+def order_positions(order: ArrayLike, m: int) -> np.ndarray:
     """Position of each cell in ``order``; a ValueError unless ``order`` is a
     permutation of ``range(m)``.  Returns (m,) int64."""
     order = np.asarray(order)
@@ -27,7 +30,8 @@ def order_positions(order, m):
     return pos
 
 
-def check_order(topo, order, view_dir=None, eye=None, back_to_front=False):
+def check_order(topo, order: ArrayLike, view_dir: Optional[ArrayLike] = None,
+                eye: Optional[ArrayLike] = None, back_to_front: bool = False) -> int:
     """Number of adjacency constraints that ``order`` violates.
 
     For every interior face the cell on the eye's side of its plane must come
@@ -56,7 +60,7 @@ def check_order(topo, order, view_dir=None, eye=None, back_to_front=False):
     return int(bad.sum())
 
 
-def ray_order_violations(topo, order, grid, back_to_front=False):
+def ray_order_violations(topo, order: ArrayLike, grid, back_to_front: bool = False) -> dict:
     """Image-space check of an order: cast the pixel rays of ``grid`` (a
     :class:`PixelGrid`), list the cells each crosses sorted by depth, and
     count consecutive pairs that ``order`` puts the wrong way round.  This

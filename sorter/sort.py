@@ -15,14 +15,16 @@ CONTROL FLOW of one view (:meth:`Sorter.sort`), the same for both engines
 import logging
 import time
 from dataclasses import dataclass, field
+from typing import Optional, Union
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import NoDeviceError
 from .mesh import TetMesh
 from .topology import Topology
 from .twin import NumpyEngine
-from .view import local_projection
+from .view import PixelGrid, local_projection
 
 log = logging.getLogger(__name__)
 
@@ -56,10 +58,10 @@ class SortResult:
     extra_edges: int = 0
 
     @property
-    def n_levels(self):
+    def n_levels(self) -> int:
         return len(self.level_starts) - 1
 
-    def back_to_front(self):
+    def back_to_front(self) -> np.ndarray:
         """(m,) int32, the reversed order."""
         return self.order[::-1].copy()
 
@@ -85,7 +87,8 @@ class Sorter:
         was released) and raise AssertionError naming the one that failed.
     """
 
-    def __init__(self, topo, backend="auto", strategy=None, debug=False, engine=None):
+    def __init__(self, topo: Union[Topology, TetMesh], backend: str = "auto",
+                 strategy: Optional[str] = None, debug: bool = False, engine=None) -> None:
         if isinstance(topo, TetMesh):
             topo = Topology(topo)
         if not isinstance(topo, Topology):
@@ -122,7 +125,8 @@ class Sorter:
             return view.depth(pts[tets[cells]].mean(axis=1))
         return key
 
-    def sort(self, view_dir=None, eye=None, mode="auto", grid=None):
+    def sort(self, view_dir: Optional[ArrayLike] = None, eye: Optional[ArrayLike] = None,
+             mode: str = "auto", grid: Optional[PixelGrid] = None) -> "SortResult":
         """Front-to-back order for an orthographic ``view_dir`` or a perspective ``eye``
         (user coordinates). Returns a :class:`SortResult`.
 
@@ -138,7 +142,8 @@ class Sorter:
         """
         return self._run(view_dir, eye, keep_stages=False, mode=mode, grid=grid)[0]
 
-    def stages(self, view_dir=None, eye=None, mode="auto", grid=None):
+    def stages(self, view_dir: Optional[ArrayLike] = None, eye: Optional[ArrayLike] = None,
+               mode: str = "auto", grid: Optional[PixelGrid] = None) -> dict:
         """The sort with every intermediate array, for stage-by-stage checks:
         a dict with dec (nf,) int8, indeg (m,) int32 (face edges only), succ
         (m,) uint8, and result (a :class:`SortResult`)."""
@@ -204,8 +209,10 @@ class Sorter:
             assert bad == 0, f"orient/successors ({self.backend}): {bad} constraints violated"
 
 
-def visibility_order(points, tets, view_dir=None, eye=None, back_to_front=False,
-                     backend="auto", mode="auto", grid=None):
+def visibility_order(points: ArrayLike, tets: ArrayLike, view_dir: Optional[ArrayLike] = None,
+                     eye: Optional[ArrayLike] = None, back_to_front: bool = False,
+                     backend: str = "auto", mode: str = "auto",
+                     grid: Optional[PixelGrid] = None) -> np.ndarray:
     """Visibility order of the cells of a tetrahedral mesh in one call.
 
     Parameters

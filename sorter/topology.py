@@ -5,6 +5,8 @@ by their sorted vertex triple: two cells make an interior face, one a
 boundary face, three or more a non-manifold face (an error naming it).
 """
 
+from typing import Optional
+
 import numpy as np
 
 from .arrays import readonly
@@ -53,7 +55,7 @@ class Topology:
     boundary : (nb,) int32, boundary faces as ``(cell << 2) | slot``
     """
 
-    def __init__(self, mesh, progress=None):
+    def __init__(self, mesh: TetMesh, progress: Optional[bool] = None) -> None:
         if not isinstance(mesh, TetMesh):
             raise TypeError(f"Topology needs a sorter.TetMesh, got {type(mesh).__name__}")
         self.mesh = mesh
@@ -200,6 +202,7 @@ class Topology:
         hull's to 1e-10 and 1e-9.  Computed once (scipy's Qhull)."""
         if self._convex is None:
             from scipy.spatial import ConvexHull
+
             from .mesh import signed_volumes
             pts = self.mesh.local_points
             verts = np.unique(self.boundary_triangles())

@@ -31,7 +31,7 @@ Cameras are immutable values: equal cameras compare equal and hash alike.
 
 import math
 from dataclasses import asdict, dataclass
-from typing import Optional, Tuple
+from typing import Tuple
 
 import numpy as np
 
