@@ -197,6 +197,8 @@ class Renderer:
         t0 = time.perf_counter()
         order = scene.sort(cam, backend=sort_backend, mode=sort_mode) if order is None \
             else _checked_order(order, mesh.n_cells)
+        if scene.missing_cells is not None:      # NaN values: transparent, cull or not
+            order = order[~scene.missing_cells[order]]
         timings["sort"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()

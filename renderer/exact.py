@@ -35,7 +35,8 @@ def render_reference(mesh, field, tf, cam, width, height, progress=False, n_gaus
     Parameters
     ----------
     mesh : TetMesh
-    field : str or (n,) float, the point field (name or values)
+    field : str or (n,) float, the point field (name or values); NaN marks a
+        point without a value, and every cell touching one is transparent
     tf : TransferFunction
     cam : Camera
     width, height : int
@@ -53,10 +54,17 @@ def render_reference(mesh, field, tf, cam, width, height, progress=False, n_gaus
     values = mesh.field(field) if isinstance(field, str) else np.asarray(field, dtype=np.float64)
     if values.shape != (mesh.n_points,):
         raise ValueError(f"field values must have shape ({mesh.n_points},), got {values.shape}")
+    missing = np.isnan(values)
+    if missing.all():
+        raise ValueError("the field is NaN at every point: there is nothing to render")
+    if missing.any():     # NaN: no value, every cell touching the point is transparent
+        values = np.where(missing, np.nanmin(values), values)
     o, v = cam.to_local(mesh).rays(width, height)
-    ray, _, t0, t1, s0, s1 = _trace(mesh, o.reshape(-1, 3), v.reshape(-1, 3), cam.ray_tmin(),
-                                    values=values, progress=progress)
+    ray, cell, t0, t1, s0, s1 = _trace(mesh, o.reshape(-1, 3), v.reshape(-1, 3), cam.ray_tmin(),
+                                       values=values, progress=progress)
     visible = ~tf.transparent(np.minimum(s0, s1), np.maximum(s0, s1))
+    if missing.any():
+        visible &= ~missing[mesh.tets[cell]].any(axis=1)
     ray, t0, t1, s0, s1 = ray[visible], t0[visible], t1[visible], s0[visible], s1[visible]
     rgb, depth = tf.integrate(s0, s1, t1 - t0, n=n_gauss)
     # Front to back: each segment is dimmed by the transparency of those before it.

@@ -17,15 +17,19 @@ and the control points together, so segments that leave the control points
 are integrated right too.
 """
 
+import logging
 import time
 
 import numpy as np
 
+from ..sorter.errors import FieldError
 from . import buffers
 from .context import current
 from .cull import visible_mask
 
 __all__ = ["Scene"]
+
+logger = logging.getLogger("tetsprite.renderer")
 
 
 class Scene:
@@ -91,12 +95,13 @@ class Scene:
         self.table_texture = None
         self._visible = None
         self._values = None
+        self._missing_cells = None
         self.field = None
         if values is None:
             if field is None:
                 if not mesh.fields:
                     raise ValueError("the mesh has no fields; pass field= or values=")
-                field = sorted(mesh.fields)[0]
+                field = mesh.default_field()
             values = field
         self.set_field(values, _tf=tf)
 
@@ -128,7 +133,9 @@ class Scene:
     def set_field(self, values, _tf=None):
         """A new time step: upload the scalars, nothing else.
 
-        values : (n,) float, or the name of a field of the mesh.
+        values : (n,) float, or the name of a field of the mesh.  NaN marks
+        points without a value: every cell touching one is left out
+        (transparent), said once per call as a logged warning.
 
         Compact layout: 4 B per vertex travel (``bytes_field``); paper layout:
         the per-tet scalar stream, 16 B per tetrahedron. The transfer-function
@@ -143,9 +150,23 @@ class Scene:
             if v.shape != (mesh.n_points,):
                 raise ValueError(f"values must have one value per point, shape "
                                  f"({mesh.n_points},); got {v.shape}")
-            if not np.isfinite(v).all():
-                i = int(np.flatnonzero(~np.isfinite(v))[0])
-                raise ValueError(f"values has NaN or infinite entries (first at point {i})")
+            if np.isinf(v).any():
+                i = int(np.flatnonzero(np.isinf(v))[0])
+                raise ValueError(f"values has infinite entries (first at point {i}); use NaN "
+                                 "for points without a value")
+        what = f"field {name!r}" if name is not None else "values"
+        missing = np.isnan(v)
+        if missing.all():
+            raise FieldError(f"{what} is NaN at every point: there is nothing to render")
+        self._missing_cells = None
+        if missing.any():
+            self._missing_cells = missing[mesh.tets].any(axis=1)
+            logger.warning("%s is NaN at %d of %d points: the %d cells touching them are "
+                           "transparent", what, int(missing.sum()), mesh.n_points,
+                           int(self._missing_cells.sum()))
+        given = v
+        if self._missing_cells is not None:
+            v = np.where(missing, np.nanmin(v), v)      # never seen: those cells are culled
         t0 = time.perf_counter()
         v32 = v.astype(np.float32)
         if self.layout == "compact":
@@ -157,7 +178,7 @@ class Scene:
             self.bytes_field = per_tet.nbytes
         self.timings["field_upload"] = time.perf_counter() - t0
         t0 = time.perf_counter()
-        self._values = v
+        self._values = given
         self.field = name
         self._lo, self._hi = buffers.cell_ranges(mesh.tets, v32)
         self._field_range = (float(v32.min()), float(v32.max()))
@@ -203,7 +224,7 @@ class Scene:
 
     @property
     def values(self):
-        """(n,) float64, the current scalars."""
+        """(n,) float64, the current scalars (NaN where a point has no value)."""
         return self._values
 
     @property
@@ -211,6 +232,12 @@ class Scene:
         """(m,) bool, the cells the transfer function leaves visible, or None
         when it leaves every cell visible."""
         return self._visible
+
+    @property
+    def missing_cells(self):
+        """(m,) bool, the cells touching a point whose value is NaN (never
+        drawn), or None when every point has a value."""
+        return self._missing_cells
 
     @property
     def n_visible(self):

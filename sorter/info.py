@@ -4,6 +4,7 @@ reading it repaired."""
 
 import numpy as np
 
+from .mesh import signed_volumes
 from .topology import Topology
 
 __all__ = ["mesh_info", "format_info", "describe_file", "count_coincident"]
@@ -31,7 +32,9 @@ def mesh_info(mesh, topo=None):
     info = {
         "cells": mesh.n_cells, "points": mesh.n_points,
         "bounds": mesh.bounds.tolist(),
-        "fields": {k: (float(v.min()), float(v.max())) for k, v in mesh.fields.items()},
+        "fields": {k: mesh.field_range(k) for k in mesh.fields},
+        "missing_values": {k: mesh.n_missing(k) for k in mesh.fields if mesh.n_missing(k)},
+        "volume": float(np.abs(signed_volumes(mesh.local_points, mesh.tets)).sum() / 6.0),
         "interior_faces": topo.n_interior, "boundary_faces": len(topo.boundary),
         "flipped": mesh.n_flipped, "dropped_degenerate": mesh.n_dropped,
         "duplicate_points": count_coincident(mesh.points),
@@ -111,6 +114,7 @@ def format_info(path, info, report=None):
         out += _report_lines(report)
     out += [f"  cells            {info['cells']:,} tetrahedra",
             f"  points           {info['points']:,}",
+            f"  volume           {info['volume']:.6g} (sum of the tetrahedra)",
             f"  bounding box     [{lo[0]:.6g}, {lo[1]:.6g}, {lo[2]:.6g}] .. "
             f"[{hi[0]:.6g}, {hi[1]:.6g}, {hi[2]:.6g}]",
             f"  faces            {info['interior_faces']:,} interior, "
@@ -126,7 +130,10 @@ def format_info(path, info, report=None):
     if info["fields"]:
         label = "mesh field      " if report is not None else "field           "
         for k, (a, b) in info["fields"].items():
-            out.append(f"  {label} {k}: point, range [{a:.6g}, {b:.6g}]")
+            nan = info.get("missing_values", {}).get(k, 0)
+            rng = f"range [{a:.6g}, {b:.6g}]" if a == a else "no values (all NaN)"
+            more = f", {nan:,} points NaN (rendered transparent)" if nan and a == a else ""
+            out.append(f"  {label} {k}: point, {rng}{more}")
     else:
         out.append("  fields           none")
     out.append(f"  topology         {info['topology_bytes_per_tet']:.1f} B/tet")

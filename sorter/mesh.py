@@ -197,24 +197,54 @@ class TetMesh:
             self.add_field(name, values)
 
     def add_field(self, name, values):
-        """Attach (or replace) a point field: ``values`` is (n,) float."""
+        """Attach (or replace) a point field: ``values`` is (n,) float.
+
+        NaN marks a point without a value (rendered transparent: every cell
+        touching it is left out); infinite values are refused.
+        """
         v = np.asarray(values)
         if v.shape != (self.n_points,):
             raise FieldError(
                 f"field {name!r} must have one value per point, shape ({self.n_points},); "
                 f"got {v.shape}")
         v = v.astype(np.float64, copy=True)
-        if not np.isfinite(v).all():
-            i = int(np.flatnonzero(~np.isfinite(v))[0])
-            raise NonFiniteError(f"field {name!r} has NaN or infinite values (first at point {i})")
+        if np.isinf(v).any():
+            i = int(np.flatnonzero(np.isinf(v))[0])
+            raise NonFiniteError(f"field {name!r} has infinite values (first at point {i}); "
+                                 "use NaN for points without a value")
         self.fields[name] = readonly(v)
 
     def field(self, name):
-        """The point field ``name`` as (n,) float64; a clear error if absent."""
+        """The point field ``name`` as (n,) float64 (NaN where a point has no
+        value); a clear error if absent."""
         if name not in self.fields:
             have = ", ".join(sorted(self.fields)) or "none"
             raise FieldError(f"no field named {name!r} (fields: {have})")
         return self.fields[name]
+
+    def field_range(self, name):
+        """``(min, max)`` of the field's values that are not NaN, as floats;
+        ``(nan, nan)`` when every value is NaN."""
+        v = self.field(name)
+        fin = v[~np.isnan(v)]
+        if not len(fin):
+            return float("nan"), float("nan")
+        return float(fin.min()), float(fin.max())
+
+    def n_missing(self, name):
+        """Points where field ``name`` is NaN (no value)."""
+        return int(np.isnan(self.field(name)).sum())
+
+    def default_field(self):
+        """The field to show when none is named: the first (by name) whose
+        values are not all equal (NaN ignored), else the first field, else
+        None."""
+        names = sorted(self.fields)
+        for name in names:
+            lo, hi = self.field_range(name)
+            if lo < hi:
+                return name
+        return names[0] if names else None
 
     @property
     def n_points(self):

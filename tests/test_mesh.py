@@ -69,7 +69,7 @@ def test_field_errors():
     with pytest.raises(sorter.FieldError, match="one value per point"):
         sorter.TetMesh(P, T, fields={"f": np.zeros(4)})
     with pytest.raises(sorter.NonFiniteError, match="field 'f'"):
-        sorter.TetMesh(P, T, fields={"f": [0, 1, np.nan, 2, 3]})
+        sorter.TetMesh(P, T, fields={"f": [0, 1, np.inf, 2, 3]})
     mesh = sorter.TetMesh(P, T, fields={"f": np.arange(5)})
     with pytest.raises(sorter.FieldError, match="fields: f"):
         mesh.field("g")

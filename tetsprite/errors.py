@@ -10,8 +10,13 @@ OpenCL devices and kernel build failures
 :class:`~tetsprite.renderer.context.GLError`), and nothing else.
 """
 
-__all__ = ["TetspriteError"]
+__all__ = ["TetspriteError", "UsageError"]
 
 
 class TetspriteError(Exception):
     """Base class of every exception tetsprite raises on purpose."""
+
+
+class UsageError(TetspriteError, ValueError):
+    """The request itself is wrong (conflicting options, an output that is an
+    input): the command line exits with status 2, as for argparse's usage errors."""

@@ -6,6 +6,9 @@ volume: ``f(p) = sum_t |V_t| f(cell(t)) / sum_t |V_t|`` over the
 tetrahedra ``t`` around ``p``.  An array of ``c >= 2`` components gives
 ``<name>_magnitude`` and ``<name>_x, _y, _z`` (``_0 .. _{c-1}`` beyond 3).
 A cell array whose name a point array already has is renamed ``<name>_cell``.
+NaN or infinite values become NaN (no value: rendered transparent) and the
+field is kept; a field asked for by name that has no value anywhere is an
+error.
 """
 
 import numpy as np
@@ -119,11 +122,16 @@ def expand_fields(mesh, raw, rep, path, field, group, group_src, cell_of_tet, ex
                 with np.errstate(invalid="ignore", divide="ignore"):
                     values = np.where(wsum > 0, num / wsum, plain / np.maximum(nsum, 1))
                 averaged.append(sub)
-            if not np.isfinite(values).all():
-                if field is not None:
-                    raise NonFiniteError(f"{path}: field {sub!r} has NaN or infinite values")
-                rep["notes"].append(f"field {sub!r} has NaN or infinite values: left out")
-                continue
+            bad = ~np.isfinite(values)
+            if bad.all() and field is not None:
+                raise NonFiniteError(f"{path}: field {sub!r} has no value at any point "
+                                     "(all NaN or infinite)")
+            if bad.any():
+                values = np.where(bad, np.nan, values)
+                what = ("every point" if bad.all()
+                        else f"{int(bad.sum()):,} of {len(values):,} points")
+                rep["notes"].append(f"field {sub!r} is NaN or infinite at {what}: no value "
+                                    "there (rendered transparent)")
             mesh.add_field(sub, values)
     if averaged:
         rep["notes"].append("cell fields averaged to the points (volume-weighted): "

@@ -3,20 +3,29 @@
 ``info`` and ``sort`` need only the sorter (never OpenGL); ``render`` and
 ``demo`` import GL when they run.  Every subcommand lives in its own module
 with ``add_parser(subparsers)`` and ``run(args)``.  Errors print one line
-(``--debug`` shows the traceback) and exit 1; usage errors exit 2.
+(``--debug`` shows the traceback) and exit 1; usage errors (argparse's, and
+:class:`~tetsprite.errors.UsageError`: conflicting options, an output that is
+an input) exit 2 with nothing written.  The files a command reads (its
+``mesh`` and a ``--tf`` file) are protected: no output may replace them.
 """
 
 import argparse
 import logging
+import os
 import sys
 
 from .._version import __version__
+from ..errors import UsageError
+from ..output import check_outputs, protect_inputs
 from . import bench, demo, info, render, sort
 from .args import join_negative_values
 
 __all__ = ["main", "build_parser"]
 
 _COMMANDS = (info, sort, render, bench, demo)
+
+#: Options naming files a command reads: never overwritten by its output.
+_INPUT_OPTIONS = ("mesh", "tf")
 
 
 def build_parser():
@@ -44,14 +53,26 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(join_negative_values(argv))
     _configure_logging(args)
+    inputs = [p for p in (getattr(args, k, None) for k in _INPUT_OPTIONS)
+              if isinstance(p, str) and os.path.isfile(p)]
     try:
-        return args.func(args) or 0
+        with protect_inputs(*inputs):
+            check_outputs([getattr(args, "output", None)])
+            return args.func(args) or 0
+    except UsageError as exc:
+        if args.debug:
+            raise
+        print(f"tetsprite {args.command}: error: {_first_line(exc)}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("tetsprite: interrupted", file=sys.stderr)
         return 130
     except Exception as exc:
         if args.debug:
             raise
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        print(f"tetsprite: error: {msg}", file=sys.stderr)
+        print(f"tetsprite: error: {_first_line(exc)}", file=sys.stderr)
         return 1
+
+
+def _first_line(exc):
+    return str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__

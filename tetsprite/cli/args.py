@@ -1,9 +1,10 @@
 """Argument types and helpers shared by the subcommands (no GL, no OpenCL)."""
 
 import argparse
+import math
 import re
 
-__all__ = ["vec3", "size", "load_mesh", "VECTOR_OPTIONS", "join_negative_values",
+__all__ = ["vec3", "finite", "size", "load_mesh", "VECTOR_OPTIONS", "join_negative_values",
            "EMBEDDED"]
 
 #: Names that stand for the embedded 1.25M-tet seismic grid instead of a file.
@@ -23,6 +24,8 @@ def vec3(text):
         raise argparse.ArgumentTypeError(f"expected three numbers x,y,z, got {text!r}") from None
     if len(v) != 3:
         raise argparse.ArgumentTypeError(f"expected three numbers x,y,z, got {text!r}")
+    if not all(math.isfinite(x) for x in v):
+        raise argparse.ArgumentTypeError(f"expected three finite numbers x,y,z, got {text!r}")
     return tuple(v)
 
 
@@ -59,3 +62,14 @@ def load_mesh(path, drop_degenerate=True):
     if path in EMBEDDED:
         return seismic_grid()
     return read_mesh(path, drop_degenerate=drop_degenerate)
+
+
+def finite(text):
+    """A finite float (an argparse type): ``inf`` and ``nan`` are usage errors."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v

@@ -5,7 +5,9 @@ import os
 
 import numpy as np
 
-from .args import load_mesh, size, vec3
+from ..errors import UsageError
+from .args import finite, load_mesh, size, vec3
+from .checks import check_not_empty
 
 __all__ = ["add_parser", "run", "transfer_function", "camera_of", "print_frame"]
 
@@ -16,23 +18,26 @@ def add_parser(sub):
                                    "to numbered PNGs and a GIF.",
                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     r.add_argument("mesh", help="mesh file (or 'seismic')")
-    r.add_argument("--field", help="point field to render (default: the first by name)")
+    r.add_argument("--field", help="point field to render (default: the first by name that "
+                                   "is not constant)")
     r.add_argument("--tf", default="viridis", help="colormap name or a transfer-function .json")
     r.add_argument("--size", default="512x512", help="image size WxH")
     g = r.add_mutually_exclusive_group()
     g.add_argument("--view", type=vec3, help="orthographic view direction x,y,z, framing the mesh")
     g.add_argument("--eye", type=vec3, help="perspective eye point x,y,z")
-    g.add_argument("--azimuth", type=float, help="orbit view: degrees about +y (with --elevation)")
+    g.add_argument("--azimuth", type=finite, help="orbit view: degrees about +y (with --elevation)")
     r.add_argument("--target", type=vec3, help="perspective: the point looked at (default: the "
                                                "bounding-box centre; needs --eye)")
-    r.add_argument("--fov", type=float, default=30.0, help="perspective: vertical field of view, degrees")
-    r.add_argument("--elevation", type=float, help="orbit view: degrees towards +y (default 0)")
+    r.add_argument("--fov", type=finite, default=30.0, help="perspective: vertical field of view, degrees")
+    r.add_argument("--elevation", type=finite, help="orbit view: degrees towards +y (default 0)")
     r.add_argument("--orbit", type=int, default=0, help="write N frames around the mesh and a GIF")
     r.add_argument("--fragment", choices=["planes", "paper"], help="fragment algorithm (default planes)")
     r.add_argument("--backend", choices=["auto", "opencl", "numpy"], default="auto",
                    help="sort backend: auto uses OpenCL when a device exists")
     r.add_argument("--background", type=vec3, default=(0.0, 0.0, 0.0), help="r,g,b in [0, 1]")
-    r.add_argument("-o", "--output", default="out.png", help="output PNG")
+    r.add_argument("-o", "--output", default="out.png", help="output PNG ('-': standard output)")
+    r.add_argument("--allow-empty", action="store_true",
+                   help="write an empty (fully transparent) image instead of failing")
     r.set_defaults(func=run)
     return r
 
@@ -44,7 +49,7 @@ def transfer_function(spec, values, mesh, field_range=None, opacity=10.0):
     from ..renderer.transfer import TransferFunction
     if spec.endswith(".json") or os.path.exists(spec):
         return TransferFunction.from_json(spec)
-    lo, hi = field_range or (float(values.min()), float(values.max()))
+    lo, hi = field_range or (float(np.nanmin(values)), float(np.nanmax(values)))
     if hi <= lo:
         hi = lo + 1.0
     diag = float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
@@ -56,7 +61,7 @@ def camera_of(args, mesh):
     or CONTRACT.md's default view)."""
     from ..sorter.view import Camera, default_up
     if args.target is not None and args.eye is None:
-        raise ValueError("--target needs --eye (a perspective view)")
+        raise UsageError("--target needs --eye (a perspective view)")
     w, h = size(args.size)
     if args.eye is not None:
         target = args.target if args.target is not None else mesh.bounds.mean(axis=0)
@@ -83,9 +88,12 @@ def run(args):
     from ..sorter.view import Camera
     mesh = load_mesh(args.mesh)
     width, height = size(args.size)
-    name = args.field or (sorted(mesh.fields)[0] if mesh.fields else None)
+    name = args.field or mesh.default_field()
     if name is None:
         raise ValueError(f"{args.mesh} has no point field to render")
+    if np.isnan(mesh.field(name)).all():
+        raise ValueError(f"{args.mesh}: field {name!r} is NaN at every point; choose another "
+                         "with --field")
     tf = transfer_function(args.tf, mesh.field(name), mesh)
     cam = camera_of(args, mesh)
     opts = {"fragment": args.fragment} if args.fragment else {}
@@ -98,14 +106,21 @@ def run(args):
             for k in tqdm(range(args.orbit), desc="orbit", unit="frame"):
                 cam = Camera.orbit(mesh, 360.0 * k / args.orbit, args.elevation or 0.0)
                 frame = r.render(scene, cam, sort_backend=args.backend)
-                save_png(frame.image, f"{root}_{k:04d}{ext or '.png'}", background=args.background)
                 frames.append(frame.image)
+            if not args.allow_empty:
+                check_not_empty(frames, mesh, name, args.mesh)
+            for k, image in enumerate(frames):
+                save_png(image, f"{root}_{k:04d}{ext or '.png'}", background=args.background)
             save_gif(frames, root + ".gif", background=args.background)
             print(f"{args.orbit} frames written to {root}_NNNN{ext or '.png'} and {root}.gif")
             print_frame(frame, mesh.n_cells)
             return 0
         frame = r.render(scene, cam, sort_backend=args.backend)
+        if not args.allow_empty:
+            check_not_empty([frame.image], mesh, name, args.mesh)
         save_png(frame.image, args.output, background=args.background)
+    if args.output == "-":
+        return 0
     print(f"{mesh.n_cells:,} tets, field {name!r}, {width}x{height} -> {args.output}")
     print_frame(frame, mesh.n_cells)
     return 0

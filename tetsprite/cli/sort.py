@@ -1,5 +1,7 @@
 """``tetsprite sort``: the visibility order of one view (never imports GL)."""
 
+import functools
+import sys
 import time
 
 from .args import load_mesh, size, vec3
@@ -18,7 +20,8 @@ def add_parser(sub):
     s.add_argument("--backend", choices=["auto", "opencl", "numpy"], default="auto",
                    help="auto: OpenCL when a device exists, else numpy")
     s.add_argument("--back-to-front", action="store_true", help="write the reversed order")
-    s.add_argument("-o", "--output", help="write the order as a .npy int32 array")
+    s.add_argument("-o", "--output", help="write the order as a .npy int32 array ('-': "
+                                          "standard output, the report then goes to stderr)")
     s.add_argument("--mode", choices=["auto", "mpvo", "exact", "mpvonc"], default="auto",
                    help="auto: exact for non-convex or disconnected meshes, else mpvo")
     s.add_argument("--resolution", default="512x512",
@@ -33,6 +36,7 @@ def run(args):
     from ..output import write_npy
     from ..sorter import PixelGrid, Sorter, Topology, check_order
     from ..sorter.check import ray_order_violations
+    say = functools.partial(print, file=sys.stderr if args.output == "-" else sys.stdout)
     mesh = load_mesh(args.mesh)
     t = time.perf_counter()
     topo = Topology(mesh, progress=True if mesh.n_cells > 500_000 else None)
@@ -43,22 +47,22 @@ def run(args):
     grid = PixelGrid.covering(mesh, width=w, height=h, **view)
     res = s.sort(mode=args.mode, grid=grid, **view)
     order = res.order[::-1].copy() if args.back_to_front else res.order
-    print(f"{mesh.n_cells:,} cells on {s.device_name}: topology {t_topo * 1e3:.1f} ms (once)")
+    say(f"{mesh.n_cells:,} cells on {s.device_name}: topology {t_topo * 1e3:.1f} ms (once)")
     for k in ("boundary", "orient", "successors", "bfs", "total"):
         if k != "boundary" or res.mode != "mpvo":
-            print(f"  {k:<11}{res.timings[k] * 1e3:9.2f} ms")
+            say(f"  {k:<11}{res.timings[k] * 1e3:9.2f} ms")
     extra = f" ({res.extra_edges} boundary edges at {w}x{h})" if res.mode != "mpvo" else ""
-    print(f"  mode {res.mode}{extra}: {res.n_levels} levels, {res.released} cells released, "
+    say(f"  mode {res.mode}{extra}: {res.n_levels} levels, {res.released} cells released, "
           f"{mesh.n_cells / res.timings['total'] / 1e6:.1f} M tets/s")
     if args.check:
         bad = check_order(topo, order, back_to_front=args.back_to_front, **view)
-        print(f"  check: {bad} adjacency constraints violated")
+        say(f"  check: {bad} adjacency constraints violated")
         rv = ray_order_violations(topo, order, grid, back_to_front=args.back_to_front)
-        print(f"  check: {rv['violations']} ray-order violations in {rv['pairs']:,} consecutive "
+        say(f"  check: {rv['violations']} ray-order violations in {rv['pairs']:,} consecutive "
               f"pairs along {rv['n_rays']:,} rays ({rv['overlaps']} overlapping cell pairs)")
         if bad and not res.released:
             return 1
     if args.output:
         write_npy(args.output, order)
-        print(f"  order written to {args.output}")
+        say(f"  order written to {'standard output' if args.output == '-' else args.output}")
     return 0
