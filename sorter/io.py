@@ -25,7 +25,7 @@ import os
 import time
 
 from .errors import MeshError, MeshFileError
-from .readers import one_line
+from .readers import one_line, regular_file
 from .cells import is_volume_kind
 from .readers.build import build_mesh
 from .readers.exodus import check_exodus, read_exodus
@@ -109,13 +109,11 @@ def read_raw(path):
 
     Raises
     ------
-    MeshFileError, one line: no such file, or no reader could read it.
+    MeshFileError, one line: no such file, not a regular file (a device, a
+    named pipe: never read), or no reader could read it.
     """
     path = os.fspath(path)
-    if not os.path.exists(path):
-        raise MeshFileError(f"{path}: no such file")
-    if os.path.isdir(path):
-        raise MeshFileError(f"{path}: is a directory, not a mesh file")
+    regular_file(path)
     try:
         chain = _chain(path)  # also runs the checks that guard the C++ readers
     except MeshError as exc:

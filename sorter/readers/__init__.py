@@ -15,13 +15,21 @@ data arrays as the file holds them, nothing converted yet — or raises
 ``build``          RawMesh -> tetrahedra, repairs and a report
 ``repair``         merging points, non-manifold faces, diagonal hints
 ``fields``         file arrays -> scalar point fields
+``cell_counts``    each cell's id count checked against its declared type
+
+Only regular files are read (:func:`regular_file`), never more than their size.
 """
 
+import errno
+import os
+import stat
 from dataclasses import dataclass, field as _field
 
 import numpy as np
 
-__all__ = ["RawMesh", "CellBlock", "IO_HINT", "one_line"]
+from ..errors import MeshFileError
+
+__all__ = ["RawMesh", "CellBlock", "IO_HINT", "one_line", "regular_file"]
 
 #: The install hint for the optional readers.
 IO_HINT = "pip install tetsprite[io]"
@@ -31,6 +39,37 @@ def one_line(text, limit=300):
     """``text`` on one line (whitespace collapsed), cut to ``limit`` characters."""
     s = " ".join(str(text).split())
     return s if len(s) <= limit else s[:limit - 3] + "..."
+
+
+_KINDS = ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),
+          (stat.S_ISFIFO, "a named pipe"), (stat.S_ISSOCK, "a socket"))
+
+
+def regular_file(path, what="mesh file"):
+    """The size in bytes of ``path``, a regular file (symbolic links followed).
+
+    Raises MeshFileError, one line, for a missing file, a dangling link, a
+    link loop, a directory, or anything else that is not a regular file
+    (a device such as ``/dev/zero``, a named pipe): those are never opened,
+    so reading can neither hang nor grow without bound.
+    """
+    try:
+        st = os.stat(path)
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise MeshFileError(f"{path}: symbolic link loop") from None
+        if exc.errno == errno.ENOENT and os.path.islink(path):
+            raise MeshFileError(f"{path}: symbolic link to a missing file "
+                                f"({os.readlink(path)})") from None
+        if exc.errno == errno.ENOENT:
+            raise MeshFileError(f"{path}: no such file") from None
+        raise MeshFileError(f"{path}: cannot open it: {exc.strerror}") from None
+    if stat.S_ISDIR(st.st_mode):
+        raise MeshFileError(f"{path}: is a directory, not a {what}")
+    if not stat.S_ISREG(st.st_mode):
+        kind = next((k for test, k in _KINDS if test(st.st_mode)), "not a regular file")
+        raise MeshFileError(f"{path}: is {kind}, not a {what}; copy the data to a file first")
+    return st.st_size
 
 
 @dataclass

@@ -10,6 +10,7 @@ import numpy as np
 from ..cells import WEDGE_FROM_MESHIO_VTK
 from ..errors import MeshFileError
 from . import CellBlock, RawMesh, one_line
+from .cell_counts import check_block, checked_meshio_vtk
 
 __all__ = ["read_meshio", "meshio_version"]
 
@@ -53,11 +54,14 @@ def read_meshio(path, file_format=None):
         raise MeshFileError(f"{path}: reading mesh files needs meshio: "
                             "`pip install meshio`") from None
     err = io.StringIO()
+    notes = []
     try:
         with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()), \
-                warnings.catch_warnings():
+                warnings.catch_warnings(), checked_meshio_vtk(path, notes):
             warnings.simplefilter("ignore")
             m = meshio.read(path, file_format=file_format)
+    except MeshFileError:
+        raise
     except (Exception, SystemExit) as exc:
         text = str(exc) if str(exc) and str(exc) != "1" else err.getvalue()
         raise MeshFileError(f"{path}: as {file_format or 'its extension says'}: "
@@ -76,12 +80,13 @@ def read_meshio(path, file_format=None):
         k = len(data)
         rows = np.arange(row, row + k, dtype=np.int64)
         row += k
-        conn = None
+        conn, kind = None, c.type
         if isinstance(data, np.ndarray) and data.ndim == 2:
             conn = data.astype(np.int64, copy=False)
-            if c.type == "wedge" and fmt in _VTK_FORMATS:
+            kind, conn = check_block(path, c.type, conn, rows, notes)
+            if kind == "wedge" and fmt in _VTK_FORMATS:
                 conn = conn[:, WEDGE_FROM_MESHIO_VTK]
-        blocks.append(CellBlock(c.type, conn, rows))
+        blocks.append(CellBlock(kind, conn, rows))
     cell_data = {}
     for name, arrays in m.cell_data.items():
         try:
@@ -92,7 +97,8 @@ def read_meshio(path, file_format=None):
             continue
     raw = RawMesh(points=pts, blocks=blocks,
                   point_data={k: np.asarray(v) for k, v in m.point_data.items()},
-                  cell_data=cell_data, reader=f"meshio {meshio_version()} ({fmt or '?'})")
+                  cell_data=cell_data, reader=f"meshio {meshio_version()} ({fmt or '?'})",
+                  notes=notes)
     if "cannot handle" in said or "not supported" in said.lower():
         raw.meta["dropped_by_reader"] = one_line(said.replace("Warning:", ""), 160)
     return raw

@@ -25,7 +25,7 @@ import re
 import numpy as np
 
 from ..errors import MeshFileError
-from . import CellBlock, RawMesh
+from . import CellBlock, RawMesh, regular_file
 
 __all__ = ["read_plot3d", "plot3d_pair", "looks_like_plot3d"]
 
@@ -131,8 +131,9 @@ def _read_grid(path):
 
 
 def _bytes(path):
+    size = regular_file(path, "PLOT3D file")
     with open(path, "rb") as f:
-        return f.read()
+        return f.read(size)
 
 
 def _read_q(path, dims, layout):
@@ -170,9 +171,33 @@ def _hexes(dims, base):
                      p(0, 0, 1), p(1, 0, 1), p(1, 1, 1), p(0, 1, 1)], axis=1)
 
 
+def _plausible_head(path):
+    """True when the first bytes of ``path`` can start a PLOT3D grid of its
+    size (a block count and dimensions that fit): read before the whole file."""
+    size = regular_file(path, "PLOT3D file")
+    with open(path, "rb") as f:
+        head = f.read(64)
+    for order in (">", "<"):
+        for start in (0, 4):              # without / with a Fortran record marker
+            for multi in (False, True):
+                off = start + 4 * multi
+                if len(head) < off + 12:
+                    continue
+                ints = np.frombuffer(head, order + "i4", 3, off).astype(np.int64)
+                nb = int(np.frombuffer(head, order + "i4", 1, start)[0]) if multi else 1
+                if nb < 1 or 12 * nb > size or (ints < 1).any():
+                    continue
+                if off + 12 * int(np.prod(ints)) <= size:
+                    return True
+    return False
+
+
 def looks_like_plot3d(path):
-    """True when ``path`` has a PLOT3D grid or q layout (cheap size checks only)."""
+    """True when ``path`` has a PLOT3D grid or q layout (the first bytes are
+    checked before the file is read)."""
     try:
+        if not _plausible_head(path):
+            return False
         _read_grid(plot3d_pair(path)[0])
         return True
     except (MeshFileError, OSError, ValueError):

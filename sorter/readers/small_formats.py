@@ -21,7 +21,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 
 from ..errors import MeshFileError
-from . import CellBlock, RawMesh, one_line
+from . import CellBlock, RawMesh, one_line, regular_file
 
 __all__ = ["read_havs", "read_kvsml", "looks_like_havs"]
 
@@ -85,9 +85,9 @@ def _array(path, node, count, what):
     fmt, src = node.get("format", "ascii"), node.get("file")
     if src:
         src = os.path.join(os.path.dirname(path), src)
-        if not os.path.exists(src):
+        if not os.path.exists(src) and not os.path.islink(src):
             raise MeshFileError(f"{path}: the {what} file {src} is missing")
-        size = os.path.getsize(src)
+        size = regular_file(src, f"{what} data file")
         if (count > size) if fmt == "ascii" else (count * 1 > size):
             raise MeshFileError(f"{path}: {what} declares {count:,} values, more than "
                                 f"{os.path.basename(src)}'s {size:,} bytes hold")

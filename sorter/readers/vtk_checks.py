@@ -17,6 +17,7 @@ import re
 import numpy as np
 
 from ..errors import MeshFileError
+from . import regular_file
 
 __all__ = ["check_vtk_xml", "check_vtk_legacy"]
 
@@ -147,8 +148,9 @@ def check_vtk_xml(path, _depth=0):
         if _depth:
             break
         src = os.path.join(os.path.dirname(path), piece.group(1).decode(errors="replace"))
-        if not os.path.exists(src):
+        if not os.path.exists(src) and not os.path.islink(src):
             raise MeshFileError(f"{path}: piece file {src} is missing")
+        regular_file(src, "VTK piece file")
         check_vtk_xml(src, _depth + 1)
     app = re.search(rb"<AppendedData[^>]*>", buf)
     if app is None:

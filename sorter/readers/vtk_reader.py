@@ -7,22 +7,16 @@ import warnings
 
 import numpy as np
 
-from ..cells import NODES, VTK_TYPE_NAMES
+from ..cells import VTK_TYPE_NAMES
 from ..errors import MeshFileError
 from . import IO_HINT, CellBlock, RawMesh, one_line
+from .cell_counts import NODE_COUNTS, kind_for_count, mismatch_note
 from .isolate import can_isolate, run_isolated
 from .vtk_checks import check_vtk_legacy, check_vtk_xml
 
 __all__ = ["read_vtk", "EXODUS_EXTS"]
 
 EXODUS_EXTS = (".e", ".ex2", ".exo", ".exii", ".gen")
-
-# fixed node counts of the higher-order types (NODES has the linear ones)
-_FIXED = dict(NODES, vertex=1, pixel=4, tetra10=10, hexahedron20=20, hexahedron24=24,
-              hexahedron27=27, wedge12=12, wedge15=15, wedge18=18, pyramid13=13,
-              pyramid14=14, line3=3, line4=4, triangle6=6, triangle7=7, quad8=8, quad9=9,
-              quad6=6)
-
 
 def _import():
     """The VTK classes we use, by name, or None without the ``vtk`` wheel."""
@@ -143,7 +137,7 @@ def _cell_types(ug, v):
     return np.asarray(v["vtk_to_numpy"](arr), dtype=np.int64)
 
 
-def _blocks(ug, v, point_base, row_base, notes):
+def _blocks(ug, v, point_base, row_base, notes, path):
     n = ug.GetNumberOfCells()
     if n == 0:
         return []
@@ -156,18 +150,21 @@ def _blocks(ug, v, point_base, row_base, notes):
     for t in np.unique(types):
         rows = np.flatnonzero(types == t)
         kind = VTK_TYPE_NAMES.get(int(t), f"vtk_type_{int(t)}")
-        nv = _FIXED.get(kind)
+        nv = NODE_COUNTS.get(kind)
         if nv is None:  # polygons, polyhedra, Lagrange cells: counted only
             blocks.append(CellBlock(kind, None, rows + row_base))
             continue
-        good = sizes[rows] == nv
-        if not good.all():
-            notes.append(f"{int((~good).sum())} {kind} cells with a wrong number of nodes "
-                         "left out")
-            blocks.append(CellBlock(f"{kind} (malformed)", None, rows[~good] + row_base))
-            rows = rows[good]
-        c = conn[offs[rows][:, None] + np.arange(nv)] + point_base
-        blocks.append(CellBlock(kind, c, rows + row_base))
+        for count in np.unique(sizes[rows]):   # ids listed against the declared type
+            sel = rows[sizes[rows] == count]
+            as_kind = kind if count == nv else kind_for_count(kind, count)
+            if as_kind is None:
+                raise MeshFileError(
+                    f"{path}: file cell {int(sel[0] + row_base)} is declared {kind} ({nv} "
+                    f"nodes) but lists {int(count)} point ids; fix the cell's type or its ids")
+            if as_kind != kind:
+                notes.append(mismatch_note(len(sel), kind, int(count), as_kind))
+            c = conn[offs[sel][:, None] + np.arange(int(count))] + point_base
+            blocks.append(CellBlock(as_kind, c, sel + row_base))
     return blocks
 
 
@@ -228,7 +225,7 @@ def _read_here(path, kind):
     for u in leaves:
         p = np.asarray(v["vtk_to_numpy"](u.GetPoints().GetData()), dtype=np.float64)
         pd, cd = _arrays(u.GetPointData(), v), _arrays(u.GetCellData(), v)
-        blocks += _blocks(u, v, base, row, notes)
+        blocks += _blocks(u, v, base, row, notes, path)
         pts.append(p)
         pdata.append(pd)
         cdata.append((cd, u.GetNumberOfCells()))
