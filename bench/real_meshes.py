@@ -137,9 +137,13 @@ def main(argv=None):
     p.add_argument("--out", default=str(results_dir()))
     a = p.parse_args(argv)
     data = pathlib.Path(a.data)
-    if not data.exists():
-        print(f"no data folder {data}: nothing to do")
-        return 0
+    if not data.is_dir():
+        print(f"real-meshes: error: no data folder {data}; pass --data FOLDER (the real-mesh "
+              "collection)", file=sys.stderr)
+        return 1
+    if not any(True for _ in files(data)):
+        print(f"real-meshes: error: no mesh files in {data}", file=sys.stderr)
+        return 1
     size = tuple(int(x) for x in a.size.split("x"))
     check = tuple(int(x) for x in a.check_size.split("x"))
     try:

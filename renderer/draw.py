@@ -51,6 +51,7 @@ import time
 import numpy as np
 
 from . import buffers, cull as culling
+from ..sorter.memory import check_memory, gib
 from ..sorter.view import Camera, PixelGrid
 from .context import GLError, check_error, context_info, create_context, current
 from .frame import Frame
@@ -137,9 +138,37 @@ class Renderer:
         self.programs = ProgramCache(self.ctx)
         self.tables = TableCache(self.ctx, moderngl, self.table_res, length_axis, table_format)
         self._scenes = []
-        ctx = self.ctx
-        self._color = ctx.texture((self.width, self.height), 4, dtype=FRAMEBUFFERS[framebuffer])
-        self._fbo = ctx.framebuffer(color_attachments=[self._color])
+        try:
+            self._make_framebuffer()
+        except BaseException:
+            self.ctx.release()
+            self._released = True
+            raise
+
+    def _make_framebuffer(self):
+        """The colour texture and framebuffer, after checking that the size fits
+        the driver and the machine (GLError / OutOfMemoryError say which)."""
+        ctx, w, h = self.ctx, self.width, self.height
+        limit = self.info["max_texture_size"]
+        if max(w, h) > limit:
+            raise GLError(f"a {w}x{h} image is larger than the GL driver's largest "
+                          f"framebuffer ({limit}x{limit} on {self.info['renderer']}); "
+                          "render a smaller size")
+        px = w * h
+        bpp = 4 * np.dtype(FRAMEBUFFERS[self.framebuffer].replace("f1", "u1")).itemsize
+        size = f"{w}x{h} {self.framebuffer} framebuffer ({gib(bpp * px)})"
+        # the GL texture (in host memory on a software renderer), its read-back
+        # copy and the (h, w, 4) float32 image with its flipped copy
+        need = px * (bpp * (2 if self.info.get("software") else 1) + 32)
+        check_memory(need, f"a {size} and its image", "render a smaller size or use "
+                     "framebuffer='rgba8'")
+        try:
+            self._color = ctx.texture((w, h), 4, dtype=FRAMEBUFFERS[self.framebuffer])
+            self._fbo = ctx.framebuffer(color_attachments=[self._color])
+        except self.moderngl.Error as exc:
+            raise GLError(f"the GL driver ({self.info['renderer']}) cannot allocate a {size}: "
+                          f"{exc}; render a smaller size or use framebuffer='rgba8' "
+                          "(4 B per pixel)") from None
 
     # ------------------------------------------------------------------ guards
     def gl_context(self):

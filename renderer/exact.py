@@ -17,7 +17,11 @@ import numpy as np
 from ..sorter.rays import ray_cells, tet_planes, trace as _trace
 from ..sorter.view import Camera
 
+from ..sorter.memory import check_memory
 from .transfer import TransferFunction
+
+#: Bytes per pixel the reference holds besides the crossings (rays, bins, image).
+REFERENCE_BYTES_PER_PIXEL = 200
 
 __all__ = ["render_reference", "ray_cells", "camera_ray_cells", "tet_planes"]
 
@@ -54,6 +58,9 @@ def render_reference(mesh, field, tf, cam, width, height, progress=False, n_gaus
     values = mesh.field(field) if isinstance(field, str) else np.asarray(field, dtype=np.float64)
     if values.shape != (mesh.n_points,):
         raise ValueError(f"field values must have shape ({mesh.n_points},), got {values.shape}")
+    check_memory(REFERENCE_BYTES_PER_PIXEL * width * height,
+                 f"the exact reference of a {width}x{height} image",
+                 "compute it at a smaller size")
     missing = np.isnan(values)
     if missing.all():
         raise ValueError("the field is NaN at every point: there is nothing to render")

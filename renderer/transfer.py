@@ -315,12 +315,15 @@ class TransferFunction:
             kw = {k: v for k, v in d.items() if k not in ("colormap", "format", "version")}
             try:
                 return cls.from_colormap(d["colormap"], **kw)
-            except TypeError as e:
+            except (TypeError, ValueError) as e:
                 raise ValueError(f"{where}: {e}") from None
         missing = [k for k in ("s", "rgb", "tau") if k not in d]
         if missing:
             raise ValueError(f"{where} lacks {', '.join(missing)} (or a 'colormap' entry)")
-        return cls(d["s"], d["rgb"], d["tau"], scale=d.get("scale", "linear"))
+        try:
+            return cls(d["s"], d["rgb"], d["tau"], scale=d.get("scale", "linear"))
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"{where}: {e}") from None
 
     def key(self):
         """A stable 16-hex-digit hash of the function (same function -> same key)."""

@@ -20,6 +20,7 @@ check of a visibility order (``sorter.check.ray_order_violations``).
 
 import numpy as np
 
+from .memory import check_memory
 from .mesh import orientations
 
 __all__ = ["ray_cells", "tet_planes", "trace"]
@@ -31,6 +32,9 @@ _FACES = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
 _ODD_FACE_SIGN = np.array([1, -1, 1, -1], dtype=np.int8)
 _CANDIDATES_PER_CHUNK = 400_000
 
+
+#: Bytes held per candidate (ray, cell) pair at the end of :func:`trace`.
+CROSSING_BYTES = 70
 
 def _dot3(a, b):
     """Component-wise dot product over the last axis, in a fixed order (so that
@@ -295,6 +299,10 @@ def trace(mesh, origins, dirs, tmin, values=None, progress=False):
     cand = np.where(keep, cand, 0)
     live = np.flatnonzero(cand > 0)
     csum = np.cumsum(cand[live])
+    if len(csum):     # every candidate pair may be a crossing of 6 float64 columns, sorted
+        check_memory(CROSSING_BYTES * int(csum[-1]), f"tracing {k:,} rays through "
+                     f"{m:,} cells ({int(csum[-1]):,} candidate crossings)",
+                     "use fewer rays (a smaller image)")
     # Chunks of tets holding about _CANDIDATES_PER_CHUNK candidate pairs each.
     cuts = np.searchsorted(csum, np.arange(1, csum[-1] // _CANDIDATES_PER_CHUNK + 1)
                            * _CANDIDATES_PER_CHUNK) if len(csum) else np.array([], int)

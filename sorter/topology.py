@@ -10,6 +10,7 @@ import numpy as np
 from .arrays import readonly
 from .constants import FACE_VERTS
 from .errors import NonManifoldError
+from .memory import check_memory
 from .mesh import TetMesh
 
 __all__ = ["Topology", "FACE_VERTS"]
@@ -17,6 +18,9 @@ __all__ = ["Topology", "FACE_VERTS"]
 # A face whose normal direction is known to fewer digits than the float32
 # fast path assumes (|e1| |e2| / |n| above this) always takes the float64 path.
 _SLIVER_CONDITION = 1.0e6
+
+#: Peak bytes per tetrahedron while the topology is built (measured: ~370).
+TOPOLOGY_PEAK_BYTES = 400
 
 
 
@@ -61,6 +65,8 @@ class Topology:
         m = self.n_cells = mesh.n_cells
         if m >= 2 ** 29:
             raise ValueError(f"meshes of {m} cells exceed the 2^29 cells of packed face owners")
+        check_memory(TOPOLOGY_PEAK_BYTES * m, f"the topology of {m:,} tetrahedra",
+                     "use a machine with more memory or a coarser mesh")
         if progress is None:
             progress = m > 2_000_000
         bar = _progress(progress, 4, "topology")
