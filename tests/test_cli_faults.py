@@ -174,3 +174,123 @@ def test_a_failing_write_names_the_output_not_the_temporary(tmp_path):
         atomic_write(tmp_path / "x.png", fail)
     assert "x.png" in str(exc.value) and ".tmp" not in str(exc.value)
     assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------- 1: ids against the type
+def _hex20_grid():
+    """Two quadratic hexahedra side by side: (32, 3) points, (2, 20) VTK-order ids."""
+    pts, idx = [], {}
+
+    def p(x, y, z):
+        if (x, y, z) not in idx:
+            idx[(x, y, z)] = len(pts)
+            pts.append((x, y, z))
+        return idx[(x, y, z)]
+    edges = [(0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4),
+             (0, 4), (1, 5), (2, 6), (3, 7)]
+    cells = []
+    for i in range(2):
+        c = [(x + 2 * i, y, z) for x, y, z in [(0, 0, 0), (2, 0, 0), (2, 2, 0), (0, 2, 0),
+                                               (0, 0, 2), (2, 0, 2), (2, 2, 2), (0, 2, 2)]]
+        corners = [p(*q) for q in c]
+        mids = [p(*[(a + b) // 2 for a, b in zip(c[e0], c[e1])]) for e0, e1 in edges]
+        cells.append(corners + mids)
+    return np.array(pts, float) / 2, np.array(cells)
+
+
+def _vtu(path, pts, cells, vtk_type):
+    n = cells.shape[1]
+    path.write_text(
+        '<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="0.1" '
+        'byte_order="LittleEndian"><UnstructuredGrid>'
+        f'<Piece NumberOfPoints="{len(pts)}" NumberOfCells="{len(cells)}"><Points>'
+        '<DataArray type="Float64" NumberOfComponents="3" format="ascii">'
+        f'{" ".join(map(str, pts.ravel()))}</DataArray></Points><Cells>'
+        '<DataArray type="Int64" Name="connectivity" format="ascii">'
+        f'{" ".join(map(str, cells.ravel()))}</DataArray>'
+        '<DataArray type="Int64" Name="offsets" format="ascii">'
+        f'{" ".join(str(n * (i + 1)) for i in range(len(cells)))}</DataArray>'
+        '<DataArray type="UInt8" Name="types" format="ascii">'
+        f'{" ".join(str(vtk_type) for _ in cells)}</DataArray></Cells>'
+        '<PointData><DataArray type="Float64" Name="f" format="ascii">'
+        f'{" ".join(str(x) for x in pts[:, 0])}</DataArray></PointData>'
+        '</Piece></UnstructuredGrid></VTKFile>')
+    return path
+
+
+def _legacy(path, pts, cells, vtk_type):
+    n = cells.shape[1]
+    path.write_text(
+        "# vtk DataFile Version 4.2\nx\nASCII\nDATASET UNSTRUCTURED_GRID\n"
+        f"POINTS {len(pts)} double\n" + "\n".join(" ".join(map(str, q)) for q in pts) + "\n"
+        f"CELLS {len(cells)} {len(cells) * (n + 1)}\n"
+        + "\n".join(f"{n} " + " ".join(map(str, c)) for c in cells) + "\n"
+        f"CELL_TYPES {len(cells)}\n" + "\n".join(str(vtk_type) for _ in cells) + "\n")
+    return path
+
+
+@pytest.mark.parametrize("writer", ["vtu", "legacy"])
+def test_cells_listing_more_ids_than_their_type_are_read_by_their_count(tmp_path, writer):
+    pts, cells = _hex20_grid()
+    if writer == "legacy":
+        pytest.importorskip("vtkmodules")
+        path = _legacy(tmp_path / "h.vtk", pts, cells, 12)
+    else:
+        path = _vtu(tmp_path / "h.vtu", pts, cells, 12)
+    mesh, rep = sorter.read_mesh_report(path)
+    from tetsprite.sorter.mesh import signed_volumes
+    vol = np.abs(signed_volumes(mesh.local_points, mesh.tets)).sum() / 6
+    assert vol == pytest.approx(2.0)                  # the whole 2 x 1 x 1 box
+    np.testing.assert_allclose(mesh.bounds, [[0, 0, 0], [2, 1, 1]])
+    assert rep["degenerate_dropped"] == 0
+    assert any("declared hexahedron (8 nodes) list 20 point ids" in n for n in rep["notes"])
+
+
+@pytest.mark.parametrize("writer", ["vtu", "legacy"])
+def test_a_count_no_type_of_the_family_has_is_refused_naming_the_cell(tmp_path, writer):
+    pts, cells = _hex20_grid()
+    bad = cells[:, :7]
+    if writer == "legacy":
+        pytest.importorskip("vtkmodules")
+        path = _legacy(tmp_path / "h.vtk", pts, bad, 12)
+    else:
+        path = _vtu(tmp_path / "h.vtu", pts, bad, 12)
+    with pytest.raises(sorter.MeshFileError, match=r"file cell 0 is declared hexahedron "
+                                                   r"\(8 nodes\) but lists 7 point ids") as e:
+        sorter.read_mesh(path)
+    assert str(path) in str(e.value)
+
+
+def test_info_prints_the_total_volume(tmp_path, capsys):
+    pts, cells = _hex20_grid()
+    assert main(["info", str(_vtu(tmp_path / "h.vtu", pts, cells, 12))]) == 0
+    assert "volume           2 " in capsys.readouterr().out
+
+
+def test_meshio_blocks_with_the_wrong_width_are_checked():
+    from tetsprite.sorter.readers.cell_counts import check_block
+    notes = []
+    kind, _ = check_block("m.msh", "tetra", np.zeros((3, 10), np.int64), np.arange(3), notes)
+    assert kind == "tetra10" and "read as tetra10" in notes[0]
+    with pytest.raises(sorter.MeshFileError, match="m.msh: file cell 5 .* lists 9 point ids"):
+        check_block("m.msh", "tetra", np.zeros((3, 9), np.int64), np.arange(5, 8), notes)
+
+
+# ---------------------------------------------------------------- 2: far eyes, huge views
+def test_huge_view_vectors_and_far_eyes_sort_exactly(backend):
+    mesh = sorter.TetMesh(*sorter.grid_tets(3))
+    topo = sorter.Topology(mesh)
+    s = sorter.Sorter(topo, backend=backend)
+    for v in ((1e308, 1e308, 0), (1e-320, 1e-320, 0)):
+        order = s.sort(view_dir=v).order
+        assert sorter.check_order(topo, order, view_dir=(1, 1, 0)) == 0
+    order = s.sort(eye=(1e308,) * 3).order
+    assert sorter.check_order(topo, order, view_dir=(-1, -1, -1)) == 0
+
+
+@pytest.mark.parametrize("view", [dict(view_dir=(np.inf, 0, 0)), dict(view_dir=(0, 0, 0)),
+                                  dict(eye=(np.nan, 0, 0))])
+def test_views_that_are_not_representable_are_value_errors(view):
+    mesh = sorter.TetMesh(*sorter.grid_tets(2))
+    with pytest.raises(ValueError):
+        sorter.Sorter(mesh, backend="numpy").sort(**view)

@@ -213,6 +213,15 @@ def build_mesh(raw, path, field=None, drop_degenerate=False, merge_tol=1e-10,
                 f"file points {fv[0]} is shared by file cells {fc[0]}); pass "
                 "non_manifold='split' to split the extra cells off")
         tets, group_src, detached = detach_cells(points, tets, tet_row, nm)
+        left = non_manifold_faces(tets)
+        if left or not detached:       # nothing could be split off: say so, do not pretend
+            f, ts = left[0] if left else nm[0]
+            cells = sorted({int(tet_row[t]) for t in ts})
+            raise NonManifoldError(
+                f"{path}: {len(left or nm)} faces are shared by three or more cells that "
+                f"cannot be split apart (first: face of file points "
+                f"{[int(point_src[group_src[v]]) for v in f]} is shared by file cells {cells}, "
+                "which overlap there); fix the cells in the file")
         mesh = _tetmesh(path, points[group_src], tets)
         cell_of_tet = tet_row[mesh.kept_cells]
         rep["non_manifold"] = {"faces": fv, "cells": fc, "handling": "split off",
