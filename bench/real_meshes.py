@@ -160,8 +160,12 @@ def main(argv=None):
     a = p.parse_args(argv)
     data = pathlib.Path(a.data)
     if not data.is_dir():
-        print(f"tetsprite bench real-meshes: error: no data folder {data} (--data)", file=sys.stderr)
-        return 2
+        print(f"real-meshes: error: no data folder {data}; pass --data FOLDER (the real-mesh "
+              "collection)", file=sys.stderr)
+        return 1
+    if not any(True for _ in files(data)):
+        print(f"real-meshes: error: no mesh files in {data}", file=sys.stderr)
+        return 1
     size = tuple(int(x) for x in a.size.split("x"))
     check = tuple(int(x) for x in a.check_size.split("x"))
     out = pathlib.Path(a.out)
