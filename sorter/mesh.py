@@ -1,19 +1,25 @@
 """TetMesh: validated, positively oriented, recentred tetrahedral mesh."""
 
 from fractions import Fraction
+from typing import Mapping, Optional, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .arrays import readonly
 from .errors import (
-    DegenerateCellError, EmptyMeshError, FieldError, IndexRangeError,
-    NonFiniteError, ShapeError,
+    DegenerateCellError,
+    EmptyMeshError,
+    FieldError,
+    IndexRangeError,
+    NonFiniteError,
+    ShapeError,
 )
 
 __all__ = ["TetMesh", "signed_volumes", "orientations"]
 
 
-def signed_volumes(points, tets):
+def signed_volumes(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
     """Six times the signed volume of each tetrahedron.
 
     Parameters
@@ -126,8 +132,9 @@ class TetMesh:
     The inputs are never modified; all arrays are copies.
     """
 
-    def __init__(self, points, tets, fields=None, drop_degenerate=False,
-                 rel_volume_tol=1e-12):
+    def __init__(self, points: ArrayLike, tets: ArrayLike,
+                 fields: Optional[Mapping[str, ArrayLike]] = None, drop_degenerate: bool = False,
+                 rel_volume_tol: float = 1e-12) -> None:
         pts = np.asarray(points)
         if pts.ndim != 2 or pts.shape[1] != 3:
             raise ShapeError(f"points must have shape (n, 3), got {pts.shape}")
@@ -196,7 +203,7 @@ class TetMesh:
         for name, values in (fields or {}).items():
             self.add_field(name, values)
 
-    def add_field(self, name, values):
+    def add_field(self, name: str, values: ArrayLike) -> None:
         """Attach (or replace) a point field: ``values`` is (n,) float.
 
         NaN marks a point without a value (rendered transparent: every cell
@@ -214,7 +221,7 @@ class TetMesh:
                                  "use NaN for points without a value")
         self.fields[name] = readonly(v)
 
-    def field(self, name):
+    def field(self, name: str) -> np.ndarray:
         """The point field ``name`` as (n,) float64 (NaN where a point has no
         value); a clear error if absent."""
         if name not in self.fields:
@@ -222,7 +229,7 @@ class TetMesh:
             raise FieldError(f"no field named {name!r} (fields: {have})")
         return self.fields[name]
 
-    def field_range(self, name):
+    def field_range(self, name: str) -> Tuple[float, float]:
         """``(min, max)`` of the field's values that are not NaN, as floats;
         ``(nan, nan)`` when every value is NaN."""
         v = self.field(name)
@@ -231,11 +238,11 @@ class TetMesh:
             return float("nan"), float("nan")
         return float(fin.min()), float(fin.max())
 
-    def n_missing(self, name):
+    def n_missing(self, name: str) -> int:
         """Points where field ``name`` is NaN (no value)."""
         return int(np.isnan(self.field(name)).sum())
 
-    def default_field(self):
+    def default_field(self) -> Optional[str]:
         """The field to show when none is named: the first (by name) whose
         values are not all equal (NaN ignored), else the first field, else
         None."""
@@ -247,19 +254,19 @@ class TetMesh:
         return names[0] if names else None
 
     @property
-    def n_points(self):
+    def n_points(self) -> int:
         return len(self.points)
 
     @property
-    def n_cells(self):
+    def n_cells(self) -> int:
         return len(self.tets)
 
     @property
-    def bounds(self):
+    def bounds(self) -> np.ndarray:
         """(2, 3) float64: bounding-box minimum and maximum, user coordinates."""
         return np.stack([self.points.min(axis=0), self.points.max(axis=0)])
 
-    def to_local(self, xyz):
+    def to_local(self, xyz: ArrayLike) -> np.ndarray:
         """User coordinates -> recentred coordinates (float64)."""
         return np.asarray(xyz, dtype=np.float64) - self.offset
 

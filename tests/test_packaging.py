@@ -90,3 +90,19 @@ def test_version_and_root_exception():
     for exc in (MeshError, NoDeviceError, KernelBuildError, GLError, GLUnavailableError):
         assert issubclass(exc, tetsprite.TetspriteError), exc
     assert issubclass(MeshError, ValueError) and issubclass(NoDeviceError, RuntimeError)
+
+
+def test_sort_and_info_never_import_gl(tmp_path):
+    import meshio
+
+    from tetsprite.sorter import grid_tets
+    pts, tets = grid_tets(3)
+    path = tmp_path / "g.vtu"
+    meshio.write(str(path), meshio.Mesh(pts, [("tetra", tets)], point_data={"f": pts[:, 0]}))
+    code = ("import sys; from tetsprite.cli import main; "
+            f"assert main(['sort', {str(path)!r}, '--view', '1,2,3', '--backend', 'numpy']) == 0; "
+            f"assert main(['info', {str(path)!r}]) == 0; "
+            "print([m for m in ('moderngl', 'glcontext') if m in sys.modules])")
+    r = _python(code, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().splitlines()[-1] == "[]"
