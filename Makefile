@@ -14,7 +14,7 @@ PIP    := $(BIN)/python -m pip
 LATEST := .venv-latest
 DATA   ?= ../shared/data
 
-.PHONY: test test-fast test-latest demo bench wheel-check constraints clean gl-libs
+.PHONY: test test-fast test-latest demo bench wheel-check constraints clean gl-libs browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -27,24 +27,31 @@ gl-libs:
 	  apt-get update -qq && apt-get install -y -qq libegl1 libegl-mesa0 libgl1-mesa-dri; \
 	fi
 
+# Headless Chromium and its WebDriver (the viewer's browser test); installed only if missing
+browser:
+	@if ! command -v chromedriver >/dev/null 2>&1; then \
+	  echo "installing Chromium (chromium chromium-driver)"; \
+	  apt-get update -qq && apt-get install -y -qq chromium chromium-driver; \
+	fi
+
 $(VENV)/.test: setup.cfg setup.py pyproject.toml constraints.txt | $(BIN)/python
-	$(PIP) install -q -c constraints.txt -e '.[test,io]'
+	$(PIP) install -q -c constraints.txt -e '.[test,io,view]'
 	touch $@
 
 $(VENV)/.bench: setup.cfg setup.py pyproject.toml constraints.txt | $(BIN)/python
-	$(PIP) install -q -c constraints.txt -e '.[test,io,bench]'
+	$(PIP) install -q -c constraints.txt -e '.[test,io,view,bench]'
 	touch $@
 
-test: gl-libs $(VENV)/.test
+test: gl-libs browser $(VENV)/.test
 	$(BIN)/python -m pytest -q
 
-test-fast: gl-libs $(VENV)/.test
+test-fast: gl-libs browser $(VENV)/.test
 	$(BIN)/python -m pytest -q -m "not slow"
 
-test-latest: gl-libs
+test-latest: gl-libs browser
 	test -x $(LATEST)/bin/python || $(PYTHON) -m venv $(LATEST)
 	$(LATEST)/bin/python -m pip install -q --upgrade pip
-	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e '.[test,io]'
+	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e '.[test,io,view]'
 	@$(LATEST)/bin/python -m pip freeze --exclude-editable | sort > $(LATEST)/versions.txt
 	@echo "newer than constraints.txt:"; grep -v -x -F -f constraints.txt $(LATEST)/versions.txt || true
 	$(LATEST)/bin/python -m pytest -q

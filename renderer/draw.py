@@ -137,9 +137,13 @@ class Renderer:
         self.programs = ProgramCache(self.ctx)
         self.tables = TableCache(self.ctx, moderngl, self.table_res, length_axis, table_format)
         self._scenes = []
-        ctx = self.ctx
-        self._color = ctx.texture((self.width, self.height), 4, dtype=FRAMEBUFFERS[framebuffer])
-        self._fbo = ctx.framebuffer(color_attachments=[self._color])
+        self._color = self._fbo = None
+        self._make_framebuffer()
+
+    def _make_framebuffer(self):
+        dtype = FRAMEBUFFERS[self.framebuffer]
+        self._color = self.ctx.texture((self.width, self.height), 4, dtype=dtype)
+        self._fbo = self.ctx.framebuffer(color_attachments=[self._color])
 
     # ------------------------------------------------------------------ guards
     def gl_context(self):
@@ -166,6 +170,21 @@ class Renderer:
         """(PreintegrationTable, 3D texture) from this context's table cache."""
         live = [sc.table_texture for sc in self._scenes if not sc.released and sc.table_texture]
         return self.tables.get(tf, s_range, max_length, in_use=live)
+
+    @current
+    def resize(self, width, height):
+        """Draw ``width`` x ``height`` images from now on: a new framebuffer;
+        scenes, tables and programs are kept (a viewer's previews at a lower
+        resolution share the resident mesh with its full frames)."""
+        for name, v in (("width", width), ("height", height)):
+            if isinstance(v, bool) or int(v) != v or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        if (int(width), int(height)) == (self.width, self.height):
+            return
+        self._fbo.release()
+        self._color.release()
+        self.width, self.height = int(width), int(height)
+        self._make_framebuffer()
 
     @current
     def render(self, scene, cam=None, order=None, cull=True, sort_backend="auto", sort_mode="auto"):

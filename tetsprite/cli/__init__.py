@@ -11,12 +11,12 @@ import logging
 import sys
 
 from .._version import __version__
-from . import bench, demo, info, render, sort
+from . import bench, demo, info, render, sort, view
 from .args import join_negative_values
 
 __all__ = ["main", "build_parser"]
 
-_COMMANDS = (info, sort, render, bench, demo)
+_COMMANDS = (info, sort, render, bench, demo, view)
 
 
 def build_parser():
