@@ -3,6 +3,7 @@ the rendered image appears, a drag changes it, a transfer-function edit
 changes it, and Ctrl-C stops the server cleanly.  Skips with the reason where
 the web packages, a browser or EGL are missing."""
 
+import importlib
 import io
 import os
 import shutil
@@ -23,7 +24,7 @@ STARTUP_S = 60
 
 def _need(module, hint):
     try:
-        return __import__(module)
+        return importlib.import_module(module)
     except ImportError:
         pytest.skip(f"{module} is not installed ({hint})")
 
@@ -105,14 +106,18 @@ def _image(driver):
 
 
 def _stats(driver):
-    return driver.find_element("css selector", "#stats").text
+    from selenium.common.exceptions import NoSuchElementException
+    try:
+        return driver.find_element("css selector", "#stats").text
+    except NoSuchElementException:         # the page is still loading
+        return ""
 
 
 def _wait(what, predicate, timeout=20.0):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         value = predicate()
-        if value:
+        if value is not None and value is not False and (not isinstance(value, str) or value):
             return value
         time.sleep(0.2)
     pytest.fail(f"timed out waiting for {what}")
