@@ -13,7 +13,8 @@ seconds and draws and encodes the full frame (exact sort).
 * **preview ms**: event -> preview JPEG ready;
 * **full ms**: the same event -> full JPEG ready, ``settle`` included (the
   time a user waits for the sharp image after the mouse stops);
-* **full render ms**: the full frame alone (sort + draw + read-back + JPEG).
+* **full render ms**: the full frame alone (``Frame.timings['total']``: sort,
+  cull, upload, draw, read-back; no JPEG).
 
 Meshes: about 70k tets (``seismic_grid(24)``), 215k (the Combustion
 Chamber, ``comb/comb_tets.vtu`` of the real-mesh collection, or
@@ -99,6 +100,20 @@ def measure(mesh, size, reps=5, settle=0.25, preview_scale=0.5, sort_backend="au
     return out
 
 
+_INTRO = """From a mouse event of a drag to the image the page is sent, measured on the
+server (the browser's decode and the network are not included): the event
+goes through `ViewerState.handle_event`, the request through the newest-only
+queue to the render thread, which draws a preview (half the side, plain MPVO
+sort) and encodes its JPEG; the mouse having stopped, it waits `settle` (0.25 s)
+and draws and encodes the full frame (exact sort).
+
+* **preview ms**: event -> preview JPEG ready;
+* **full ms**: the same event -> full JPEG ready, the settle time included;
+* **full render ms**: the full frame alone (`Frame.timings["total"]`: sort, cull,
+  upload, draw, read-back; no JPEG) -- also the wait after a mouse *release*,
+  which asks for the full frame at once."""
+
+
 def _table(rows):
     lines = ["| mesh | tets | image | preview ms | full ms | full render ms | cells drawn |",
              "|---|---:|---|---:|---:|---:|---:|"]
@@ -122,7 +137,7 @@ def readme_block(doc, key):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(prog="tetsprite bench viewer-latency", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m tetsprite.bench.viewer_latency", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--reps", type=int, default=5, help="drag steps per configuration")
     p.add_argument("--settle", type=float, default=0.25, help="seconds before the full frame")
@@ -159,7 +174,8 @@ def main(argv=None):
                "preview_scale": args.preview_scale, "backend": args.backend,
                "seconds": time.perf_counter() - t_start}
     doc = {"results": results, "environment": env}
-    md = "# Viewer latency\n\n" + __doc__.split("\n\n", 1)[1] + "\n" + readme_block(doc, "table")
+    md = ("# Viewer latency\n\n" + _INTRO + "\n\n" + _table(rows) + "\n\n"
+          f"Median of {args.reps} drag steps after one warm-up; {results['seconds']:.0f} s in all.\n")
     paths = report.write(args.out or results_dir(), "viewer_latency", results, md, env)
     print("wrote", *paths)
     return 0

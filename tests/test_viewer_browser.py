@@ -178,6 +178,16 @@ def test_view_in_headless_chromium(small_mesh, tmp_path):
         thumb.send_keys(Keys.END)
         edited = _changed_full_frame(driver, dragged)
         assert edited.mean() > dragged.mean()           # more extinction: more colour
+
+        # "save image" writes the full frame on the server and offers it as a download
+        driver.find_element("css selector", "#save-image").click()
+        link = _wait("the download link", lambda: driver.find_element(
+            "css selector", "#download").get_attribute("href") or None)
+        assert link.startswith("data:image/png;base64,")
+        saved = _wait("the saved PNG", lambda: sorted(tmp_path.glob("*.png")) or None)
+        from PIL import Image
+        with Image.open(saved[0]) as im:
+            assert im.size[0] > 100 and im.size[1] > 100
     finally:
         if driver is not None:
             driver.quit()

@@ -45,8 +45,9 @@ def load_data(path):
 
 
 def run(args):
-    from ..viewer.app import ViewerApp, ViewerError, require_trame
+    from ..viewer.app import ViewerApp, ViewerError, check_port, require_trame
     require_trame()
+    check_port(args.host, args.port)             # before the (maybe long) read
     if args.host in ("0.0.0.0", "::", ""):
         logging.getLogger("tetsprite.viewer").warning(
             "warning: --host %s serves the viewer to every machine that can reach this one, "
