@@ -197,6 +197,27 @@ class Renderer:
         return self.tables.get(tf, s_range, max_length, in_use=live)
 
     @current
+    def resize(self, width, height):
+        """Draw ``width`` x ``height`` images from now on: a new framebuffer;
+        scenes, tables and programs are kept (a viewer's previews at a lower
+        resolution share the resident mesh with its full frames)."""
+        for name, v in (("width", width), ("height", height)):
+            if isinstance(v, bool) or int(v) != v or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        if (int(width), int(height)) == (self.width, self.height):
+            return
+        old = (self.width, self.height)
+        self._fbo.release()
+        self._color.release()
+        self.width, self.height = int(width), int(height)
+        try:
+            self._make_framebuffer()
+        except Exception:
+            self.width, self.height = old      # keep a working framebuffer
+            self._make_framebuffer()
+            raise
+
+    @current
     def render(self, scene, cam=None, order=None, cull=True, sort_backend="auto", sort_mode="auto"):
         """Render ``scene`` seen by ``cam`` (default: ``Camera.default(mesh)``).
 

@@ -17,12 +17,12 @@ import sys
 from .._version import __version__
 from ..errors import UsageError
 from ..output import check_outputs, protect_inputs
-from . import bench, demo, info, render, sort
+from . import bench, demo, info, render, sort, view
 from .args import join_negative_values
 
 __all__ = ["main", "build_parser"]
 
-_COMMANDS = (info, sort, render, bench, demo)
+_COMMANDS = (info, sort, render, bench, demo, view)
 
 #: Options naming files a command reads: never overwritten by its output.
 _INPUT_OPTIONS = ("mesh", "tf")
