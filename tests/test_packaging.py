@@ -106,3 +106,57 @@ def test_sort_and_info_never_import_gl(tmp_path):
     r = _python(code, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip().splitlines()[-1] == "[]"
+
+
+def _module_imports():
+    """{module: set of tetsprite modules it imports at module level}, from the source."""
+    import ast
+    graph = {}
+    for folder, inside in FOLDERS.items():
+        for path in (ROOT / folder).rglob("*.py"):
+            if "results" in path.parts or "cache" in path.parts:
+                continue
+            rel = path.relative_to(ROOT / folder).with_suffix("")
+            parts = inside.split("/") + [p for p in rel.parts if p != "__init__"]
+            name = ".".join(parts)
+            pkg = parts if path.name == "__init__.py" else parts[:-1]
+            deps = set()
+            for node in ast.parse(path.read_text()).body:      # module level only
+                if isinstance(node, ast.ImportFrom):
+                    base = pkg[:len(pkg) - node.level + 1] if node.level else []
+                    mod = ".".join(base + ([node.module] if node.module else []))
+                    if node.level or (node.module or "").startswith("tetsprite"):
+                        deps.add(mod)
+                        deps.update(f"{mod}.{a.name}" for a in node.names)
+                elif isinstance(node, ast.Import):
+                    deps.update(a.name for a in node.names if a.name.startswith("tetsprite"))
+            graph[name] = deps
+    return {k: {d for d in v if d in graph and d != k} for k, v in graph.items()}
+
+
+def test_no_import_cycles():
+    graph = _module_imports()
+    assert "tetsprite.sorter.sort" in graph and "tetsprite.renderer.draw" in graph
+    state, stack = {}, []
+
+    def visit(m):
+        state[m] = 1
+        stack.append(m)
+        for d in sorted(graph[m]):
+            if state.get(d) == 1:
+                pytest.fail("import cycle: " + " -> ".join(stack[stack.index(d):] + [d]))
+            if d not in state:
+                visit(d)
+        stack.pop()
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m)
+
+
+def test_the_sorter_never_imports_the_renderer():
+    graph = _module_imports()
+    for m, deps in graph.items():
+        if m.startswith("tetsprite.sorter"):
+            assert not any(d.startswith("tetsprite.renderer") for d in deps), (m, deps)
