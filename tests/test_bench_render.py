@@ -38,6 +38,7 @@ def test_peer_reads_opacity_as_attenuation(vtk_ok):
     assert abs(r["alpha_attenuation_reading"] - r["exact_alpha"]) < 0.02, r
 
 
+@pytest.mark.slow
 def test_render_throughput_runs(tmp_path):
     from tetsprite.bench import render_throughput
     render_throughput.main(["--quick", "--grid", "4", "--views", "2", "--sizes", "32", "48",

@@ -2,6 +2,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from tetsprite import sorter
 from tetsprite.cli import main
@@ -15,6 +16,7 @@ def write_mesh(tmp_path):
     return path, len(tets)
 
 
+@pytest.mark.slow
 def test_sort_writes_a_checked_order(tmp_path, capsys):
     path, m = write_mesh(tmp_path)
     out = tmp_path / "order.npy"
@@ -69,6 +71,7 @@ def test_render_writes_png_and_orbit_gif(tmp_path, capsys):
     assert main(["render", str(path), "--size", "big", "-o", str(out)]) == 1
 
 
+@pytest.mark.slow
 def test_bench_runs_a_benchmark_script(tmp_path, capsys):
     assert main(["bench", "sort", "--grids", "3", "--repeat", "1", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "sort_throughput.md").exists() and (tmp_path / "sort_throughput.json").exists()

@@ -162,6 +162,7 @@ def apply(data, how):
 
 @settings(max_examples=45, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+@pytest.mark.slow
 @given(rel=st.sampled_from(SMALL), how=damage)
 def test_damaged_copies_read_or_fail_clearly(originals, rel, how):
     data, folder = originals

@@ -252,6 +252,7 @@ def _check_against_brute_force(mesh, tf, cam, pixels, size=(10, 8), atol=1e-6):
     assert hits >= len(pixels) - 1
 
 
+@pytest.mark.slow
 def test_matches_brute_force_riemann_sum_along_rays(delaunay_mesh):
     # Brute force: 4000 midpoint samples over the exact chord of the cube (so no
     # jump at the ends); measured agreement ~2e-8 (the float32 image).

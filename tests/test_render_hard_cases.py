@@ -70,6 +70,7 @@ def test_field_over_twelve_decades_with_a_log_scale(r):
     compare(r, mesh, "f", tf, Camera.orbit(mesh, 30, 20))
 
 
+@pytest.mark.slow
 def test_huge_and_sub_pixel_cells_in_one_view(r):
     rng = np.random.default_rng(5)
     cluster = 0.5 + 2e-3 * (rng.random((150, 3)) - 0.5)
