@@ -294,3 +294,262 @@ def test_views_that_are_not_representable_are_value_errors(view):
     mesh = sorter.TetMesh(*sorter.grid_tets(2))
     with pytest.raises(ValueError):
         sorter.Sorter(mesh, backend="numpy").sort(**view)
+
+
+# ---------------------------------------------------------------- 3: the default field
+def test_default_field_is_the_first_that_varies():
+    pts, tets = sorter.grid_tets(2)
+    mesh = sorter.TetMesh(pts, tets, fields={"a_density": np.ones(len(pts)),
+                                             "b_nan": np.where(pts[:, 0] > 0.5, np.nan, 2.0),
+                                             "c_temp": pts[:, 2]})
+    assert mesh.default_field() == "c_temp"      # b_nan is constant where it has values
+    flat = sorter.TetMesh(pts, tets, fields={"z": np.ones(len(pts)), "y": np.zeros(len(pts))})
+    assert flat.default_field() == "y"
+    assert sorter.TetMesh(pts, tets).default_field() is None
+
+
+def test_render_picks_the_varying_field(tmp_path, capsys, renderer):
+    renderer(8, 8)                                       # skips without EGL
+    path = grid_file(tmp_path, fields=lambda p: {"density": np.ones(len(p)), "temp": p[:, 0]})
+    out = tmp_path / "a.png"
+    assert main(["render", str(path), "--size", "24x24", "-o", str(out)]) == 0
+    assert "field 'temp'" in capsys.readouterr().out and out.exists()
+
+
+def test_an_empty_image_is_an_error_unless_allowed(tmp_path, capsys, renderer):
+    renderer(8, 8)
+    path = grid_file(tmp_path, fields=lambda p: {"density": np.ones(len(p))})
+    out = tmp_path / "a.png"
+    assert main(["render", str(path), "--size", "24x24", "-o", str(out)]) == 1
+    msg = one_error_line(capsys)
+    assert "image is empty" in msg and "'density'" in msg and "[1, 1]" in msg
+    assert "--allow-empty" in msg and not out.exists()
+    assert main(["render", str(path), "--size", "24x24", "--allow-empty", "-o", str(out)]) == 0
+    assert out.exists()
+
+
+# ---------------------------------------------------------------- 4: NaN field values
+def test_a_nan_keeps_the_field_and_renders_transparent(tmp_path, caplog, renderer):
+    from tetsprite.renderer.exact import render_reference
+    from tetsprite.renderer.image import image_error
+    from tetsprite.renderer.transfer import TransferFunction
+    r = renderer(32, 32)
+    path = grid_file(tmp_path, fields=lambda p: {"f": np.where(
+        (p == p.max(axis=0)).all(axis=1), np.nan, p[:, 0] + p[:, 1])})
+    mesh, rep = sorter.read_mesh_report(path)
+    assert mesh.n_missing("f") == 1 and any("NaN" in n for n in rep["notes"])
+    tf = TransferFunction.from_colormap("viridis", field_range=mesh.field_range("f"), tau_max=4)
+    cam = sorter.Camera.default(mesh)
+    with caplog.at_level("WARNING", logger="tetsprite"):
+        scene = r.scene(mesh, field="f", tf=tf)
+    said = [m for m in caplog.messages if "NaN" in m]
+    assert len(said) == 1 and "1 of 64 points" in said[0]
+    image = r.render(scene, cam).image
+    ref = render_reference(mesh, "f", tf, cam, 32, 32)
+    assert np.isfinite(ref).all() and ref[..., 3].max() > 0.1
+    err = image_error(image, ref)
+    assert err["max_255"] < 8 and err["rmse_255"] < 1
+    # the cells touching the NaN point are left out, as in an explicit order without them
+    keep = ~np.isnan(mesh.field("f"))[mesh.tets].any(axis=1)
+    full = sorter.TetMesh(mesh.points, mesh.tets[keep], fields={"f": np.nan_to_num(
+        mesh.field("f"), nan=0.0)})
+    assert image_error(render_reference(full, "f", tf, cam, 32, 32), ref)["max_255"] < 1e-3
+    scene.release()
+
+
+def test_a_field_that_is_all_nan_is_an_error(tmp_path, capsys, renderer):
+    renderer(8, 8)
+    path = grid_file(tmp_path, fields=lambda p: {"f": np.full(len(p), np.nan),
+                                                 "g": p[:, 0]})
+    assert main(["info", str(path)]) == 0
+    assert "no values (all NaN)" in capsys.readouterr().out
+    assert main(["render", str(path), "--field", "f", "-o", str(tmp_path / "x.png")]) == 1
+    assert "NaN at every point" in one_error_line(capsys)
+    with pytest.raises(sorter.NonFiniteError, match="no value at any point"):
+        sorter.read_mesh(path, field="f")
+
+
+# ---------------------------------------------------------------- 9: inputs that hang or eat
+def test_devices_pipes_and_directories_are_refused_in_one_line(tmp_path):
+    fifo = tmp_path / "mesh.vtk"
+    os.mkfifo(fifo)
+    for path, what in (("/dev/zero", "character device"), (fifo, "named pipe"),
+                       (tmp_path, "directory")):
+        r = cli("info", path, timeout=60)
+        err = r.stderr.decode().strip().splitlines()
+        assert r.returncode == 1 and len(err) == 1 and what in err[0], err
+
+
+def test_plot3d_sniffing_reads_the_head_only(tmp_path, monkeypatch):
+    from tetsprite.sorter.readers import plot3d
+    path = tmp_path / "blob.unknown"
+    path.write_bytes(np.array([1000, 1000, 1000], "<i4").tobytes() + b"\0" * 100_000)
+    monkeypatch.setattr(plot3d, "_bytes", lambda p: pytest.fail("read the whole file"))
+    assert not plot3d.looks_like_plot3d(str(path))
+
+
+def test_large_allocations_are_estimated_first(monkeypatch):
+    from tetsprite.sorter.memory import OutOfMemoryError
+    mesh = sorter.TetMesh(*sorter.grid_tets(4))
+    monkeypatch.setenv("TETSPRITE_MEMORY_LIMIT", "10K")
+    with pytest.raises(OutOfMemoryError, match=r"topology of 320 tetrahedra needs about .* "
+                                               r"more than the 0 MiB available"):
+        sorter.Topology(mesh)
+    monkeypatch.setenv("TETSPRITE_MEMORY_LIMIT", "1G")
+    assert sorter.Topology(mesh).n_cells == 320
+
+
+def test_the_exact_reference_estimates_its_memory(monkeypatch):
+    from tetsprite.renderer.exact import render_reference
+    from tetsprite.renderer.transfer import TransferFunction
+    from tetsprite.sorter.memory import OutOfMemoryError
+    mesh = sorter.TetMesh(*sorter.grid_tets(2), fields={"f": np.arange(27.0)})
+    monkeypatch.setenv("TETSPRITE_MEMORY_LIMIT", "1M")
+    with pytest.raises(OutOfMemoryError, match="exact reference of a 4000x4000 image"):
+        render_reference(mesh, "f", TransferFunction.from_colormap("viridis"),
+                         sorter.Camera.default(mesh), 4000, 4000)
+
+
+# ---------------------------------------------------------------- 10: huge framebuffers
+def test_framebuffers_too_large_say_so(monkeypatch, renderer):
+    from tetsprite.renderer.context import GLError
+    from tetsprite.renderer.draw import Renderer
+    from tetsprite.sorter.memory import OutOfMemoryError
+    limit = renderer(8, 8).info["max_texture_size"]
+    with pytest.raises(GLError, match=f"larger than the GL driver's largest framebuffer"):
+        Renderer(limit + 1, 16)
+    monkeypatch.setenv("TETSPRITE_MEMORY_LIMIT", "64M")
+    with pytest.raises(OutOfMemoryError, match=r"2048x2048 rgba32f framebuffer \(64 MiB\) "
+                                               r"and its image needs about"):
+        Renderer(2048, 2048)
+
+
+def test_the_largest_accepted_size_fails_clearly_on_a_software_renderer(renderer, tmp_path,
+                                                                       capsys):
+    from tetsprite.renderer.context import GLError
+    from tetsprite.renderer.draw import Renderer
+    from tetsprite.sorter.memory import OutOfMemoryError
+    if not renderer(8, 8).info.get("software"):
+        pytest.skip("a hardware driver may well allocate 4 GiB")
+    with pytest.raises((GLError, OutOfMemoryError), match="16384x16384 rgba32f framebuffer"):
+        Renderer(16384, 16384)
+    path = grid_file(tmp_path)
+    assert main(["render", str(path), "--size", "16384x16384", "-o",
+                 str(tmp_path / "x.png")]) == 1
+    assert "16384x16384 rgba32f framebuffer (4.0 GiB)" in one_error_line(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["grid.vtu"]
+
+
+# ---------------------------------------------------------------- 11-13: camera options
+def test_negative_vectors_need_no_equals_sign(tmp_path, capsys):
+    path = grid_file(tmp_path)
+    assert main(["sort", str(path), "--view", "-1,0,0", "--check"]) == 0
+    assert "0 adjacency constraints violated" in capsys.readouterr().out
+    assert main(["sort", str(path), "--eye", "-3,-2,-1", "--check"]) == 0
+    assert "0 adjacency constraints violated" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("options", [["--view", "1,0,0", "--eye", "3,3,3"],
+                                     ["--view", "1,0,0", "--azimuth", "30"],
+                                     ["--target", "0,0,0"],
+                                     ["--azimuth", "inf"], ["--elevation", "nan"],
+                                     ["--view", "inf,0,0"]])
+def test_conflicting_or_non_finite_camera_options_are_usage_errors(tmp_path, capsys, options):
+    path = grid_file(tmp_path)
+    out = tmp_path / "x.png"
+    assert main_exit(["render", str(path), *options, "-o", str(out)]) == 2
+    assert "error" in capsys.readouterr().err and not out.exists()
+
+
+def main_exit(argv):
+    try:
+        return main(argv)
+    except SystemExit as exc:                      # argparse's usage errors
+        return exc.code
+
+
+def test_each_camera_option_works_alone(tmp_path, renderer):
+    renderer(8, 8)
+    path = grid_file(tmp_path)
+    for options in (["--view", "-1,-1,-1"], ["--eye", "-2,-2,-3", "--target", "0.5,0.5,0.5"],
+                    ["--azimuth", "40"], ["--elevation", "30"], ["--eye", "3,3,3"]):
+        out = tmp_path / "x.png"
+        assert main(["render", str(path), "--size", "16x16", *options, "-o", str(out)]) == 0
+        out.unlink()
+
+
+def test_render_honours_backend_opencl(tmp_path, renderer):
+    renderer(8, 8)
+    path = grid_file(tmp_path)
+    env = dict(os.environ, TETSPRITE_OPENCL_DEVICE="no-such-device-anywhere")
+    r = cli("render", path, "--size", "16x16", "--backend", "opencl", "-o", tmp_path / "x.png",
+            env=env)
+    err = r.stderr.decode().strip().splitlines()
+    assert r.returncode == 1 and "no OpenCL device found" in err[-1], err
+    assert not (tmp_path / "x.png").exists()
+    r = cli("render", path, "--size", "16x16", "--backend", "numpy", "-o", tmp_path / "x.png",
+            env=env)
+    assert r.returncode == 0 and (tmp_path / "x.png").exists()
+
+
+# ---------------------------------------------------------------- 14: nothing done, non-zero
+def test_demo_and_bench_fail_when_they_did_nothing(tmp_path, capsys):
+    assert main(["demo", "--size", "0x0", "-o", str(tmp_path / "d.png")]) == 1
+    assert "size" in one_error_line(capsys) and not (tmp_path / "d.png").exists()
+    assert main(["bench", "real-meshes", "--data", str(tmp_path / "nonexistent"),
+                 "--out", str(tmp_path / "out")]) == 1
+    assert "no data folder" in capsys.readouterr().err
+    (tmp_path / "empty").mkdir()
+    assert main(["bench", "real-meshes", "--data", str(tmp_path / "empty"),
+                 "--out", str(tmp_path / "out")]) == 1
+
+
+# ---------------------------------------------------------------- 15: messages
+def test_messages_say_what_and_where(tmp_path, capsys):
+    mesh = sorter.TetMesh(*sorter.grid_tets(2))
+    with pytest.raises(ValueError, match="width must be a positive integer"):
+        sorter.PixelGrid.covering(mesh, view_dir=(0, 0, 1), width=0)
+    from tetsprite.renderer.transfer import TransferFunction
+    tf = tmp_path / "tf.json"
+    tf.write_text('{"s": [1, 0], "rgb": [[0, 0, 0], [1, 1, 1]], "tau": [1, 1]}')
+    with pytest.raises(ValueError, match="tf.json"):
+        TransferFunction.from_json(str(tf))
+    loop = tmp_path / "loop.vtu"
+    loop.symlink_to("loop.vtu")
+    assert main(["info", str(loop)]) == 1
+    assert "symbolic link loop" in one_error_line(capsys)
+
+
+# ---------------------------------------------------------------- 16: non-manifold faces
+def _overlapping_blocks(tmp_path):
+    """Three hexahedra: a column of two, and a copy of the upper one (a second
+    block overlapping the first along its interface)."""
+    import meshio
+    pts = np.array([[x, y, z] for z in (0, 1, 2) for y in (0, 1) for x in (0, 1)], float)
+
+    def hexa(z):
+        p = [z * 4, z * 4 + 1, z * 4 + 3, z * 4 + 2]
+        return p + [v + 4 for v in p]
+    path = tmp_path / "blocks.vtu"
+    meshio.write(str(path), meshio.Mesh(pts, [("hexahedron", np.array([hexa(0), hexa(1)])),
+                                              ("hexahedron", np.array([hexa(1)]))],
+                                        point_data={"f": pts[:, 2]}))
+    return path
+
+
+def test_cells_beyond_two_at_a_face_are_really_split_off(tmp_path):
+    mesh, rep = sorter.read_mesh_report(_overlapping_blocks(tmp_path))
+    assert rep["non_manifold"]["detached_cells"] == [2]
+    topo = sorter.Topology(mesh)
+    order = sorter.Sorter(topo, backend="numpy").sort(view_dir=(0.2, 0.3, -1)).order
+    assert sorted(order.tolist()) == list(range(mesh.n_cells))
+
+
+def test_faces_that_cannot_be_split_apart_are_refused_naming_the_file(tmp_path, monkeypatch):
+    from tetsprite.sorter.readers import build
+    path = _overlapping_blocks(tmp_path)
+    monkeypatch.setattr(build, "detach_cells",
+                        lambda points, tets, rows, faces: (tets, np.arange(len(points)), []))
+    with pytest.raises(sorter.NonManifoldError, match=r"blocks.vtu: .*cannot be split apart "
+                                                      r".*shared by file cells \[0, 1, 2\]"):
+        sorter.read_mesh(path)
