@@ -302,6 +302,8 @@ class TransferFunction:
         where = "transfer function text"
         if isinstance(text_or_path, (str, os.PathLike)) and not str(text_or_path).lstrip().startswith("{"):
             where = f"transfer function file {str(text_or_path)!r}"
+            if os.path.exists(text_or_path) and not os.path.isfile(text_or_path):
+                raise ValueError(f"{where} is not a regular file")
             text = Path(text_or_path).read_text()
         else:
             text = str(text_or_path)

@@ -33,8 +33,9 @@ def one_error_line(capsys):
 
 
 def cli(*args, timeout=120, **kw):
+    kw.setdefault("stdout", subprocess.PIPE)
     return subprocess.run([sys.executable, "-m", "tetsprite", *map(str, args)],
-                          capture_output=True, timeout=timeout, **kw)
+                          stderr=subprocess.PIPE, timeout=timeout, **kw)
 
 
 # ---------------------------------------------------------------- 5: output is the input
@@ -120,6 +121,21 @@ def test_dash_writes_to_stdout(tmp_path):
     import io
     order = np.load(io.BytesIO(r.stdout))
     assert sorted(order.tolist()) == list(range(135)) and b"levels" in r.stderr
+    r = cli("sort", path, "--view", "0,0,1", "--backend", "numpy", "-o", "/dev/stdout",
+            cwd=tmp_path)
+    assert r.returncode == 0 and np.load(io.BytesIO(r.stdout)).tolist() == order.tolist()
+    with open(tmp_path / "redirected.npy", "wb") as f:      # stdout is a regular file
+        r = cli("sort", path, "--view", "0,0,1", "--backend", "numpy", "-o", "/dev/stdout",
+                cwd=tmp_path, stdout=f)
+    assert r.returncode == 0 and np.load(tmp_path / "redirected.npy").tolist() == order.tolist()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["grid.vtu", "redirected.npy"]
+
+
+def test_render_to_stdout_is_a_png(tmp_path, renderer):
+    renderer(8, 8)
+    path = grid_file(tmp_path)
+    r = cli("render", path, "--size", "16x16", "-o", "-", cwd=tmp_path)
+    assert r.returncode == 0 and r.stdout.startswith(b"\x89PNG\r\n"), r.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["grid.vtu"]
 
 
@@ -514,6 +530,9 @@ def test_messages_say_what_and_where(tmp_path, capsys):
     tf.write_text('{"s": [1, 0], "rgb": [[0, 0, 0], [1, 1, 1]], "tau": [1, 1]}')
     with pytest.raises(ValueError, match="tf.json"):
         TransferFunction.from_json(str(tf))
+    path = grid_file(tmp_path)
+    assert main(["render", str(path), "--tf", "/dev/zero", "-o", str(tmp_path / "x.png")]) == 1
+    assert "'/dev/zero' is not a regular file" in one_error_line(capsys)
     loop = tmp_path / "loop.vtu"
     loop.symlink_to("loop.vtu")
     assert main(["info", str(loop)]) == 1

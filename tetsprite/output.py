@@ -36,7 +36,7 @@ from pathlib import Path
 from .errors import TetspriteError, UsageError
 
 __all__ = ["atomic_write", "write_text", "write_npy", "OutputError", "OutputIsInputError",
-           "protect_inputs", "check_outputs", "STDOUT"]
+           "protect_inputs", "check_outputs", "is_stdout", "STDOUT"]
 
 #: The output name that stands for standard output.
 STDOUT = "-"
@@ -76,6 +76,20 @@ def _identity(path):
     return st.st_dev, st.st_ino
 
 
+def is_stdout(path):
+    """True when writing ``path`` writes this process's standard output
+    (``-``, ``/dev/stdout``, or the file standard output is redirected to)."""
+    if path is None:
+        return False
+    if os.fspath(path) == STDOUT:
+        return True
+    try:
+        st = os.fstat(sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError, io.UnsupportedOperation):
+        return False
+    return _identity(path) == (st.st_dev, st.st_ino)
+
+
 @contextlib.contextmanager
 def protect_inputs(*paths):
     """Within the block, :func:`atomic_write` refuses to write any of ``paths``
@@ -109,16 +123,25 @@ def check_outputs(outputs, inputs=()):
 
 
 def _resolve(path):
-    """The path to write: symbolic links followed (a link to a missing file
-    gives the missing target)."""
+    """(path to write, its stat or None, write through?): symbolic links
+    followed (a link to a missing file gives the missing target); anything
+    that is not a regular file, and the kernel's links to open files
+    (``/dev/stdout``, ``/proc/self/fd/1``), are written through as named."""
     try:
-        os.stat(path)
+        st = os.stat(path)
     except OSError as exc:
         if exc.errno == errno.ELOOP:
             raise OutputError(f"cannot write {str(path)!r}: symbolic link loop") from None
-        if not os.path.islink(path):
-            return Path(path)
-    return Path(os.path.realpath(path))
+        st = None
+    if st is not None and stat.S_ISDIR(st.st_mode):
+        raise OutputIsDirectoryError(f"cannot write {str(path)!r}: it is a directory; name a "
+                                     "file inside it")
+    if st is not None and not stat.S_ISREG(st.st_mode):
+        return Path(path), st, True
+    target = Path(os.path.realpath(path))
+    if st is not None and _identity(target) != (st.st_dev, st.st_ino):
+        return Path(path), st, True       # a link into /proc: the open file itself
+    return target, st, False
 
 
 @contextlib.contextmanager
@@ -185,15 +208,8 @@ def atomic_write(path, write, binary=True):
         _through(STDOUT, write, binary, "standard output")
         return Path(STDOUT)
     check_outputs([name])
-    target = _resolve(name)
-    try:
-        st = os.stat(target)
-    except OSError:
-        st = None
-    if st is not None and stat.S_ISDIR(st.st_mode):
-        raise OutputIsDirectoryError(f"cannot write {name!r}: it is a directory; name a file "
-                                     "inside it")
-    if st is not None and not stat.S_ISREG(st.st_mode):
+    target, st, through = _resolve(name)
+    if through:
         _through(target, write, binary, name)
         return Path(name)
     folder = target.parent if str(target.parent) else Path(".")

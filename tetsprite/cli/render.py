@@ -6,6 +6,7 @@ import os
 import numpy as np
 
 from ..errors import UsageError
+from ..output import is_stdout
 from .args import finite, load_mesh, size, vec3
 from .checks import check_not_empty
 
@@ -119,7 +120,7 @@ def run(args):
         if not args.allow_empty:
             check_not_empty([frame.image], mesh, name, args.mesh)
         save_png(frame.image, args.output, background=args.background)
-    if args.output == "-":
+    if is_stdout(args.output):
         return 0
     print(f"{mesh.n_cells:,} tets, field {name!r}, {width}x{height} -> {args.output}")
     print_frame(frame, mesh.n_cells)

@@ -33,10 +33,11 @@ def add_parser(sub):
 
 
 def run(args):
-    from ..output import write_npy
+    from ..output import is_stdout, write_npy
     from ..sorter import PixelGrid, Sorter, Topology, check_order
     from ..sorter.check import ray_order_violations
-    say = functools.partial(print, file=sys.stderr if args.output == "-" else sys.stdout)
+    to_stdout = is_stdout(args.output)
+    say = functools.partial(print, file=sys.stderr if to_stdout else sys.stdout)
     mesh = load_mesh(args.mesh)
     t = time.perf_counter()
     topo = Topology(mesh, progress=True if mesh.n_cells > 500_000 else None)
@@ -64,5 +65,5 @@ def run(args):
             return 1
     if args.output:
         write_npy(args.output, order)
-        say(f"  order written to {'standard output' if args.output == '-' else args.output}")
+        say(f"  order written to {'standard output' if to_stdout else args.output}")
     return 0
