@@ -74,14 +74,14 @@ def one(path, size, check_size, renderer_obj):
         row["modes"][mode] = {"sort_ms": res.timings["total"] * 1e3, "released": res.released,
                               "extra_edges": res.extra_edges, "ray_violations": rv["violations"],
                               "ray_pairs": rv["pairs"], "overlaps": rv["overlaps"]}
-    if renderer_obj is not None and mesh.fields:
+    field = next((f for f in ("density", "seismic", "scalars", "Pressure", "Temp", "value")
+                  if f in mesh.fields), mesh.default_field())
+    if renderer_obj is not None and field is not None and \
+            mesh.n_missing(field) < mesh.n_points:
         from ..renderer.image import save_png
         from ..renderer.transfer import TransferFunction
-        field = next((f for f in ("density", "seismic", "scalars", "Pressure", "Temp", "value")
-                      if f in mesh.fields), sorted(mesh.fields)[0])
-        v = mesh.field(field)
-        lo, hi = float(v.min()), float(v.max())
-        if hi <= lo:
+        lo, hi = mesh.field_range(field)     # NaN values (no value) left out
+        if not hi > lo:
             hi = lo + 1
         diag = float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
         tf = TransferFunction.from_colormap("viridis", field_range=(lo, hi), tau_max=12 / diag)

@@ -25,6 +25,7 @@ import os
 import time
 
 from .errors import MeshError, MeshFileError
+from .memory import check_memory, gib
 from .readers import one_line, regular_file
 from .cells import is_volume_kind
 from .readers.build import build_mesh
@@ -36,6 +37,9 @@ from .readers.vtk_checks import check_vtk_legacy, check_vtk_xml
 from .readers.vtk_reader import EXODUS_EXTS, read_vtk
 
 __all__ = ["read_mesh", "read_mesh_report", "read_raw"]
+
+#: Bytes of memory per byte of file a reader may hold (the bytes and the arrays).
+READ_FACTOR = 2
 
 _PLOT3D_EXTS = (".bin", ".xyz", ".x", ".q", ".g", ".grd", ".p3d")
 _VTK_XML_ONLY = (".pvtu", ".vtm", ".vtmb", ".vts", ".vtr", ".vti", ".pvts", ".pvtr", ".pvti")
@@ -113,7 +117,10 @@ def read_raw(path):
     named pipe: never read), or no reader could read it.
     """
     path = os.fspath(path)
-    regular_file(path)
+    size = regular_file(path)
+    # the checks and readers hold the file's bytes and the arrays made from them
+    check_memory(READ_FACTOR * size, f"reading {path} ({gib(size)})",
+                 "use a machine with more memory")
     try:
         chain = _chain(path)  # also runs the checks that guard the C++ readers
     except MeshError as exc:

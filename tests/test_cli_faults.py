@@ -572,3 +572,15 @@ def test_faces_that_cannot_be_split_apart_are_refused_naming_the_file(tmp_path, 
     with pytest.raises(sorter.NonManifoldError, match=r"blocks.vtu: .*cannot be split apart "
                                                       r".*shared by file cells \[0, 1, 2\]"):
         sorter.read_mesh(path)
+
+
+def test_a_huge_sparse_file_is_refused_before_it_is_read(tmp_path, monkeypatch):
+    from tetsprite.sorter.memory import OutOfMemoryError
+    path = tmp_path / "huge.vtk"
+    with open(path, "wb") as f:
+        f.write(b"# vtk DataFile Version 4.2\n")
+        f.truncate(64 << 30)                  # 64 GiB, no blocks on disk
+    monkeypatch.setenv("TETSPRITE_MEMORY_LIMIT", "8G")
+    with pytest.raises(OutOfMemoryError, match=r"reading .*huge.vtk \(64.0 GiB\) needs about "
+                                               r"128.0 GiB of memory, more than the 8.0 GiB"):
+        sorter.read_mesh(path)
