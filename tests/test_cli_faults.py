@@ -136,6 +136,8 @@ def test_render_to_stdout_is_a_png(tmp_path, renderer):
     path = grid_file(tmp_path)
     r = cli("render", path, "--size", "16x16", "-o", "-", cwd=tmp_path)
     assert r.returncode == 0 and r.stdout.startswith(b"\x89PNG\r\n"), r.stderr
+    r = cli("render", path, "--size", "16x16", "--orbit", "2", "-o", "-", cwd=tmp_path)
+    assert r.returncode == 2 and b"--orbit" in r.stderr and not r.stdout
     assert sorted(p.name for p in tmp_path.iterdir()) == ["grid.vtu"]
 
 

@@ -87,6 +87,9 @@ def run(args):
     from ..renderer import Renderer
     from ..renderer.image import save_gif, save_png
     from ..sorter.view import Camera
+    if args.orbit and is_stdout(args.output):
+        raise UsageError("--orbit writes numbered PNGs and a GIF: name a file with -o, not "
+                         "standard output")
     mesh = load_mesh(args.mesh)
     width, height = size(args.size)
     name = args.field or mesh.default_field()
