@@ -45,12 +45,13 @@ def test_output_that_is_the_input_is_refused_and_nothing_is_written(tmp_path, ca
     before = path.read_bytes()
     link = tmp_path / "link.vtu"
     link.symlink_to(path.name)
-    for out in (path, link, tmp_path / "." / path.name):
+    os.link(path, tmp_path / "hard.vtu")
+    for out in (path, link, tmp_path / "." / path.name, tmp_path / "hard.vtu"):
         assert main([command[0], str(path), *command[1:], "-o", str(out)]) == 2
         msg = one_error_line(capsys)
         assert "is the input file" in msg and str(out) in msg
     assert path.read_bytes() == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["grid.vtu", "link.vtu"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["grid.vtu", "hard.vtu", "link.vtu"]
 
 
 def test_protected_inputs_refuse_every_write(tmp_path):
