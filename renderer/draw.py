@@ -160,13 +160,13 @@ class Renderer:
         # the GL texture (in host memory on a software renderer), its read-back
         # copy and the (h, w, 4) float32 image with its flipped copy
         need = px * (bpp * (2 if self.info.get("software") else 1) + 32)
-        check_memory(need, f"a {size} and its image", "render a smaller size or use "
+        check_memory(need, f"the {size} and its image", "render a smaller size or use "
                      "framebuffer='rgba8'")
         try:
             self._color = ctx.texture((w, h), 4, dtype=FRAMEBUFFERS[self.framebuffer])
             self._fbo = ctx.framebuffer(color_attachments=[self._color])
         except self.moderngl.Error as exc:
-            raise GLError(f"the GL driver ({self.info['renderer']}) cannot allocate a {size}: "
+            raise GLError(f"the GL driver ({self.info['renderer']}) cannot allocate the {size}: "
                           f"{exc}; render a smaller size or use framebuffer='rgba8' "
                           "(4 B per pixel)") from None
 
