@@ -6,6 +6,7 @@ import os
 import numpy as np
 
 from ..errors import UsageError
+from ..output import is_stdout
 from .args import finite, load_mesh, size, vec3
 from .checks import check_not_empty
 
@@ -86,6 +87,9 @@ def run(args):
     from ..renderer import Renderer
     from ..renderer.image import save_gif, save_png
     from ..sorter.view import Camera
+    if args.orbit and is_stdout(args.output):
+        raise UsageError("--orbit writes numbered PNGs and a GIF: name a file with -o, not "
+                         "standard output")
     mesh = load_mesh(args.mesh)
     width, height = size(args.size)
     name = args.field or mesh.default_field()
@@ -119,7 +123,7 @@ def run(args):
         if not args.allow_empty:
             check_not_empty([frame.image], mesh, name, args.mesh)
         save_png(frame.image, args.output, background=args.background)
-    if args.output == "-":
+    if is_stdout(args.output):
         return 0
     print(f"{mesh.n_cells:,} tets, field {name!r}, {width}x{height} -> {args.output}")
     print_frame(frame, mesh.n_cells)
