@@ -28,11 +28,11 @@ gl-libs:
 	fi
 
 $(VENV)/.test: setup.cfg setup.py pyproject.toml constraints.txt | $(BIN)/python
-	$(PIP) install -q -c constraints.txt -e '.[test,io]'
+	$(PIP) install -q -c constraints.txt -e '.[test,io,movie,plot,pyvista]'
 	touch $@
 
 $(VENV)/.bench: setup.cfg setup.py pyproject.toml constraints.txt | $(BIN)/python
-	$(PIP) install -q -c constraints.txt -e '.[test,io,bench]'
+	$(PIP) install -q -c constraints.txt -e '.[test,io,movie,plot,pyvista,bench]'
 	touch $@
 
 test: gl-libs $(VENV)/.test

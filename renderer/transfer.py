@@ -24,54 +24,16 @@ import numpy as np
 
 from ..sorter.arrays import readonly
 from .preintegration import PreintegrationTable, preintegrate as _preintegrate
+from .colormaps import colormap_colors as _colormap_colors
 from .segments import SegmentIntegrator
 
 __all__ = ["TransferFunction", "PreintegrationTable", "COLORMAPS"]
 
 _FORMAT = "tetsprite-transfer-function"
-COLORMAPS = ("viridis", "inferno", "magma", "plasma", "cividis", "gray", "coolwarm", "jet")
-
-# viridis (van der Walt & Smith, CC0), 33 evenly spaced samples.
-_VIRIDIS = (
-    (0.2670, 0.0049, 0.3294), (0.2770, 0.0503, 0.3757), (0.2823, 0.0950, 0.4173),
-    (0.2829, 0.1359, 0.4534), (0.2788, 0.1755, 0.4834), (0.2706, 0.2141, 0.5071),
-    (0.2590, 0.2515, 0.5247), (0.2450, 0.2877, 0.5373), (0.2297, 0.3224, 0.5457),
-    (0.2143, 0.3556, 0.5512), (0.1994, 0.3876, 0.5546), (0.1856, 0.4186, 0.5568),
-    (0.1727, 0.4488, 0.5579), (0.1607, 0.4785, 0.5581), (0.1490, 0.5081, 0.5573),
-    (0.1378, 0.5375, 0.5549), (0.1276, 0.5669, 0.5506), (0.1206, 0.5964, 0.5436),
-    (0.1206, 0.6258, 0.5335), (0.1323, 0.6550, 0.5197), (0.1579, 0.6838, 0.5017),
-    (0.1966, 0.7118, 0.4792), (0.2461, 0.7389, 0.4520), (0.3041, 0.7647, 0.4199),
-    (0.3692, 0.7889, 0.3829), (0.4401, 0.8111, 0.3410), (0.5160, 0.8312, 0.2943),
-    (0.5958, 0.8487, 0.2433), (0.6785, 0.8637, 0.1895), (0.7624, 0.8764, 0.1371),
-    (0.8456, 0.8873, 0.0997), (0.9261, 0.8973, 0.1041), (0.9932, 0.9062, 0.1439),
-)
-_BUILTIN = {"viridis": _VIRIDIS, "gray": ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))}
-
-
-def _colormap_colors(name, x):
-    """RGB of colormap ``name`` at positions ``x`` (k,) in [0, 1] -> (k, 3) float64.
-
-    viridis and gray are built in (the same with or without matplotlib); the
-    other names in :data:`COLORMAPS` come from matplotlib.
-    """
-    x = np.asarray(x, dtype=np.float64)
-    if name in _BUILTIN:
-        table = np.array(_BUILTIN[name])
-        pos = np.linspace(0.0, 1.0, len(table))
-        return np.stack([np.interp(x, pos, table[:, c]) for c in range(3)], axis=-1)
-    if name not in COLORMAPS:
-        raise ValueError(f"unknown colormap {name!r}; choose one of {', '.join(COLORMAPS)}")
-    try:
-        import matplotlib
-    except ImportError:
-        raise ImportError(
-            f"colormap {name!r} needs matplotlib: pip install matplotlib "
-            f"(built in without it: {', '.join(_BUILTIN)})") from None
-    registry = getattr(matplotlib, "colormaps", None)
-    cmap = registry[name] if registry is not None else matplotlib.cm.get_cmap(name)
-    return np.asarray(cmap(x), dtype=np.float64)[:, :3]
-
-
+#: Colormap names the command line and the viewer offer (any matplotlib name
+#: works too, reversed ``_r`` names included; see :mod:`.colormaps`).
+COLORMAPS = ("viridis", "inferno", "magma", "plasma", "cividis", "turbo", "gray", "coolwarm",
+             "jet")
 
 
 class TransferFunction:
@@ -211,8 +173,9 @@ class TransferFunction:
 
         Parameters
         ----------
-        name : str, one of :data:`COLORMAPS`
-            viridis and gray are built in; the others need matplotlib.
+        name : str, a colormap name (:func:`.colormaps.colormap_colors`):
+            viridis and gray (and their ``_r`` reversals) are built in; any
+            other matplotlib name needs matplotlib.
         field_range : (lo, hi) float
             Field values of the first and last control points (``lo > 0`` for log).
         tau_max : float >= 0 or None

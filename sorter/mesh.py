@@ -216,6 +216,16 @@ class TetMesh:
             raise FieldError(f"no field named {name!r} (fields: {have})")
         return self.fields[name]
 
+    def default_field(self):
+        """The name of the first field (by name) that is not constant
+        (NaN-aware), else the first field, else None."""
+        names = sorted(self.fields)
+        for name in names:
+            v = self.fields[name]
+            if np.nanmax(v) > np.nanmin(v):
+                return name
+        return names[0] if names else None
+
     @property
     def n_points(self):
         return len(self.points)

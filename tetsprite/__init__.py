@@ -48,6 +48,11 @@ _EXPORTS = {
     "render_reference": "tetsprite.renderer.exact",
     "save_png": "tetsprite.renderer.image",
     "image_error": "tetsprite.renderer.image",
+    "plot": "tetsprite.plotting",
+    "Picture": "tetsprite.plotting",
+    "read": "tetsprite.interop",
+    "as_mesh": "tetsprite.interop",
+    "TimeSeries": "tetsprite.sorter.series",
 }
 
 __all__ = ["__version__", "TetspriteError", *sorted(_EXPORTS), *_SUBPACKAGES]

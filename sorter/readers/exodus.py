@@ -3,7 +3,7 @@
 Reads the coordinates (``coord`` or ``coordx/y/z``), every element block
 (``connect<i>`` with its ``elem_type``), nodal variables (``vals_nod_var`` or
 ``vals_nod_var<j>``) and element variables (``vals_elem_var<j>eb<i>``) at
-the first time step.  Variables named ``<base>_X, _Y, _Z`` become one vector.
+one time step (the first by default; :func:`exodus_times` lists them).  Variables named ``<base>_X, _Y, _Z`` become one vector.
 """
 
 import os
@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import MeshFileError
 from . import IO_HINT, CellBlock, RawMesh, one_line
 
-__all__ = ["read_exodus", "check_exodus"]
+__all__ = ["read_exodus", "check_exodus", "exodus_times"]
 
 # Exodus element family (prefix of elem_type) -> {nodes per element: meshio type}
 _FAMILIES = {
@@ -148,8 +148,29 @@ def check_exodus(path):
         ds.close()
 
 
-def read_exodus(path):
-    """Read an Exodus II file with netCDF4 (first time step).
+def exodus_times(path):
+    """The time of each step of an Exodus II file: (k,) float64 (netCDF4)."""
+    try:
+        import netCDF4
+    except ImportError:
+        raise MeshFileError(f"{path}: reading Exodus II time steps needs netCDF4: "
+                            f"`{IO_HINT}`") from None
+    try:
+        with netCDF4.Dataset(path, "r") as ds:
+            ds.set_auto_mask(False)
+            if "time_whole" in ds.variables:
+                return np.asarray(_Guard(path, ds).read("time_whole"), dtype=np.float64).ravel()
+            steps = len(ds.dimensions["time_step"]) if "time_step" in ds.dimensions else 0
+            return np.arange(steps, dtype=np.float64)
+    except MeshFileError:
+        raise
+    except Exception as exc:
+        raise MeshFileError(f"{path}: cannot read its time steps: "
+                            f"{type(exc).__name__}: {one_line(exc, 160)}") from None
+
+
+def read_exodus(path, step=0):
+    """Read an Exodus II file with netCDF4 (time step ``step``, default the first).
 
     Returns
     -------
@@ -172,7 +193,7 @@ def read_exodus(path):
                             f"{type(exc).__name__}: {one_line(exc, 160)}") from None
     try:
         ds.set_auto_mask(False)
-        return _read(path, ds)
+        return _read(path, ds, step)
     except MeshFileError:
         raise
     except Exception as exc:  # netCDF4 and numpy on a damaged file
@@ -182,7 +203,7 @@ def read_exodus(path):
         ds.close()
 
 
-def _read(path, ds):
+def _read(path, ds, step=0):
     g, dims, var = _Guard(path, ds), ds.dimensions, ds.variables
     if "num_nodes" not in dims:
         raise MeshFileError(f"{path}: not an Exodus II file (no num_nodes dimension)")
@@ -202,6 +223,8 @@ def _read(path, ds):
     cell_parts = {k: [] for k in elem_names}
     table = g.read("elem_var_tab") if "elem_var_tab" in var else None
     steps = len(dims["time_step"]) if "time_step" in dims else 0
+    if steps and not 0 <= step < steps:
+        raise MeshFileError(f"{path}: no time step {step} (it has {steps}: 0..{steps - 1})")
     for i in range(1, nblk + 1):
         cname = f"connect{i}"
         if cname not in var:
@@ -224,7 +247,7 @@ def _read(path, ds):
             on = table is None or (table.shape[0] >= i and table.shape[1] >= j
                                    and table[i - 1, j - 1])
             if on and vname in var and steps:
-                cell_parts[name].append(g.read(vname, 0).astype(np.float64))
+                cell_parts[name].append(g.read(vname, step).astype(np.float64))
             else:
                 cell_parts[name].append(np.full(k, np.nan))
     point_data = {}
@@ -232,13 +255,14 @@ def _read(path, ds):
         names = _names(ds, "name_nod_var")
         for j, name in enumerate(names, start=1):
             if "vals_nod_var" in var:
-                point_data[name] = g.read("vals_nod_var", (0, j - 1)).astype(np.float64)
+                point_data[name] = g.read("vals_nod_var", (step, j - 1)).astype(np.float64)
             elif f"vals_nod_var{j}" in var:
-                point_data[name] = g.read(f"vals_nod_var{j}", 0).astype(np.float64)
+                point_data[name] = g.read(f"vals_nod_var{j}", step).astype(np.float64)
     cell_data = {k: np.concatenate(v) for k, v in cell_parts.items() if v}
-    meta = {"time_steps": steps}
+    meta = {"time_steps": steps, "step": step}
     if steps > 1:
-        notes.append(f"{steps} time steps: the first is read")
+        notes.append(f"{steps} time steps: step {step} is read" if step
+                     else f"{steps} time steps: the first is read")
     return RawMesh(points=xyz, blocks=blocks, point_data=_vectors(point_data),
                    cell_data=_vectors(cell_data),
                    reader=f"Exodus II via netCDF4 ({ds.file_format})", notes=notes, meta=meta)

@@ -11,7 +11,7 @@ from ..cells import WEDGE_FROM_MESHIO_VTK
 from ..errors import MeshFileError
 from . import CellBlock, RawMesh, one_line
 
-__all__ = ["read_meshio", "meshio_version"]
+__all__ = ["read_meshio", "meshio_version", "meshio_to_raw"]
 
 # meshio reorders wedges when it reads these formats (see cells.WEDGE_FROM_MESHIO_VTK)
 _VTK_FORMATS = ("vtk", "vtu")
@@ -63,13 +63,26 @@ def read_meshio(path, file_format=None):
         raise MeshFileError(f"{path}: as {file_format or 'its extension says'}: "
                             f"{type(exc).__name__}: {one_line(text, 160)}") from None
     said = err.getvalue()
+    raw = meshio_to_raw(m, path, _format_of(path, file_format))
+    if "cannot handle" in said or "not supported" in said.lower():
+        raw.meta["dropped_by_reader"] = one_line(said.replace("Warning:", ""), 160)
+    return raw
+
+
+def meshio_to_raw(m, where="meshio.Mesh", fmt=None):
+    """An in-memory ``meshio.Mesh`` -> RawMesh.
+
+    where : str, named in messages; fmt : meshio's format name of the file it
+    was read from (wedges read from VTK formats are put back into VTK's node
+    order), or None for a mesh built in memory (meshio's own order, the one
+    its VTK writers expect, is taken as VTK's after the same reordering).
+    """
     pts = np.asarray(m.points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] not in (2, 3):
-        raise MeshFileError(f"{path}: as {file_format or 'its extension says'}: points of "
+        raise MeshFileError(f"{where}: as {fmt or 'its extension says'}: points of "
                             f"shape {pts.shape}")
     if pts.shape[1] == 2:
         pts = np.column_stack([pts, np.zeros(len(pts))])
-    fmt = _format_of(path, file_format)
     blocks, row = [], 0
     for c in m.cells:
         data = c.data
@@ -79,7 +92,7 @@ def read_meshio(path, file_format=None):
         conn = None
         if isinstance(data, np.ndarray) and data.ndim == 2:
             conn = data.astype(np.int64, copy=False)
-            if c.type == "wedge" and fmt in _VTK_FORMATS:
+            if c.type == "wedge" and (fmt is None or fmt in _VTK_FORMATS):
                 conn = conn[:, WEDGE_FROM_MESHIO_VTK]
         blocks.append(CellBlock(c.type, conn, rows))
     cell_data = {}
@@ -90,9 +103,6 @@ def read_meshio(path, file_format=None):
                 cell_data[name] = np.concatenate(parts) if parts else np.zeros(0)
         except ValueError:  # blocks with different component counts: not a field
             continue
-    raw = RawMesh(points=pts, blocks=blocks,
-                  point_data={k: np.asarray(v) for k, v in m.point_data.items()},
-                  cell_data=cell_data, reader=f"meshio {meshio_version()} ({fmt or '?'})")
-    if "cannot handle" in said or "not supported" in said.lower():
-        raw.meta["dropped_by_reader"] = one_line(said.replace("Warning:", ""), 160)
-    return raw
+    return RawMesh(points=pts, blocks=blocks,
+                   point_data={k: np.asarray(v) for k, v in m.point_data.items()},
+                   cell_data=cell_data, reader=f"meshio {meshio_version()} ({fmt or 'in memory'})")

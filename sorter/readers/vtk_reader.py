@@ -13,7 +13,7 @@ from . import IO_HINT, CellBlock, RawMesh, one_line
 from .isolate import can_isolate, run_isolated
 from .vtk_checks import check_vtk_legacy, check_vtk_xml
 
-__all__ = ["read_vtk", "EXODUS_EXTS"]
+__all__ = ["read_vtk", "EXODUS_EXTS", "dataset_to_raw"]
 
 EXODUS_EXTS = (".e", ".ex2", ".exo", ".exii", ".gen")
 
@@ -219,9 +219,29 @@ def _read_here(path, kind):
         if err is not None:
             raise MeshFileError(f"{path}: {name[4:]} reader: {one_line(err, 200)}")
         leaves = [_as_ugrid(d, v) for d in _leaves(out, v)]
+    raw = _from_leaves(leaves, v, path, name)
+    if name.endswith("ExodusII") and r.GetNumberOfTimeSteps() > 1:
+        raw.meta["time_steps"] = int(r.GetNumberOfTimeSteps())
+        raw.notes.append(f"{raw.meta['time_steps']} time steps: the first is read")
+    return raw
+
+
+def dataset_to_raw(obj, where="VTK data set"):
+    """An in-memory VTK data object (a ``vtkDataSet``, a composite of them, or
+    a PyVista data set, which is one) -> RawMesh; structured grids and image
+    data become hexahedra and voxels (``vtkAppendFilter``)."""
+    v = _import()
+    if v is None:
+        raise MeshFileError(f"{where}: converting VTK or PyVista data needs the vtk wheel: "
+                            f"`{IO_HINT}`")
+    leaves = [_as_ugrid(d, v) for d in _leaves(obj, v)]
+    return _from_leaves(leaves, v, where, "vtk " + type(obj).__name__)
+
+
+def _from_leaves(leaves, v, path, name):
     leaves = [u for u in leaves if u.GetNumberOfPoints() > 0]
     if not leaves:
-        raise MeshFileError(f"{path}: {name[4:]} reader found no points in it")
+        raise MeshFileError(f"{path}: {name[4:]} found no points in it")
     notes, blocks, pts, pdata, cdata = [], [], [], [], []
     exodus = name.endswith("ExodusII")
     base = row = 0
@@ -244,12 +264,8 @@ def _read_here(path, kind):
              for k, a in d.items()} for d in (point_data, cell_data))
     if exodus and ids is not None and len(leaves) > 1:
         points, point_data, blocks = _rejoin(points, point_data, blocks, ids.astype(np.int64))
-    meta = {}
-    if exodus and r.GetNumberOfTimeSteps() > 1:
-        meta["time_steps"] = int(r.GetNumberOfTimeSteps())
-        notes.append(f"{meta['time_steps']} time steps: the first is read")
     return RawMesh(points=points, blocks=blocks, point_data=point_data, cell_data=cell_data,
-                   reader=f"{name} (vtk {_version()})", notes=notes, meta=meta)
+                   reader=f"{name} (vtk {_version()})", notes=notes, meta={})
 
 
 def _version():
