@@ -241,6 +241,22 @@ class TransferFunction:
         s[0], s[-1] = lo, hi
         return cls(s, _colormap_colors(name, x), t, scale=scale)
 
+    # --------------------------------------------------------------- ParaView presets
+    @classmethod
+    def from_paraview(cls, source, unit_distance=1.0, field_range=None):
+        """Read a ParaView colour-map preset (path, JSON text, or parsed JSON):
+        colours from ``RGBPoints``, opacity per ``unit_distance`` from
+        ``Points`` (extinction ``-ln(1 - a) / unit_distance``), optionally
+        rescaled onto ``field_range`` (:mod:`tetsprite.renderer.paraview`)."""
+        from .paraview import from_paraview
+        return from_paraview(source, unit_distance=unit_distance, field_range=field_range)
+
+    def to_paraview(self, path=None, unit_distance=1.0, name="tetsprite"):
+        """ParaView preset JSON of this function (opacity ``1 - exp(-tau *
+        unit_distance)``); with ``path``, also written there atomically."""
+        from .paraview import to_paraview
+        return to_paraview(self, path, unit_distance=unit_distance, name=name)
+
     # --------------------------------------------------------------- serialisation
     def to_dict(self):
         return {"format": _FORMAT, "version": 1, "scale": self._scale, "s": self._s.tolist(),

@@ -99,22 +99,31 @@ def _values(mesh, series, scalars, step):
     return None, v, (float(np.nanmin(v)), float(np.nanmax(v)))
 
 
-def look(mesh, values_range, cmap="viridis", clim=None, opacity="linear", unit_distance=None,
-         log_scale=False, tf=None):
-    """The transfer function and colour range of :func:`plot`'s options
-    (no GL): ``(tf, clim, unit_distance)``."""
-    from .renderer.opacity import transfer_function
+def color_range(values_range, clim=None, log_scale=False):
+    """(lo, hi) with lo < hi: ``clim``, else the field's range (for a log scale
+    starting at most 3 decades below its top when the field reaches 0)."""
     lo, hi = (float(c) for c in (clim if clim is not None else values_range))
     if log_scale and clim is None and lo <= 0:
         lo = hi * 1e-3 if hi > 0 else lo
     if hi <= lo:
         hi = lo + (abs(lo) * 1e-6 or 1.0)
-    d = unit_distance
-    if d is None:
-        d = float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
-    if tf is None:
-        tf = transfer_function((lo, hi), cmap=cmap, opacity=opacity if opacity is not None
-                               else "linear", unit_distance=d, log_scale=log_scale)
+    return lo, hi
+
+
+def default_unit_distance(mesh):
+    """The bounding-box diagonal of ``mesh`` (mesh units; 1 for a flat box)."""
+    return float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
+
+
+def look(mesh, values_range, cmap="viridis", clim=None, opacity="linear", unit_distance=None,
+         log_scale=False):
+    """The transfer function and colour range of :func:`plot`'s options
+    (no GL): ``(tf, clim, unit_distance)``."""
+    from .renderer.opacity import transfer_function
+    lo, hi = color_range(values_range, clim, log_scale)
+    d = default_unit_distance(mesh) if unit_distance is None else float(unit_distance)
+    tf = transfer_function((lo, hi), cmap=cmap, opacity="linear" if opacity is None else opacity,
+                           unit_distance=d, log_scale=log_scale)
     return tf, (lo, hi), d
 
 
@@ -155,7 +164,10 @@ def plot(data, scalars=None, *, cmap="viridis", clim=None, opacity="linear",
     series = data if kind_of(data) == "series" else None
     mesh = as_mesh(data, step=step)
     name, values, vrange = _values(mesh, series, scalars, step)
-    tf, clim, _ = look(mesh, vrange, cmap, clim, opacity, unit_distance, log_scale, tf)
+    if tf is None:
+        tf, clim, _ = look(mesh, vrange, cmap, clim, opacity, unit_distance, log_scale)
+    else:
+        clim = color_range(vrange, clim, log_scale)
     w, h = (int(s) for s in size)
     cam = adjust(camera_from(camera, mesh, aspect=w / h), zoom=zoom, roll=roll)
     bg = _background(background)

@@ -13,6 +13,8 @@ EMBEDDED = ("seismic", "default")
 VECTOR_OPTIONS = ("--view", "--eye", "--target", "--up", "--background")
 
 _NUMBERS = re.compile(r"^-[0-9.]")
+#: Named views that start with a minus sign (``--view -y``).
+_NEGATIVE_VIEWS = ("-x", "-y", "-z", "-iso")
 
 
 def vec3(text):
@@ -44,7 +46,8 @@ def join_negative_values(argv):
     out, i = [], 0
     while i < len(argv):
         a = argv[i]
-        if a in VECTOR_OPTIONS and i + 1 < len(argv) and _NUMBERS.match(argv[i + 1]):
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if a in VECTOR_OPTIONS and (_NUMBERS.match(nxt) or (a == "--view" and nxt in _NEGATIVE_VIEWS)):
             out.append(f"{a}={argv[i + 1]}")
             i += 2
             continue

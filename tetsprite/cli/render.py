@@ -1,38 +1,54 @@
-"""``tetsprite render``: a mesh to a PNG or an orbit (GL imported when it runs)."""
+"""``tetsprite render``: a mesh or a time series to an image, an orbit or a movie
+(GL imported when it runs).  The output's extension picks the format
+(:mod:`tetsprite.renderer.formats`: .png .jpg .npy, movies .gif .mp4)."""
 
 import argparse
+import logging
 import os
 
 import numpy as np
 
-from .args import load_mesh, size, vec3
+from . import look
+from .args import EMBEDDED, load_mesh, size, vec3
+from .look import add_camera_options, add_look_options
 
 __all__ = ["add_parser", "run", "transfer_function", "camera_of", "print_frame"]
 
+log = logging.getLogger("tetsprite.cli.render")
+
 
 def add_parser(sub):
-    r = sub.add_parser("render", help="render a mesh to a PNG",
-                       description="Render a mesh headless (OpenGL on EGL) to a PNG, or an orbit "
-                                   "to numbered PNGs and a GIF.",
+    r = sub.add_parser("render", help="render a mesh or a time series to an image or a movie",
+                       description="Render a mesh headless (OpenGL on EGL) to an image (.png, "
+                                   ".jpg, .npy), an orbit or the steps of a time series to "
+                                   "numbered images or one movie (.gif, .mp4).",
                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    r.add_argument("mesh", help="mesh file (or 'seismic')")
-    r.add_argument("--field", help="point field to render (default: the first by name)")
-    r.add_argument("--tf", default="viridis", help="colormap name or a transfer-function .json")
+    r.add_argument("mesh", help="mesh file, time series (.pvd, .xdmf, Exodus with steps, a "
+                                "quoted pattern 'step_*.vtu') or 'seismic'")
+    r.add_argument("--field", help="point field to render (default: the first non-constant "
+                                   "one by name)")
+    add_look_options(r)
     r.add_argument("--size", default="512x512", help="image size WxH")
-    g = r.add_mutually_exclusive_group()
-    g.add_argument("--view", type=vec3, help="orthographic view direction x,y,z, framing the mesh")
-    g.add_argument("--eye", type=vec3, help="perspective eye point x,y,z")
-    g.add_argument("--azimuth", type=float, help="orbit view: degrees about +y (with --elevation)")
-    r.add_argument("--target", type=vec3, help="perspective: the point looked at (default: the "
-                                               "bounding-box centre; needs --eye)")
-    r.add_argument("--fov", type=float, default=30.0, help="perspective: vertical field of view, degrees")
-    r.add_argument("--elevation", type=float, help="orbit view: degrees towards +y (default 0)")
-    r.add_argument("--orbit", type=int, default=0, help="write N frames around the mesh and a GIF")
+    add_camera_options(r)
+    r.add_argument("--orbit", type=int, default=0,
+                   help="N frames around the mesh: one movie when -o is .gif/.mp4, else "
+                        "numbered images and a GIF")
+    steps = r.add_mutually_exclusive_group()
+    steps.add_argument("--all-steps", action="store_true",
+                       help="every step of a time series: numbered images (t_0000.png, ...) "
+                            "or one movie")
+    steps.add_argument("--step", type=int, help="render step K of a time series (default 0)")
+    steps.add_argument("--time", type=float, help="render the step nearest time T")
+    r.add_argument("--fps", type=float, default=10.0, help="movie frames per second")
     r.add_argument("--fragment", choices=["planes", "paper"], help="fragment algorithm (default planes)")
     r.add_argument("--backend", choices=["auto", "opencl", "numpy"], default="auto",
                    help="sort backend: auto uses OpenCL when a device exists")
     r.add_argument("--background", type=vec3, default=(0.0, 0.0, 0.0), help="r,g,b in [0, 1]")
-    r.add_argument("-o", "--output", default="out.png", help="output PNG")
+    r.add_argument("--transparent", action="store_true",
+                   help="PNG with the image's opacity instead of a background")
+    r.add_argument("-o", "--output", default="out.png",
+                   help="output file; its extension picks the format: .png .jpg .npy "
+                        "(float32 premultiplied RGBA) .gif .mp4")
     r.set_defaults(func=run)
     return r
 
@@ -52,21 +68,9 @@ def transfer_function(spec, values, mesh, field_range=None, opacity=10.0):
 
 
 def camera_of(args, mesh):
-    """The camera the options name (one of --view, --eye, --azimuth/--elevation,
-    or CONTRACT.md's default view)."""
-    from ..sorter.view import Camera, default_up
-    if args.target is not None and args.eye is None:
-        raise ValueError("--target needs --eye (a perspective view)")
+    """The camera the options name (:func:`tetsprite.cli.look.camera_of`)."""
     w, h = size(args.size)
-    if args.eye is not None:
-        target = args.target if args.target is not None else mesh.bounds.mean(axis=0)
-        return Camera.perspective(args.eye, target, default_up(np.subtract(target, args.eye)),
-                                  args.fov)
-    if args.view is not None:
-        return Camera.framing(mesh, view_dir=args.view, aspect=w / h)
-    if args.azimuth is not None or args.elevation is not None:
-        return Camera.orbit(mesh, args.azimuth or 0.0, args.elevation or 0.0)
-    return Camera.default(mesh)
+    return look.camera_of(args, mesh, w, h)
 
 
 def print_frame(frame, n_cells):
@@ -77,35 +81,119 @@ def print_frame(frame, n_cells):
           f"{frame.bytes_uploaded / n_cells:.1f} B/tet uploaded")
 
 
+def _numbered(path, k):
+    root, ext = os.path.splitext(path)
+    return f"{root}_{k:04d}{ext}"
+
+
+def _source(args):
+    """(TimeSeries or None, TetMesh, step)."""
+    from ..interop import read
+    from ..sorter.series import TimeSeries
+    wants_steps = args.all_steps or args.step is not None or args.time is not None
+    if args.mesh in EMBEDDED:
+        data = load_mesh(args.mesh)
+    else:
+        data = read(args.mesh)
+    if not isinstance(data, TimeSeries):
+        if wants_steps:
+            raise ValueError(f"{args.mesh} is one mesh, not a time series: --all-steps, --step "
+                             "and --time need a .pvd, .xdmf, Exodus file with time steps or a "
+                             "quoted pattern like 'step_*.vtu'")
+        return None, data, 0
+    step = data.step_at(args.time) if args.time is not None else (args.step or 0)
+    if not 0 <= step < len(data):
+        raise ValueError(f"--step {step}: {args.mesh} has {len(data)} time steps (0..{len(data) - 1})")
+    if not wants_steps and len(data) > 1:
+        log.info("%s: %d time steps; rendering step 0 (--all-steps renders every one)",
+                 args.mesh, len(data))
+    return data, data.mesh(step), step
+
+
 def run(args):
     from ..renderer import Renderer
-    from ..renderer.image import save_gif, save_png
+    from ..renderer.formats import MovieWriter, check_output, save_image
+    from ..sorter.named_views import adjust
     from ..sorter.view import Camera
-    mesh = load_mesh(args.mesh)
+    movie = check_output(args.output) in (".gif", ".mp4")
+    if args.orbit < 0:
+        raise ValueError(f"--orbit needs a number of frames >= 1, got {args.orbit}")
+    if args.orbit and args.all_steps:
+        raise ValueError("--orbit and --all-steps: choose one (an orbit of one step, or the steps "
+                         "from one view)")
+    if movie and not (args.orbit or args.all_steps):
+        raise ValueError(f"-o {args.output}: a movie needs --orbit N or --all-steps; for one "
+                         "picture use .png, .jpg or .npy")
+    if args.transparent and not args.output.lower().endswith(".png"):
+        raise ValueError("--transparent needs a .png output")
+    series, mesh, step = _source(args)
     width, height = size(args.size)
-    name = args.field or (sorted(mesh.fields)[0] if mesh.fields else None)
+    name = args.field or mesh.default_field()
     if name is None:
         raise ValueError(f"{args.mesh} has no point field to render")
-    tf = transfer_function(args.tf, mesh.field(name), mesh)
+    values = mesh.field(name)
+    if series is not None and args.clim is None and len(series) > 1:
+        vrange = series.value_range(name)      # fixed across steps: no flicker
+    else:
+        vrange = (float(values.min()), float(values.max()))
+    tf, lim = look.tf_of(args, mesh, vrange)
     cam = camera_of(args, mesh)
     opts = {"fragment": args.fragment} if args.fragment else {}
+    write = dict(background=args.background, transparent=args.transparent)
+    from tqdm import tqdm
+    quiet = not log.isEnabledFor(logging.WARNING)
     with Renderer(width, height, **opts) as r:
-        scene = r.scene(mesh, field=name, tf=tf)
-        if args.orbit:
-            from tqdm import tqdm
-            root, ext = os.path.splitext(args.output)
-            frames = []
-            for k in tqdm(range(args.orbit), desc="orbit", unit="frame"):
-                cam = Camera.orbit(mesh, 360.0 * k / args.orbit, args.elevation or 0.0)
-                frame = r.render(scene, cam, sort_backend=args.backend)
-                save_png(frame.image, f"{root}_{k:04d}{ext or '.png'}", background=args.background)
-                frames.append(frame.image)
-            save_gif(frames, root + ".gif", background=args.background)
-            print(f"{args.orbit} frames written to {root}_NNNN{ext or '.png'} and {root}.gif")
-            print_frame(frame, mesh.n_cells)
+        scene = r.scene(mesh, tf=tf, values=values)
+        if args.orbit or args.all_steps:
+            n = args.orbit or len(series)
+            sink = MovieWriter(args.output, fps=args.fps, background=args.background) if movie \
+                else None
+            frames, rebuilt = [], 0
+            try:
+                for k in tqdm(range(n), desc="orbit" if args.orbit else "steps",
+                              unit="frame", disable=quiet):
+                    if args.orbit:
+                        view = adjust(Camera.orbit(mesh, 360.0 * k / n, args.elevation or 0.0),
+                                      zoom=args.zoom, roll=args.roll)
+                    else:
+                        view = cam
+                        if series.static_mesh:
+                            scene.set_field(series.values(name, k))
+                        else:
+                            m = series.mesh(k)
+                            scene.release()
+                            scene = r.scene(m, tf=tf, values=m.field(name))
+                            rebuilt += 1
+                    frame = r.render(scene, view, sort_backend=args.backend)
+                    if sink is not None:
+                        sink.add(frame.image)
+                    else:
+                        save_image(frame.image, _numbered(args.output, k), **write)
+                        if args.orbit:
+                            frames.append(frame.image)
+                if sink is not None:
+                    sink.close()
+            except BaseException:
+                if sink is not None:
+                    sink.abort()
+                raise
+            if args.orbit and not movie:
+                from ..renderer.image import save_gif
+                gif = os.path.splitext(args.output)[0] + ".gif"
+                save_gif(frames, gif, background=args.background)
+                print(f"{n} frames written to {_numbered(args.output, 0).replace('0000', 'NNNN')} "
+                      f"and {gif}")
+            else:
+                what = "orbit" if args.orbit else "time steps"
+                dest = args.output if movie else _numbered(args.output, 0).replace("0000", "NNNN")
+                print(f"{n} frames ({what}, colour range {lim[0]:g}..{lim[1]:g}) -> {dest}")
+                if rebuilt:
+                    print(f"  the mesh changes between steps: rebuilt {rebuilt} times")
+            print_frame(frame, scene.mesh.n_cells)
             return 0
         frame = r.render(scene, cam, sort_backend=args.backend)
-        save_png(frame.image, args.output, background=args.background)
-    print(f"{mesh.n_cells:,} tets, field {name!r}, {width}x{height} -> {args.output}")
+        save_image(frame.image, args.output, **write)
+    at = f" (step {step}, t = {series.times[step]:g})" if series is not None else ""
+    print(f"{mesh.n_cells:,} tets, field {name!r}{at}, {width}x{height} -> {args.output}")
     print_frame(frame, mesh.n_cells)
     return 0
