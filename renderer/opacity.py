@@ -17,11 +17,11 @@ here place enough control points (32 by default) that the two differ little.
 
 :func:`transfer_function` builds the whole look from the names users know:
 a colormap, a colour range ``clim``, an opacity curve and a unit distance.
-Its default opacity shows the whole data set: the opacity rises linearly
-over ``clim`` to :data:`DEFAULT_PEAK` = 0.95 per unit distance, and the unit
-distance defaults to the mesh's bounding-box diagonal, so even the densest
-value lets 5 % of the light through across the whole mesh and nothing is
-completely hidden behind anything else.
+Its default opacity rises linearly over ``clim`` to :data:`DEFAULT_PEAK` =
+0.95 per unit distance; :func:`tetsprite.plot` and ``tetsprite render`` take
+a quarter of the mesh's bounding-box diagonal as the default unit distance,
+so the densest value lets 5 % of the light through across a quarter of the
+mesh and lower values far more: the whole data set shows at a glance.
 """
 
 import math

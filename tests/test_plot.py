@@ -74,11 +74,11 @@ def test_unit_distance_is_paraviews_opacity_per_distance():
     np.testing.assert_allclose(opacity(extinction([0.1, 0.5, 0.9], 2.0), 2.0), [0.1, 0.5, 0.9])
 
 
-def test_default_opacity_peak_across_the_diagonal():
+def test_default_opacity_peak_across_a_quarter_diagonal():
     mesh = radial_grid(3)
-    pic_tf = look(mesh, (0.0, 1.0))[0]
-    diag = math.sqrt(3.0)
-    assert opacity(pic_tf.tau_max, diag) == pytest.approx(DEFAULT_PEAK)
+    pic_tf, _, unit = look(mesh, (0.0, 1.0))
+    assert unit == pytest.approx(math.sqrt(3.0) / 4)
+    assert opacity(pic_tf.tau_max, unit) == pytest.approx(DEFAULT_PEAK)
     assert pic_tf.tau[0] == 0
 
 

@@ -10,8 +10,10 @@ Defaults, chosen to show the whole data set at a glance:
 * ``scalars``: the first field (by name) that is not constant;
 * ``clim``: that field's range (for a time series, the range over every step);
 * ``opacity``: rising linearly over ``clim`` to 0.95 per ``unit_distance``,
-  which defaults to the mesh's bounding-box diagonal: the densest value lets
-  5 % of the light through across the whole mesh (see
+  which defaults to a quarter of the mesh's bounding-box diagonal: the
+  densest value lets 5 % of the light through across a quarter of the mesh,
+  and the lower values, which fill most of a typical field, much more, so
+  the whole data set shows, its dense parts brightest (see
   :mod:`tetsprite.renderer.opacity` for ParaView's and VTK's meaning of
   opacity per unit distance and its exact conversion to extinction);
 * ``camera``: CONTRACT.md's default view (looking down -z, framing the mesh).
@@ -110,9 +112,14 @@ def color_range(values_range, clim=None, log_scale=False):
     return lo, hi
 
 
+#: The default unit distance as a fraction of the bounding-box diagonal.
+UNIT_FRACTION = 0.25
+
+
 def default_unit_distance(mesh):
-    """The bounding-box diagonal of ``mesh`` (mesh units; 1 for a flat box)."""
-    return float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
+    """A quarter of the bounding-box diagonal of ``mesh`` (mesh units; 1 for a
+    flat box): the default ``unit_distance``."""
+    return UNIT_FRACTION * float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
 
 
 def look(mesh, values_range, cmap="viridis", clim=None, opacity="linear", unit_distance=None,
@@ -143,7 +150,7 @@ def plot(data, scalars=None, *, cmap="viridis", clim=None, opacity="linear",
     opacity : "linear" (default), "linear_r", "flat", "sigmoid", "geom", ...,
         a number in [0, 1] or a list of values in [0, 1] over ``clim``:
         opacity per ``unit_distance`` (:mod:`tetsprite.renderer.opacity`)
-    unit_distance : float, mesh units (default: the bounding-box diagonal)
+    unit_distance : float, mesh units (default: a quarter of the bounding-box diagonal)
     log_scale : colours and opacity linear in log10 of the field
     camera : None, a Camera, a view name ("+x", "-y", "iso", ...), a PyVista
         cpos or a vtkCamera (:func:`tetsprite.sorter.named_views.camera_from`)

@@ -77,7 +77,7 @@ def add_look_options(r):
                         "number in [0, 1] (flat)")
     r.add_argument("--unit-distance", type=positive, metavar="D",
                    help="distance (mesh units) over which --opacity applies, as ParaView's "
-                        "Scalar Opacity Unit Distance (default: the bounding-box diagonal)")
+                        "Scalar Opacity Unit Distance (default: a quarter of the bounding-box diagonal)")
     r.add_argument("--log", action="store_true", help="colours and opacity linear in log10 "
                                                       "of the field")
 
