@@ -113,3 +113,16 @@ def test_every_render_option_has_help_with_its_default():
     assert "(default: linear)" in text and "(default: 10.0)" in text
     for action in render._actions:
         assert action.help, action.dest
+
+
+def test_scalar_bar_drawn_on_the_right(tmp_path):
+    pytest.importorskip("matplotlib")
+    path = write_mesh(tmp_path)
+    base = ["render", str(path), "--size", "160x120", "--view", "iso"]
+    assert main(base + ["-o", str(tmp_path / "plain.npy")]) == 0
+    assert main(base + ["--scalar-bar", "-o", str(tmp_path / "bar.npy")]) == 0
+    plain, bar = np.load(tmp_path / "plain.npy"), np.load(tmp_path / "bar.npy")
+    assert bar.shape == plain.shape and bar.dtype == np.float32
+    diff = np.abs(bar - plain).max(axis=(0, 2))
+    assert diff[-60:].max() > 0.5 and diff[:40].max() == 0     # the bar, and only the bar
+    assert (bar[..., :3] <= bar[..., 3:] + 1e-6).all()          # still premultiplied

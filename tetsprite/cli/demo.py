@@ -5,9 +5,9 @@ import time
 import numpy as np
 
 from .args import size
-from .render import print_frame, transfer_function
+from .render import print_frame
 
-__all__ = ["add_parser", "run", "sort_table"]
+__all__ = ["add_parser", "run", "sort_table", "demo_tf", "demo_camera"]
 
 
 def add_parser(sub):
@@ -43,6 +43,27 @@ def sort_table(mesh, views, backend="auto", repeat=3):
     return lines, s
 
 
+def demo_tf(mesh):
+    """The demo's look: the wave's nested shells over the whole volume.  The
+    field decays away from its source, so colours and opacity follow log10 of
+    it over two decades below its peak; the peak's opacity is 0.95 per
+    quarter of the bounding-box diagonal."""
+    from ..renderer.opacity import transfer_function
+    peak = float(mesh.field("seismic").max())
+    diag = float(np.linalg.norm(np.ptp(mesh.points, axis=0)))
+    return transfer_function((0.01 * peak, peak), "viridis", log_scale=True,
+                             unit_distance=diag / 4)
+
+
+def demo_camera(mesh, aspect=1.0):
+    """Three quarters from above, the whole cube in the frame (its corners
+    just inside: the bounding sphere, zoomed by 1.05)."""
+    from ..sorter.named_views import adjust
+    from ..sorter.view import Camera
+    cam = Camera.orbit(mesh, 30.0, 20.0)
+    return adjust(cam, zoom=1.05 * min(1.0, aspect))
+
+
 def run(args):
     from ..sorter import seismic_grid
     width, height = size(args.size)
@@ -52,14 +73,12 @@ def run(args):
           f"hexes x 5), field 'seismic', built in {(time.perf_counter() - t) * 1e3:.0f} ms")
     lines, _ = sort_table(mesh, [(0.3, 0.5, -0.8), (-0.6, 0.2, -0.7), (0, 0, -1)])
     print("\n".join(lines))
-    from ..renderer import Camera, Renderer
+    from ..renderer import Renderer
     from ..renderer.image import save_png
     with Renderer(width, height) as r:    # no GL stack: GLUnavailableError, exit 1
-        peak = float(mesh.field("seismic").max())
-        tf = transfer_function("viridis", None, mesh, field_range=(0.08 * peak, 0.7 * peak),
-                               opacity=100.0)
+        tf = demo_tf(mesh)
         scene = r.scene(mesh, field="seismic", tf=tf)
-        cam = Camera.orbit(mesh, 30.0, 20.0)
+        cam = demo_camera(mesh, width / height)
         r.render(scene, cam)               # warm-up: shader compilation
         frame = r.render(scene, cam)
         save_png(frame.image, args.output, background=(0.05, 0.05, 0.08))

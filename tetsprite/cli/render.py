@@ -44,6 +44,9 @@ def add_parser(sub):
     r.add_argument("--backend", choices=["auto", "opencl", "numpy"], default="auto",
                    help="sort backend: auto uses OpenCL when a device exists")
     r.add_argument("--background", type=vec3, default=(0.0, 0.0, 0.0), help="r,g,b in [0, 1]")
+    r.add_argument("--scalar-bar", action="store_true",
+                   help="draw a colour bar with the opacity curve, field name, range and "
+                        "(time series) the time (needs matplotlib)")
     r.add_argument("--transparent", action="store_true",
                    help="PNG with the image's opacity instead of a background")
     r.add_argument("-o", "--output", default="out.png",
@@ -140,6 +143,14 @@ def run(args):
     cam = camera_of(args, mesh)
     opts = {"fragment": args.fragment} if args.fragment else {}
     write = dict(background=args.background, transparent=args.transparent)
+
+    def finish(image, k=None):
+        if not args.scalar_bar:
+            return image
+        from ..renderer.scalar_bar import draw_scalar_bar
+        t = None if series is None else float(series.times[step if k is None else k])
+        return draw_scalar_bar(image, tf, lim, name, time=t)
+
     from tqdm import tqdm
     quiet = not log.isEnabledFor(logging.WARNING)
     with Renderer(width, height, **opts) as r:
@@ -165,12 +176,13 @@ def run(args):
                             scene = r.scene(m, tf=tf, values=m.field(name))
                             rebuilt += 1
                     frame = r.render(scene, view, sort_backend=args.backend)
+                    image = finish(frame.image, None if args.orbit else k)
                     if sink is not None:
-                        sink.add(frame.image)
+                        sink.add(image)
                     else:
-                        save_image(frame.image, _numbered(args.output, k), **write)
+                        save_image(image, _numbered(args.output, k), **write)
                         if args.orbit:
-                            frames.append(frame.image)
+                            frames.append(image)
                 if sink is not None:
                     sink.close()
             except BaseException:
@@ -192,7 +204,7 @@ def run(args):
             print_frame(frame, scene.mesh.n_cells)
             return 0
         frame = r.render(scene, cam, sort_backend=args.backend)
-        save_image(frame.image, args.output, **write)
+        save_image(finish(frame.image), args.output, **write)
     at = f" (step {step}, t = {series.times[step]:g})" if series is not None else ""
     print(f"{mesh.n_cells:,} tets, field {name!r}{at}, {width}x{height} -> {args.output}")
     print_frame(frame, mesh.n_cells)
