@@ -15,6 +15,16 @@ here place enough control points (32 by default) that the two differ little.
 ``a = 1`` (opaque at once) has no finite extinction; it is taken as
 ``1 - 1e-6`` (``tau = 13.8 / d``).
 
+That is VTK's documented meaning (``vtkVolumeProperty``: "over a distance
+of 1.0 units, a given opacity is accumulated") and what its image-data ray
+casters compute.  VTK's *unstructured-grid* mappers, and so ParaView's
+volume rendering of tetrahedral meshes (projected tetrahedra), read the
+same value as an attenuation instead: ``tau = a / d`` (the project's VTK
+peer measures it: ``tetsprite.bench.vtk_peer.opacity_calibration``).  The
+two agree for small ``a`` and differ by ``-ln(1 - a) / a`` (1.6x at 0.63).
+``reading="attenuation"`` gives ParaView's unstructured picture;
+``reading="opacity"`` (the default) the documented definition.
+
 :func:`transfer_function` builds the whole look from the names users know:
 a colormap, a colour range ``clim``, an opacity curve and a unit distance.
 Its default opacity rises linearly over ``clim`` to :data:`DEFAULT_PEAK` =
@@ -32,7 +42,7 @@ from .colormaps import colormap_colors
 from .transfer import TransferFunction
 
 __all__ = ["extinction", "opacity", "transfer_function", "opacity_curve", "DEFAULT_PEAK",
-           "OPACITY_CURVES", "A_MAX"]
+           "OPACITY_CURVES", "A_MAX", "READINGS"]
 
 #: The default opacity per unit distance of the highest value of ``clim``.
 DEFAULT_PEAK = 0.95
@@ -43,20 +53,35 @@ A_MAX = 1.0 - 1e-6
 OPACITY_CURVES = ("linear", "linear_r", "flat", "sigmoid", "sigmoid_r", "geom", "geom_r")
 
 
-def extinction(a, unit_distance):
-    """Opacity ``a`` (...) in [0, 1] per ``unit_distance`` -> extinction
-    ``-ln(1 - a) / unit_distance`` (...) float64, per unit length."""
+#: How an opacity value per unit distance is read (see the module's docstring).
+READINGS = ("opacity", "attenuation")
+
+
+def _reading(reading):
+    if reading not in READINGS:
+        raise ValueError(f"reading must be one of {', '.join(READINGS)}, got {reading!r}")
+    return reading
+
+
+def extinction(a, unit_distance, reading="opacity"):
+    """Opacity ``a`` (...) in [0, 1] per ``unit_distance`` -> extinction (...)
+    float64 per unit length: ``-ln(1 - a) / unit_distance`` (``reading=
+    "opacity"``) or ``a / unit_distance`` (``"attenuation"``)."""
     d = _unit(unit_distance)
     a = np.asarray(a, dtype=np.float64)
     if not np.isfinite(a).all() or (a < 0).any() or (a > 1).any():
         raise ValueError("opacity values must lie in [0, 1]")
+    if _reading(reading) == "attenuation":
+        return a / d
     return -np.log1p(-np.minimum(a, A_MAX)) / d
 
 
-def opacity(tau, unit_distance):
-    """Extinction ``tau`` (...) >= 0 -> opacity per ``unit_distance``:
-    ``1 - exp(-tau * unit_distance)`` (...) float64."""
-    return -np.expm1(-np.asarray(tau, dtype=np.float64) * _unit(unit_distance))
+def opacity(tau, unit_distance, reading="opacity"):
+    """Extinction ``tau`` (...) >= 0 -> opacity per ``unit_distance`` (...)
+    float64: ``1 - exp(-tau * unit_distance)``, or ``tau * unit_distance``
+    for ``reading="attenuation"`` (the inverse of :func:`extinction`)."""
+    t = np.asarray(tau, dtype=np.float64) * _unit(unit_distance)
+    return t if _reading(reading) == "attenuation" else -np.expm1(-t)
 
 
 def _unit(d):
@@ -100,7 +125,7 @@ def opacity_curve(spec, x):
 
 
 def transfer_function(clim, cmap="viridis", opacity="linear", unit_distance=1.0,
-                      log_scale=False, peak=None, n=32):
+                      log_scale=False, peak=None, n=32, reading="opacity"):
     """A TransferFunction from a colormap, a colour range and an opacity.
 
     clim : (lo, hi) float, lo < hi (> 0 for ``log_scale``): the field values
@@ -112,6 +137,7 @@ def transfer_function(clim, cmap="viridis", opacity="linear", unit_distance=1.0,
     unit_distance : float > 0, mesh units: the distance over which the
         opacity values apply (see the module's docstring).
     n : control points, evenly spaced on the (log) axis.
+    reading : "opacity" or "attenuation" (see the module's docstring).
 
     Returns a TransferFunction (scale "log" with ``log_scale``).
     """
@@ -124,7 +150,7 @@ def transfer_function(clim, cmap="viridis", opacity="linear", unit_distance=1.0,
     frac = opacity_curve(opacity, x)
     if isinstance(opacity, str):
         frac = frac * (DEFAULT_PEAK if peak is None else float(peak))
-    tau = extinction(frac, unit_distance)
+    tau = extinction(frac, unit_distance, reading)
     if log_scale:
         s = 10.0 ** (math.log10(lo) + x * (math.log10(hi) - math.log10(lo)))
     else:

@@ -13,7 +13,9 @@ Reading (:func:`from_paraview`):
 * opacity: ParaView's opacity ``a`` is per unit distance ``d`` (the
   representation's "Scalar Opacity Unit Distance", which a preset does not
   hold: pass ``unit_distance``); it becomes the extinction
-  ``tau = -ln(1 - a) / d`` (:mod:`.opacity`), exactly at each point.  Between
+  ``tau = -ln(1 - a) / d`` (:mod:`.opacity`), exactly at each point, or
+  ``tau = a / d`` with ``reading="attenuation"``, which is what ParaView's
+  projected tetrahedra compute for an unstructured grid.  Between
   points VTK interpolates ``a`` (with a midpoint and a sharpness per
   interval: a Hermite curve, :func:`piecewise_value`); tetsprite's function
   is linear in ``tau``, so every interval is subdivided into
@@ -120,9 +122,11 @@ def _quads(d, key, where):
     return q
 
 
-def from_paraview(source, unit_distance=1.0, field_range=None):
+def from_paraview(source, unit_distance=1.0, field_range=None, reading="opacity"):
     """A TransferFunction from a ParaView preset (a path, JSON text, or the
-    parsed list/dict).  See the module's docstring."""
+    parsed list/dict).  See the module's docstring; ``reading``: "opacity"
+    (VTK's documented meaning) or "attenuation" (what ParaView's projected
+    tetrahedra compute, :mod:`.opacity`)."""
     d, where = _load(source)
     rgbq = _quads(d, "RGBPoints", where)
     log = bool(d.get("UseLogScale", False))
@@ -142,7 +146,7 @@ def from_paraview(source, unit_distance=1.0, field_range=None):
     s = s[np.concatenate([[True], np.diff(s) > 1e-12 * max(abs(hi - lo), 1e-300)])]
     rgb = np.stack([np.interp(s, xs, rgbq[:, c]) for c in (1, 2, 3)], axis=-1)
     a = piecewise_value(s, opq[:, 0], opq[:, 1], opq[:, 2], opq[:, 3])
-    tau = extinction(np.clip(a, 0, 1), unit_distance)
+    tau = extinction(np.clip(a, 0, 1), unit_distance, reading)
     if field_range is not None:
         flo, fhi = (float(v) for v in field_range)
         if not flo < fhi:
@@ -158,10 +162,11 @@ def from_paraview(source, unit_distance=1.0, field_range=None):
     return TransferFunction(s, np.clip(rgb, 0, 1), tau, scale="log" if log and s[0] > 0 else "linear")
 
 
-def to_paraview(tf, path=None, unit_distance=1.0, name="tetsprite"):
+def to_paraview(tf, path=None, unit_distance=1.0, name="tetsprite", reading="opacity"):
     """ParaView preset JSON text of ``tf`` (a list with one preset); with
-    ``path``, also written there atomically."""
-    a = opacity(tf.tau, unit_distance)
+    ``path``, also written there atomically.  With ``reading="attenuation"``
+    the opacities are ``tau * unit_distance`` (clipped to 1)."""
+    a = np.minimum(opacity(tf.tau, unit_distance, reading), 1.0)
     preset = {
         "Name": name, "ColorSpace": "RGB", "Creator": "tetsprite",
         "RGBPoints": np.column_stack([tf.s, tf.rgb]).ravel().tolist(),

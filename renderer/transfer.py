@@ -243,19 +243,23 @@ class TransferFunction:
 
     # --------------------------------------------------------------- ParaView presets
     @classmethod
-    def from_paraview(cls, source, unit_distance=1.0, field_range=None):
+    def from_paraview(cls, source, unit_distance=1.0, field_range=None, reading="opacity"):
         """Read a ParaView colour-map preset (path, JSON text, or parsed JSON):
         colours from ``RGBPoints``, opacity per ``unit_distance`` from
         ``Points`` (extinction ``-ln(1 - a) / unit_distance``), optionally
-        rescaled onto ``field_range`` (:mod:`tetsprite.renderer.paraview`)."""
+        rescaled onto ``field_range``; ``reading="attenuation"`` takes the
+        opacity as ParaView's projected tetrahedra do (``a / unit_distance``;
+        :mod:`tetsprite.renderer.paraview`)."""
         from .paraview import from_paraview
-        return from_paraview(source, unit_distance=unit_distance, field_range=field_range)
+        return from_paraview(source, unit_distance=unit_distance, field_range=field_range,
+                             reading=reading)
 
-    def to_paraview(self, path=None, unit_distance=1.0, name="tetsprite"):
+    def to_paraview(self, path=None, unit_distance=1.0, name="tetsprite", reading="opacity"):
         """ParaView preset JSON of this function (opacity ``1 - exp(-tau *
-        unit_distance)``); with ``path``, also written there atomically."""
+        unit_distance)``, or ``tau * unit_distance`` with ``reading=
+        "attenuation"``); with ``path``, also written there atomically."""
         from .paraview import to_paraview
-        return to_paraview(self, path, unit_distance=unit_distance, name=name)
+        return to_paraview(self, path, unit_distance=unit_distance, name=name, reading=reading)
 
     # --------------------------------------------------------------- serialisation
     def to_dict(self):

@@ -94,3 +94,16 @@ def test_bad_presets_say_what_is_wrong(tmp_path):
         TransferFunction.from_paraview("[{")
     with pytest.raises(ValueError, match="cannot read"):
         TransferFunction.from_paraview(tmp_path / "missing.json")
+
+
+def test_attenuation_reading_is_what_paraview_draws_for_unstructured_grids():
+    from tetsprite.renderer.opacity import opacity
+    a, d = np.array([0.1, 0.5, 0.9]), 0.2
+    np.testing.assert_allclose(extinction(a, d, "attenuation"), a / d)
+    np.testing.assert_allclose(opacity(a / d, d, "attenuation"), a)
+    tf = TransferFunction.from_paraview(json.dumps(PRESET), unit_distance=d, reading="attenuation")
+    np.testing.assert_allclose(tf.evaluate(1.0)[1], 0.9 / d)
+    assert TransferFunction.from_paraview(json.dumps(PRESET), unit_distance=d).evaluate(1.0)[1] \
+        == pytest.approx(-np.log(0.1) / d)
+    with pytest.raises(ValueError, match="reading"):
+        extinction(a, d, "density")

@@ -123,20 +123,21 @@ def default_unit_distance(mesh):
 
 
 def look(mesh, values_range, cmap="viridis", clim=None, opacity="linear", unit_distance=None,
-         log_scale=False):
+         log_scale=False, reading="opacity"):
     """The transfer function and colour range of :func:`plot`'s options
     (no GL): ``(tf, clim, unit_distance)``."""
     from .renderer.opacity import transfer_function
     lo, hi = color_range(values_range, clim, log_scale)
     d = default_unit_distance(mesh) if unit_distance is None else float(unit_distance)
     tf = transfer_function((lo, hi), cmap=cmap, opacity="linear" if opacity is None else opacity,
-                           unit_distance=d, log_scale=log_scale)
+                           unit_distance=d, log_scale=log_scale, reading=reading)
     return tf, (lo, hi), d
 
 
 def plot(data, scalars=None, *, cmap="viridis", clim=None, opacity="linear",
          unit_distance=None, log_scale=False, camera=None, size=(512, 512), screenshot=None,
-         background=None, scalar_bar=False, step=0, tf=None, zoom=None, roll=None):
+         background=None, scalar_bar=False, step=0, tf=None, zoom=None, roll=None,
+         opacity_reading="opacity"):
     """Render ``data`` and return the :class:`Picture`.
 
     Parameters
@@ -161,6 +162,9 @@ def plot(data, scalars=None, *, cmap="viridis", clim=None, opacity="linear",
     step : the time step of a time series
     tf : a TransferFunction to use instead of cmap/opacity/unit_distance
     zoom, roll : applied to the camera (:func:`~tetsprite.sorter.named_views.adjust`)
+    opacity_reading : "opacity" (VTK's definition: ``a`` accumulated over
+        ``unit_distance``) or "attenuation" (``tau = a / unit_distance``, as
+        ParaView draws unstructured grids; :mod:`tetsprite.renderer.opacity`)
     """
     from .interop import as_mesh, kind_of
     from .renderer import Renderer
@@ -172,7 +176,8 @@ def plot(data, scalars=None, *, cmap="viridis", clim=None, opacity="linear",
     mesh = as_mesh(data, step=step)
     name, values, vrange = _values(mesh, series, scalars, step)
     if tf is None:
-        tf, clim, _ = look(mesh, vrange, cmap, clim, opacity, unit_distance, log_scale)
+        tf, clim, _ = look(mesh, vrange, cmap, clim, opacity, unit_distance, log_scale,
+                           opacity_reading)
     else:
         clim = color_range(vrange, clim, log_scale)
     w, h = (int(s) for s in size)

@@ -78,6 +78,10 @@ def add_look_options(r):
     r.add_argument("--unit-distance", type=positive, metavar="D",
                    help="distance (mesh units) over which --opacity applies, as ParaView's "
                         "Scalar Opacity Unit Distance (default: a quarter of the bounding-box diagonal)")
+    r.add_argument("--opacity-reading", choices=["opacity", "attenuation"], default="opacity",
+                   help="opacity: a is accumulated over --unit-distance (VTK's definition, "
+                        "tau = -ln(1-a)/D); attenuation: tau = a/D, what ParaView's projected "
+                        "tetrahedra draw for unstructured grids")
     r.add_argument("--log", action="store_true", help="colours and opacity linear in log10 "
                                                       "of the field")
 
@@ -134,12 +138,14 @@ def tf_of(args, mesh, values_range):
     d, where = _preset_json(args.tf)
     if d is None:
         tf, lim, _ = look(mesh, values_range, cmap=args.tf, clim=args.clim, opacity=args.opacity,
-                          unit_distance=args.unit_distance, log_scale=args.log)
+                          unit_distance=args.unit_distance, log_scale=args.log,
+                          reading=args.opacity_reading)
         return tf, lim
     lim = color_range(values_range, args.clim, args.log)
     unit = args.unit_distance or default_unit_distance(mesh)
     if is_paraview_json(d):
-        return from_paraview(d, unit_distance=unit, field_range=lim), lim
+        return from_paraview(d, unit_distance=unit, field_range=lim,
+                             reading=args.opacity_reading), lim
     try:
         tf = TransferFunction.from_json(json.dumps(d))
     except ValueError as exc:
