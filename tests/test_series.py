@@ -106,6 +106,20 @@ def test_xdmf_time_series(tmp_path):
     np.testing.assert_allclose(ts.values("u", 1), 3 * ts.mesh(1).points[:, 1])
 
 
+def test_xdmf_time_series_in_hdf5(tmp_path, monkeypatch):
+    pytest.importorskip("h5py")
+    monkeypatch.chdir(tmp_path)            # meshio's writer puts the .h5 in the working folder
+    pts, tets = grid()
+    path = tmp_path / "run.xdmf"
+    with meshio.xdmf.TimeSeriesWriter(str(path)) as w:            # arrays in run.h5
+        w.write_points_cells(pts, [("tetra", tets)])
+        for t in (0.0, 0.1, 0.2):
+            w.write_data(t, point_data={"u": pts[:, 0] + t})
+    ts = read_series(path)
+    assert len(ts) == 3 and ts.static_mesh
+    np.testing.assert_allclose(ts.values("u", 2), ts.mesh(2).points[:, 0] + 0.2)
+
+
 def test_bad_series_say_what_and_where(tmp_path):
     with pytest.raises(MeshFileError, match="no file matches"):
         read_series(str(tmp_path / "none_*.vtu"))

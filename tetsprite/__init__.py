@@ -11,6 +11,13 @@ sprite (:mod:`tetsprite.renderer`, headless EGL).
 >>> tetsprite.check_order(tetsprite.Topology(mesh), res.order, view_dir=(1, 2, 3))
 0
 
+One line from what users of other tools already hold (a file, a time
+series, a ``meshio.Mesh``, a PyVista or VTK data set) to a picture, shown
+inline in Jupyter::
+
+    pic = tetsprite.plot("fluid.vtu", cmap="turbo", screenshot="fluid.png")
+    series = tetsprite.read("run.pvd")          # a TetMesh or a TimeSeries
+
 Names are imported on first use: ``import tetsprite`` loads neither OpenCL
 nor OpenGL, so the sorter works where there is no GL stack.
 
