@@ -39,6 +39,7 @@ def add_parser(sub):
 def load_data(path):
     """The mesh or time series of ``path`` (``tetsprite.read`` where it exists)."""
     import tetsprite
+
     from .args import load_mesh
     reader = getattr(tetsprite, "read", None) if path not in ("seismic", "default") else None
     return reader(path) if reader is not None else load_mesh(path)
