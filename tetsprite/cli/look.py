@@ -116,6 +116,9 @@ def _preset_json(spec):
     text = spec.strip()
     if text.startswith(("{", "[")):
         where = "--tf (inline JSON)"
+    elif os.path.exists(spec) and not os.path.isfile(spec):
+        raise ValueError(f"--tf {spec!r} is not a regular file: give a colormap name, a "
+                         "transfer-function .json or inline JSON")
     elif spec.lower().endswith(".json") or os.path.isfile(spec):
         where = f"--tf {spec!r}"
         try:
