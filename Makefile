@@ -28,11 +28,11 @@ gl-libs:
 	fi
 
 $(VENV)/.test: setup.cfg setup.py pyproject.toml constraints.txt | $(BIN)/python
-	$(PIP) install -q -c constraints.txt -e '.[test,io]'
+	$(PIP) install -q -c constraints.txt -e '.[test,io,mpi]'
 	touch $@
 
 $(VENV)/.bench: setup.cfg setup.py pyproject.toml constraints.txt | $(BIN)/python
-	$(PIP) install -q -c constraints.txt -e '.[test,io,bench]'
+	$(PIP) install -q -c constraints.txt -e '.[test,io,mpi,bench]'
 	touch $@
 
 test: gl-libs $(VENV)/.test
@@ -44,7 +44,7 @@ test-fast: gl-libs $(VENV)/.test
 test-latest: gl-libs
 	test -x $(LATEST)/bin/python || $(PYTHON) -m venv $(LATEST)
 	$(LATEST)/bin/python -m pip install -q --upgrade pip
-	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e '.[test,io]'
+	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e '.[test,io,mpi]'
 	@$(LATEST)/bin/python -m pip freeze --exclude-editable | sort > $(LATEST)/versions.txt
 	@echo "newer than constraints.txt:"; grep -v -x -F -f constraints.txt $(LATEST)/versions.txt || true
 	$(LATEST)/bin/python -m pytest -q

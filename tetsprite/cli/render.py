@@ -33,6 +33,9 @@ def add_parser(sub):
                    help="sort backend: auto uses OpenCL when a device exists")
     r.add_argument("--background", type=vec3, default=(0.0, 0.0, 0.0), help="r,g,b in [0, 1]")
     r.add_argument("-o", "--output", default="out.png", help="output PNG")
+    r.add_argument("--distributed", action="store_true",
+                   help="sort-last rendering on every MPI rank (mpiexec -n P ...; extra 'mpi'); "
+                        "-o may name a .npy file (the float32 premultiplied image)")
     r.set_defaults(func=run)
     return r
 
@@ -78,6 +81,9 @@ def print_frame(frame, n_cells):
 
 
 def run(args):
+    if getattr(args, "distributed", False):
+        from ..distributed.cli import run_distributed
+        return run_distributed(args)
     from ..renderer import Renderer
     from ..renderer.image import save_gif, save_png
     from ..sorter.view import Camera
