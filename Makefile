@@ -53,13 +53,15 @@ demo: gl-libs $(VENV)/.test
 	$(BIN)/tetsprite demo -o demo.png
 
 # Every benchmark, in this order (each writes bench/results/<name>.{json,md,png}):
-# sort throughput, render throughput, speed against error, real meshes; then the
+# sort throughput, render throughput, speed against error, real meshes, distributed
+# (mpiexec, P = 1..4); then the
 # README's measured tables are regenerated from those files.
 bench: gl-libs $(VENV)/.bench
 	$(BIN)/tetsprite bench sort
 	$(BIN)/tetsprite bench render
 	$(BIN)/tetsprite bench speed-vs-error
 	$(BIN)/tetsprite bench real-meshes --data $(DATA)
+	$(BIN)/python -m tetsprite.bench.distributed
 	$(BIN)/python -m tetsprite.bench.readme README.md
 
 wheel-check: $(BIN)/python

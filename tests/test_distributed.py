@@ -164,6 +164,10 @@ def test_three_ranks_match_one(tmp_path, renderer):
                                      ("ring", "persp"), ("ring", "between")], renderer)
 
 
+def test_four_ranks_binary_swap(tmp_path, renderer):
+    _distributed_cases(tmp_path, 4, [("ball", "persp"), ("ring", "between")], renderer)
+
+
 def test_three_ranks_spx_non_convex(tmp_path, renderer):
     _distributed_cases(tmp_path, 3, [("spx", "ortho"), ("spx", "between")], renderer)
 
