@@ -129,12 +129,14 @@ def _summary(doc, ref):
 def markdown(results):
     """The results as a Markdown table (also the README block)."""
     rows = results["rows"]
+    tiny_cells = 5 * 4 ** 3
     sizes = ", ".join(f"{MESHES[m]} {r['n_cells']:,} tets" for m, r in
                       {r["mesh"]: r for r in rows}.items())
     out = [f"{sizes}; {results['size']}, one orbit view; {results['cores']} cores (P > "
            f"{results['cores']} is oversubscribed); sort, render and composite: median of "
            f"{results['repeats'] - 1} warm repeats; times in ms, the slowest rank; topology "
-           "includes building the sort engine.", "",
+           f"includes building the sort engine; a rank holding a {tiny_cells}-tet mesh peaks at "
+           f"{results['rss_baseline_MiB']:.0f} MiB (interpreter, libraries, GL and OpenCL).", "",
            "| mesh | P | composite | cells per rank | cut | partition + clip | topology | sort | render "
            "| composite | frame | B/pixel | RSS rank 0 / others (MiB) | error vs P=1 (RMSE / max, 1/255) |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -181,6 +183,11 @@ def main(argv=None):
         runs.append((4, "direct-send"))
     rows = []
     with tempfile.TemporaryDirectory() as folder:
+        # the memory of a rank with (almost) no mesh: interpreter, libraries, GL, OpenCL
+        n, a.n, a.mesh = a.n, 4, "grid"
+        tiny = _run(1, "auto", a, folder)
+        a.n = n
+        baseline = tiny["ranks"][0]["peak_rss"] / 2**20
         for mesh in a.meshes.split(","):
             a.mesh, ref = mesh, None
             for n_ranks, method in runs:
@@ -191,7 +198,7 @@ def main(argv=None):
                 print(f"{mesh} P={n_ranks} {rows[-1]['method']}: frame "
                       f"{rows[-1]['frame_s'] * 1e3:.0f} ms, wall {doc['wall_s']:.1f} s", flush=True)
     results = {"size": a.size, "n": a.n, "repeats": a.repeats, "cores": os.cpu_count(),
-               "rows": rows}
+               "rss_baseline_MiB": baseline, "rows": rows}
     env = report.environment(gl=True)
     report.write(a.out, NAME, results, markdown(results), env)
     print(markdown(results))
