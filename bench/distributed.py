@@ -55,10 +55,9 @@ def delaunay_ball(n):
 
 def _worker(a):
     """Runs on every rank (``--worker``)."""
-    from mpi4py import MPI
-    from ..distributed import render
+    from ..distributed import mpi_comm_world, render
     from ..sorter import Camera, seismic_grid
-    comm = MPI.COMM_WORLD
+    comm = mpi_comm_world()
     w, h = (int(x) for x in a.size.split("x"))
     mesh, cam = None, None
     t0 = time.perf_counter()

@@ -41,11 +41,10 @@ RMSE, MAX = 0.1, 1.0
 DRIVER = r"""
 import json, sys
 import numpy as np
-from mpi4py import MPI
 from tetsprite import distributed
 from tetsprite.renderer.transfer import TransferFunction
 from tetsprite.sorter import Camera, TetMesh
-comm = MPI.COMM_WORLD
+comm = distributed.mpi_comm_world()
 for c in json.load(open(sys.argv[1])):
     mesh = None
     if comm.rank == 0:
