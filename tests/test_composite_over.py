@@ -1,4 +1,4 @@
-"""The 'over' operator of sort-last compositing (numpy; no MPI needed)."""
+"""The "over" operator of sort-last compositing, and where mpi4py is imported (no MPI needed)."""
 
 import numpy as np
 
@@ -30,3 +30,13 @@ def test_over_matches_front_to_back_blending(rng):
 
 def test_power_of_two():
     assert [p for p in range(1, 17) if is_power_of_two(p)] == [1, 2, 4, 8, 16]
+
+
+def test_mpi4py_is_loaded_only_when_a_communicator_is_needed():
+    import subprocess
+    import sys
+    code = ("import sys, tetsprite, tetsprite.cli, tetsprite.sorter.partition, "
+            "tetsprite.distributed, tetsprite.distributed.cli; "
+            "print('mpi4py' in sys.modules)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stdout.strip() == "False", r.stderr
