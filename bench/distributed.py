@@ -197,7 +197,7 @@ def main(argv=None):
                 print(f"{mesh} P={n_ranks} {rows[-1]['method']}: frame "
                       f"{rows[-1]['frame_s'] * 1e3:.0f} ms, wall {doc['wall_s']:.1f} s", flush=True)
     results = {"size": a.size, "n": a.n, "repeats": a.repeats, "cores": os.cpu_count(),
-               "rss_baseline_MiB": baseline, "rows": rows}
+               "rss_baseline_MiB": baseline, "baseline": _summary(tiny, None), "rows": rows}
     env = report.environment(gl=True)
     report.write(a.out, NAME, results, markdown(results), env)
     print(markdown(results))
