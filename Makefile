@@ -35,11 +35,11 @@ browser:
 	fi
 
 $(VENV)/.test: setup.cfg setup.py pyproject.toml constraints.txt | $(BIN)/python
-	$(PIP) install -q -c constraints.txt -e '.[test,io,view,movie,plot,pyvista]'
+	$(PIP) install -q -c constraints.txt -e '.[test,io,view,movie,plot,pyvista,mpi]'
 	touch $@
 
 $(VENV)/.bench: setup.cfg setup.py pyproject.toml constraints.txt | $(BIN)/python
-	$(PIP) install -q -c constraints.txt -e '.[test,io,view,movie,plot,pyvista,bench]'
+	$(PIP) install -q -c constraints.txt -e '.[test,io,view,movie,plot,pyvista,mpi,bench]'
 	touch $@
 
 test: gl-libs browser $(VENV)/.test
@@ -51,7 +51,7 @@ test-fast: gl-libs browser $(VENV)/.test
 test-latest: gl-libs browser
 	test -x $(LATEST)/bin/python || $(PYTHON) -m venv $(LATEST)
 	$(LATEST)/bin/python -m pip install -q --upgrade pip
-	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e '.[test,io,view,movie,plot,pyvista]'
+	$(LATEST)/bin/python -m pip install -q --upgrade --upgrade-strategy eager -e '.[test,io,view,movie,plot,pyvista,mpi]'
 	@$(LATEST)/bin/python -m pip freeze --exclude-editable | sort > $(LATEST)/versions.txt
 	@echo "newer than constraints.txt:"; grep -v -x -F -f constraints.txt $(LATEST)/versions.txt || true
 	$(LATEST)/bin/python -m pytest -q
@@ -61,7 +61,7 @@ demo: gl-libs $(VENV)/.test
 
 # Every benchmark, in this order (each writes bench/results/<name>.{json,md,png}):
 # sort throughput, render throughput, speed against error, real meshes, time series, viewer
-# latency; then the
+# latency, distributed (mpiexec, P = 1..4); then the
 # README's measured tables are regenerated from those files.
 bench: gl-libs $(VENV)/.bench
 	$(BIN)/tetsprite bench sort
@@ -70,6 +70,7 @@ bench: gl-libs $(VENV)/.bench
 	$(BIN)/tetsprite bench real-meshes --data $(DATA)
 	$(BIN)/tetsprite bench time-series
 	$(BIN)/python -m tetsprite.bench.viewer_latency --data $(DATA)
+	$(BIN)/python -m tetsprite.bench.distributed
 	$(BIN)/python -m tetsprite.bench.readme README.md
 
 wheel-check: $(BIN)/python

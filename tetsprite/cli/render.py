@@ -58,6 +58,9 @@ def add_parser(sub):
                         "standard output")
     r.add_argument("--allow-empty", action="store_true",
                    help="write an empty (fully transparent) image instead of failing")
+    r.add_argument("--distributed", action="store_true",
+                   help="sort-last rendering on every MPI rank (mpiexec -n P ...; extra 'mpi'); "
+                        "-o may name a .npy file (the float32 premultiplied image)")
     r.set_defaults(func=run)
     return r
 
@@ -120,6 +123,9 @@ def _source(args):
 
 
 def run(args):
+    if getattr(args, "distributed", False):
+        from ..distributed.cli import run_distributed
+        return run_distributed(args)
     from ..renderer import Renderer
     from ..renderer.formats import MovieWriter, check_output, save_image
     from ..sorter.named_views import adjust
