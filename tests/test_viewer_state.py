@@ -314,3 +314,36 @@ def test_render_thread_draws_the_newest_request_then_the_full_frame(renderer):
     assert frames[1][2] == (20, 24, 4) and frames[2][2] == (40, 48, 4)
     ref = render_reference(mesh, s.field, last.tf, last.camera, 48, 40)
     assert image_error(frames[2][3].image, ref)["rmse_255"] < 2.0
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("static", [True, False])
+def test_time_steps_upload_scalars_only_for_a_static_mesh(renderer, static):
+    from tetsprite.viewer.render_service import RenderService
+    renderer(8, 8)                          # skips where there is no EGL
+    series = FakeSeries(n_steps=3, static=static)
+    s = ViewerState(series, field="seismic", size=(32, 32))
+    frames = []
+    done = threading.Event()
+
+    def on_frame(req, frame, full):
+        frames.append((req.data_key, frame))
+        if len(frames) == 3:
+            done.set()
+
+    svc = RenderService(on_frame, sort_backend="numpy").start()
+    try:
+        for step in range(3):
+            s.set_step(step)
+            svc.submit(s.request())
+            deadline = time.monotonic() + 30
+            while len(frames) <= step and time.monotonic() < deadline:
+                time.sleep(0.01)
+        assert done.wait(30)
+    finally:
+        svc.stop()
+    assert [k for k, _ in frames] == [("seismic", 0), ("seismic", 1), ("seismic", 2)]
+    assert (svc.mesh_uploads, svc.field_updates) == ((1, 2) if static else (3, 0))
+    mesh = series.mesh(2)
+    ref = render_reference(mesh, "seismic", s.tf, s.camera(), 32, 32)
+    assert image_error(frames[2][1].image, ref)["rmse_255"] < 2.0

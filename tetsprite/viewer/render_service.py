@@ -59,6 +59,8 @@ class RenderService:
         self.renderer_options = dict(renderer_options or {})
         self.queue = NewestOnlyQueue()
         self.frames_drawn = 0
+        #: Meshes uploaded (a new scene) and scalar-only updates (Scene.set_field).
+        self.mesh_uploads = self.field_updates = 0
         self.renderer_info = None
         self._ready = threading.Event()
         self._startup_error = None
@@ -152,11 +154,13 @@ class RenderService:
         mesh, values, static = req.data()
         if self._scene is not None and static:
             self._scene.set_field(values)
+            self.field_updates += 1
         else:
             if self._scene is not None:
                 self._scene.release()
                 self._scene = None
             self._scene = renderer.scene(mesh, values=values, tf=req.tf)
+            self.mesh_uploads += 1
         self._scene_key = req.data_key
         log.debug("data %r ready in %.3f s", req.data_key, time.perf_counter() - t0)
         return self._scene
