@@ -13,6 +13,8 @@ seconds and draws and encodes the full frame (exact sort).
 * **preview ms**: event -> preview JPEG ready;
 * **full ms**: the same event -> full JPEG ready, ``settle`` included (the
   time a user waits for the sharp image after the mouse stops);
+* **sort / draw ms**: the sort and the draw (GL finished) of the preview and of
+  the full frame (`Frame.timings`);
 * **full render ms**: the full frame alone (``Frame.timings['total']``: sort,
   cull, upload, draw, read-back; no JPEG).
 
@@ -86,13 +88,16 @@ def measure(mesh, size, reps=5, settle=0.25, preview_scale=0.5, sort_backend="au
                                        "w": size, "h": size})
             req = state.request(preview=kind == "preview", made_at=t0)
             svc.submit(req)
-            t_prev, _ = wait((req.serial, False))
+            t_prev, preview = wait((req.serial, False))
             t_full, frame = wait((req.serial, True))
             if k == 0:
                 continue                    # warm-up: topology, table, programs
             out["preview"].append(t_prev - t0)
             out["full"].append(t_full - t0)
             out["full_render"].append(frame.timings["total"])
+            for name, f in (("preview", preview), ("full", frame)):
+                for stage in ("sort", "draw"):
+                    out.setdefault(f"{name}_{stage}", []).append(f.timings[stage])
         out["cells_drawn"] = int(frame.n_drawn)
         out["gl"] = svc.renderer_info
     finally:
@@ -109,18 +114,24 @@ and draws and encodes the full frame (exact sort).
 
 * **preview ms**: event -> preview JPEG ready;
 * **full ms**: the same event -> full JPEG ready, the settle time included;
+* **sort / draw ms**: the sort and the draw (GL finished) of the preview and of
+  the full frame (`Frame.timings`);
 * **full render ms**: the full frame alone (`Frame.timings["total"]`: sort, cull,
   upload, draw, read-back; no JPEG) -- also the wait after a mouse *release*,
   which asks for the full frame at once."""
 
 
 def _table(rows):
-    lines = ["| mesh | tets | image | preview ms | full ms | full render ms | cells drawn |",
-             "|---|---:|---|---:|---:|---:|---:|"]
+    lines = ["| mesh | tets | image | preview ms | full ms | full render ms "
+             "| preview sort / draw ms | full sort / draw ms | cells drawn |",
+             "|---|---:|---|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
+        st = r.get("stages_ms", {})
+        split = lambda name: (f"{st[name + '_sort']:.0f} / {st[name + '_draw']:.0f}"
+                              if name + "_sort" in st else "")
         lines.append(f"| {r['mesh']} | {r['tets']:,} | {r['size']}x{r['size']} | "
                      f"{r['preview_ms']:.0f} | {r['full_ms']:.0f} | {r['full_render_ms']:.0f} | "
-                     f"{r['cells_drawn']:,} |")
+                     f"{split('preview')} | {split('full')} | {r['cells_drawn']:,} |")
     return "\n".join(lines)
 
 
@@ -164,6 +175,8 @@ def main(argv=None):
                    "full_ms": statistics.median(m["full"]) * 1e3,
                    "full_render_ms": statistics.median(m["full_render"]) * 1e3,
                    "cells_drawn": m["cells_drawn"],
+                   "stages_ms": {k: statistics.median(m[k]) * 1e3 for k in
+                                 ("preview_sort", "preview_draw", "full_sort", "full_draw")},
                    "samples_s": {k: m[k] for k in ("preview", "full", "full_render")}}
             rows.append(row)
             print(f"{name} {size}^2: preview {row['preview_ms']:.0f} ms, full "
