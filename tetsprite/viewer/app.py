@@ -24,8 +24,6 @@ import os
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import TetspriteError
 from ..renderer.image import save_png, to_rgb8
 from ..renderer.transfer import COLORMAPS
@@ -33,7 +31,7 @@ from .render_service import RenderService
 from .state import FULL, PREVIEW, ViewerState
 from .transfer import histogram_nodes
 
-__all__ = ["ViewerApp", "ViewerError", "BACKGROUND", "require_trame"]
+__all__ = ["ViewerApp", "ViewerError", "BACKGROUND", "require_trame", "check_port", "encode_jpeg"]
 
 log = logging.getLogger("tetsprite.viewer")
 
@@ -96,7 +94,7 @@ def _url_host(host):
     return f"[{host}]" if ":" in host else host
 
 
-class _trame_argv:
+class _TrameArgv:
     """Hide our command line from trame, which parses ``sys.argv`` for its
     own options when it starts (ours are already applied)."""
 
@@ -173,7 +171,6 @@ class ViewerApp:
         self._shown = 0              # serial of the newest frame pushed
         self._saves = 0
         self._size_known = False
-        self.frame_log = []          # (serial, full, made_at, shown_at), for benchmarks
         self._init_state()
         self._build_ui()
         self.server.controller.on_server_ready.add(self._on_ready)
@@ -327,21 +324,19 @@ class ViewerApp:
             self.loop.call_soon_threadsafe(self._set_stats, f"error: {exc}")
 
     def _show(self, req, full, meta, content, stats, saved):
-        if req.serial < self._shown:
-            return                   # an older frame than one already shown
-        self._shown = req.serial
-        self.area.push(content, meta)
-        self.frame_log.append((req.serial, full, req.made_at, time.perf_counter()))
-        del self.frame_log[:-1000]
-        if full:
-            self._last = (meta, content)
         with self.server.state as st:
-            st.stats = stats
             if saved is not None:
                 data = base64.b64encode(Path(saved).read_bytes()).decode("ascii")
                 st.download_url = f"data:image/png;base64,{data}"
                 st.download_name = Path(saved).name
                 st.saved = f"saved {saved}"
+            if req.serial < self._shown:
+                return               # an older frame than one already shown
+            self._shown = req.serial
+            self.area.push(content, meta)
+            if full:
+                self._last = (meta, content)
+            st.stats = stats
 
     def _set_stats(self, text):
         with self.server.state as st:
@@ -369,7 +364,7 @@ class ViewerApp:
 
         self.server.controller.on_server_ready.add(ready)
         try:
-            with _trame_argv():
+            with _TrameArgv():
                 self.server.start(port=port, host=host, open_browser=False,
                                   show_connection_info=False, disable_logging=True, timeout=0)
         finally:

@@ -43,9 +43,9 @@ class RenderService:
         followed by the full frame
     sort_backend : passed to :meth:`Renderer.render`
     preview_sort : sort mode of previews: "mpvo" (default) skips the exact
-        mode's boundary pass on non-convex meshes (``bench/speed_vs_error``:
-        the cheaper sorts cost no measurable error on the meshes there); full
-        frames always use "auto" (exact)
+        mode's boundary pass on non-convex meshes (bench/results/speed_vs_error:
+        on the Combustion Chamber 24 ms instead of 118 ms, at the same RMSE);
+        full frames always use "auto" (exact)
     renderer_options : dict, passed to :class:`Renderer`
     """
 
