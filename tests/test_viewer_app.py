@@ -102,3 +102,18 @@ def test_the_viewer_modules_import_no_gl():
             "assert not bad, bad")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
+
+
+def test_binding_every_interface_warns():
+    import socket
+    import subprocess
+    import sys
+    with socket.socket() as s:
+        s.bind(("0.0.0.0", 0))
+        s.listen(1)
+        port = s.getsockname()[1]
+        r = subprocess.run([sys.executable, "-m", "tetsprite", "view", "seismic", "--host",
+                            "0.0.0.0", "--port", str(port), "--no-browser"],
+                           capture_output=True, text=True, timeout=60)
+    assert "warning: --host 0.0.0.0 serves the viewer to every machine" in r.stderr
+    assert r.returncode == 1 and f"port {port} on 0.0.0.0 is in use" in r.stderr

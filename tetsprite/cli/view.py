@@ -47,12 +47,12 @@ def load_data(path):
 def run(args):
     from ..viewer.app import ViewerApp, ViewerError, check_port, require_trame
     require_trame()
-    check_port(args.host, args.port)             # before the (maybe long) read
     if args.host in ("0.0.0.0", "::", ""):
         logging.getLogger("tetsprite.viewer").warning(
             "warning: --host %s serves the viewer to every machine that can reach this one, "
             "without a password; use 127.0.0.1 (and an SSH tunnel) unless the network is trusted",
             args.host or "''")
+    check_port(args.host, args.port)             # before the (maybe long) read
     out = Path(args.out)
     if not out.is_dir():
         raise ViewerError(f"--out {args.out!r} is not a folder; create it or choose another")
