@@ -43,9 +43,9 @@ class RenderService:
         followed by the full frame
     sort_backend : passed to :meth:`Renderer.render`
     preview_sort : sort mode of previews: "mpvo" (default) skips the exact
-        mode's boundary pass on non-convex meshes (``bench/speed_vs_error``:
-        the cheaper sorts cost no measurable error on the meshes there); full
-        frames always use "auto" (exact)
+        mode's boundary pass on non-convex meshes (bench/results/speed_vs_error:
+        on the Combustion Chamber 24 ms instead of 118 ms, at the same RMSE);
+        full frames always use "auto" (exact)
     renderer_options : dict, passed to :class:`Renderer`
     """
 
@@ -59,6 +59,8 @@ class RenderService:
         self.renderer_options = dict(renderer_options or {})
         self.queue = NewestOnlyQueue()
         self.frames_drawn = 0
+        #: Meshes uploaded (a new scene) and scalar-only updates (Scene.set_field).
+        self.mesh_uploads = self.field_updates = 0
         self.renderer_info = None
         self._ready = threading.Event()
         self._startup_error = None
@@ -152,11 +154,13 @@ class RenderService:
         mesh, values, static = req.data()
         if self._scene is not None and static:
             self._scene.set_field(values)
+            self.field_updates += 1
         else:
             if self._scene is not None:
                 self._scene.release()
                 self._scene = None
             self._scene = renderer.scene(mesh, values=values, tf=req.tf)
+            self.mesh_uploads += 1
         self._scene_key = req.data_key
         log.debug("data %r ready in %.3f s", req.data_key, time.perf_counter() - t0)
         return self._scene
