@@ -108,6 +108,17 @@ def test_sort_and_info_never_import_gl(tmp_path):
     assert r.stdout.strip().splitlines()[-1] == "[]"
 
 
+def _is_module(dotted):
+    parts = dotted.split(".")
+    for folder, inside in FOLDERS.items():
+        top = inside.split("/")
+        if parts[:len(top)] == top:
+            rest = ROOT / folder / pathlib.Path(*parts[len(top):]) if len(parts) > len(top) \
+                else ROOT / folder
+            return rest.with_suffix(".py").is_file() or (rest / "__init__.py").is_file()
+    return False
+
+
 def _module_imports():
     """{module: set of tetsprite modules it imports at module level}, from the source."""
     import ast
@@ -126,8 +137,12 @@ def _module_imports():
                     base = pkg[:len(pkg) - node.level + 1] if node.level else []
                     mod = ".".join(base + ([node.module] if node.module else []))
                     if node.level or (node.module or "").startswith("tetsprite"):
-                        deps.add(mod)
-                        deps.update(f"{mod}.{a.name}" for a in node.names)
+                        # `from pkg import submodule` loads the submodule; the package
+                        # itself counts only when a name is taken from its __init__
+                        subs = {f"{mod}.{a.name}" for a in node.names}
+                        deps.update(subs)
+                        if not all(_is_module(x) for x in subs):
+                            deps.add(mod)
                 elif isinstance(node, ast.Import):
                     deps.update(a.name for a in node.names if a.name.startswith("tetsprite"))
             graph[name] = deps
