@@ -1,6 +1,7 @@
 """``tetsprite view`` end to end in headless Chromium (selenium + chromium-driver):
-the rendered image appears, a drag changes it, a transfer-function edit
-changes it, and Ctrl-C stops the server cleanly.  Skips with the reason where
+the rendered image appears, a drag changes it, transfer-function edits (the
+opacity slider, a node of the colour-opacity editor) change it, "save image"
+writes a PNG and offers it, and Ctrl-C stops the server cleanly.  Skips with the reason where
 the web packages, a browser or EGL are missing."""
 
 import importlib
@@ -178,6 +179,14 @@ def test_view_in_headless_chromium(small_mesh, tmp_path):
         thumb.send_keys(Keys.END)
         edited = _changed_full_frame(driver, dragged)
         assert edited.mean() > dragged.mean()           # more extinction: more colour
+
+        # an edit in the colour-opacity editor: the top opacity node dragged down
+        editor = driver.find_element("css selector", ".color-opacity-editor-opacity-container")
+        w, h = editor.rect["width"], editor.rect["height"]
+        ActionChains(driver).move_to_element_with_offset(editor, int(w / 2 - 8), int(-h / 2 + 8)) \
+            .click_and_hold().move_by_offset(0, int(h / 2)).release().perform()
+        fainter = _changed_full_frame(driver, edited)
+        assert fainter.mean() < edited.mean()           # less extinction: less colour
 
         # "save image" writes the full frame on the server and offers it as a download
         driver.find_element("css selector", "#save-image").click()
