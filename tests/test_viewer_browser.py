@@ -158,6 +158,11 @@ def test_view_in_headless_chromium(small_mesh, tmp_path):
             opts.add_argument(a)
         driver = webdriver.Chrome(service=Service(chromedriver), options=opts)
         driver.set_page_load_timeout(30)
+        # without the URL's secret the page gets no connection: no controls, no image
+        assert "?secret=" in url
+        driver.get(url.split("?")[0])
+        time.sleep(4)
+        assert driver.find_elements("css selector", "#view") == []
         driver.get(url)
 
         # the rendered image appears: a full frame, most of it not background

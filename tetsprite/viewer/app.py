@@ -14,6 +14,8 @@ and offered as a download).
 
 The page sees only the data set the app was started with: it can choose
 among the data set's fields, colormap names and time steps, never a path.
+Only a browser given the printed URL connects: it carries a secret trame
+draws at random on every start (``--authKey auto``).
 """
 
 import asyncio
@@ -96,11 +98,14 @@ def _url_host(host):
 
 class _TrameArgv:
     """Hide our command line from trame, which parses ``sys.argv`` for its
-    own options when it starts (ours are already applied)."""
+    own options when it starts (ours are already applied), and ask it for a
+    random secret (``--authKey auto``): only a browser given the printed URL,
+    which carries it, can connect -- not another user of the machine who
+    finds the port."""
 
     def __enter__(self):
         import sys
-        self._saved, sys.argv = sys.argv, sys.argv[:1]
+        self._saved, sys.argv = sys.argv, [sys.argv[0], "--authKey", "auto"]
 
     def __exit__(self, *exc):
         import sys
@@ -355,7 +360,9 @@ class ViewerApp:
         self.service.start()
 
         def ready(**_):
-            self.url = f"http://{_url_host(host)}:{self.server.port}/"
+            from urllib.parse import urlencode
+            query = urlencode(self.server.url_query_params)
+            self.url = f"http://{_url_host(host)}:{self.server.port}/" + (f"?{query}" if query else "")
             if on_url is not None:
                 on_url(self.url)
             if open_browser:
