@@ -26,7 +26,7 @@ class OutOfMemoryError(TetspriteError, MemoryError):
     """A step needs more memory than the machine has (the message gives both)."""
 
 
-def gib(n):
+def gib(n: float) -> str:
     """``n`` bytes as a short string in GiB (or MiB below 1 GiB)."""
     return f"{n / 2 ** 30:.1f} GiB" if n >= 2 ** 30 else f"{n / 2 ** 20:.0f} MiB"
 
@@ -93,7 +93,7 @@ def _rlimits():
     return min(out) - used
 
 
-def available_bytes():
+def available_bytes() -> "int | None":
     """Bytes this process may still allocate, or None when unknown."""
     env = _env_limit()
     if env is not None:
@@ -102,7 +102,7 @@ def available_bytes():
     return max(0, min(known)) if known else None
 
 
-def check_memory(need, what, fix):
+def check_memory(need: int, what: str, fix: str) -> None:
     """Raise :class:`OutOfMemoryError` when ``need`` bytes exceed
     :func:`available_bytes`.
 

@@ -222,7 +222,7 @@ class TetMesh:
             raise FieldError(f"no field named {name!r} (fields: {have})")
         return self.fields[name]
 
-    def field_range(self, name):
+    def field_range(self, name: str) -> "tuple[float, float]":
         """``(min, max)`` of the field's values that are not NaN, as floats;
         ``(nan, nan)`` when every value is NaN."""
         v = self.field(name)
@@ -231,11 +231,11 @@ class TetMesh:
             return float("nan"), float("nan")
         return float(fin.min()), float(fin.max())
 
-    def n_missing(self, name):
+    def n_missing(self, name: str) -> int:
         """Points where field ``name`` is NaN (no value)."""
         return int(np.isnan(self.field(name)).sum())
 
-    def default_field(self):
+    def default_field(self) -> "str | None":
         """The field to show when none is named: the first (by name) whose
         values are not all equal (NaN ignored), else the first field, else
         None."""

@@ -76,7 +76,7 @@ def _identity(path):
     return st.st_dev, st.st_ino
 
 
-def is_stdout(path):
+def is_stdout(path) -> bool:
     """True when writing ``path`` writes this process's standard output
     (``-``, ``/dev/stdout``, or the file standard output is redirected to)."""
     if path is None:
@@ -104,7 +104,7 @@ def protect_inputs(*paths):
             _PROTECTED.remove(p)
 
 
-def check_outputs(outputs, inputs=()):
+def check_outputs(outputs, inputs=()) -> None:
     """Raise :class:`OutputIsInputError` when an output resolves to an input
     (or to a protected one); to call before any work is done.
 
@@ -194,7 +194,7 @@ def _through(path, write, binary, name):
         raise OutputError(f"cannot write {name!r}: {exc.strerror or exc}") from None
 
 
-def atomic_write(path, write, binary=True):
+def atomic_write(path, write, binary: bool = True) -> Path:
     """Call ``write(file_object)`` and put what it wrote at ``path``, atomically
     for regular files (see the module docstring).
 
@@ -241,12 +241,12 @@ def atomic_write(path, write, binary=True):
     return Path(name)
 
 
-def write_text(path, text):
+def write_text(path, text: str) -> Path:
     """Write ``text`` (str) to ``path`` atomically, UTF-8."""
     return atomic_write(path, lambda f: f.write(text), binary=False)
 
 
-def write_npy(path, array):
+def write_npy(path, array) -> Path:
     """Write ``array`` as a ``.npy`` file at ``path`` atomically (the name is kept
     as given: no ``.npy`` is appended)."""
     import numpy as np

@@ -45,7 +45,7 @@ _KINDS = ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device")
           (stat.S_ISFIFO, "a named pipe"), (stat.S_ISSOCK, "a socket"))
 
 
-def regular_file(path, what="mesh file"):
+def regular_file(path, what: str = "mesh file") -> int:
     """The size in bytes of ``path``, a regular file (symbolic links followed).
 
     Raises MeshFileError, one line, for a missing file, a dangling link, a

@@ -37,7 +37,7 @@ for _k, _n in NODE_COUNTS.items():
 _FAMILY["voxel"] = {8: "voxel"}
 
 
-def kind_for_count(kind, count):
+def kind_for_count(kind: str, count: int) -> "str | None":
     """The type of ``kind``'s family with ``count`` nodes, or None."""
     return _FAMILY.get(LINEAR_OF.get(kind, kind), {}).get(int(count))
 

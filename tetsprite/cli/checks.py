@@ -14,13 +14,13 @@ class EmptyImageError(TetspriteError):
     """The rendered image shows nothing (every cell transparent or out of view)."""
 
 
-def is_empty(image):
+def is_empty(image) -> bool:
     """True when ``image`` ((h, w, 4) float premultiplied RGBA) has no pixel
     that would show in an 8-bit PNG."""
     return not bool(np.nanmax(image[..., 3]) >= _EMPTY_ALPHA)
 
 
-def check_not_empty(images, mesh, field, where):
+def check_not_empty(images, mesh, field: str, where: str) -> None:
     """Raise :class:`EmptyImageError` naming the field, every field's range and
     the way out, when every image of ``images`` is empty.
 
