@@ -567,6 +567,32 @@ def test_cells_beyond_two_at_a_face_are_really_split_off(tmp_path):
     assert sorted(order.tolist()) == list(range(mesh.n_cells))
 
 
+def test_a_cell_lying_on_a_face_inside_another_cell_is_split_off(tmp_path):
+    """A tetrahedron listed first whose face is the inner face of a hexahedron's
+    split: the hexahedron keeps its own inner face, the tetrahedron is split off."""
+    import meshio
+    from itertools import combinations
+    from tetsprite.sorter.cells import split_cells
+    pts = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], float)
+    hexa = np.array([[0, 1, 3, 2, 4, 5, 7, 6]])
+    tets = split_cells("hexahedron", hexa).tets
+    seen = {}
+    for i, t in enumerate(tets):
+        for f in combinations(sorted(t.tolist()), 3):
+            seen.setdefault(f, []).append(i)
+    face, (t1, _) = next((f, v) for f, v in seen.items() if len(v) == 2)
+    points = np.vstack([pts, pts[tets[t1]].mean(axis=0)])
+    path = tmp_path / "inner.vtu"
+    meshio.write(str(path), meshio.Mesh(points, [("tetra", np.array([[*face, 8]])),
+                                                 ("hexahedron", hexa)],
+                                        point_data={"f": points[:, 0]}))
+    mesh, rep = sorter.read_mesh_report(path)
+    assert rep["non_manifold"]["detached_cells"] == [0]
+    topo = sorter.Topology(mesh)
+    res = sorter.Sorter(topo, backend="numpy").sort(view_dir=(0.3, 0.2, -1))
+    assert sorted(res.order.tolist()) == list(range(mesh.n_cells))
+
+
 def test_faces_that_cannot_be_split_apart_are_refused_naming_the_file(tmp_path, monkeypatch):
     from tetsprite.sorter.readers import build
     path = _overlapping_blocks(tmp_path)

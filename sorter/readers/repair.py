@@ -131,9 +131,12 @@ def _side(points, face, tet):
 def detach_cells(points, tets, tet_row, faces):
     """Split cells off at non-manifold faces.
 
-    At each face shared by three or more tetrahedra, the first tetrahedron and
-    the first one on the other side of the face keep their cells; every other
-    cell there gets its own copies of all of its points.
+    At each face shared by three or more tetrahedra, a cell that has a
+    tetrahedron on each side of the face (the face is inside it) keeps it
+    alone; otherwise the cell of the first tetrahedron and the first cell
+    wholly on the other side keep it.  Every other cell there gets its own
+    copies of all of its points.  A cell with two tetrahedra on one side of
+    the face overlaps itself: the caller finds that face still shared.
 
     Parameters
     ----------
@@ -153,11 +156,20 @@ def detach_cells(points, tets, tet_row, faces):
         live = [t for t in ts if tet_row[t] not in extra]
         if len(live) <= 2:
             continue
-        first = live[0]
-        s0 = _side(points, face, tets[first])
-        other = next((t for t in live[1:] if _side(points, face, tets[t]) == -s0), None)
-        keep_rows = {tet_row[first]} | ({tet_row[other]} if other is not None else set())
-        extra |= {tet_row[t] for t in live if tet_row[t] not in keep_rows}
+        sides = {}                          # file cell -> sides of the face its tets lie on
+        for t in live:
+            sides.setdefault(int(tet_row[t]), []).append(_side(points, face, tets[t]))
+        rows = list(sides)
+        # a cell split by the face (one tetrahedron on each side) keeps it alone
+        inner = next((r for r in rows if sorted(sides[r]) == [-1, 1]), None)
+        if inner is not None:
+            keep_rows = {inner}
+        else:
+            first = rows[0]
+            s0 = sides[first][0]
+            other = next((r for r in rows[1:] if set(sides[r]) == {-s0}), None)
+            keep_rows = {first} | ({other} if other is not None else set())
+        extra |= {r for r in rows if r not in keep_rows}
     detached = np.array(sorted(extra), dtype=np.int64)
     sel = np.flatnonzero(np.isin(tet_row, detached))
     n = len(points)
