@@ -96,6 +96,7 @@ class Scene:
         self._visible = None
         self._values = None
         self._missing_cells = None
+        self._nan_said = set()
         self.field = None
         if values is None:
             if field is None:
@@ -135,7 +136,7 @@ class Scene:
 
         values : (n,) float, or the name of a field of the mesh.  NaN marks
         points without a value: every cell touching one is left out
-        (transparent), said once per call as a logged warning.
+        (transparent), said once per field as a logged warning.
 
         Compact layout: 4 B per vertex travel (``bytes_field``); paper layout:
         the per-tet scalar stream, 16 B per tetrahedron. The transfer-function
@@ -161,9 +162,11 @@ class Scene:
         self._missing_cells = None
         if missing.any():
             self._missing_cells = missing[mesh.tets].any(axis=1)
-            logger.warning("%s is NaN at %d of %d points: the %d cells touching them are "
-                           "transparent", what, int(missing.sum()), mesh.n_points,
-                           int(self._missing_cells.sum()))
+            if name not in self._nan_said:          # once per field (time steps repeat it)
+                self._nan_said.add(name)
+                logger.warning("%s is NaN at %d of %d points: the %d cells touching them are "
+                               "transparent", what, int(missing.sum()), mesh.n_points,
+                               int(self._missing_cells.sum()))
         given = v
         if self._missing_cells is not None:
             v = np.where(missing, np.nanmin(v), v)      # never seen: those cells are culled

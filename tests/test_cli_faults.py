@@ -361,6 +361,7 @@ def test_a_nan_keeps_the_field_and_renders_transparent(tmp_path, caplog, rendere
     cam = sorter.Camera.default(mesh)
     with caplog.at_level("WARNING", logger="tetsprite"):
         scene = r.scene(mesh, field="f", tf=tf)
+        scene.set_field("f")                       # a new time step: said once, not again
     said = [m for m in caplog.messages if "NaN" in m]
     assert len(said) == 1 and "1 of 64 points" in said[0]
     image = r.render(scene, cam).image
