@@ -361,6 +361,7 @@ def test_a_nan_keeps_the_field_and_renders_transparent(tmp_path, caplog, rendere
     cam = sorter.Camera.default(mesh)
     with caplog.at_level("WARNING", logger="tetsprite"):
         scene = r.scene(mesh, field="f", tf=tf)
+        scene.set_field("f")                       # a new time step: said once, not again
     said = [m for m in caplog.messages if "NaN" in m]
     assert len(said) == 1 and "1 of 64 points" in said[0]
     image = r.render(scene, cam).image
@@ -565,6 +566,32 @@ def test_cells_beyond_two_at_a_face_are_really_split_off(tmp_path):
     topo = sorter.Topology(mesh)
     order = sorter.Sorter(topo, backend="numpy").sort(view_dir=(0.2, 0.3, -1)).order
     assert sorted(order.tolist()) == list(range(mesh.n_cells))
+
+
+def test_a_cell_lying_on_a_face_inside_another_cell_is_split_off(tmp_path):
+    """A tetrahedron listed first whose face is the inner face of a hexahedron's
+    split: the hexahedron keeps its own inner face, the tetrahedron is split off."""
+    import meshio
+    from itertools import combinations
+    from tetsprite.sorter.cells import split_cells
+    pts = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], float)
+    hexa = np.array([[0, 1, 3, 2, 4, 5, 7, 6]])
+    tets = split_cells("hexahedron", hexa).tets
+    seen = {}
+    for i, t in enumerate(tets):
+        for f in combinations(sorted(t.tolist()), 3):
+            seen.setdefault(f, []).append(i)
+    face, (t1, _) = next((f, v) for f, v in seen.items() if len(v) == 2)
+    points = np.vstack([pts, pts[tets[t1]].mean(axis=0)])
+    path = tmp_path / "inner.vtu"
+    meshio.write(str(path), meshio.Mesh(points, [("tetra", np.array([[*face, 8]])),
+                                                 ("hexahedron", hexa)],
+                                        point_data={"f": points[:, 0]}))
+    mesh, rep = sorter.read_mesh_report(path)
+    assert rep["non_manifold"]["detached_cells"] == [0]
+    topo = sorter.Topology(mesh)
+    res = sorter.Sorter(topo, backend="numpy").sort(view_dir=(0.3, 0.2, -1))
+    assert sorted(res.order.tolist()) == list(range(mesh.n_cells))
 
 
 def test_faces_that_cannot_be_split_apart_are_refused_naming_the_file(tmp_path, monkeypatch):
