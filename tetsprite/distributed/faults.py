@@ -9,10 +9,12 @@ collective call for a rank that died in local work.
 """
 
 import logging
+import time
 
 from ..errors import TetspriteError
 
-__all__ = ["DistributedError", "MPIUnavailableError", "RankFailedError", "agree", "mpi_comm_world"]
+__all__ = ["DistributedError", "MPIUnavailableError", "RankFailedError", "agree", "idle_barrier",
+           "mpi_comm_world"]
 
 log = logging.getLogger("tetsprite.distributed")
 
@@ -38,6 +40,18 @@ def _message(exc):
     return f"{type(exc).__name__}: {text.splitlines()[0]}" if text else type(exc).__name__
 
 
+def idle_barrier(comm, poll_s=0.002):
+    """A barrier that sleeps while it waits.  MPI's blocking calls spin at
+    full speed, so ranks waiting for rank 0 (reading, partitioning) would take
+    its cores wherever ranks share them; this one polls a non-blocking
+    barrier every ``poll_s`` seconds instead."""
+    if comm.size == 1:
+        return
+    req = comm.Ibarrier()
+    while not req.Test():
+        time.sleep(poll_s)
+
+
 def agree(comm, stage, fn, *args, **kwargs):
     """Run ``fn(*args, **kwargs)`` on this rank, then check with every rank.
 
@@ -49,6 +63,7 @@ def agree(comm, stage, fn, *args, **kwargs):
     except Exception as exc:  # reported to every rank, then raised again below
         err = _message(exc)
         log.debug("rank %d failed in %s", comm.rank, stage, exc_info=True)
+    idle_barrier(comm)
     errors = comm.allgather(err)
     for r, e in enumerate(errors):
         if e is not None:

@@ -30,7 +30,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from .composite import composite as composite_images
-from .faults import agree
+from .faults import agree, idle_barrier
 
 __all__ = ["RankStats", "DistributedResult", "render"]
 
@@ -201,7 +201,7 @@ def render(comm, mesh_or_path=None, field=None, tf=None, camera=None, size=(512,
 
     times = []
     for _ in range(max(1, int(repeats))):
-        comm.Barrier()
+        idle_barrier(comm)
         t0 = time.perf_counter()
         final, sent, used = composite_images(comm, image, order, method)
         times.append(time.perf_counter() - t0)
