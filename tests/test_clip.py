@@ -160,3 +160,15 @@ def _check_separated(part, order, below_first):
             assert max(pos[i] for i in lb) < min(pos[i] for i in la)
         else:
             assert max(pos[i] for i in la) < min(pos[i] for i in lb)
+
+
+def test_kd_partition_of_fewer_cells_than_leaves():
+    """More leaves than cells: some leaves get pieces of the one cell, every
+    leaf is a mesh (possibly empty), the volume is kept."""
+    pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], dtype=float)
+    tets = np.array([[0, 1, 2, 3]])
+    part = kd_partition(pts, tets, 5, {"f": _linear(pts)})
+    assert part.n_leaves == 5
+    total = sum(_volume(lf.points, lf.tets) for lf in part.leaves if lf.n_cells)
+    assert total == pytest.approx(1 / 6, rel=1e-12)
+    assert sorted(part.order(view_dir=(1, 1, 1))) == list(range(5))

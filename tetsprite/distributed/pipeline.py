@@ -166,6 +166,8 @@ def render(comm, mesh_or_path=None, field=None, tf=None, camera=None, size=(512,
     """
     from ..renderer.transfer import TransferFunction
     from ..sorter.partition import kd_partition
+    if method not in ("auto", "binary-swap", "direct-send"):
+        raise ValueError(f"method must be 'auto', 'binary-swap' or 'direct-send', got {method!r}")
     rank, p = comm.rank, comm.size
     w, h = int(size[0]), int(size[1])
     stats = RankStats(rank, p)
