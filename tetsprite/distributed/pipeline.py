@@ -30,7 +30,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from .composite import composite as composite_images
-from .faults import agree
+from .faults import agree, idle_barrier
 
 __all__ = ["RankStats", "DistributedResult", "render"]
 
@@ -166,6 +166,8 @@ def render(comm, mesh_or_path=None, field=None, tf=None, camera=None, size=(512,
     """
     from ..renderer.transfer import TransferFunction
     from ..sorter.partition import kd_partition
+    if method not in ("auto", "binary-swap", "direct-send"):
+        raise ValueError(f"method must be 'auto', 'binary-swap' or 'direct-send', got {method!r}")
     rank, p = comm.rank, comm.size
     w, h = int(size[0]), int(size[1])
     stats = RankStats(rank, p)
@@ -201,7 +203,7 @@ def render(comm, mesh_or_path=None, field=None, tf=None, camera=None, size=(512,
 
     times = []
     for _ in range(max(1, int(repeats))):
-        comm.Barrier()
+        idle_barrier(comm)
         t0 = time.perf_counter()
         final, sent, used = composite_images(comm, image, order, method)
         times.append(time.perf_counter() - t0)
