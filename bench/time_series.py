@@ -11,9 +11,9 @@ treats each step as a new data set does.
 Both run side by side in one process on the same steps (a damped spherical
 wave whose source moves), alternating per step; the first step of each is a
 warm-up.  Reported: bytes uploaded per step (field + element buffer +
-uniforms; a reload adds the resident geometry) and the median time per step
-(upload + sort + draw + readback; a reload adds building the mesh and the
-topology).  ``tetsprite bench time-series``; results in
+uniforms; a reload adds the resident geometry), the median time to get the
+step's data onto the GPU, and the median time per step (that + sort + draw +
+readback; a reload also builds the topology).  ``tetsprite bench time-series``; results in
 ``bench/results/time_series.{json,md}``.
 """
 
@@ -54,15 +54,17 @@ def measure(grid=40, steps=8, size=512, backend="auto"):
         for k, v in enumerate(values):
             t0 = time.perf_counter()
             scene.set_field(v)
+            t1 = time.perf_counter()
             frame = r.render(scene, cam, sort_backend=backend)
-            rows["resident"].append({"s": time.perf_counter() - t0,
+            rows["resident"].append({"s": time.perf_counter() - t0, "data_s": t1 - t0,
                                      "bytes": scene.bytes_field + frame.bytes_uploaded,
                                      "field_bytes": scene.bytes_field})
             t0 = time.perf_counter()
             m = TetMesh(points, tets)
             fresh = r.scene(m, tf=tf, values=v)
-            frame2 = r.render(fresh, cam, sort_backend=backend)
-            rows["reload"].append({"s": time.perf_counter() - t0,
+            t1 = time.perf_counter()
+            frame2 = r.render(fresh, cam, sort_backend=backend)   # builds the topology first
+            rows["reload"].append({"s": time.perf_counter() - t0, "data_s": t1 - t0,
                                    "bytes": fresh.bytes_resident + frame2.bytes_uploaded,
                                    "field_bytes": fresh.bytes_resident})
             fresh.release()
@@ -74,10 +76,12 @@ def measure(grid=40, steps=8, size=512, backend="auto"):
     for mode, rs in rows.items():
         timed = rs[1:] or rs
         out[mode] = {"median_ms": 1e3 * statistics.median(x["s"] for x in timed),
+                     "data_ms": 1e3 * statistics.median(x["data_s"] for x in timed),
                      "bytes_per_step": int(statistics.median(x["bytes"] for x in timed)),
                      "upload_bytes_per_vertex": statistics.median(x["field_bytes"] for x in timed)
                      / mesh.n_points}
     out["time_ratio"] = out["reload"]["median_ms"] / out["resident"]["median_ms"]
+    out["data_time_ratio"] = out["reload"]["data_ms"] / out["resident"]["data_ms"]
     out["bytes_ratio"] = out["reload"]["bytes_per_step"] / out["resident"]["bytes_per_step"]
     return out
 
@@ -90,14 +94,22 @@ def readme_block(doc, key="table"):
     lines = [f"{r['steps']} time steps of a {r['tets']:,}-tet mesh ({r['points']:,} vertices), "
              f"{r['size']}x{r['size']}, GL {r['gl_renderer']}, sort on {r['sort_device']}; "
              "median per step after a warm-up.", "",
-             "| per step | bytes uploaded | B/vertex (data) | ms |", "|---|---:|---:|---:|"]
+             "| per step | bytes uploaded | B/vertex (data) | data ms | step ms |",
+             "|---|---:|---:|---:|---:|"]
     names = {"resident": "scalars only (`Scene.set_field`)",
              "reload": "full reload (mesh, geometry, topology)"}
     for mode in ("resident", "reload"):
         m = r[mode]
         lines.append(f"| {names[mode]} | {m['bytes_per_step']:,} | "
-                     f"{m['upload_bytes_per_vertex']:.1f} | {m['median_ms']:.1f} |")
-    lines.append(f"| ratio | {r['bytes_ratio']:.1f}x | | {r['time_ratio']:.1f}x |")
+                     f"{m['upload_bytes_per_vertex']:.1f} | {m['data_ms']:.1f} | "
+                     f"{m['median_ms']:.1f} |")
+    lines.append(f"| ratio | {r['bytes_ratio']:.1f}x | | {r['data_time_ratio']:.1f}x | "
+                 f"{r['time_ratio']:.1f}x |")
+    lines += ["", "*data ms*: getting the step onto the GPU (scalars only: the upload and the "
+              "culling ranges; reload: building the mesh, its bounding spheres and the upload); "
+              "*step ms*: that plus the frame (sort, draw, read-back; a reload also builds the "
+              "topology before its first sort).  Bytes: the data plus the element buffer "
+              "(4 B per drawn cell) and the uniforms."]
     return "\n".join(lines) + "\n"
 
 
