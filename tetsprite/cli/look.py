@@ -16,7 +16,19 @@ import numpy as np
 
 from ..sorter.named_views import NAMED_VIEWS
 
-__all__ = ["add_look_options", "add_camera_options", "clim", "tf_of", "camera_of"]
+__all__ = ["add_look_options", "add_camera_options", "clim", "tf_of", "camera_of",
+           "DefaultsHelp"]
+
+
+class DefaultsHelp(argparse.ArgumentDefaultsHelpFormatter):
+    """Help with ``(default: ...)`` on every option that has a default and
+    does not already say what it defaults to (nothing for plain flags)."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        if "default" in text or action.default in (None, False, argparse.SUPPRESS):
+            return text
+        return super()._get_help_string(action)
 
 
 def clim(text):
@@ -90,14 +102,17 @@ def add_camera_options(r):
     g = r.add_mutually_exclusive_group()
     g.add_argument("--view", type=view, metavar="DIR",
                    help=f"orthographic view framing the mesh: a direction x,y,z or a named "
-                        f"view ({', '.join(NAMED_VIEWS)}; '+x' looks along +x)")
-    g.add_argument("--eye", type=_vec3, help="perspective eye point x,y,z")
-    g.add_argument("--azimuth", type=float, help="orbit view: degrees about +y (with --elevation)")
+                        f"view ({', '.join(NAMED_VIEWS)}; '+x' looks along +x) (default: -z, "
+                        "looking down the z axis with +y up)")
+    g.add_argument("--eye", type=_vec3, help="perspective eye point x,y,z (default: "
+                                             "orthographic)")
+    g.add_argument("--azimuth", type=float, help="orbit view: degrees about +y (default: 0 "
+                                                 "when --elevation is given)")
     r.add_argument("--target", type=_vec3, help="perspective: the point looked at (default: the "
                                                 "bounding-box centre; needs --eye)")
     r.add_argument("--fov", type=float, default=30.0, help="perspective: vertical field of view, degrees")
-    r.add_argument("--elevation", type=float, help="orbit view: degrees towards +y (alone: "
-                                                   "azimuth 0)")
+    r.add_argument("--elevation", type=float, help="orbit view: degrees towards +y (default: 0 "
+                                                   "when --azimuth is given; alone: azimuth 0)")
     r.add_argument("--zoom", type=positive, default=1.0, help="magnification (2: half the view)")
     r.add_argument("--up", type=_vec3, help="up vector x,y,z (default: the view's own)")
     r.add_argument("--roll", type=float, default=0.0,

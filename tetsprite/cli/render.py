@@ -22,7 +22,7 @@ def add_parser(sub):
                        description="Render a mesh headless (OpenGL on EGL) to an image (.png, "
                                    ".jpg, .npy), an orbit or the steps of a time series to "
                                    "numbered images or one movie (.gif, .mp4).",
-                       formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                       formatter_class=look.DefaultsHelp)
     r.add_argument("mesh", help="mesh file, time series (.pvd, .xdmf, Exodus with steps, a "
                                 "quoted pattern 'step_*.vtu') or 'seismic'")
     r.add_argument("--field", help="point field to render (default: the first non-constant "
@@ -37,10 +37,10 @@ def add_parser(sub):
     steps.add_argument("--all-steps", action="store_true",
                        help="every step of a time series: numbered images (t_0000.png, ...) "
                             "or one movie")
-    steps.add_argument("--step", type=int, help="render step K of a time series (default 0)")
-    steps.add_argument("--time", type=float, help="render the step nearest time T")
+    steps.add_argument("--step", type=int, help="render step K of a time series (default: 0)")
+    steps.add_argument("--time", type=float, help="render the step nearest time T (default: --step)")
     r.add_argument("--fps", type=float, default=10.0, help="movie frames per second")
-    r.add_argument("--fragment", choices=["planes", "paper"], help="fragment algorithm (default planes)")
+    r.add_argument("--fragment", choices=["planes", "paper"], help="fragment algorithm (default: planes)")
     r.add_argument("--backend", choices=["auto", "opencl", "numpy"], default="auto",
                    help="sort backend: auto uses OpenCL when a device exists")
     r.add_argument("--background", type=vec3, default=(0.0, 0.0, 0.0), help="r,g,b in [0, 1]")
