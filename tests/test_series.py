@@ -193,3 +193,12 @@ def test_only_the_scalars_travel_per_step(tmp_path, renderer):
             assert r.render(scene).image[..., 3].max() > 0
     finally:
         scene.release()
+
+
+@pytest.mark.gl
+def test_a_changing_mesh_is_rebuilt_and_said(tmp_path, capsys):
+    write_steps(tmp_path, moving=True)
+    assert main(["render", str(tmp_path / "step_*.vtu"), "--all-steps", "--size", "16x16",
+                 "-o", str(tmp_path / "m.png")]) == 0
+    assert "the mesh changes between steps: rebuilt 2 times" in capsys.readouterr().out
+    assert (tmp_path / "m_0002.png").exists()
