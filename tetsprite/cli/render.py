@@ -170,7 +170,7 @@ def run(args):
                         view = cam
                         if series.static_mesh:
                             scene.set_field(series.values(name, k))
-                        else:
+                        elif series.mesh(k) is not scene.mesh:
                             m = series.mesh(k)
                             scene.release()
                             scene = r.scene(m, tf=tf, values=m.field(name))
