@@ -53,7 +53,8 @@ demo: gl-libs $(VENV)/.test
 	$(BIN)/tetsprite demo -o demo.png
 
 # Every benchmark, in this order (each writes bench/results/<name>.{json,md,png}):
-# sort throughput, render throughput, speed against error, real meshes, time series; then the
+# sort throughput, render throughput, speed against error, real meshes, time series, PyVista
+# side by side; then the
 # README's measured tables are regenerated from those files.
 bench: gl-libs $(VENV)/.bench
 	$(BIN)/tetsprite bench sort
@@ -61,6 +62,7 @@ bench: gl-libs $(VENV)/.bench
 	$(BIN)/tetsprite bench speed-vs-error
 	$(BIN)/tetsprite bench real-meshes --data $(DATA)
 	$(BIN)/tetsprite bench time-series
+	$(BIN)/tetsprite bench pyvista
 	$(BIN)/python -m tetsprite.bench.readme README.md
 
 wheel-check: $(BIN)/python

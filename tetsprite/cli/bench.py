@@ -8,7 +8,7 @@ __all__ = ["add_parser", "run", "BENCHES"]
 #: Subcommand name -> module of tetsprite.bench (each has ``main(argv)``).
 BENCHES = {"sort": "sort_throughput", "render": "render_throughput",
            "speed-vs-error": "speed_vs_error", "real-meshes": "real_meshes",
-           "time-series": "time_series"}
+           "time-series": "time_series", "pyvista": "pyvista_side_by_side"}
 
 
 def add_parser(sub):
