@@ -61,7 +61,7 @@ demo: gl-libs $(VENV)/.test
 
 # Every benchmark, in this order (each writes bench/results/<name>.{json,md,png}):
 # sort throughput, render throughput, speed against error, real meshes, time series, viewer
-# latency, distributed (mpiexec, P = 1..4); then the
+# latency, distributed (mpiexec, P = 1..4), PyVista side by side; then the
 # README's measured tables are regenerated from those files.
 bench: gl-libs $(VENV)/.bench
 	$(BIN)/tetsprite bench sort
@@ -69,8 +69,9 @@ bench: gl-libs $(VENV)/.bench
 	$(BIN)/tetsprite bench speed-vs-error
 	$(BIN)/tetsprite bench real-meshes --data $(DATA)
 	$(BIN)/tetsprite bench time-series
-	$(BIN)/python -m tetsprite.bench.viewer_latency --data $(DATA)
+	$(BIN)/tetsprite bench viewer-latency --data $(DATA)
 	$(BIN)/python -m tetsprite.bench.distributed
+	$(BIN)/tetsprite bench pyvista
 	$(BIN)/python -m tetsprite.bench.readme README.md
 
 wheel-check: $(BIN)/python
