@@ -23,6 +23,10 @@
  *                   nothing: the others take every chunk, so progress never
  *                   depends on two work-groups running at once.  The whole
  *                   search runs in one launch.
+ *   bfs_single      one work-item runs the whole search with plain loads and
+ *                   stores (no atomics, no waiting): Kahn's loop as a C
+ *                   program would write it, for CPU devices where the other
+ *                   cores are busy or too few to pay for the level barriers.
  *   bfs_level       one work-item per frontier cell (GPU devices), appends
  *                   aggregated per work-group; the host launches once per
  *                   level and learns only the new TAIL.
@@ -120,6 +124,54 @@ __kernel void bfs_persistent(__global const int *nbr,
             levels[k + 1] = tail;
         }
     }
+}
+
+/* One expansion of u -> s by the only worker: append s when it was the last. */
+#define SINGLE_RELEASE(s)                                  \
+    do {                                                   \
+        uint ws_ = cell[(s)] - 1u;                         \
+        cell[(s)] = ws_;                                   \
+        if ((ws_ & COUNT_MASK) == 0u)                      \
+            order[tail++] = (s);                           \
+    } while (0)
+
+__kernel void bfs_single(__global const int *nbr,
+                         __global const int *xstart,
+                         __global const int *xsucc,
+                         const int has_extra,
+                         __global uint *cell,
+                         __global int *order,
+                         __global int *levels,
+                         __global int *state)
+{
+    int head = state[ST_HEAD], tail = state[ST_TAIL], lend = state[ST_LEVEL_END];
+    int nl = state[ST_NLEVELS], cap = state[ST_LEVEL_CAP];
+    int status = STATUS_OK;
+    for (;;) {
+        for (; head < lend; ++head) {
+            int u = order[head];
+            uint mask = cell[u] >> SUCC_SHIFT;
+            for (int j = 0; mask; ++j, mask >>= 1)
+                if (mask & 1u)
+                    SINGLE_RELEASE(nbr[4 * u + j]);
+            if (has_extra)
+                for (int e = xstart[u]; e < xstart[u + 1]; ++e)
+                    SINGLE_RELEASE(xsucc[e]);
+        }
+        if (tail == lend)
+            break;                         /* frontier empty */
+        if (nl + LEVEL_MARGIN >= cap) {
+            status = STATUS_LEVELS_FULL;
+            break;
+        }
+        levels[++nl] = tail;
+        lend = tail;
+    }
+    state[ST_HEAD] = state[ST_DONE] = head;
+    state[ST_TAIL] = tail;
+    state[ST_LEVEL_END] = lend;
+    state[ST_NLEVELS] = nl;
+    state[ST_STATUS] = status;
 }
 
 __kernel __attribute__((reqd_work_group_size(WG, 1, 1)))

@@ -51,6 +51,7 @@ import time
 import numpy as np
 
 from . import buffers, cull as culling
+from .termination import DEFAULT_CHUNK, DEFAULT_OPAQUE, EarlyTermination, split_runs
 from ..sorter.view import Camera, PixelGrid
 from .context import GLError, check_error, context_info, create_context, current
 from .frame import Frame
@@ -93,11 +94,18 @@ class Renderer:
         Texel type of the 3D table texture.
     debug : bool
         Check the GL error state after every draw (raises :class:`GLError`).
+    early_termination : bool
+        Between chunks of :attr:`termination_chunk` cells of the order, stop
+        drawing into pixels whose opacity reached ``opaque`` (at most
+        ``1 - opaque`` of full intensity is lost there; see
+        :mod:`tetsprite.renderer.termination`).
+    opaque : float
+        The saturation opacity of early termination (default 1 - 1/4096).
     """
 
     def __init__(self, width, height, framebuffer="rgba32f", fragment=None, vertex="full",
                  table_res=(128, 64), length_axis="log", layout="compact", table_format="f4",
-                 debug=False):
+                 debug=False, early_termination=True, opaque=DEFAULT_OPAQUE):
         for name, v in (("width", width), ("height", height)):
             if isinstance(v, bool) or int(v) != v or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
@@ -139,7 +147,12 @@ class Renderer:
         self._scenes = []
         ctx = self.ctx
         self._color = ctx.texture((self.width, self.height), 4, dtype=FRAMEBUFFERS[framebuffer])
-        self._fbo = ctx.framebuffer(color_attachments=[self._color])
+        #: Early termination (None when off) and its chunk of cells.
+        self.termination = (EarlyTermination(ctx, moderngl, self._color, opaque)
+                            if early_termination else None)
+        self.termination_chunk = DEFAULT_CHUNK
+        depth = self.termination.depth if self.termination else None
+        self._fbo = ctx.framebuffer(color_attachments=[self._color], depth_attachment=depth)
 
     # ------------------------------------------------------------------ guards
     def gl_context(self):
@@ -214,7 +227,7 @@ class Renderer:
         t0 = time.perf_counter()
         self._fbo.use()
         ctx.viewport = (0, 0, self.width, self.height)
-        self._fbo.clear(0.0, 0.0, 0.0, 0.0)
+        self._fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         ctx.disable(mgl.DEPTH_TEST | mgl.CULL_FACE)
         ctx.enable(mgl.BLEND | mgl.PROGRAM_POINT_SIZE)
         ctx.blend_equation = mgl.FUNC_ADD
@@ -222,7 +235,15 @@ class Renderer:
         scene.bind_textures()
         prepared = set()
         n_sprites = n_quads = 0
-        for cls, start, count in runs:
+        ert = self.termination
+        if ert is not None:
+            ert.begin(self._fbo)
+            pieces = split_runs(runs, len(drawn), max(1, int(self.termination_chunk)))
+        else:
+            pieces = [(cls, start, count, False) for cls, start, count in runs]
+        for cls, start, count, mark in pieces:
+            if mark:
+                ert.mark(self._fbo)
             key = program_key(cls, frame.perspective, self.fragment, self.vertex, scene.layout,
                               scene.tf.scale == "log", scene.table.length_axis == "log")
             prog = self.programs.get(key)
@@ -236,6 +257,8 @@ class Renderer:
                 n_quads += int(count)
             if self.debug:
                 check_error(ctx, f"drawing {count} cells with {dict(key)}")
+        if ert is not None:
+            ert.end()
         ctx.finish()
         timings["draw"] = time.perf_counter() - t0
 
@@ -264,6 +287,8 @@ class Renderer:
         self.tables.release()
         self.programs.release()
         self._fbo.release()
+        if self.termination is not None:
+            self.termination.release()
         self._color.release()
         self.ctx.__exit__(None, None, None)
         self.ctx.release()

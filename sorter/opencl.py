@@ -20,6 +20,8 @@ from .device import get_env
 __all__ = ["OpenCLEngine", "BfsBuffers", "pack_cells"]
 
 WG = 256                     # work-group size of kernels 1, 2 and bfs_level
+BLOCK_CPU = 2048             # cells per work-item of the fused kernel on CPU devices
+STRATEGIES = ("single", "persistent", "levels")
 
 
 def _roundup(n, k=WG):
@@ -48,9 +50,9 @@ class BfsBuffers:
     def __init__(self, env, nbr, strategy=None, level_capacity=None):
         cl = env.cl
         self.env, self.m = env, len(nbr)
-        self.strategy = strategy or ("persistent" if env.is_cpu else "levels")
-        if self.strategy not in ("persistent", "levels"):
-            raise ValueError(f"strategy must be 'persistent' or 'levels', got {self.strategy!r}")
+        self.strategy = strategy or ("single" if env.is_cpu else "levels")
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
         mf = cl.mem_flags
         self._nbr_host = np.ascontiguousarray(nbr, dtype=np.int32)
         host = mf.USE_HOST_PTR if env.is_cpu else mf.COPY_HOST_PTR
@@ -63,6 +65,7 @@ class BfsBuffers:
         self.levels = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * self.level_cap)
         self.set_extra(None)
         self.k_persistent = env.kernel("bfs", "bfs_persistent", {"WG": WG})
+        self.k_single = env.kernel("bfs", "bfs_single", {"WG": WG})
         self.k_level = env.kernel("bfs", "bfs_level", {"WG": WG})
         self.workers = max(1, env.compute_units)
 
@@ -140,7 +143,7 @@ class BfsBuffers:
             self._write_int(self.levels, 1, lend)
         released, seconds = 0, 0.0
         while True:
-            if self.strategy == "persistent":
+            if self.strategy != "levels":
                 st, dt = self._run_persistent()
             else:
                 st, dt = self._run_levels()
@@ -173,9 +176,10 @@ class BfsBuffers:
     def _run_persistent(self):
         seconds = 0.0
         while True:
-            ev = self.k_persistent(self.env.queue, (self.workers,), (1,), self.nbr, self.xstart,
-                                   self.xsucc, self.has_extra, self.cell, self.order,
-                                   self.levels, self.state)
+            k, n = ((self.k_single, 1) if self.strategy == "single"
+                    else (self.k_persistent, self.workers))
+            ev = k(self.env.queue, (n,), (1,), self.nbr, self.xstart, self.xsucc,
+                   self.has_extra, self.cell, self.order, self.levels, self.state)
             ev.wait()
             seconds += _elapsed(ev)
             st = self._read_state()
@@ -254,6 +258,15 @@ class OpenCLEngine:
                           if env.has_fp64 else None)
         self.k_succ = env.kernel("successors", "successors", {"WG": WG})
         self.real = real
+        # Devices with float64 decide the faces inside the successors pass
+        # (orient_cells.cl): orient() then only records the view.
+        self.fused = env.has_fp64 and self.nf > 0
+        self.block = BLOCK_CPU if env.is_cpu else 1
+        if self.fused:
+            self.k_fused = [env.kernel("orient_cells", "orient_cells",
+                                       {"PERSP": k, "BLOCK": self.block}) for k in (0, 1)]
+        self._view = None
+        self._dec_fresh = False
 
     def orient(self, view):
         """Kernel 1 for ``view`` (a Projection in the recentred frame). The fast
@@ -262,6 +275,14 @@ class OpenCLEngine:
         twin._check_view(view)
         if self.nf == 0:
             return 0.0
+        self._view, self._dec_fresh = view, False
+        if self.fused:
+            return 0.0          # decided by successors(), in the same pass
+        return self._orient_faces(view)
+
+    def _orient_faces(self, view):
+        """Kernels 1 (fast path, float64 path): dec for every interior face."""
+        self._dec_fresh = True
         kind, w = view.kernel_kind, view.vector
         v = w.astype(np.float32)
         q, gs = self.env.queue, (_roundup(self.nf),)
@@ -299,10 +320,33 @@ class OpenCLEngine:
                                hostbuf=np.ascontiguousarray(extra.indeg, dtype=np.int32))
             has = np.int32(1)
         self.bfs.reset_state()
+        if self.fused:
+            return self._orient_cells(xindeg, has)
         ev = self.k_succ(self.env.queue, (_roundup(self.m),), (WG,), self.buf["cface"], self.dec,
                          xindeg, self.bfs.cell, self.bfs.order, self.bfs.state,
                          np.int32(self.m), has)
         ev.wait()
+        return _elapsed(ev)
+
+    def _orient_cells(self, xindeg, has):
+        """Kernels 1 and 2 in one pass (orient_cells.cl) for the recorded view."""
+        view = self._view
+        if view is None:
+            raise RuntimeError("successors() needs orient(view) first")
+        w = view.vector
+        v = w.astype(np.float32)
+        n_items = (self.m + self.block - 1) // self.block
+        if self.env.is_cpu:
+            gs, ls = (max(n_items, 1),), (1,)
+        else:
+            gs, ls = (_roundup(n_items),), (WG,)
+        b = self.buf
+        ev = self.k_fused[view.kernel_kind](
+            self.env.queue, gs, ls, b["plane"], b["owner"], b["tets"], b["pts"], b["cface"],
+            xindeg, self.dec, self.bfs.cell, self.bfs.order, self.bfs.state,
+            np.int32(self.m), has, v[0], v[1], v[2], *(self.real(x) for x in w))
+        ev.wait()
+        self._dec_fresh = True
         return _elapsed(ev)
 
     def search(self, depth_key):
@@ -312,7 +356,9 @@ class OpenCLEngine:
 
     # ------------------------------------------------ reads (tests, debugging)
     def read_decisions(self):
-        """(nf,) int8, the face decisions on the device."""
+        """(nf,) int8, the face decisions on the device (of the last orient(view))."""
+        if self.fused and not self._dec_fresh and self._view is not None:
+            self._orient_faces(self._view)
         dec = np.empty(max(self.nf, 1), dtype=np.int8)
         self.env.cl.enqueue_copy(self.env.queue, dec, self.dec)
         return dec[:self.nf]

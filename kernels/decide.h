@@ -1,0 +1,56 @@
+/* The decisions of one interior face, shared by kernel 1 (orient.cl) and
+ * the fused kernel (orient_cells.cl): the same expressions on the same
+ * record, so the two cells of a face can never disagree.
+ * Needs common.h first. */
+/* Outward vertex triples of the faces of a positively oriented tet. */
+__constant int FACE_VERTS[4][3] = FACE_VERTS_INIT;
+
+#ifdef HAVE_FP64
+/* Float64 decision for face f owned by slot (owner & 3) of cell owner >> 2. */
+char decide64(__global const int *owner, __global const int *tets,
+              __global const double *pts, int f, int persp,
+              double wx, double wy, double wz)
+{
+    int o = owner[f];
+    int c = o >> 2, j = o & 3;
+    int i0 = tets[4 * c + FACE_VERTS[j][0]];
+    int i1 = tets[4 * c + FACE_VERTS[j][1]];
+    int i2 = tets[4 * c + FACE_VERTS[j][2]];
+    double p0x = pts[3 * i0], p0y = pts[3 * i0 + 1], p0z = pts[3 * i0 + 2];
+    double ax = pts[3 * i1] - p0x, ay = pts[3 * i1 + 1] - p0y, az = pts[3 * i1 + 2] - p0z;
+    double bx = pts[3 * i2] - p0x, by = pts[3 * i2 + 1] - p0y, bz = pts[3 * i2 + 2] - p0z;
+    double nx = ay * bz - az * by, ny = az * bx - ax * bz, nz = ax * by - ay * bx;
+    double s, scale;
+    double ea = sqrt(ax * ax + ay * ay + az * az), eb = sqrt(bx * bx + by * by + bz * bz);
+    if (persp) {
+        /* eye on a's side: n . (e - p0) < 0 */
+        double qx = wx - p0x, qy = wy - p0y, qz = wz - p0z;
+        s = -(nx * qx + ny * qy + nz * qz);
+        scale = ea * eb * (fabs(wx) + fabs(wy) + fabs(wz) + fabs(p0x) + fabs(p0y) + fabs(p0z));
+    } else {
+        s = nx * wx + ny * wy + nz * wz;
+        scale = ea * eb * (fabs(wx) + fabs(wy) + fabs(wz));
+    }
+    if (fabs(s) <= GAMMA64 * scale)
+        return DEC_NONE;
+    return s > 0.0 ? DEC_AB : DEC_BA;
+}
+#endif
+
+
+/* Float32 fast path for the plane record p = (n, d) of one face: DEC_AB or
+ * DEC_BA, or DEC_UNDECIDED inside the rounding bound.  PERSP (0 or 1) is a
+ * build-time define, so the body has no branch on it; (vx, vy, vz) is the
+ * view direction (orthographic) or the eye (perspective). */
+inline char decide32(float4 p, float vx, float vy, float vz)
+{
+    float tx = p.x * vx, ty = p.y * vy, tz = p.z * vz;
+#if PERSP
+    float s = p.w - (tx + ty + tz);
+    float bound = GAMMA32 * (fabs(tx) + fabs(ty) + fabs(tz) + fabs(p.w));
+#else
+    float s = tx + ty + tz;
+    float bound = GAMMA32 * (fabs(tx) + fabs(ty) + fabs(tz));
+#endif
+    return fabs(s) > bound ? (s > 0.0f ? DEC_AB : DEC_BA) : DEC_UNDECIDED;
+}

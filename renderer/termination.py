@@ -1,0 +1,112 @@
+"""Early ray termination between chunks of the front-to-back order.
+
+The order is front to back, so once a pixel's accumulated opacity reaches
+``opaque`` whatever lies behind it adds at most ``1 - opaque`` of its
+colour.  Between chunks of the order, :class:`EarlyTermination` marks such
+pixels in a depth buffer shared with the colour framebuffer (depth 0 where
+saturated, 1 elsewhere); the cells are drawn at depth 0.5 with the depth
+test on and depth writes off, so the rasteriser rejects their fragments in
+saturated pixels before the fragment program runs.
+
+Per frame: ``begin()`` after the clear, ``mark()`` at each chunk boundary,
+``end()`` before the read-back.  The mark pass reads the colour texture
+through a depth-only framebuffer, so the texture is never sampled while it
+is a render target.
+"""
+
+from typing import List, Tuple
+
+__all__ = ["EarlyTermination", "split_runs", "DEFAULT_OPAQUE", "DEFAULT_CHUNK"]
+
+#: Opacity from which a pixel counts as saturated: what it hides is at most
+#: 1/4096 of full intensity (0.06/255).
+DEFAULT_OPAQUE = 1.0 - 1.0 / 4096.0
+#: Cells per chunk of the order between two mark passes (chosen from
+#: bench/render_throughput.py on the 1.25M-cell grid at 512^2).
+DEFAULT_CHUNK = 65536
+#: Texture unit of the colour buffer in the mark pass (the tet programs use 0-2).
+COLOR_UNIT = 7
+
+_MARK_VS = """
+#version 330
+void main()
+{
+    vec2 p = vec2((gl_VertexID == 1) ? 3.0 : -1.0, (gl_VertexID == 2) ? 3.0 : -1.0);
+    gl_Position = vec4(p, 0.0, 1.0);
+}
+"""
+
+_MARK_FS = """
+#version 330
+uniform sampler2D u_color;
+uniform float u_opaque;
+void main()
+{
+    if (texelFetch(u_color, ivec2(gl_FragCoord.xy), 0).a < u_opaque)
+        discard;
+    gl_FragDepth = 0.0;
+}
+"""
+
+
+def split_runs(runs, n_cells: int, chunk: int) -> List[Tuple[int, int, int, bool]]:
+    """Runs ``(cls, start, count)`` cut at multiples of ``chunk`` cells.
+
+    Returns ``(cls, start, count, mark_before)`` pieces; ``mark_before`` is
+    True for a piece that starts a new chunk (never the first).
+    """
+    out = []
+    for cls, start, count in runs:
+        pos, end = int(start), int(start) + int(count)
+        while pos < end:
+            nxt = min(end, (pos // chunk + 1) * chunk)
+            out.append((cls, pos, nxt - pos, pos > 0 and pos % chunk == 0))
+            pos = nxt
+    return out
+
+
+class EarlyTermination:
+    """The depth buffer, the depth-only framebuffer and the mark program of
+    one :class:`~tetsprite.renderer.draw.Renderer`'s colour texture."""
+
+    def __init__(self, ctx, moderngl, color, opaque: float = DEFAULT_OPAQUE):
+        if not 0.0 < opaque <= 1.0:
+            raise ValueError(f"early termination opacity must lie in (0, 1], got {opaque!r}")
+        self.ctx, self.mgl, self.color, self.opaque = ctx, moderngl, color, float(opaque)
+        self.depth = ctx.depth_renderbuffer(color.size)
+        self.mark_fbo = ctx.framebuffer(depth_attachment=self.depth)
+        self.prog = ctx.program(vertex_shader=_MARK_VS, fragment_shader=_MARK_FS)
+        self.prog["u_color"].value = COLOR_UNIT
+        self.prog["u_opaque"].value = self.opaque
+        self.vao = ctx.vertex_array(self.prog, [])
+        self.marks = 0
+
+    def begin(self, fbo):
+        """After ``fbo`` (colour + this depth) is cleared: depth test on, writes off."""
+        self.marks = 0
+        ctx = self.ctx
+        ctx.enable(self.mgl.DEPTH_TEST)
+        ctx.depth_func = "<"
+        fbo.depth_mask = False
+
+    def mark(self, fbo):
+        """Write depth 0 where the colour's alpha reached ``opaque``; ``fbo`` is
+        bound again afterwards (the caller re-binds its program)."""
+        self.marks += 1
+        self.mark_fbo.use()
+        self.mark_fbo.depth_mask = True
+        self.ctx.disable(self.mgl.BLEND)
+        self.ctx.depth_func = "1"          # always
+        self.color.use(location=COLOR_UNIT)
+        self.vao.render(self.mgl.TRIANGLES, vertices=3)
+        self.ctx.depth_func = "<"
+        self.ctx.enable(self.mgl.BLEND)
+        fbo.use()
+        fbo.depth_mask = False
+
+    def end(self):
+        self.ctx.disable(self.mgl.DEPTH_TEST)
+
+    def release(self):
+        for obj in (self.vao, self.prog, self.mark_fbo, self.depth):
+            obj.release()
