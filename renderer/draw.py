@@ -227,6 +227,7 @@ class Renderer:
         t0 = time.perf_counter()
         self._fbo.use()
         ctx.viewport = (0, 0, self.width, self.height)
+        self._fbo.depth_mask = True      # glClear honours the depth mask
         self._fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         ctx.disable(mgl.DEPTH_TEST | mgl.CULL_FACE)
         ctx.enable(mgl.BLEND | mgl.PROGRAM_POINT_SIZE)

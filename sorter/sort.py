@@ -73,9 +73,10 @@ class Sorter:
     backend : "auto" | "opencl" | "numpy"
         "auto" uses OpenCL when a device exists and falls back to numpy with
         one logged warning; "opencl" raises :class:`NoDeviceError` without a device.
-    strategy : None | "persistent" | "levels"
-        OpenCL search driver: one launch with a worker per compute unit (the
-        default on CPU devices) or one launch per level (GPU devices).
+    strategy : None | "single" | "persistent" | "levels"
+        OpenCL search driver: one work-item running the whole search with
+        plain loads and stores (the default on CPU devices), one launch with
+        a worker per compute unit, or one launch per level (GPU devices).
     engine : optional, an engine object to use instead of ``backend``
         (:class:`~tetsprite.sorter.twin.NumpyEngine` or
         :class:`~tetsprite.sorter.opencl.OpenCLEngine` of the same topology).
