@@ -7,23 +7,26 @@ directions, this measures
   t_topology (once), t_orient, t_successors, t_bfs, levels, per-view total,
   sorted Mtets/s and memory per tet
 
-for the OpenCL backend, the numpy twin, a compiled single-thread Kahn sort on
-the same topology arrays (bench/kahn.c, built here with the system compiler)
-and VTK's approximate vtkCellCenterDepthSort when the vtk wheel is installed.
-Each figure is the median of --repeat runs after one warm-up run per view.
+for the OpenCL backend (as shipped: orient and successors fused, the
+single-worker search on CPU devices; and the previous design, "opencl_split":
+separate orient and successors passes and the two-worker persistent search),
+the numpy twin, a compiled single-thread Kahn sort on the same topology
+arrays (bench/kahn.c, built here with the system compiler) and VTK's
+approximate vtkCellCenterDepthSort when the vtk wheel is installed.  Each
+stage is also set against its memory roof: the bytes it must move at
+ROOF_BPS.  Each figure is the median of --repeat runs after one warm-up run
+per view, the engines interleaved run by run.
 
-Writes bench/results/sort_throughput.{json,md,png}.
+Writes bench/results/sort_throughput.{json,md,png} (schema: bench/report.py).
 """
 
 import argparse
 import ctypes
-import json
 import os
 import platform
 import shutil
 import statistics
 import subprocess
-import sys
 import time
 
 import numpy as np
@@ -31,7 +34,9 @@ import numpy as np
 from .. import sorter
 from ..sorter.device import opencl_available
 from ..sorter.samples import grid_tets, seismic_field
-from . import HERE, cache_dir, results_dir
+from . import HERE, cache_dir, report, results_dir
+
+ROOF_BPS = 24e9     # memory bandwidth the roofs assume (bytes/s)
 
 VIEWS = [(0.3, 0.5, -0.8), (-0.6, 0.2, -0.7)]
 PAPER = {  # Table 1 of Carrard & Juliachs 2006 (sorted nodes/s)
@@ -130,12 +135,32 @@ class VtkDepthSort:
         return {"total": total}
 
 
-def median_runs(fn, repeat):
-    for v in VIEWS:          # warm-up, both views
-        fn(v)
-    runs = [fn(VIEWS[i % 2]) for i in range(repeat)]
-    keys = [k for k in runs[0] if isinstance(runs[0][k], (int, float))]
-    return {k: statistics.median(r[k] for r in runs) for k in keys}
+def interleaved_medians(engines, repeat):
+    """{name: {key: median}} over ``repeat`` runs, the engines taking turns."""
+    for _, fn in engines:
+        for v in VIEWS:      # warm-up, both views
+            fn(v)
+    runs = {name: [] for name, _ in engines}
+    for i in range(repeat):
+        for name, fn in engines:
+            runs[name].append(fn(VIEWS[i % 2]))
+    out = {}
+    for name, rs in runs.items():
+        keys = [k for k in rs[0] if isinstance(rs[0][k], (int, float))]
+        out[name] = {k: float(statistics.median(r[k] for r in rs)) for k in keys}
+    return out
+
+
+def roofs(m, nf):
+    """Seconds each stage needs at ROOF_BPS: the bytes it must read and write.
+
+    orient: plane 16 B + dec 1 B per face; successors: cface 16 B + cell 4 B
+    per cell + two dec reads per face; fused: cface 16 B + cell 4 B per cell,
+    two plane reads and one dec write per face; bfs: per cell order 8 B,
+    cell 4 B, nbr 16 B, and per edge (one per face) a cell read and write."""
+    b = {"orient": 17 * nf, "successors": 20 * m + 2 * nf,
+         "fused": 20 * m + 33 * nf, "bfs": 28 * m + 8 * nf}
+    return {k: v / ROOF_BPS for k, v in b.items()}
 
 
 def sorter_fn(s):
@@ -166,7 +191,12 @@ def measure(n, repeat, numpy_max, lib):
     if opencl_available():
         s = sorter.Sorter(topo, backend="opencl")
         row["device"] = s.device_name
+        row["strategy"] = s.engine.bfs.strategy
+        row["fused"] = bool(s.engine.fused)
         engines.append(("opencl", sorter_fn(s)))
+        split = sorter.Sorter(topo, backend="opencl", strategy="persistent")
+        split.engine.fused = False
+        engines.append(("opencl_split", sorter_fn(split)))
     if m <= numpy_max:
         engines.append(("numpy", sorter_fn(sorter.Sorter(topo, backend="numpy"))))
     if lib is not None:
@@ -176,8 +206,8 @@ def measure(n, repeat, numpy_max, lib):
         engines.append(("vtk_cell_center_depth_sort", vs.sort))
     except ImportError:
         vs = None
-    for name, fn in engines:
-        r = median_runs(fn, repeat)
+    row["roof_s"] = roofs(m, topo.n_interior)
+    for name, r in interleaved_medians(engines, repeat).items():
         r["Mtets_per_s"] = m / r["total"] / 1e6
         row["results"][name] = r
         print(f"  {n}^3 {name:<28} total {r['total'] * 1e3:8.2f} ms  {r['Mtets_per_s']:6.1f} M tets/s",
@@ -189,37 +219,68 @@ def measure(n, repeat, numpy_max, lib):
     return row
 
 
-def write_md(report, path):
-    rows = report["rows"]
-    names = [k for k in ("opencl", "numpy", "c_kahn_1thread", "vtk_cell_center_depth_sort")
-             if any(k in r["results"] for r in rows)]
-    out = ["# Sort throughput", "",
-           f"Machine: {report['machine']}; OpenCL device: {report.get('device', 'none')}; "
-           f"C baseline: {report['cc']} -O3, one thread. Median of {report['repeat']} runs "
-           "after warm-up, two alternating view directions. Per-view time = orient + "
-           "successors + BFS (+ result read-back).", "",
-           "| grid | tets | t_topology (s, once) | levels | " +
-           " | ".join(f"{n} ms/view (M tets/s)" for n in names) + " | OpenCL / C Kahn |",
-           "|---" * (5 + len(names)) + "|"]
+NAMES = ("opencl", "opencl_split", "c_kahn_1thread", "numpy", "vtk_cell_center_depth_sort")
+
+
+def _ratio(res, a, b="c_kahn_1thread"):
+    return res[b]["total"] / res[a]["total"] if a in res and b in res else float("nan")
+
+
+def table_md(results):
+    """The per-view table: ms/view (M tets/s) per engine and the ratios to C."""
+    rows = results["rows"]
+    names = [k for k in NAMES if any(k in r["results"] for r in rows)]
+    out = ["| grid | tets | t_topology (s, once) | levels | " +
+           " | ".join(f"{n} ms/view (M tets/s)" for n in names) +
+           " | OpenCL / C Kahn | opencl_split / C Kahn |",
+           "|---" * (6 + len(names)) + "|"]
     for r in rows:
         res = r["results"]
         cells = [f"{res[n]['total'] * 1e3:.1f} ({res[n]['Mtets_per_s']:.1f})" if n in res else "—"
                  for n in names]
-        ratio = (res["c_kahn_1thread"]["total"] / res["opencl"]["total"]
-                 if "opencl" in res and "c_kahn_1thread" in res else float("nan"))
-        lv = res.get("opencl", res.get("numpy", {})).get("levels", "")
+        lv = int(res.get("opencl", res.get("numpy", {})).get("levels", 0))
         out.append(f"| {r['grid']}³ | {r['tets'] / 1e6:.2f}M | {r['t_topology']:.2f} | {lv} | "
-                   + " | ".join(cells) + f" | {ratio:.2f}× |")
-    out += ["", "OpenCL stages (ms, median):", "",
-            "| grid | orient | successors | BFS | total | topology B/tet | per-view B/tet | process peak RSS |",
-            "|---|---|---|---|---|---|---|---|"]
+                   + " | ".join(cells) + f" | {_ratio(res, 'opencl'):.2f}× | "
+                   f"{_ratio(res, 'opencl_split'):.2f}× |")
+    return "\n".join(out) + "\n"
+
+
+def stages_md(results):
+    """Per-stage times against their memory roofs (bytes moved / ROOF_BPS)."""
+    out = ["| grid | engine | orient | successors | BFS | total | roof orient+successors | "
+           "roof BFS |", "|---|---|---|---|---|---|---|---|"]
+    for r in results["rows"]:
+        roof = r["roof_s"]
+        for name in ("opencl", "opencl_split", "c_kahn_1thread"):
+            o = r["results"].get(name)
+            if not o:
+                continue
+            front = roof["fused"] if name == "opencl" and r.get("fused") else \
+                roof["orient"] + roof["successors"]
+            out.append(f"| {r['grid']}³ | {name} | {o['orient'] * 1e3:.2f} | "
+                       f"{o['successors'] * 1e3:.2f} | {o['bfs'] * 1e3:.2f} | "
+                       f"{o['total'] * 1e3:.2f} | {front * 1e3:.2f} | {roof['bfs'] * 1e3:.2f} |")
+    return "\n".join(out) + "\n"
+
+
+def markdown(results):
+    rows = results["rows"]
+    out = ["# Sort throughput", "",
+           f"C baseline: {results['cc']} -O3, one thread, on the input numbering. Median of "
+           f"{results['repeat']} runs after warm-up, two alternating view directions, the "
+           "engines taking turns run by run. Per-view time = orient + successors + BFS "
+           "(+ result read-back). opencl: as shipped (search strategy "
+           f"{rows[0].get('strategy', '?')!r}, orient and successors fused: "
+           f"{rows[0].get('fused', '?')}); opencl_split: separate orient and successors "
+           "passes and the two-worker persistent search.", "",
+           table_md(results), "",
+           f"Stages (ms, median) against their memory roofs at {ROOF_BPS / 1e9:.0f} GB/s "
+           "(with the fused kernel, orient is 0 and successors holds both):", "",
+           stages_md(results), "",
+           "| grid | topology B/tet | per-view B/tet | process peak RSS |", "|---|---|---|---|"]
     for r in rows:
-        o = r["results"].get("opencl")
-        if o:
-            out.append(f"| {r['grid']}³ | {o['orient'] * 1e3:.2f} | {o['successors'] * 1e3:.2f} | "
-                       f"{o['bfs'] * 1e3:.2f} | {o['total'] * 1e3:.2f} | "
-                       f"{r['topology_B_per_tet']:.1f} | {r['per_view_B_per_tet']:.1f} | "
-                       f"{r['peak_rss_B'] / 2**30:.2f} GiB |")
+        out.append(f"| {r['grid']}³ | {r['topology_B_per_tet']:.1f} | "
+                   f"{r['per_view_B_per_tet']:.1f} | {r['peak_rss_B'] / 2**30:.2f} GiB |")
     viol = [r for r in rows if "vtk_violations" in r]
     if viol:
         out += ["", "VTK's centroid depth sort is approximate: interior-face constraints it "
@@ -228,11 +289,21 @@ def write_md(report, path):
                 + ". Ours: 0 (checked by `check_order`)."]
     out += ["", "The paper (Xeon 3 GHz + GeForce 6800 GT, 2006), sorted nodes/s: software BFS "
             "3.7–5.1 M, CPU-GPU 1.3–3.4 M (Table 1)."]
-    with open(path, "w") as f:
-        f.write("\n".join(out) + "\n")
+    return "\n".join(out) + "\n"
 
 
-def plot(report, path):
+def readme_block(doc, key):
+    """README Markdown from a results document: key "table" (per view) or
+    "stages" (per stage, with the roofs)."""
+    results = doc["results"]
+    if key == "table":
+        return table_md(results)
+    if key == "stages":
+        return stages_md(results)
+    raise KeyError(f"sort_throughput has README blocks 'table' and 'stages', not {key!r}")
+
+
+def plot(results, path):
     try:
         import matplotlib
         matplotlib.use("Agg")
@@ -240,9 +311,10 @@ def plot(report, path):
     except ImportError:
         print("matplotlib not installed: no plot (pip install .[bench])")
         return
-    rows = report["rows"]
+    rows = results["rows"]
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    for name, style in [("opencl", "o-"), ("c_kahn_1thread", "s-"), ("numpy", "^-"),
+    for name, style in [("opencl", "o-"), ("opencl_split", "o:"), ("c_kahn_1thread", "s-"),
+                        ("numpy", "^-"),
                         ("vtk_cell_center_depth_sort", "x--")]:
         xs = [r["tets"] / 1e6 for r in rows if name in r["results"]]
         ys = [r["results"][name]["Mtets_per_s"] for r in rows if name in r["results"]]
@@ -254,7 +326,7 @@ def plot(report, path):
     ax.set_yscale("log")
     ax.set_xlabel("tetrahedra (millions)")
     ax.set_ylabel("sorted M tets/s per view")
-    ax.set_title("Visibility sort throughput, " + report["machine"])
+    ax.set_title("Visibility sort throughput, " + results["machine"])
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -272,17 +344,15 @@ def main(argv=None):
     grids = a.grids + ([100, 150] if a.large else [])
     lib, cc = build_kahn()
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
-    report = {"machine": machine, "cc": cc, "repeat": a.repeat, "views": VIEWS, "rows": []}
+    results = {"machine": machine, "cc": cc, "repeat": a.repeat, "views": VIEWS,
+               "roof_Bps": ROOF_BPS, "rows": []}
     for n in grids:
         row = measure(n, a.repeat, a.numpy_max, lib)
-        report.setdefault("device", row.get("device"))
-        report["rows"].append(row)
-    os.makedirs(a.out, exist_ok=True)
-    with open(os.path.join(a.out, "sort_throughput.json"), "w") as f:
-        json.dump(report, f, indent=1)
-    write_md(report, os.path.join(a.out, "sort_throughput.md"))
-    plot(report, os.path.join(a.out, "sort_throughput.png"))
-    print(open(os.path.join(a.out, "sort_throughput.md")).read())
+        results["rows"].append(row)
+    env = report.environment(gl=None)
+    _, md = report.write(a.out, "sort_throughput", results, markdown(results), env)
+    plot(results, os.path.join(a.out, "sort_throughput.png"))
+    print(open(md).read())
 
 
 if __name__ == "__main__":
