@@ -7,9 +7,9 @@ directions, this measures
   t_topology (once), t_orient, t_successors, t_bfs, levels, per-view total,
   sorted Mtets/s and memory per tet
 
-for the OpenCL backend (as shipped: orient and successors fused, the
-single-worker search on CPU devices; and the previous design, "opencl_split":
-separate orient and successors passes and the two-worker persistent search),
+for the OpenCL backend (as shipped: on CPU devices the single-worker search;
+and "opencl_persistent", the same kernels 1 and 2 with the search shared by
+one worker per compute unit),
 the numpy twin, a compiled single-thread Kahn sort on the same topology
 arrays (bench/kahn.c, built here with the system compiler) and VTK's
 approximate vtkCellCenterDepthSort when the vtk wheel is installed.  Each
@@ -155,11 +155,9 @@ def roofs(m, nf):
     """Seconds each stage needs at ROOF_BPS: the bytes it must read and write.
 
     orient: plane 16 B + dec 1 B per face; successors: cface 16 B + cell 4 B
-    per cell + two dec reads per face; fused: cface 16 B + cell 4 B per cell,
-    two plane reads and one dec write per face; bfs: per cell order 8 B,
-    cell 4 B, nbr 16 B, and per edge (one per face) a cell read and write."""
-    b = {"orient": 17 * nf, "successors": 20 * m + 2 * nf,
-         "fused": 20 * m + 33 * nf, "bfs": 28 * m + 8 * nf}
+    per cell + two dec reads per face; bfs: per cell order 8 B, cell 4 B,
+    nbr 16 B, and per edge (one per face) a cell read and write."""
+    b = {"orient": 17 * nf, "successors": 20 * m + 2 * nf, "bfs": 28 * m + 8 * nf}
     return {k: v / ROOF_BPS for k, v in b.items()}
 
 
@@ -192,11 +190,10 @@ def measure(n, repeat, numpy_max, lib):
         s = sorter.Sorter(topo, backend="opencl")
         row["device"] = s.device_name
         row["strategy"] = s.engine.bfs.strategy
-        row["fused"] = bool(s.engine.fused)
         engines.append(("opencl", sorter_fn(s)))
-        split = sorter.Sorter(topo, backend="opencl", strategy="persistent")
-        split.engine.fused = False
-        engines.append(("opencl_split", sorter_fn(split)))
+        if s.engine.bfs.strategy != "persistent":
+            engines.append(("opencl_persistent",
+                            sorter_fn(sorter.Sorter(topo, backend="opencl", strategy="persistent"))))
     if m <= numpy_max:
         engines.append(("numpy", sorter_fn(sorter.Sorter(topo, backend="numpy"))))
     if lib is not None:
@@ -219,7 +216,7 @@ def measure(n, repeat, numpy_max, lib):
     return row
 
 
-NAMES = ("opencl", "opencl_split", "c_kahn_1thread", "numpy", "vtk_cell_center_depth_sort")
+NAMES = ("opencl", "opencl_persistent", "c_kahn_1thread", "numpy", "vtk_cell_center_depth_sort")
 
 
 def _ratio(res, a, b="c_kahn_1thread"):
@@ -232,7 +229,7 @@ def table_md(results):
     names = [k for k in NAMES if any(k in r["results"] for r in rows)]
     out = ["| grid | tets | t_topology (s, once) | levels | " +
            " | ".join(f"{n} ms/view (M tets/s)" for n in names) +
-           " | OpenCL / C Kahn | opencl_split / C Kahn |",
+           " | OpenCL / C Kahn | opencl_persistent / C Kahn |",
            "|---" * (6 + len(names)) + "|"]
     for r in rows:
         res = r["results"]
@@ -241,25 +238,24 @@ def table_md(results):
         lv = int(res.get("opencl", res.get("numpy", {})).get("levels", 0))
         out.append(f"| {r['grid']}³ | {r['tets'] / 1e6:.2f}M | {r['t_topology']:.2f} | {lv} | "
                    + " | ".join(cells) + f" | {_ratio(res, 'opencl'):.2f}× | "
-                   f"{_ratio(res, 'opencl_split'):.2f}× |")
+                   f"{_ratio(res, 'opencl_persistent'):.2f}× |")
     return "\n".join(out) + "\n"
 
 
 def stages_md(results):
     """Per-stage times against their memory roofs (bytes moved / ROOF_BPS)."""
-    out = ["| grid | engine | orient | successors | BFS | total | roof orient+successors | "
-           "roof BFS |", "|---|---|---|---|---|---|---|---|"]
+    out = ["| grid | engine | orient | successors | BFS | total | roof orient | "
+           "roof successors | roof BFS |", "|---|---|---|---|---|---|---|---|---|"]
     for r in results["rows"]:
         roof = r["roof_s"]
-        for name in ("opencl", "opencl_split", "c_kahn_1thread"):
+        for name in ("opencl", "opencl_persistent", "c_kahn_1thread"):
             o = r["results"].get(name)
             if not o:
                 continue
-            front = roof["fused"] if name == "opencl" and r.get("fused") else \
-                roof["orient"] + roof["successors"]
             out.append(f"| {r['grid']}³ | {name} | {o['orient'] * 1e3:.2f} | "
                        f"{o['successors'] * 1e3:.2f} | {o['bfs'] * 1e3:.2f} | "
-                       f"{o['total'] * 1e3:.2f} | {front * 1e3:.2f} | {roof['bfs'] * 1e3:.2f} |")
+                       f"{o['total'] * 1e3:.2f} | {roof['orient'] * 1e3:.2f} | "
+                       f"{roof['successors'] * 1e3:.2f} | {roof['bfs'] * 1e3:.2f} |")
     return "\n".join(out) + "\n"
 
 
@@ -270,12 +266,11 @@ def markdown(results):
            f"{results['repeat']} runs after warm-up, two alternating view directions, the "
            "engines taking turns run by run. Per-view time = orient + successors + BFS "
            "(+ result read-back). opencl: as shipped (search strategy "
-           f"{rows[0].get('strategy', '?')!r}, orient and successors fused: "
-           f"{rows[0].get('fused', '?')}); opencl_split: separate orient and successors "
-           "passes and the two-worker persistent search.", "",
+           f"{rows[0].get('strategy', '?')!r}); opencl_persistent: the search shared by one "
+           "worker per compute unit.", "",
            table_md(results), "",
-           f"Stages (ms, median) against their memory roofs at {ROOF_BPS / 1e9:.0f} GB/s "
-           "(with the fused kernel, orient is 0 and successors holds both):", "",
+           f"Stages (ms, median) against their memory roofs (bytes moved at "
+           f"{ROOF_BPS / 1e9:.0f} GB/s):", "",
            stages_md(results), "",
            "| grid | topology B/tet | per-view B/tet | process peak RSS |", "|---|---|---|---|"]
     for r in rows:
@@ -313,7 +308,7 @@ def plot(results, path):
         return
     rows = results["rows"]
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    for name, style in [("opencl", "o-"), ("opencl_split", "o:"), ("c_kahn_1thread", "s-"),
+    for name, style in [("opencl", "o-"), ("opencl_persistent", "o:"), ("c_kahn_1thread", "s-"),
                         ("numpy", "^-"),
                         ("vtk_cell_center_depth_sort", "x--")]:
         xs = [r["tets"] / 1e6 for r in rows if name in r["results"]]

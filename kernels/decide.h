@@ -1,7 +1,5 @@
-/* The decisions of one interior face, shared by kernel 1 (orient.cl) and
- * the fused kernel (orient_cells.cl): the same expressions on the same
- * record, so the two cells of a face can never disagree.
- * Needs common.h first. */
+/* The decision of one interior face (kernel 1, orient.cl): the float32 fast
+ * path and the float64 path.  Needs common.h first. */
 /* Outward vertex triples of the faces of a positively oriented tet. */
 __constant int FACE_VERTS[4][3] = FACE_VERTS_INIT;
 
@@ -38,6 +36,13 @@ char decide64(__global const int *owner, __global const int *tets,
 #endif
 
 
+/* |x| by clearing the sign bit: exact, and inlined where the runtime's
+ * fabs is a library call (PoCL: the fast path ran 3-4x slower with fabs). */
+inline float abs32(float x)
+{
+    return as_float(as_uint(x) & 0x7FFFFFFFu);
+}
+
 /* Float32 fast path for the plane record p = (n, d) of one face: DEC_AB or
  * DEC_BA, or DEC_UNDECIDED inside the rounding bound.  PERSP (0 or 1) is a
  * build-time define, so the body has no branch on it; (vx, vy, vz) is the
@@ -47,10 +52,10 @@ inline char decide32(float4 p, float vx, float vy, float vz)
     float tx = p.x * vx, ty = p.y * vy, tz = p.z * vz;
 #if PERSP
     float s = p.w - (tx + ty + tz);
-    float bound = GAMMA32 * (fabs(tx) + fabs(ty) + fabs(tz) + fabs(p.w));
+    float bound = GAMMA32 * (abs32(tx) + abs32(ty) + abs32(tz) + abs32(p.w));
 #else
     float s = tx + ty + tz;
-    float bound = GAMMA32 * (fabs(tx) + fabs(ty) + fabs(tz));
+    float bound = GAMMA32 * (abs32(tx) + abs32(ty) + abs32(tz));
 #endif
-    return fabs(s) > bound ? (s > 0.0f ? DEC_AB : DEC_BA) : DEC_UNDECIDED;
+    return abs32(s) > bound ? (s > 0.0f ? DEC_AB : DEC_BA) : DEC_UNDECIDED;
 }

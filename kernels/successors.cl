@@ -1,7 +1,10 @@
 /* Kernel 2: successors and in-degree of every cell, gathered (no atomics on
  * the per-cell words), plus the compaction of the sources (in-degree 0)
- * into the first positions of the order with one global atomic per
- * work-group.
+ * into the first positions of the order.
+ *
+ * Each work-item takes BLOCK consecutive cells (CPU devices: a plain loop
+ * over contiguous memory; GPU devices: BLOCK 1).  Sources are gathered per
+ * work-item and appended with one atomic per SRCBUF of them.
  *
  * reads  cface (m, 4), dec (nf,), xindeg (m,) extra in-degree (has_extra)
  * writes cell (m,) = in-degree | successor mask << SUCC_SHIFT,
@@ -10,26 +13,25 @@
 #include "common.h"
 #include "bfs_state.h"
 
-__kernel __attribute__((reqd_work_group_size(WG, 1, 1)))
-void successors(__global const int *cface,
-                __global const char *dec,
-                __global const int *xindeg,
-                __global uint *cell,
-                __global int *order,
-                __global int *state,
-                const int m, const int has_extra)
-{
-    __local int count;
-    __local int base;
-    int c = get_global_id(0);
-    int lid = get_local_id(0);
-    if (lid == 0)
-        count = 0;
-    barrier(CLK_LOCAL_MEM_FENCE);
+#ifndef BLOCK
+#define BLOCK 1
+#endif
+#define SRCBUF 64
 
-    int slot = -1;
-    if (c < m) {
-        int deg = 0;
+__kernel void successors(__global const int *cface,
+                         __global const char *dec,
+                         __global const int *xindeg,
+                         __global uint *cell,
+                         __global int *order,
+                         __global int *state,
+                         const int m, const int has_extra)
+{
+    int c0 = get_global_id(0) * BLOCK;
+    int c1 = min(m, c0 + BLOCK);
+    int buf[SRCBUF];
+    int nb = 0;
+    for (int c = c0; c < c1; ++c) {
+        int deg = has_extra ? xindeg[c] : 0;
         uint mask = 0;
         for (int j = 0; j < 4; ++j) {
             int cf = cface[4 * c + j];
@@ -44,16 +46,20 @@ void successors(__global const int *cface,
             else
                 ++deg;
         }
-        if (has_extra)
-            deg += xindeg[c];
         cell[c] = (uint)deg | (mask << SUCC_SHIFT);
-        if (deg == 0)
-            slot = atomic_inc(&count);
+        if (deg == 0) {
+            buf[nb++] = c;
+            if (nb == SRCBUF) {
+                int at = atomic_add(&state[ST_TAIL], nb);
+                for (int q = 0; q < nb; ++q)
+                    order[at + q] = buf[q];
+                nb = 0;
+            }
+        }
     }
-    barrier(CLK_LOCAL_MEM_FENCE);
-    if (lid == 0)
-        base = count ? atomic_add(&state[ST_TAIL], count) : 0;
-    barrier(CLK_LOCAL_MEM_FENCE);
-    if (slot >= 0)
-        order[base + slot] = c;
+    if (nb) {
+        int at = atomic_add(&state[ST_TAIL], nb);
+        for (int q = 0; q < nb; ++q)
+            order[at + q] = buf[q];
+    }
 }

@@ -19,8 +19,8 @@ from .device import get_env
 
 __all__ = ["OpenCLEngine", "BfsBuffers", "pack_cells"]
 
-WG = 256                     # work-group size of kernels 1, 2 and bfs_level
-BLOCK_CPU = 2048             # cells per work-item of the fused kernel on CPU devices
+WG = 256                     # work-group size on GPU devices
+BLOCK_CPU = 4096             # faces or cells per work-item of kernels 1 and 2 on CPU devices
 STRATEGIES = ("single", "persistent", "levels")
 
 
@@ -253,49 +253,38 @@ class OpenCLEngine:
                     for k, v in self._keep.items()}
         self.dec = cl.Buffer(env.ctx, mf.READ_WRITE, max(self.nf, 1))
         self.bfs = BfsBuffers(env, topo.nbr, strategy=strategy)
-        self.k_orient = [env.kernel("orient", "orient", {"PERSP": k}) for k in (0, 1)]
-        self.k_resolve = ([env.kernel("orient", "orient_resolve", {"PERSP": k}) for k in (0, 1)]
-                          if env.has_fp64 else None)
-        self.k_succ = env.kernel("successors", "successors", {"WG": WG})
-        self.real = real
-        # Devices with float64 decide the faces inside the successors pass
-        # (orient_cells.cl): orient() then only records the view.
-        self.fused = env.has_fp64 and self.nf > 0
+        # CPU devices: each work-item loops over BLOCK consecutive faces or
+        # cells (one work-group each); GPU devices: one work-item per element.
         self.block = BLOCK_CPU if env.is_cpu else 1
-        if self.fused:
-            self.k_fused = [env.kernel("orient_cells", "orient_cells",
-                                       {"PERSP": k, "BLOCK": self.block}) for k in (0, 1)]
-        self._view = None
-        self._dec_fresh = False
+        self.k_orient = [env.kernel("orient", "orient", {"PERSP": k, "BLOCK": self.block})
+                         for k in (0, 1)]
+        self.k_succ = env.kernel("successors", "successors", {"BLOCK": self.block})
+        self.real = real
+
+    def _geometry(self, n):
+        """(global size, local size) of a launch over ``n`` faces or cells."""
+        items = max(1, (n + self.block - 1) // self.block)
+        return ((items,), (1,)) if self.env.is_cpu and self.block > 1 else ((_roundup(items),), (WG,))
 
     def orient(self, view):
-        """Kernel 1 for ``view`` (a Projection in the recentred frame). The fast
-        path reads plane and writes dec; the float64 path reads dec, owner,
-        tets, pts and rewrites undecided faces. Returns seconds."""
+        """Kernel 1 for ``view`` (a Projection in the recentred frame). Reads
+        plane (and owner, tets, pts for the faces inside the float32 rounding
+        bound); writes dec. Returns seconds."""
         twin._check_view(view)
         if self.nf == 0:
             return 0.0
-        self._view, self._dec_fresh = view, False
-        if self.fused:
-            return 0.0          # decided by successors(), in the same pass
-        return self._orient_faces(view)
-
-    def _orient_faces(self, view):
-        """Kernels 1 (fast path, float64 path): dec for every interior face."""
-        self._dec_fresh = True
-        kind, w = view.kernel_kind, view.vector
+        w = view.vector
         v = w.astype(np.float32)
-        q, gs = self.env.queue, (_roundup(self.nf),)
-        ev = self.k_orient[kind](q, gs, (WG,), self.buf["plane"], self.dec, np.int32(self.nf),
-                                 v[0], v[1], v[2])
-        if self.k_resolve is None:
-            ev.wait()
-            return _elapsed(ev) + self._resolve_on_host(view)
-        ev2 = self.k_resolve[kind](q, gs, (WG,), self.buf["owner"], self.buf["tets"],
-                                   self.buf["pts"], self.dec, np.int32(self.nf),
-                                   *(self.real(x) for x in w))
-        ev2.wait()
-        return _elapsed(ev) + _elapsed(ev2)
+        gs, ls = self._geometry(self.nf)
+        b = self.buf
+        ev = self.k_orient[view.kernel_kind](
+            self.env.queue, gs, ls, b["plane"], b["owner"], b["tets"], b["pts"], self.dec,
+            np.int32(self.nf), v[0], v[1], v[2], *(self.real(x) for x in w))
+        ev.wait()
+        seconds = _elapsed(ev)
+        if not self.env.has_fp64:
+            seconds += self._resolve_on_host(view)
+        return seconds
 
     def _resolve_on_host(self, view):
         """Faces the device marked undecided (no fp64): decided here in float64."""
@@ -320,33 +309,11 @@ class OpenCLEngine:
                                hostbuf=np.ascontiguousarray(extra.indeg, dtype=np.int32))
             has = np.int32(1)
         self.bfs.reset_state()
-        if self.fused:
-            return self._orient_cells(xindeg, has)
-        ev = self.k_succ(self.env.queue, (_roundup(self.m),), (WG,), self.buf["cface"], self.dec,
+        gs, ls = self._geometry(self.m)
+        ev = self.k_succ(self.env.queue, gs, ls, self.buf["cface"], self.dec,
                          xindeg, self.bfs.cell, self.bfs.order, self.bfs.state,
                          np.int32(self.m), has)
         ev.wait()
-        return _elapsed(ev)
-
-    def _orient_cells(self, xindeg, has):
-        """Kernels 1 and 2 in one pass (orient_cells.cl) for the recorded view."""
-        view = self._view
-        if view is None:
-            raise RuntimeError("successors() needs orient(view) first")
-        w = view.vector
-        v = w.astype(np.float32)
-        n_items = (self.m + self.block - 1) // self.block
-        if self.env.is_cpu:
-            gs, ls = (max(n_items, 1),), (1,)
-        else:
-            gs, ls = (_roundup(n_items),), (WG,)
-        b = self.buf
-        ev = self.k_fused[view.kernel_kind](
-            self.env.queue, gs, ls, b["plane"], b["owner"], b["tets"], b["pts"], b["cface"],
-            xindeg, self.dec, self.bfs.cell, self.bfs.order, self.bfs.state,
-            np.int32(self.m), has, v[0], v[1], v[2], *(self.real(x) for x in w))
-        ev.wait()
-        self._dec_fresh = True
         return _elapsed(ev)
 
     def search(self, depth_key):
@@ -356,9 +323,7 @@ class OpenCLEngine:
 
     # ------------------------------------------------ reads (tests, debugging)
     def read_decisions(self):
-        """(nf,) int8, the face decisions on the device (of the last orient(view))."""
-        if self.fused and not self._dec_fresh and self._view is not None:
-            self._orient_faces(self._view)
+        """(nf,) int8, the face decisions on the device."""
         dec = np.empty(max(self.nf, 1), dtype=np.int8)
         self.env.cl.enqueue_copy(self.env.queue, dec, self.dec)
         return dec[:self.nf]

@@ -82,6 +82,14 @@ class Topology:
             ra, rb = np.where(swap, rb, ra), np.where(swap, ra, rb)
         self.boundary = readonly(rec[starts[counts == 1]].astype(np.int32))
         del rec, new, starts, counts, inner
+        # Interior faces numbered in the order of their owner's slot records,
+        # so a pass over the cells reads the face records near-sequentially
+        # (a scatter and a scan, no sort).
+        partner = np.full(4 * m, -1, dtype=np.int64)
+        partner[ra] = rb
+        ra = np.flatnonzero(partner >= 0)
+        rb = partner[ra]
+        del partner
         if bar: bar.update(1)
 
         nf = len(ra)

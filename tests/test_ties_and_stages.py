@@ -44,19 +44,13 @@ def _level_sizes(res):
 @pytest.mark.parametrize("view", [dict(view_dir=(0.3, -0.2, 0.9)), dict(view_dir=(0, 0, 1)),
                                   dict(view_dir=(1, 1, 1)), dict(eye=(0.5, 3.0, 3.5)),
                                   dict(eye=(0.4, 2.7, 3.3))])
-@pytest.mark.parametrize("strategy,fused", [("single", True), ("persistent", True),
-                                            ("levels", True), ("persistent", False)])
-def test_opencl_matches_numpy_stage_by_stage(grid, view, strategy, fused):
+@pytest.mark.parametrize("strategy", ["single", "persistent", "levels"])
+def test_opencl_matches_numpy_stage_by_stage(grid, view, strategy):
     from tetsprite.sorter.device import opencl_available
     if not opencl_available():
         pytest.skip("no OpenCL device")
     a = sorter.Sorter(grid, backend="numpy").stages(**view)
-    s = sorter.Sorter(grid, backend="opencl", strategy=strategy)
-    if s.engine.fused != fused:
-        if fused:
-            pytest.skip("the fused kernel needs a float64 device")
-        s.engine.fused = False           # kernels 1 and 2 as separate passes
-    b = s.stages(**view)
+    b = sorter.Sorter(grid, backend="opencl", strategy=strategy).stages(**view)
     assert np.array_equal(a["dec"], b["dec"]), "orient"
     assert np.array_equal(a["indeg"], b["indeg"]), "in-degree"
     assert np.array_equal(a["succ"], b["succ"]), "successor masks"
