@@ -226,8 +226,13 @@ class TetMesh:
 
     @property
     def bounds(self):
-        """(2, 3) float64: bounding-box minimum and maximum, user coordinates."""
-        return np.stack([self.points.min(axis=0), self.points.max(axis=0)])
+        """(2, 3) float64: bounding-box minimum and maximum, user coordinates
+        (read-only; computed once: every view of a sort asks for it)."""
+        b = self.__dict__.get("_bounds")
+        if b is None:
+            b = self.__dict__["_bounds"] = readonly(
+                np.stack([self.points.min(axis=0), self.points.max(axis=0)]))
+        return b
 
     def to_local(self, xyz):
         """User coordinates -> recentred coordinates (float64)."""
