@@ -12,6 +12,7 @@ import warnings
 import numpy as np
 
 from .preintegration import table_smearing
+from .table_probe import TableProbe, check_table_size
 
 __all__ = ["TableCache", "MAX_TABLES"]
 
@@ -34,6 +35,7 @@ class TableCache:
         self.res_s, self.res_l = int(table_res[0]), int(table_res[1])
         self.length_axis, self.table_format = length_axis, table_format
         self._tables = {}
+        self._probe = None
 
     def get(self, tf, s_range, max_length, in_use=()):
         """(PreintegrationTable, 3D texture) for ``tf`` over ``s_range`` with
@@ -47,10 +49,19 @@ class TableCache:
             table = tf.preintegrate(res_s=self.res_s, res_l=self.res_l, max_length=max_length,
                                     length_axis=self.length_axis, s_range=s_range)
             data = table.rgba if self.table_format == "f4" else table.rgba.astype(np.float16)
-            tex = self.ctx.texture3d((self.res_s, self.res_s, self.res_l), 4,
-                                     np.ascontiguousarray(data), dtype=self.table_format)
+            shape = (self.res_s, self.res_s, self.res_l)
+            if self._probe is None:
+                from .context import context_info
+                self._probe = TableProbe(self.ctx, self._mgl, context_info(self.ctx))
+            check_table_size(shape, data.nbytes, self._probe.info)
+            tex = self.ctx.texture3d(shape, 4, np.ascontiguousarray(data), dtype=self.table_format)
             tex.filter = (self._mgl.LINEAR, self._mgl.LINEAR)
             tex.repeat_x = tex.repeat_y = tex.repeat_z = False
+            try:
+                self._probe.verify(tex, data)
+            except Exception:
+                tex.release()
+                raise
             hit = (table, tex)
         self._tables[key] = hit            # most recently used last
         self._evict({id(hit[1])} | {id(t) for t in in_use})
@@ -74,6 +85,9 @@ class TableCache:
         for _, tex in self._tables.values():
             tex.release()
         self._tables.clear()
+        if self._probe is not None:
+            self._probe.release()
+            self._probe = None
 
 
 def _warn_if_coarse(tf, s_range, res_s):
