@@ -147,6 +147,16 @@ __kernel void bfs_single(__global const int *nbr,
     int head = state[ST_HEAD], tail = state[ST_TAIL], lend = state[ST_LEVEL_END];
     int nl = state[ST_NLEVELS], cap = state[ST_LEVEL_CAP];
     int status = STATUS_OK;
+    if (lend < 0) {
+        /* first launch after kernel 2 (LEVEL_END still -1 from the reset):
+         * level 0 is the sources, no host round trip to set it up */
+        head = 0;
+        lend = tail;
+        nl = tail > 0 ? 1 : 0;
+        levels[0] = 0;
+        if (tail > 0)
+            levels[1] = tail;
+    }
     for (;;) {
         for (; head < lend; ++head) {
             int u = order[head];

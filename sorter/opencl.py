@@ -133,14 +133,15 @@ class BfsBuffers:
         their counts); writes order.  Returns ``(order (m,) int32, level_starts (k+1,) int64,
         released, seconds of device time)``."""
         cl, q = self.env.cl, self.env.queue
-        st = self._read_state()
-        lend = st[ST_TAIL]
-        st[ST_LEVEL_END] = lend
-        st[ST_NLEVELS] = 1 if lend > 0 else 0
-        self._write_state(st)
-        self._write_int(self.levels, 0, 0)
-        if lend > 0:
-            self._write_int(self.levels, 1, lend)
+        if self.strategy != "single":    # bfs_single sets level 0 up itself
+            st = self._read_state()
+            lend = st[ST_TAIL]
+            st[ST_LEVEL_END] = lend
+            st[ST_NLEVELS] = 1 if lend > 0 else 0
+            self._write_state(st)
+            self._write_int(self.levels, 0, 0)
+            if lend > 0:
+                self._write_int(self.levels, 1, lend)
         released, seconds = 0, 0.0
         while True:
             if self.strategy != "levels":
@@ -166,10 +167,11 @@ class BfsBuffers:
             st[ST_NLEVELS] = k + 1
             self._write_state(st)
         order = np.empty(self.m, dtype=np.int32)
-        cl.enqueue_copy(q, order, self.order)
         n = int(st[ST_NLEVELS])
         lv = np.empty(n + 1, dtype=np.int32)
-        cl.enqueue_copy(q, lv, self.levels)
+        cl.enqueue_copy(q, order, self.order, is_blocking=False)
+        cl.enqueue_copy(q, lv, self.levels, is_blocking=False)
+        q.finish()
         lv[1:].sort()
         return order, lv.astype(np.int64), released, seconds
 
