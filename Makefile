@@ -58,6 +58,7 @@ demo: gl-libs $(VENV)/.test
 bench: gl-libs $(VENV)/.bench
 	$(BIN)/tetsprite bench sort
 	$(BIN)/tetsprite bench render
+	$(BIN)/tetsprite bench termination
 	$(BIN)/tetsprite bench speed-vs-error
 	$(BIN)/tetsprite bench real-meshes --data $(DATA)
 	$(BIN)/python -m tetsprite.bench.readme README.md

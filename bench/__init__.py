@@ -2,7 +2,8 @@
 
 Each module has ``main(argv)`` and runs as ``tetsprite bench NAME`` or
 ``python -m tetsprite.bench.MODULE``: ``sort_throughput``,
-``render_throughput``, ``speed_vs_error``, ``real_meshes``; ``vtk_peer``
+``render_throughput``, ``speed_vs_error``, ``real_meshes``, ``termination``
+(early ray termination); ``vtk_peer``
 runs VTK's mappers in a child process; ``kahn.c`` is the compiled
 single-thread baseline.  Results go to ``bench/results/`` in a source
 checkout and to ``./tetsprite-bench-results`` for an installed package

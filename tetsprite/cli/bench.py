@@ -7,7 +7,8 @@ __all__ = ["add_parser", "run", "BENCHES"]
 
 #: Subcommand name -> module of tetsprite.bench (each has ``main(argv)``).
 BENCHES = {"sort": "sort_throughput", "render": "render_throughput",
-           "speed-vs-error": "speed_vs_error", "real-meshes": "real_meshes"}
+           "speed-vs-error": "speed_vs_error", "real-meshes": "real_meshes",
+           "termination": "termination"}
 
 
 def add_parser(sub):
