@@ -11,7 +11,9 @@ saturated pixels before the fragment program runs.
 Per frame: ``begin()`` after the clear, ``mark()`` at each chunk boundary,
 ``end()`` before the read-back.  The mark pass reads the colour texture
 through a depth-only framebuffer, so the texture is never sampled while it
-is a render target.
+is a render target.  An occlusion query counts the saturated pixels; the
+depth test stays off (it costs every fragment a depth read) until a mark
+finds one, so a scene that never saturates pays only the mark passes.
 """
 
 from typing import List, Tuple
@@ -79,28 +81,37 @@ class EarlyTermination:
         self.prog["u_color"].value = COLOR_UNIT
         self.prog["u_opaque"].value = self.opaque
         self.vao = ctx.vertex_array(self.prog, [])
+        self.query = ctx.query(samples=True)
+        #: Mark passes of the last frame and the pixels the last one found saturated.
         self.marks = 0
+        self.saturated = 0
 
     def begin(self, fbo):
-        """After ``fbo`` (colour + this depth) is cleared: depth test on, writes off."""
-        self.marks = 0
-        ctx = self.ctx
-        ctx.enable(self.mgl.DEPTH_TEST)
-        ctx.depth_func = "<"
+        """After ``fbo`` (colour + this depth) is cleared: depth writes off;
+        the depth test off until a mark finds a saturated pixel."""
+        self.marks = self.saturated = 0
+        self.ctx.disable(self.mgl.DEPTH_TEST)
+        self.ctx.depth_func = "<"
         fbo.depth_mask = False
 
     def mark(self, fbo):
         """Write depth 0 where the colour's alpha reached ``opaque``; ``fbo`` is
         bound again afterwards (the caller re-binds its program)."""
         self.marks += 1
+        ctx, mgl = self.ctx, self.mgl
         self.mark_fbo.use()
         self.mark_fbo.depth_mask = True
-        self.ctx.disable(self.mgl.BLEND)
-        self.ctx.depth_func = "1"          # always
+        ctx.disable(mgl.BLEND)
+        ctx.enable(mgl.DEPTH_TEST)
+        ctx.depth_func = "1"          # always
         self.color.use(location=COLOR_UNIT)
-        self.vao.render(self.mgl.TRIANGLES, vertices=3)
-        self.ctx.depth_func = "<"
-        self.ctx.enable(self.mgl.BLEND)
+        with self.query:
+            self.vao.render(mgl.TRIANGLES, vertices=3)
+        self.saturated = int(self.query.samples)
+        ctx.depth_func = "<"
+        ctx.enable(mgl.BLEND)
+        if not self.saturated:
+            ctx.disable(mgl.DEPTH_TEST)
         fbo.use()
         fbo.depth_mask = False
 

@@ -37,6 +37,7 @@ def test_early_termination_matches_full_drawing(renderer, tau):
     assert np.abs(a.image - b.image).max() <= (1.0 - DEFAULT_OPAQUE) + 1e-5
     if tau > 10:
         assert (a.image[..., 3] >= DEFAULT_OPAQUE).mean() > 0.2, "scene never saturates"
+        assert ert.termination.saturated > 0
 
 
 def _tf(field, tau):
