@@ -26,7 +26,7 @@ from ..sorter.samples import grid_tets, seismic_field
 from . import report, results_dir, vtk_peer
 
 SCENES = {"visible": 2.0, "dense": 12.0, "opaque": 60.0}   # optical depths across the mesh
-CHUNKS = (16384, 65536, 262144)
+CHUNKS = (65536, 262144, 524288)
 
 
 def scene_tf(mesh, depth):

@@ -23,9 +23,11 @@ __all__ = ["EarlyTermination", "split_runs", "DEFAULT_OPAQUE", "DEFAULT_CHUNK"]
 #: Opacity from which a pixel counts as saturated: what it hides is at most
 #: 1/4096 of full intensity (0.06/255).
 DEFAULT_OPAQUE = 1.0 - 1.0 / 4096.0
-#: Cells per chunk of the order between two mark passes (chosen from
-#: bench/render_throughput.py on the 1.25M-cell grid at 512^2).
-DEFAULT_CHUNK = 65536
+#: Cells per chunk of the order between two mark passes.  Each mark is a
+#: full-screen pass (about as costly as drawing 20k-60k cells on llvmpipe at
+#: 512^2); bench/termination.py's sweep on the 1.25M-cell grid at 512^2 put
+#: 262144 (4 marks) ahead of 65536 (19) and 16384 (76).
+DEFAULT_CHUNK = 262144
 #: Texture unit of the colour buffer in the mark pass (the tet programs use 0-2).
 COLOR_UNIT = 7
 
