@@ -138,7 +138,7 @@ def main(argv=None):
     r, sc = _ours(mesh, scene_tf(mesh, 1.0), 8, None)
     order = sc.sort(cam)           # one order for every frame (the sort is not timed here)
     r.release()
-    with_vtk = not a.no_vtk and vtk_peer.vtk_available()
+    with_vtk = not a.no_vtk and vtk_peer.vtk_available()[0]
     results = {"grid": a.grid, "tets": mesh.n_cells, "size": a.size, "repeat": a.repeat,
                "default_chunk": DEFAULT_CHUNK, "chunks": list(CHUNKS), "scenes": {}}
     for name, depth in SCENES.items():

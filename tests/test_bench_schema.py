@@ -1,0 +1,33 @@
+"""The sort and early-termination benchmarks write the one results schema."""
+
+import pytest
+
+from tetsprite.bench import report, sort_throughput, termination
+
+
+def test_sort_benchmark_results_and_readme_blocks(tmp_path):
+    sort_throughput.main(["--grids", "3", "--repeat", "1", "--out", str(tmp_path)])
+    doc = report.load(tmp_path / "sort_throughput.json")
+    assert doc["benchmark"] == "sort_throughput"
+    row = doc["results"]["rows"][0]
+    assert row["tets"] == 5 * 27 and set(row["roof_s"]) == {"orient", "successors", "bfs"}
+    assert "| 3³ |" in sort_throughput.readme_block(doc, "table")
+    assert "roof BFS" in sort_throughput.readme_block(doc, "stages")
+    with pytest.raises(KeyError, match="table"):
+        sort_throughput.readme_block(doc, "nope")
+
+
+@pytest.mark.gl
+def test_termination_benchmark_results_and_readme_blocks(tmp_path):
+    termination.main(["--grid", "4", "--size", "24", "--repeat", "1", "--no-vtk",
+                      "--out", str(tmp_path)])
+    doc = report.load(tmp_path / "termination.json")
+    scenes = doc["results"]["scenes"]
+    assert set(scenes) == set(termination.SCENES)
+    # early termination may only lose what saturated pixels hide
+    for r in scenes.values():
+        for name, v in r.items():
+            if isinstance(v, dict) and name.startswith("ert_"):
+                assert v["max_abs_diff_255"] <= 255.0 / 4096 + 1e-3
+    assert "| opaque |" in termination.readme_block(doc, "table")
+    assert "| 262144 |" in termination.readme_block(doc, "chunks")
