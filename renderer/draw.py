@@ -51,6 +51,7 @@ import time
 import numpy as np
 
 from . import buffers, cull as culling
+from ..sorter.memory import check_memory, gib
 from .termination import DEFAULT_CHUNK, DEFAULT_OPAQUE, EarlyTermination, split_runs
 from ..sorter.view import Camera, PixelGrid
 from .context import GLError, check_error, context_info, create_context, current
@@ -145,14 +146,44 @@ class Renderer:
         self.programs = ProgramCache(self.ctx)
         self.tables = TableCache(self.ctx, moderngl, self.table_res, length_axis, table_format)
         self._scenes = []
-        ctx = self.ctx
-        self._color = ctx.texture((self.width, self.height), 4, dtype=FRAMEBUFFERS[framebuffer])
         #: Early termination (None when off) and its chunk of cells.
-        self.termination = (EarlyTermination(ctx, moderngl, self._color, opaque)
-                            if early_termination else None)
+        self.termination = None
         self.termination_chunk = DEFAULT_CHUNK
-        depth = self.termination.depth if self.termination else None
-        self._fbo = ctx.framebuffer(color_attachments=[self._color], depth_attachment=depth)
+        try:
+            self._make_framebuffer(early_termination, opaque)
+        except BaseException:
+            self.ctx.release()
+            self._released = True
+            raise
+
+    def _make_framebuffer(self, early_termination, opaque):
+        """The colour texture and framebuffer, after checking that the size fits
+        the driver and the machine (GLError / OutOfMemoryError say which)."""
+        ctx, w, h = self.ctx, self.width, self.height
+        limit = self.info["max_texture_size"]
+        if max(w, h) > limit:
+            raise GLError(f"a {w}x{h} image is larger than the GL driver's largest "
+                          f"framebuffer ({limit}x{limit} on {self.info['renderer']}); "
+                          "render a smaller size")
+        px = w * h
+        bpp = 4 * np.dtype(FRAMEBUFFERS[self.framebuffer].replace("f1", "u1")).itemsize
+        size = f"{w}x{h} {self.framebuffer} framebuffer ({gib(bpp * px)})"
+        # the GL texture (in host memory on a software renderer), its read-back
+        # copy and the (h, w, 4) float32 image with its flipped copy
+        need = px * (bpp * (2 if self.info.get("software") else 1) + 32
+                     + (4 if early_termination else 0))       # its depth buffer
+        check_memory(need, f"the {size} and its image", "render a smaller size or use "
+                     "framebuffer='rgba8'")
+        try:
+            self._color = ctx.texture((w, h), 4, dtype=FRAMEBUFFERS[self.framebuffer])
+            if early_termination:
+                self.termination = EarlyTermination(ctx, self.moderngl, self._color, opaque)
+            depth = self.termination.depth if self.termination else None
+            self._fbo = ctx.framebuffer(color_attachments=[self._color], depth_attachment=depth)
+        except self.moderngl.Error as exc:
+            raise GLError(f"the GL driver ({self.info['renderer']}) cannot allocate the {size}: "
+                          f"{exc}; render a smaller size or use framebuffer='rgba8' "
+                          "(4 B per pixel)") from None
 
     # ------------------------------------------------------------------ guards
     def gl_context(self):
@@ -179,6 +210,27 @@ class Renderer:
         """(PreintegrationTable, 3D texture) from this context's table cache."""
         live = [sc.table_texture for sc in self._scenes if not sc.released and sc.table_texture]
         return self.tables.get(tf, s_range, max_length, in_use=live)
+
+    @current
+    def resize(self, width, height):
+        """Draw ``width`` x ``height`` images from now on: a new framebuffer;
+        scenes, tables and programs are kept (a viewer's previews at a lower
+        resolution share the resident mesh with its full frames)."""
+        for name, v in (("width", width), ("height", height)):
+            if isinstance(v, bool) or int(v) != v or v < 1:
+                raise ValueError(f"{name} must be a positive integer, got {v!r}")
+        if (int(width), int(height)) == (self.width, self.height):
+            return
+        old = (self.width, self.height)
+        self._fbo.release()
+        self._color.release()
+        self.width, self.height = int(width), int(height)
+        try:
+            self._make_framebuffer()
+        except Exception:
+            self.width, self.height = old      # keep a working framebuffer
+            self._make_framebuffer()
+            raise
 
     @current
     def render(self, scene, cam=None, order=None, cull=True, sort_backend="auto", sort_mode="auto"):
@@ -210,6 +262,8 @@ class Renderer:
         t0 = time.perf_counter()
         order = scene.sort(cam, backend=sort_backend, mode=sort_mode) if order is None \
             else _checked_order(order, mesh.n_cells)
+        if scene.missing_cells is not None:      # NaN values: transparent, cull or not
+            order = order[~scene.missing_cells[order]]
         timings["sort"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()

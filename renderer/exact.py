@@ -12,12 +12,19 @@ The ray-cell geometry (watertight face planes, a fixed tie rule for rays
 lying in a face plane, footprint binning) lives in :mod:`tetsprite.sorter.rays`.
 """
 
+from typing import Union
+
 import numpy as np
+from numpy.typing import ArrayLike
 
-from ..sorter.rays import ray_cells, tet_planes, trace as _trace
+from ..sorter.memory import check_memory
+from ..sorter.rays import ray_cells, tet_planes
+from ..sorter.rays import trace as _trace
 from ..sorter.view import Camera
-
 from .transfer import TransferFunction
+
+#: Bytes per pixel the reference holds besides the crossings (rays, bins, image).
+REFERENCE_BYTES_PER_PIXEL = 200
 
 __all__ = ["render_reference", "ray_cells", "camera_ray_cells", "tet_planes"]
 
@@ -29,13 +36,16 @@ def camera_ray_cells(mesh, cam, width, height):
     return np.searchsorted(ray, np.arange(width * height + 1)), cell, t0, t1
 
 
-def render_reference(mesh, field, tf, cam, width, height, progress=False, n_gauss=6):
+def render_reference(mesh, field: Union[str, ArrayLike], tf: TransferFunction, cam: Camera,
+                     width: int, height: int, progress: bool = False,
+                     n_gauss: int = 6) -> np.ndarray:
     """The exact image of CONTRACT.md.
 
     Parameters
     ----------
     mesh : TetMesh
-    field : str or (n,) float, the point field (name or values)
+    field : str or (n,) float, the point field (name or values); NaN marks a
+        point without a value, and every cell touching one is transparent
     tf : TransferFunction
     cam : Camera
     width, height : int
@@ -53,10 +63,20 @@ def render_reference(mesh, field, tf, cam, width, height, progress=False, n_gaus
     values = mesh.field(field) if isinstance(field, str) else np.asarray(field, dtype=np.float64)
     if values.shape != (mesh.n_points,):
         raise ValueError(f"field values must have shape ({mesh.n_points},), got {values.shape}")
+    check_memory(REFERENCE_BYTES_PER_PIXEL * width * height,
+                 f"the exact reference of a {width}x{height} image",
+                 "compute it at a smaller size")
+    missing = np.isnan(values)
+    if missing.all():
+        raise ValueError("the field is NaN at every point: there is nothing to render")
+    if missing.any():     # NaN: no value, every cell touching the point is transparent
+        values = np.where(missing, np.nanmin(values), values)
     o, v = cam.to_local(mesh).rays(width, height)
-    ray, _, t0, t1, s0, s1 = _trace(mesh, o.reshape(-1, 3), v.reshape(-1, 3), cam.ray_tmin(),
-                                    values=values, progress=progress)
+    ray, cell, t0, t1, s0, s1 = _trace(mesh, o.reshape(-1, 3), v.reshape(-1, 3), cam.ray_tmin(),
+                                       values=values, progress=progress)
     visible = ~tf.transparent(np.minimum(s0, s1), np.maximum(s0, s1))
+    if missing.any():
+        visible &= ~missing[mesh.tets[cell]].any(axis=1)
     ray, t0, t1, s0, s1 = ray[visible], t0[visible], t1[visible], s0[visible], s1[visible]
     rgb, depth = tf.integrate(s0, s1, t1 - t0, n=n_gauss)
     # Front to back: each segment is dimmed by the transparency of those before it.

@@ -25,7 +25,8 @@ import os
 import time
 
 from .errors import MeshError, MeshFileError
-from .readers import one_line
+from .memory import check_memory, gib
+from .readers import one_line, regular_file
 from .cells import is_volume_kind
 from .readers.build import build_mesh
 from .readers.exodus import check_exodus, read_exodus
@@ -36,6 +37,9 @@ from .readers.vtk_checks import check_vtk_legacy, check_vtk_xml
 from .readers.vtk_reader import EXODUS_EXTS, read_vtk
 
 __all__ = ["read_mesh", "read_mesh_report", "read_raw"]
+
+#: Bytes of memory per byte of file a reader may hold (the bytes and the arrays).
+READ_FACTOR = 2
 
 _PLOT3D_EXTS = (".bin", ".xyz", ".x", ".q", ".g", ".grd", ".p3d")
 _VTK_XML_ONLY = (".pvtu", ".vtm", ".vtmb", ".vts", ".vtr", ".vti", ".pvts", ".pvtr", ".pvti")
@@ -109,13 +113,14 @@ def read_raw(path):
 
     Raises
     ------
-    MeshFileError, one line: no such file, or no reader could read it.
+    MeshFileError, one line: no such file, not a regular file (a device, a
+    named pipe: never read), or no reader could read it.
     """
     path = os.fspath(path)
-    if not os.path.exists(path):
-        raise MeshFileError(f"{path}: no such file")
-    if os.path.isdir(path):
-        raise MeshFileError(f"{path}: is a directory, not a mesh file")
+    size = regular_file(path)
+    # the checks and readers hold the file's bytes and the arrays made from them
+    check_memory(READ_FACTOR * size, f"reading {path} ({gib(size)})",
+                 "use a machine with more memory")
     try:
         chain = _chain(path)  # also runs the checks that guard the C++ readers
     except MeshError as exc:

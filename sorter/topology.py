@@ -5,11 +5,14 @@ by their sorted vertex triple: two cells make an interior face, one a
 boundary face, three or more a non-manifold face (an error naming it).
 """
 
+from typing import Optional
+
 import numpy as np
 
 from .arrays import readonly
 from .constants import FACE_VERTS
 from .errors import NonManifoldError
+from .memory import check_memory
 from .mesh import TetMesh
 
 __all__ = ["Topology", "FACE_VERTS"]
@@ -17,6 +20,9 @@ __all__ = ["Topology", "FACE_VERTS"]
 # A face whose normal direction is known to fewer digits than the float32
 # fast path assumes (|e1| |e2| / |n| above this) always takes the float64 path.
 _SLIVER_CONDITION = 1.0e6
+
+#: Peak bytes per tetrahedron while the topology is built (measured: ~370).
+TOPOLOGY_PEAK_BYTES = 400
 
 
 
@@ -53,7 +59,7 @@ class Topology:
     boundary : (nb,) int32, boundary faces as ``(cell << 2) | slot``
     """
 
-    def __init__(self, mesh, progress=None):
+    def __init__(self, mesh: TetMesh, progress: Optional[bool] = None) -> None:
         if not isinstance(mesh, TetMesh):
             raise TypeError(f"Topology needs a sorter.TetMesh, got {type(mesh).__name__}")
         self.mesh = mesh
@@ -61,6 +67,8 @@ class Topology:
         m = self.n_cells = mesh.n_cells
         if m >= 2 ** 29:
             raise ValueError(f"meshes of {m} cells exceed the 2^29 cells of packed face owners")
+        check_memory(TOPOLOGY_PEAK_BYTES * m, f"the topology of {m:,} tetrahedra",
+                     "use a machine with more memory or a coarser mesh")
         if progress is None:
             progress = m > 2_000_000
         bar = _progress(progress, 4, "topology")
@@ -208,6 +216,7 @@ class Topology:
         hull's to 1e-10 and 1e-9.  Computed once (scipy's Qhull)."""
         if self._convex is None:
             from scipy.spatial import ConvexHull
+
             from .mesh import signed_volumes
             pts = self.mesh.local_points
             verts = np.unique(self.boundary_triangles())

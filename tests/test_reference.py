@@ -252,6 +252,7 @@ def _check_against_brute_force(mesh, tf, cam, pixels, size=(10, 8), atol=1e-6):
     assert hits >= len(pixels) - 1
 
 
+@pytest.mark.slow
 def test_matches_brute_force_riemann_sum_along_rays(delaunay_mesh):
     # Brute force: 4000 midpoint samples over the exact chord of the cube (so no
     # jump at the ends); measured agreement ~2e-8 (the float32 image).
@@ -363,3 +364,16 @@ def test_linear_field_image_does_not_depend_on_the_tetrahedrization():
         assert imgs[0][..., 3].max() > 0.5
         for other in imgs[1:]:
             np.testing.assert_allclose(other, imgs[0], atol=2e-6)
+
+
+def test_reference_is_finite_on_cells_flat_to_rounding():
+    """The oracle of every image test never produces NaN: the sliver mesh has
+    cells whose four vertices are coplanar to rounding (it did, before the
+    face signs came from the exact orientation)."""
+    from tetsprite.sorter.hard_cases import sliver_mesh
+    mesh = sliver_mesh(2)
+    mesh.add_field("f", np.sin(4 * mesh.points[:, 0]) + mesh.points[:, 2])
+    tf = TransferFunction.from_colormap("viridis", field_range=(-1.0, 2.0), tau_max=6.0)
+    for cam in (Camera.orbit(mesh, 25, 15), Camera.orbit(mesh, 60, -10, perspective=True)):
+        img = render_reference(mesh, "f", tf, cam, 48, 48)
+        assert np.isfinite(img).all() and img[..., 3].max() > 0.1

@@ -1,9 +1,10 @@
 """Argument types and helpers shared by the subcommands (no GL, no OpenCL)."""
 
 import argparse
+import math
 import re
 
-__all__ = ["vec3", "size", "load_mesh", "VECTOR_OPTIONS", "join_negative_values",
+__all__ = ["vec3", "finite", "size", "load_mesh", "VECTOR_OPTIONS", "join_negative_values",
            "EMBEDDED"]
 
 #: Names that stand for the embedded 1.25M-tet seismic grid instead of a file.
@@ -13,6 +14,8 @@ EMBEDDED = ("seismic", "default")
 VECTOR_OPTIONS = ("--view", "--eye", "--target", "--up", "--background")
 
 _NUMBERS = re.compile(r"^-[0-9.]")
+#: Named views that start with a minus sign (``--view -y``).
+_NEGATIVE_VIEWS = ("-x", "-y", "-z", "-iso")
 
 
 def vec3(text):
@@ -23,6 +26,8 @@ def vec3(text):
         raise argparse.ArgumentTypeError(f"expected three numbers x,y,z, got {text!r}") from None
     if len(v) != 3:
         raise argparse.ArgumentTypeError(f"expected three numbers x,y,z, got {text!r}")
+    if not all(math.isfinite(x) for x in v):
+        raise argparse.ArgumentTypeError(f"expected three finite numbers x,y,z, got {text!r}")
     return tuple(v)
 
 
@@ -44,7 +49,8 @@ def join_negative_values(argv):
     out, i = [], 0
     while i < len(argv):
         a = argv[i]
-        if a in VECTOR_OPTIONS and i + 1 < len(argv) and _NUMBERS.match(argv[i + 1]):
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if a in VECTOR_OPTIONS and (_NUMBERS.match(nxt) or (a == "--view" and nxt in _NEGATIVE_VIEWS)):
             out.append(f"{a}={argv[i + 1]}")
             i += 2
             continue
@@ -59,3 +65,14 @@ def load_mesh(path, drop_degenerate=True):
     if path in EMBEDDED:
         return seismic_grid()
     return read_mesh(path, drop_degenerate=drop_degenerate)
+
+
+def finite(text):
+    """A finite float (an argparse type): ``inf`` and ``nan`` are usage errors."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
