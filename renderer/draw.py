@@ -52,6 +52,7 @@ import numpy as np
 
 from . import buffers, cull as culling
 from ..sorter.memory import check_memory, gib
+from .termination import DEFAULT_CHUNK, DEFAULT_OPAQUE, EarlyTermination, split_runs
 from ..sorter.view import Camera, PixelGrid
 from .context import GLError, check_error, context_info, create_context, current
 from .frame import Frame
@@ -94,11 +95,18 @@ class Renderer:
         Texel type of the 3D table texture.
     debug : bool
         Check the GL error state after every draw (raises :class:`GLError`).
+    early_termination : bool
+        Between chunks of :attr:`termination_chunk` cells of the order, stop
+        drawing into pixels whose opacity reached ``opaque`` (at most
+        ``1 - opaque`` of full intensity is lost there; see
+        :mod:`tetsprite.renderer.termination`).
+    opaque : float
+        The saturation opacity of early termination (default 1 - 1/4096).
     """
 
     def __init__(self, width, height, framebuffer="rgba32f", fragment=None, vertex="full",
                  table_res=(128, 64), length_axis="log", layout="compact", table_format="f4",
-                 debug=False):
+                 debug=False, early_termination=True, opaque=DEFAULT_OPAQUE):
         for name, v in (("width", width), ("height", height)):
             if isinstance(v, bool) or int(v) != v or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
@@ -138,14 +146,17 @@ class Renderer:
         self.programs = ProgramCache(self.ctx)
         self.tables = TableCache(self.ctx, moderngl, self.table_res, length_axis, table_format)
         self._scenes = []
+        #: Early termination (None when off) and its chunk of cells.
+        self.termination = None
+        self.termination_chunk = DEFAULT_CHUNK
         try:
-            self._make_framebuffer()
+            self._make_framebuffer(early_termination, opaque)
         except BaseException:
             self.ctx.release()
             self._released = True
             raise
 
-    def _make_framebuffer(self):
+    def _make_framebuffer(self, early_termination, opaque):
         """The colour texture and framebuffer, after checking that the size fits
         the driver and the machine (GLError / OutOfMemoryError say which)."""
         ctx, w, h = self.ctx, self.width, self.height
@@ -159,12 +170,16 @@ class Renderer:
         size = f"{w}x{h} {self.framebuffer} framebuffer ({gib(bpp * px)})"
         # the GL texture (in host memory on a software renderer), its read-back
         # copy and the (h, w, 4) float32 image with its flipped copy
-        need = px * (bpp * (2 if self.info.get("software") else 1) + 32)
+        need = px * (bpp * (2 if self.info.get("software") else 1) + 32
+                     + (4 if early_termination else 0))       # its depth buffer
         check_memory(need, f"the {size} and its image", "render a smaller size or use "
                      "framebuffer='rgba8'")
         try:
             self._color = ctx.texture((w, h), 4, dtype=FRAMEBUFFERS[self.framebuffer])
-            self._fbo = ctx.framebuffer(color_attachments=[self._color])
+            if early_termination:
+                self.termination = EarlyTermination(ctx, self.moderngl, self._color, opaque)
+            depth = self.termination.depth if self.termination else None
+            self._fbo = ctx.framebuffer(color_attachments=[self._color], depth_attachment=depth)
         except self.moderngl.Error as exc:
             raise GLError(f"the GL driver ({self.info['renderer']}) cannot allocate the {size}: "
                           f"{exc}; render a smaller size or use framebuffer='rgba8' "
@@ -266,7 +281,8 @@ class Renderer:
         t0 = time.perf_counter()
         self._fbo.use()
         ctx.viewport = (0, 0, self.width, self.height)
-        self._fbo.clear(0.0, 0.0, 0.0, 0.0)
+        self._fbo.depth_mask = True      # glClear honours the depth mask
+        self._fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         ctx.disable(mgl.DEPTH_TEST | mgl.CULL_FACE)
         ctx.enable(mgl.BLEND | mgl.PROGRAM_POINT_SIZE)
         ctx.blend_equation = mgl.FUNC_ADD
@@ -274,7 +290,15 @@ class Renderer:
         scene.bind_textures()
         prepared = set()
         n_sprites = n_quads = 0
-        for cls, start, count in runs:
+        ert = self.termination
+        if ert is not None:
+            ert.begin(self._fbo)
+            pieces = split_runs(runs, len(drawn), max(1, int(self.termination_chunk)))
+        else:
+            pieces = [(cls, start, count, False) for cls, start, count in runs]
+        for cls, start, count, mark in pieces:
+            if mark:
+                ert.mark(self._fbo)
             key = program_key(cls, frame.perspective, self.fragment, self.vertex, scene.layout,
                               scene.tf.scale == "log", scene.table.length_axis == "log")
             prog = self.programs.get(key)
@@ -288,6 +312,8 @@ class Renderer:
                 n_quads += int(count)
             if self.debug:
                 check_error(ctx, f"drawing {count} cells with {dict(key)}")
+        if ert is not None:
+            ert.end()
         ctx.finish()
         timings["draw"] = time.perf_counter() - t0
 
@@ -316,6 +342,8 @@ class Renderer:
         self.tables.release()
         self.programs.release()
         self._fbo.release()
+        if self.termination is not None:
+            self.termination.release()
         self._color.release()
         self.ctx.__exit__(None, None, None)
         self.ctx.release()

@@ -19,7 +19,9 @@ from .device import get_env
 
 __all__ = ["OpenCLEngine", "BfsBuffers", "pack_cells"]
 
-WG = 256                     # work-group size of kernels 1, 2 and bfs_level
+WG = 256                     # work-group size on GPU devices
+BLOCK_CPU = 4096             # faces or cells per work-item of kernels 1 and 2 on CPU devices
+STRATEGIES = ("single", "persistent", "levels")
 
 
 def _roundup(n, k=WG):
@@ -48,9 +50,9 @@ class BfsBuffers:
     def __init__(self, env, nbr, strategy=None, level_capacity=None):
         cl = env.cl
         self.env, self.m = env, len(nbr)
-        self.strategy = strategy or ("persistent" if env.is_cpu else "levels")
-        if self.strategy not in ("persistent", "levels"):
-            raise ValueError(f"strategy must be 'persistent' or 'levels', got {self.strategy!r}")
+        self.strategy = strategy or ("single" if env.is_cpu else "levels")
+        if self.strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
         mf = cl.mem_flags
         self._nbr_host = np.ascontiguousarray(nbr, dtype=np.int32)
         host = mf.USE_HOST_PTR if env.is_cpu else mf.COPY_HOST_PTR
@@ -63,6 +65,7 @@ class BfsBuffers:
         self.levels = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * self.level_cap)
         self.set_extra(None)
         self.k_persistent = env.kernel("bfs", "bfs_persistent", {"WG": WG})
+        self.k_single = env.kernel("bfs", "bfs_single", {"WG": WG})
         self.k_level = env.kernel("bfs", "bfs_level", {"WG": WG})
         self.workers = max(1, env.compute_units)
 
@@ -130,17 +133,18 @@ class BfsBuffers:
         their counts); writes order.  Returns ``(order (m,) int32, level_starts (k+1,) int64,
         released, seconds of device time)``."""
         cl, q = self.env.cl, self.env.queue
-        st = self._read_state()
-        lend = st[ST_TAIL]
-        st[ST_LEVEL_END] = lend
-        st[ST_NLEVELS] = 1 if lend > 0 else 0
-        self._write_state(st)
-        self._write_int(self.levels, 0, 0)
-        if lend > 0:
-            self._write_int(self.levels, 1, lend)
+        if self.strategy != "single":    # bfs_single sets level 0 up itself
+            st = self._read_state()
+            lend = st[ST_TAIL]
+            st[ST_LEVEL_END] = lend
+            st[ST_NLEVELS] = 1 if lend > 0 else 0
+            self._write_state(st)
+            self._write_int(self.levels, 0, 0)
+            if lend > 0:
+                self._write_int(self.levels, 1, lend)
         released, seconds = 0, 0.0
         while True:
-            if self.strategy == "persistent":
+            if self.strategy != "levels":
                 st, dt = self._run_persistent()
             else:
                 st, dt = self._run_levels()
@@ -163,19 +167,21 @@ class BfsBuffers:
             st[ST_NLEVELS] = k + 1
             self._write_state(st)
         order = np.empty(self.m, dtype=np.int32)
-        cl.enqueue_copy(q, order, self.order)
         n = int(st[ST_NLEVELS])
         lv = np.empty(n + 1, dtype=np.int32)
-        cl.enqueue_copy(q, lv, self.levels)
+        cl.enqueue_copy(q, order, self.order, is_blocking=False)
+        cl.enqueue_copy(q, lv, self.levels, is_blocking=False)
+        q.finish()
         lv[1:].sort()
         return order, lv.astype(np.int64), released, seconds
 
     def _run_persistent(self):
         seconds = 0.0
         while True:
-            ev = self.k_persistent(self.env.queue, (self.workers,), (1,), self.nbr, self.xstart,
-                                   self.xsucc, self.has_extra, self.cell, self.order,
-                                   self.levels, self.state)
+            k, n = ((self.k_single, 1) if self.strategy == "single"
+                    else (self.k_persistent, self.workers))
+            ev = k(self.env.queue, (n,), (1,), self.nbr, self.xstart, self.xsucc,
+                   self.has_extra, self.cell, self.order, self.levels, self.state)
             ev.wait()
             seconds += _elapsed(ev)
             st = self._read_state()
@@ -249,32 +255,38 @@ class OpenCLEngine:
                     for k, v in self._keep.items()}
         self.dec = cl.Buffer(env.ctx, mf.READ_WRITE, max(self.nf, 1))
         self.bfs = BfsBuffers(env, topo.nbr, strategy=strategy)
-        self.k_orient = [env.kernel("orient", "orient", {"PERSP": k}) for k in (0, 1)]
-        self.k_resolve = ([env.kernel("orient", "orient_resolve", {"PERSP": k}) for k in (0, 1)]
-                          if env.has_fp64 else None)
-        self.k_succ = env.kernel("successors", "successors", {"WG": WG})
+        # CPU devices: each work-item loops over BLOCK consecutive faces or
+        # cells (one work-group each); GPU devices: one work-item per element.
+        self.block = BLOCK_CPU if env.is_cpu else 1
+        self.k_orient = [env.kernel("orient", "orient", {"PERSP": k, "BLOCK": self.block})
+                         for k in (0, 1)]
+        self.k_succ = env.kernel("successors", "successors", {"BLOCK": self.block})
         self.real = real
 
+    def _geometry(self, n):
+        """(global size, local size) of a launch over ``n`` faces or cells."""
+        items = max(1, (n + self.block - 1) // self.block)
+        return ((items,), (1,)) if self.env.is_cpu and self.block > 1 else ((_roundup(items),), (WG,))
+
     def orient(self, view):
-        """Kernel 1 for ``view`` (a Projection in the recentred frame). The fast
-        path reads plane and writes dec; the float64 path reads dec, owner,
-        tets, pts and rewrites undecided faces. Returns seconds."""
+        """Kernel 1 for ``view`` (a Projection in the recentred frame). Reads
+        plane (and owner, tets, pts for the faces inside the float32 rounding
+        bound); writes dec. Returns seconds."""
         twin._check_view(view)
         if self.nf == 0:
             return 0.0
-        kind, w = view.kernel_kind, view.vector
+        w = view.vector
         v = w.astype(np.float32)
-        q, gs = self.env.queue, (_roundup(self.nf),)
-        ev = self.k_orient[kind](q, gs, (WG,), self.buf["plane"], self.dec, np.int32(self.nf),
-                                 v[0], v[1], v[2])
-        if self.k_resolve is None:
-            ev.wait()
-            return _elapsed(ev) + self._resolve_on_host(view)
-        ev2 = self.k_resolve[kind](q, gs, (WG,), self.buf["owner"], self.buf["tets"],
-                                   self.buf["pts"], self.dec, np.int32(self.nf),
-                                   *(self.real(x) for x in w))
-        ev2.wait()
-        return _elapsed(ev) + _elapsed(ev2)
+        gs, ls = self._geometry(self.nf)
+        b = self.buf
+        ev = self.k_orient[view.kernel_kind](
+            self.env.queue, gs, ls, b["plane"], b["owner"], b["tets"], b["pts"], self.dec,
+            np.int32(self.nf), v[0], v[1], v[2], *(self.real(x) for x in w))
+        ev.wait()
+        seconds = _elapsed(ev)
+        if not self.env.has_fp64:
+            seconds += self._resolve_on_host(view)
+        return seconds
 
     def _resolve_on_host(self, view):
         """Faces the device marked undecided (no fp64): decided here in float64."""
@@ -299,7 +311,8 @@ class OpenCLEngine:
                                hostbuf=np.ascontiguousarray(extra.indeg, dtype=np.int32))
             has = np.int32(1)
         self.bfs.reset_state()
-        ev = self.k_succ(self.env.queue, (_roundup(self.m),), (WG,), self.buf["cface"], self.dec,
+        gs, ls = self._geometry(self.m)
+        ev = self.k_succ(self.env.queue, gs, ls, self.buf["cface"], self.dec,
                          xindeg, self.bfs.cell, self.bfs.order, self.bfs.state,
                          np.int32(self.m), has)
         ev.wait()
