@@ -186,7 +186,6 @@ def main(argv=None):
     results = {"rows": rows, "reps": args.reps, "settle": args.settle,
                "preview_scale": args.preview_scale, "backend": args.backend,
                "seconds": time.perf_counter() - t_start}
-    doc = {"results": results, "environment": env}
     md = ("# Viewer latency\n\n" + _INTRO + "\n\n" + _table(rows) + "\n\n"
           f"Median of {args.reps} drag steps after one warm-up; {results['seconds']:.0f} s in all.\n")
     paths = report.write(args.out or results_dir(), "viewer_latency", results, md, env)
