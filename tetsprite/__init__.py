@@ -34,7 +34,7 @@ import importlib
 from ._version import __version__
 from .errors import TetspriteError
 
-_SUBPACKAGES = ("kernels", "sorter", "renderer", "bench", "cli")
+_SUBPACKAGES = ("kernels", "sorter", "renderer", "bench", "cli", "viewer", "distributed")
 
 _EXPORTS = {
     "TetMesh": "tetsprite.sorter.mesh",

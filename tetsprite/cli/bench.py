@@ -9,7 +9,8 @@ __all__ = ["add_parser", "run", "BENCHES"]
 BENCHES = {"sort": "sort_throughput", "render": "render_throughput",
            "speed-vs-error": "speed_vs_error", "real-meshes": "real_meshes",
            "time-series": "time_series", "viewer-latency": "viewer_latency",
-           "pyvista": "pyvista_side_by_side", "termination": "termination"}
+           "pyvista": "pyvista_side_by_side", "termination": "termination",
+           "distributed": "distributed"}
 
 
 def add_parser(sub):
