@@ -1,0 +1,244 @@
+"""The speed-vs-error report: Markdown tables, the Pareto plot and the README block
+(:mod:`tetsprite.bench.speed_vs_error`)."""
+
+import logging
+import os
+
+from .speed_vs_error_common import (
+    ERROR_FLOOR,
+    MAX_FRAMES,
+    MIN_TIMED_S,
+    PEERS,
+    SORTS,
+    TILE_ROWS,
+    write_file,
+)
+
+log = logging.getLogger("tetsprite.bench.speed_vs_error")
+
+def _ms(x):
+    return "—" if x is None else (f"{1e3 * x:.1f}" if x < 10 else f"{1e3 * x:.0f}")
+
+
+def _fmt_err(x):
+    return "—" if x is None else (f"{x:.3f}" if x < 10 else f"{x:.1f}")
+
+
+def markdown(report):
+    """The report as Markdown (str)."""
+    m = report["machine"]
+    L = ["# Speed against error", "",
+         f"Measured on this machine: **{m['gl_renderer']}** ({m['gl_version']}), "
+         f"{m['cpu_count']} CPU cores ({m['processor']}), LP_NUM_THREADS={m['lp_num_threads']}; "
+         f"sort on {m['sort_device']}. Absolute times are this machine's only; read them as ratios.",
+         "",
+         "**Frame time** = sort + render (cull, upload, draw with GL finished, read-back), each the "
+         f"median of at least {report['frames']} run(s) after one warm-up (short ones are repeated "
+         f"up to {MAX_FRAMES} times or {MIN_TIMED_S} s); the sort is timed per sort method, the "
+         "render per configuration. All configurations of a scene are alive together and timed in "
+         "interleaved rounds (each once per round, order rotated), so load from elsewhere on this "
+         "shared machine falls alike on all; peers run afterwards in their own processes. One-off "
+         "work (topology, pre-integration table, uploads) is not in the frame time. "
+         "**Error** = `renderer.image_error` against the exact "
+         "reference (`renderer.render_reference`: per-pixel float64 ray-cell clipping, Gauss-Legendre "
+         "quadrature of the continuous transfer function, no table): RMSE and maximum over all pixels "
+         "and the four premultiplied channels, in 1/255. Ours and the references are computed at the "
+         "same size as the timed frame (orthographic references in bands of "
+         f"{TILE_ROWS} rows with exactly the full image's rays). Every scene's transfer function is "
+         "viridis with one narrow opaque band (`opacity=\"band\"`), the case where the table's "
+         "resolution matters; cells the band makes invisible are culled (`n drawn`).",
+         "",
+         "Default: planes fragment, RGBA32F, table 128x128x64 with a log length axis, exact sort "
+         "(`Sorter.sort(mode=\"exact\", grid=PixelGrid.from_camera(cam, w, h))`), point sprites. "
+         "Each other row changes one axis (column *varies*) unless it is a *combo*. Sorts: *mpvo* = "
+         "adjacency graph only; *centroid* = argsort of the cell centroids' depth along the view "
+         "direction (VTK's vtkCellCenterDepthSort, also used in perspective); *none* = mesh order. "
+         "*quads* = every cell through the geometry-shader quad path (`max_point_size = 0`). "
+         "Peers: VTK's unstructured-grid volume mappers on the same scene, camera and size "
+         f"(`bench/vtk_peer.py`), each in its own process, skipped above {report['peer_cap']:.0f} s "
+         "per frame. ★ = on the Pareto front (frame time and RMSE, ours and peers together).",
+         "", f"Run: {report['date']}, {report['wall_s']:.0f} s in all"
+         + (" (quick mode: 128^2 images, smaller meshes, fewer tables)." if report["quick"] else "."),
+         "", "![speed vs error](speed_vs_error.png)", ""]
+    L += summary_lines(report)
+    for sc in report["scenes"]:
+        ref = sc["reference"]
+        L += [f"## {sc['name']}: {sc['n_tets']:,} tets, {sc['width']}x{sc['height']}", "",
+              f"{sc['description']}. Field `{sc['field']}`, convex: {sc['convex']}. Reference "
+              f"{'from cache' if ref['cached'] else 'computed'} ({ref['seconds']:.1f} s to compute"
+              f"{', in row bands' if ref['tiled'] else ''}); it covers {100 * ref['covered']:.0f} % "
+              f"of the pixels, mean alpha {ref['mean_alpha']:.3f}. Topology {sc['topology_s']:.2f} s "
+              "(once).", ""]
+        si = dict(sorted(sc["sort_info"].items(), key=lambda kv: SORTS.index(kv[0])
+                         if kv[0] in SORTS else len(SORTS)))
+        sorts = ", ".join(f"{k} {_ms(v['seconds'])} ms" + (f" ({v['released']} released, "
+                          f"{v['extra_edges']} extra edges)" if "released" in v else "")
+                          for k, v in si.items())
+        L += [f"Sort per view ({sc['sort_device']}): {sorts}.", ""]
+        L += ["| configuration | varies | frame ms | sort ms | render ms | draw ms | RMSE/255 | "
+              "max/255 | n drawn | quads | table s | front |",
+              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|:-:|"]
+        for r in sc["rows"]:
+            L.append(f"| {r['name']} | {r['axis']} | {_ms(r['frame_s'])} | {_ms(r['sort_s'])} | "
+                     f"{_ms(r['render_s'])} | {_ms(r['draw_s'])} | {_fmt_err(r['rmse_255'])} | "
+                     f"{_fmt_err(r['max_255'])} | {r['n_drawn']:,} | {r['n_quads']:,} | "
+                     f"{r['table_s']:.2f} | {'★' if r['pareto'] else ''} |")
+        for p in sc["peers"]:
+            if "skipped" in p:
+                L.append(f"| {p['name']} | peer | skipped: {p['skipped']} | | | | | | | | | |")
+            else:
+                L.append(f"| {p['name']} | peer | {_ms(p['frame_s'])} | | | | "
+                         f"{_fmt_err(p['rmse_255'])} | {_fmt_err(p['max_255'])} | | | | "
+                         f"{'★' if p['pareto'] else ''} |")
+        L.append("")
+        d = next((r for r in sc["rows"] if r["axis"] == "default"), None)
+        if d is not None:
+            L += ["Against the default (frame-time ratio, RMSE ratio): " + "; ".join(
+                f"{r['name']} {r['frame_s'] / d['frame_s']:.2f}x, "
+                f"{(r['rmse_255'] / d['rmse_255']) if d['rmse_255'] > 0 else float('nan'):.2f}x"
+                for r in sc["rows"] if r is not d) + ".", ""]
+        said = {}
+        for r in sc["rows"]:
+            for w in r.get("warnings", []):
+                said.setdefault(w, []).append(r["name"])
+        for w, names in said.items():
+            who = ", ".join(names) if len(names) <= 4 else f"{len(names)} configurations"
+            L += [f"Renderer warning ({who}): \"{w}\"", ""]
+        if sc["skipped"]:
+            L += ["Skipped: " + "; ".join(f"{s['what']}: {s['reason']}" for s in sc["skipped"]) + ".", ""]
+    if report["skipped_scenes"]:
+        L += ["## Skipped scenes", ""] + [f"- {s['scene']}: {s['reason']}"
+                                          for s in report["skipped_scenes"]] + [""]
+    if report.get("peer_note"):
+        L += ["## Peers", "", report["peer_note"], ""]
+    return "\n".join(L)
+
+
+def write_md(report, path):
+    """Write :func:`markdown` of ``report`` to ``path`` atomically."""
+    text = markdown(report)
+    write_file(path, lambda f: f.write(text.encode()))
+
+
+def readme_block(doc, key):
+    """README blocks of a results document: ``table`` (the summary table)."""
+    if key != "table":
+        raise KeyError(f"speed_vs_error has no README block {key!r}")
+    lines = summary_lines(doc["results"])
+    return "\n".join(ln for ln in lines if not ln.startswith("## ")).strip() + "\n"
+
+
+def summary_lines(report):
+    """The summary table of the report: per scene, the default, the fastest of
+    ours within 10 % of the default's RMSE, the most accurate of ours, each peer."""
+    if not report["scenes"]:
+        return []
+    peers = [m for m in PEERS if any(p.get("peer") == m for sc in report["scenes"]
+                                     for p in sc["peers"])]
+    head = ("| scene | default: frame ms, RMSE | fastest within 1.1x the default's RMSE | "
+            "most accurate | " + " | ".join(f"VTK {m}" for m in peers) + " | Pareto front |")
+    L = ["## Summary", "", "Frame time in ms, RMSE in 1/255; peers as frame-time and RMSE ratios "
+         "to our default.", "", head, "|" + "---|" * (5 + len(peers))]
+    for sc in report["scenes"]:
+        d = next((r for r in sc["rows"] if r["axis"] == "default"), None)
+        if d is None:
+            continue
+        ok = [r for r in sc["rows"] if r["rmse_255"] <= 1.1 * d["rmse_255"]]
+        fast = min(ok, key=lambda r: r["frame_s"])
+        best = min(sc["rows"], key=lambda r: (r["rmse_255"], r["frame_s"]))
+        cells = [sc["name"], f"{_ms(d['frame_s'])}, {_fmt_err(d['rmse_255'])}",
+                 f"{fast['name']}: {_ms(fast['frame_s'])}, {_fmt_err(fast['rmse_255'])}",
+                 f"{best['name']}: {_ms(best['frame_s'])}, {_fmt_err(best['rmse_255'])}"]
+        for m in peers:
+            p = next((p for p in sc["peers"] if p.get("peer") == m), None)
+            if p is None:
+                cells.append("—")
+            elif "skipped" in p:
+                cells.append("skipped")
+            else:
+                cells.append(f"{p['frame_s'] / d['frame_s']:.1f}x, "
+                             f"{p['rmse_255'] / max(d['rmse_255'], 1e-12):.0f}x "
+                             f"({_fmt_err(p['rmse_255'])})")
+        cells.append(", ".join(sc["front"]))
+        L.append("| " + " | ".join(cells) + " |")
+    return L + [""]
+
+
+_MARKERS = {"default": "*", "table": "o", "framebuffer": "s", "fragment": "^", "sort": "v",
+            "primitive": "D", "combo": "P"}
+
+
+_PEER_MARKERS = {"projected": "X", "raycast": "h", "zsweep": "p"}
+
+
+def plot(report, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import matplotlib.ticker
+    scenes = report["scenes"]
+    if not scenes:
+        return False
+    n = len(scenes)
+    cols = 2 if n > 1 else 1
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(7.2 * cols, 5.6 * rows), squeeze=False)
+    for ax, sc in zip(axes.ravel(), scenes):
+        pts = []
+        for r in sc["rows"]:
+            pts.append((r, "ours"))
+        for p in sc["peers"]:
+            if "skipped" not in p:
+                pts.append((p, "peer"))
+        seen = set()
+        for r, kind in pts:
+            x, y = 1e3 * r["frame_s"], max(r["rmse_255"], ERROR_FLOOR)
+            if kind == "ours":
+                lab = r["axis"] if r["axis"] not in seen else None
+                seen.add(r["axis"])
+                default = r["axis"] == "default"
+                ax.scatter([x], [y], marker=_MARKERS.get(r["axis"], "o"), s=170 if default else 42,
+                           color="tab:blue", edgecolor="gold" if default else "k",
+                           linewidth=1.2 if default else 0.4, zorder=5 if default else 3,
+                           label=f"tetsprite: {lab}" if lab else None)
+            else:
+                ax.scatter([x], [y], marker=_PEER_MARKERS.get(r.get("peer"), "X"), s=80,
+                           color="tab:orange", edgecolor="k", linewidth=0.4, zorder=3,
+                           label=r["name"])
+                ax.annotate(r["name"], (x, y), xytext=(5, -10), textcoords="offset points",
+                            fontsize=7, color="tab:orange")
+        front = [r for r, _ in pts if r.get("pareto")]
+        front.sort(key=lambda r: r["frame_s"])
+        if front:
+            fx = [1e3 * r["frame_s"] for r in front]
+            fy = [max(r["rmse_255"], ERROR_FLOOR) for r in front]
+            ax.step(fx, fy, where="post", color="k", linestyle="--", linewidth=1, zorder=2,
+                    label="Pareto front")
+            ours = [(r, x, y) for r, x, y in zip(front, fx, fy) if "peer" not in r]
+            for k, (r, x, y) in enumerate(ours):
+                ax.annotate(r["name"], (x, y), xytext=(6, 4 if k % 2 == 0 else -11),
+                            textcoords="offset points", fontsize=7)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        plain = matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}")
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+            axis.set_major_formatter(plain)
+            axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.set_xlabel("frame time (ms): sort + render")
+        ax.set_ylabel("RMSE vs exact reference (1/255)")
+        ax.set_title(f"{sc['name']}: {sc['n_tets']:,} tets, {sc['width']}x{sc['height']}", fontsize=10)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=6.5, loc="best")
+    for ax in axes.ravel()[n:]:
+        ax.set_visible(False)
+    m = report["machine"]
+    fig.suptitle(f"Speed vs error on {m['gl_renderer']}, {m['cpu_count']} CPU cores", fontsize=11)
+    fig.tight_layout()
+    tmp = path + ".tmp.png"
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    os.replace(tmp, path)
+    return True
+
+
