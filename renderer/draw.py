@@ -149,14 +149,15 @@ class Renderer:
         #: Early termination (None when off) and its chunk of cells.
         self.termination = None
         self.termination_chunk = DEFAULT_CHUNK
+        self._opaque = float(opaque) if early_termination else None
         try:
-            self._make_framebuffer(early_termination, opaque)
+            self._make_framebuffer()
         except BaseException:
             self.ctx.release()
             self._released = True
             raise
 
-    def _make_framebuffer(self, early_termination, opaque):
+    def _make_framebuffer(self):
         """The colour texture and framebuffer, after checking that the size fits
         the driver and the machine (GLError / OutOfMemoryError say which)."""
         ctx, w, h = self.ctx, self.width, self.height
@@ -171,13 +172,13 @@ class Renderer:
         # the GL texture (in host memory on a software renderer), its read-back
         # copy and the (h, w, 4) float32 image with its flipped copy
         need = px * (bpp * (2 if self.info.get("software") else 1) + 32
-                     + (4 if early_termination else 0))       # its depth buffer
+                     + (4 if self._opaque is not None else 0))  # its depth buffer
         check_memory(need, f"the {size} and its image", "render a smaller size or use "
                      "framebuffer='rgba8'")
         try:
             self._color = ctx.texture((w, h), 4, dtype=FRAMEBUFFERS[self.framebuffer])
-            if early_termination:
-                self.termination = EarlyTermination(ctx, self.moderngl, self._color, opaque)
+            if self._opaque is not None:
+                self.termination = EarlyTermination(ctx, self.moderngl, self._color, self._opaque)
             depth = self.termination.depth if self.termination else None
             self._fbo = ctx.framebuffer(color_attachments=[self._color], depth_attachment=depth)
         except self.moderngl.Error as exc:
@@ -223,6 +224,9 @@ class Renderer:
             return
         old = (self.width, self.height)
         self._fbo.release()
+        if self.termination is not None:
+            self.termination.release()
+            self.termination = None
         self._color.release()
         self.width, self.height = int(width), int(height)
         try:

@@ -49,3 +49,20 @@ def _tf(field, tau):
 def test_bad_opacity_is_refused(renderer):
     with pytest.raises(ValueError, match="opacity"):
         renderer(8, 8, opaque=1.5)
+
+
+@pytest.mark.gl
+def test_resize_gives_early_termination_a_matching_depth_buffer():
+    from tetsprite.renderer.draw import Renderer
+    pts, tets = grid_tets(6, scheme=5)
+    mesh = sorter.TetMesh(pts, tets, fields={"seismic": seismic_field(pts)})
+    tf = _tf(mesh.field("seismic"), 60.0)
+    cam = Camera.orbit(mesh, 30.0, 20.0)
+    with Renderer(32, 32) as r, Renderer(48, 40, early_termination=False) as full:
+        r.resize(48, 40)
+        assert r.termination.depth.size == (48, 40)
+        r.termination_chunk = 100
+        a = r.render(r.scene(mesh, field="seismic", tf=tf), cam)
+        b = full.render(full.scene(mesh, field="seismic", tf=tf), cam)
+        assert a.image.shape == (40, 48, 4) and r.error == "GL_NO_ERROR"
+        assert np.abs(a.image - b.image).max() <= (1.0 - DEFAULT_OPAQUE) + 1e-5
