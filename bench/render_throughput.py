@@ -525,6 +525,27 @@ def plot(report, path):
     plt.close(fig)
 
 
+def readme_block(doc, key):
+    """README blocks of a results document: ``table`` (the paper's Table 2 with
+    VTK's projected tetrahedra beside it)."""
+    if key != "table":
+        raise KeyError(f"render_throughput has no README block {key!r}")
+    T = doc["results"]["tables"]
+    vtk = {r["size"]: r for r in T.get("vtk", [])}
+    out = ["| resolution | t_sort (s) | t_render (s) | t_frame (s) | ours M tets/s | VTK M tets/s | "
+           "ours / VTK | paper (GeForce 6800 GT, 2006) M tets/s |", "|---|---|---|---|---|---|---|---|"]
+    paper = doc["results"].get("paper", {}).get("table2", {})
+    for r in T["table2"]:
+        v = vtk.get(r["size"])
+        p = paper.get(str(r["size"]), paper.get(r["size"], {}))
+        vt = f"{v['vtk_tets_per_s'] / 1e6:.2f}" if v else "—"
+        ratio = f"{v['ratio_of_medians']:.2f}×" if v else "—"
+        out.append(f"| {r['size']}² | {r['t_sorting']:.2f} | {r['t_rendering']:.2f} | "
+                   f"{r['t_frame']:.2f} | {r['tets_per_s'] / 1e6:.2f} | {vt} | {ratio} | "
+                   f"{p.get('tets_per_s', 0) / 1e6:.2f} |")
+    return "\n".join(out) + "\n"
+
+
 def _atomic_write(path, text):
     tmp = path + ".tmp"
     with open(tmp, "w") as f:

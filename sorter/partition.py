@@ -21,7 +21,7 @@ shared plane is the same linear function from both sides.
 """
 
 from dataclasses import dataclass, field as dc_field
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional
 
 import numpy as np
 

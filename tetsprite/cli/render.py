@@ -2,7 +2,6 @@
 (GL imported when it runs).  The output's extension picks the format
 (:mod:`tetsprite.renderer.formats`: .png .jpg .npy, movies .gif .mp4)."""
 
-import argparse
 import logging
 import os
 

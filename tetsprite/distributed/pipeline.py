@@ -25,7 +25,7 @@ plus the strips it receives while compositing.
 import resource
 import time
 from dataclasses import dataclass, field as dc_field
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional
 
 import numpy as np
 
