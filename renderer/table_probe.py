@@ -12,30 +12,12 @@ uploaded values; a table the driver cannot hold raises
 import numpy as np
 
 from ..errors import TetspriteError
+from .shaders import program_sources
 
 __all__ = ["TableTooLargeError", "TableProbe", "check_table_size"]
 
 N_PROBES = 32
 
-_VS = """
-#version 330
-void main()
-{
-    vec2 p = vec2((gl_VertexID == 1) ? 3.0 : -1.0, (gl_VertexID == 2) ? 3.0 : -1.0);
-    gl_Position = vec4(p, 0.0, 1.0);
-}
-"""
-
-_FS = """
-#version 330
-uniform sampler3D u_table;
-uniform vec3 u_coords[%d];
-out vec4 colour;
-void main()
-{
-    colour = texture(u_table, u_coords[int(gl_FragCoord.x)]);
-}
-""" % N_PROBES
 
 
 class TableTooLargeError(TetspriteError, ValueError):
@@ -71,7 +53,8 @@ class TableProbe:
 
     def __init__(self, ctx, mgl, info):
         self.ctx, self.mgl, self.info = ctx, mgl, info
-        self.prog = ctx.program(vertex_shader=_VS, fragment_shader=_FS)
+        self.prog = ctx.program(**program_sources("screen.glsl", {"TABLE_PROBE": True,
+                                                                   "N_PROBES": N_PROBES}))
         self.prog["u_table"].value = 0
         self.out = ctx.texture((N_PROBES, 1), 4, dtype="f4")
         self.fbo = ctx.framebuffer(color_attachments=[self.out])

@@ -18,6 +18,8 @@ finds one, so a scene that never saturates pays only the mark passes.
 
 from typing import List, Tuple
 
+from .shaders import program_sources
+
 __all__ = ["EarlyTermination", "split_runs", "DEFAULT_OPAQUE", "DEFAULT_CHUNK"]
 
 #: Opacity from which a pixel counts as saturated: what it hides is at most
@@ -31,26 +33,6 @@ DEFAULT_CHUNK = 262144
 #: Texture unit of the colour buffer in the mark pass (the tet programs use 0-2).
 COLOR_UNIT = 7
 
-_MARK_VS = """
-#version 330
-void main()
-{
-    vec2 p = vec2((gl_VertexID == 1) ? 3.0 : -1.0, (gl_VertexID == 2) ? 3.0 : -1.0);
-    gl_Position = vec4(p, 0.0, 1.0);
-}
-"""
-
-_MARK_FS = """
-#version 330
-uniform sampler2D u_color;
-uniform float u_opaque;
-void main()
-{
-    if (texelFetch(u_color, ivec2(gl_FragCoord.xy), 0).a < u_opaque)
-        discard;
-    gl_FragDepth = 0.0;
-}
-"""
 
 
 def split_runs(runs, n_cells: int, chunk: int) -> List[Tuple[int, int, int, bool]]:
@@ -79,7 +61,7 @@ class EarlyTermination:
         self.ctx, self.mgl, self.color, self.opaque = ctx, moderngl, color, float(opaque)
         self.depth = ctx.depth_renderbuffer(color.size)
         self.mark_fbo = ctx.framebuffer(depth_attachment=self.depth)
-        self.prog = ctx.program(vertex_shader=_MARK_VS, fragment_shader=_MARK_FS)
+        self.prog = ctx.program(**program_sources("screen.glsl", {"MARK_PASS": True}))
         self.prog["u_color"].value = COLOR_UNIT
         self.prog["u_opaque"].value = self.opaque
         self.vao = ctx.vertex_array(self.prog, [])
