@@ -14,23 +14,15 @@ import pytest
 
 from tetsprite import sorter
 from tetsprite.cli import main
-from tetsprite.output import (OutputError, OutputIsInputError, atomic_write, protect_inputs,
-                              write_npy, write_text)
-
-
-def grid_file(tmp_path, name="grid.vtu", fields=None):
-    import meshio
-    pts, tets = sorter.grid_tets(3)
-    path = tmp_path / name
-    point_data = fields(pts) if fields else {"f": pts[:, 0]}
-    meshio.write(str(path), meshio.Mesh(pts, [("tetra", tets)], point_data=point_data))
-    return path
-
-
-def one_error_line(capsys):
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1, err
-    return err[0]
+from tetsprite.output import (
+    OutputError,
+    OutputIsInputError,
+    atomic_write,
+    protect_inputs,
+    write_npy,
+    write_text,
+)
+from tetsprite.testing import grid_file, one_error_line
 
 
 def cli(*args, timeout=120, **kw):
@@ -167,7 +159,7 @@ def test_outputs_get_the_mode_plain_open_gives(tmp_path):
 # ---------------------------------------------------------------- 8: leftovers
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP, signal.SIGINT])
 def test_signal_during_a_write_leaves_no_temporary(tmp_path, signum):
-    code = textwrap.dedent(f"""
+    code = textwrap.dedent("""
         import os, signal, sys, time
         from tetsprite.output import atomic_write
         def slow(f):

@@ -12,23 +12,7 @@ import pytest
 
 from tetsprite import sorter
 from tetsprite.cli import main
-
-
-def grid_file(tmp_path, name="grid.vtu", fields=None):
-    """A 3^3-hexahedra grid of tetrahedra (135 cells, 64 points) written as
-    .vtu with the point fields ``fields(points)`` (default: ``f = x``)."""
-    import meshio
-    pts, tets = sorter.grid_tets(3)
-    path = tmp_path / name
-    point_data = fields(pts) if fields else {"f": pts[:, 0]}
-    meshio.write(str(path), meshio.Mesh(pts, [("tetra", tets)], point_data=point_data))
-    return path
-
-
-def one_error_line(capsys):
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1, err
-    return err[0]
+from tetsprite.testing import grid_file, one_error_line
 
 
 # ---------------------------------------------------------------- 1: ids against the type
@@ -241,7 +225,7 @@ def test_framebuffers_too_large_say_so(monkeypatch, renderer):
     from tetsprite.renderer.draw import Renderer
     from tetsprite.sorter.memory import OutOfMemoryError
     limit = renderer(8, 8).info["max_texture_size"]
-    with pytest.raises(GLError, match=f"larger than the GL driver's largest framebuffer"):
+    with pytest.raises(GLError, match="larger than the GL driver's largest framebuffer"):
         Renderer(limit + 1, 16)
     monkeypatch.setenv("TETSPRITE_MEMORY_LIMIT", "64M")
     with pytest.raises(OutOfMemoryError, match=r"2048x2048 rgba32f framebuffer \(64 MiB\) "
@@ -293,8 +277,9 @@ def test_cells_beyond_two_at_a_face_are_really_split_off(tmp_path):
 def test_a_cell_lying_on_a_face_inside_another_cell_is_split_off(tmp_path):
     """A tetrahedron listed first whose face is the inner face of a hexahedron's
     split: the hexahedron keeps its own inner face, the tetrahedron is split off."""
-    import meshio
     from itertools import combinations
+
+    import meshio
     from tetsprite.sorter.cells import split_cells
     pts = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], float)
     hexa = np.array([[0, 1, 3, 2, 4, 5, 7, 6]])

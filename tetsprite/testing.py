@@ -8,7 +8,7 @@ the calling test with the reason.
 import os
 import pathlib
 
-__all__ = ["DATA", "data_file", "opencl_ok"]
+__all__ = ["DATA", "data_file", "opencl_ok", "grid_file", "one_error_line"]
 
 #: The real-mesh collection: ``$TETSPRITE_DATA``, else ``../shared/data``
 #: beside the source checkout.
@@ -30,3 +30,25 @@ def opencl_ok():
     """True when an OpenCL device can be used."""
     from .sorter.device import opencl_available
     return opencl_available()
+
+
+def grid_file(tmp_path, name="grid.vtu", fields=None):
+    """A 3^3-hexahedra grid of tetrahedra (135 cells, 64 points) written as
+    .vtu into ``tmp_path`` with the point fields ``fields(points)`` (a dict;
+    default: ``f = x``).  Returns the path."""
+    import meshio
+
+    from .sorter import grid_tets
+    pts, tets = grid_tets(3)
+    path = tmp_path / name
+    point_data = fields(pts) if fields else {"f": pts[:, 0]}
+    meshio.write(str(path), meshio.Mesh(pts, [("tetra", tets)], point_data=point_data))
+    return path
+
+
+def one_error_line(capsys):
+    """The one line a failed command printed on stderr (pytest's ``capsys``);
+    fails the test unless there is exactly one."""
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    return err[0]
