@@ -26,14 +26,15 @@ centroids (the order in which MPVONC releases sources); no resolution, and
 no guarantee.
 """
 
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 import numpy as np
 
 from . import twin
 from .view import Perspective, local_projection
 
-__all__ = ["boundary_edges", "depth_order_edges", "extra_csr", "ExtraEdges"]
+__all__ = ["boundary_edges", "boundary_geometry", "project_boundary", "depth_order_edges",
+           "extra_csr", "ExtraEdges", "BoundaryGeometry", "ProjectedBoundary"]
 
 
 class ExtraEdges(NamedTuple):
@@ -50,41 +51,107 @@ class ExtraEdges(NamedTuple):
 _CHUNK = 2_000_000   # candidate (triangle, pixel) pairs per rasterisation chunk
 
 
-def _facing(topo, grid, tri_pts):
+class BoundaryGeometry(NamedTuple):
+    """The boundary faces of a mesh, the view-independent part of the
+    boundary pass (computed once per mesh by :func:`boundary_geometry`).
+
+    tri : (nb, 3, 3) float64, the outward-oriented boundary triangles (user
+    coordinates); cells : (nb,) int32, the cell behind each; normal : (nb, 3)
+    float64, ``(p1 - p0) x (p2 - p0)`` (outward, not normalised); bound :
+    (nb,) float64, the rounding bound below which a face counts as edge-on;
+    size : float, the diagonal of the mesh's bounding box.
+    """
+    tri: np.ndarray
+    cells: np.ndarray
+    normal: np.ndarray
+    bound: np.ndarray
+    size: float
+
+
+class ProjectedBoundary(NamedTuple):
+    """The boundary triangles of one view that face the eye or away from it,
+    in pixel coordinates: x, y, z (k, 3) float64 (depth along the view, from
+    the eye in perspective, triangles clipped at the near plane there);
+    cells (k,) int32; facing (k,) int8, +1 where a ray leaves the mesh
+    through the triangle, -1 where it enters."""
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    cells: np.ndarray
+    facing: np.ndarray
+
+
+def boundary_geometry(topo) -> BoundaryGeometry:
+    """The :class:`BoundaryGeometry` of a :class:`Topology`."""
+    mesh = topo.mesh
+    tri = mesh.points[topo.boundary_triangles()]          # (nb, 3, 3) user coordinates
+    p0, p1, p2 = tri[:, 0], tri[:, 1], tri[:, 2]
+    n = np.cross(p1 - p0, p2 - p0)                         # outward normals
+    bound = np.linalg.norm(n, axis=1) * (np.abs(p0).sum(axis=1) + 1.0) * 1e-14
+    size = float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
+    return BoundaryGeometry(tri, topo.boundary_cells(), n, bound, size)
+
+
+def _facing(geom, grid):
     """+1 where the ray leaves the mesh through the boundary face (back-facing),
     -1 where it enters (front-facing), 0 edge-on; (nb,) int8."""
-    p0, p1, p2 = tri_pts
-    n = np.cross(p1 - p0, p2 - p0)                # outward normals
+    n, p0 = geom.normal, geom.tri[:, 0]
     if grid.persp:
         s = np.einsum("ij,ij->i", n, p0 - np.asarray(grid.origin))
     else:
         s = n @ np.asarray(grid.forward)
-    scale = np.linalg.norm(n, axis=1) * (np.abs(p0).sum(axis=1) + 1.0) * 1e-14
-    return np.where(s > scale, 1, np.where(s < -scale, -1, 0)).astype(np.int8)
+    return np.where(s > geom.bound, 1, np.where(s < -geom.bound, -1, 0)).astype(np.int8)
 
 
 def _clip_near(tri, cells, facing, grid, near):
     """Perspective: clip triangles (k, 3, 3) against the plane depth = near.
-    Triangles wholly behind are dropped, straddling ones split (few)."""
+    Triangles wholly behind are dropped; a straddling one becomes the
+    polygon of its vertices in front and its edges' crossings (in edge
+    order), fanned from its first point into one or two triangles, placed
+    after the kept triangles in the order of the originals."""
     z = (tri - np.asarray(grid.origin)) @ np.asarray(grid.forward)
     front = z > near
     keep = front.all(axis=1)
     part = np.flatnonzero(front.any(axis=1) & ~keep)
-    out_t, out_c, out_f = [tri[keep]], [cells[keep]], [facing[keep]]
-    for k in part:
-        poly = []
-        for i in range(3):
-            a, b = tri[k, i], tri[k, (i + 1) % 3]
-            za, zb = z[k, i], z[k, (i + 1) % 3]
-            if za > near:
-                poly.append(a)
-            if (za > near) != (zb > near):
-                poly.append(a + (b - a) * (near - za) / (zb - za))
-        for j in range(1, len(poly) - 1):
-            out_t.append(np.array([[poly[0], poly[j], poly[j + 1]]]))
-            out_c.append(cells[k:k + 1])
-            out_f.append(facing[k:k + 1])
-    return np.concatenate(out_t), np.concatenate(out_c), np.concatenate(out_f)
+    if not len(part):
+        return tri[keep], cells[keep], facing[keep]
+    t, zp, fp = tri[part], z[part], front[part]
+    n = len(part)
+    poly = np.empty((n, 4, 3))
+    cnt = np.zeros(n, dtype=np.int64)
+    for i in range(3):                      # the three edges, each for every triangle
+        k = (i + 1) % 3
+        a, b, za, zb = t[:, i], t[:, k], zp[:, i], zp[:, k]
+        here = np.flatnonzero(fp[:, i])
+        poly[here, cnt[here]] = a[here]
+        cnt[here] += 1
+        cross = np.flatnonzero(fp[:, i] != fp[:, k])
+        ac, bc, zac, zbc = a[cross], b[cross], za[cross], zb[cross]
+        poly[cross, cnt[cross]] = ac + (bc - ac) * (near - zac)[:, None] / (zbc - zac)[:, None]
+        cnt[cross] += 1
+    two = cnt == 4
+    first = np.arange(n) + np.concatenate([[0], np.cumsum(two)[:-1]])
+    out = np.empty((n + int(two.sum()), 3, 3))
+    out[first] = poly[:, :3]
+    out[first[two] + 1] = poly[two][:, [0, 2, 3]]
+    reps = 1 + two.astype(np.int64)
+    return (np.concatenate([tri[keep], out]),
+            np.concatenate([cells[keep], np.repeat(cells[part], reps)]),
+            np.concatenate([facing[keep], np.repeat(facing[part], reps)]))
+
+
+def project_boundary(geom: BoundaryGeometry, grid) -> ProjectedBoundary:
+    """The boundary of one view (:class:`ProjectedBoundary`) from the mesh's
+    :class:`BoundaryGeometry` and a :class:`PixelGrid`: the host part of the
+    boundary pass, shared by the numpy pass and the device pass."""
+    facing = _facing(geom, grid)
+    use = np.flatnonzero(facing != 0)
+    tri, cells, facing = geom.tri[use], geom.cells[use], facing[use]
+    if grid.persp:
+        tri, cells, facing = _clip_near(tri, cells, facing, grid, 1e-9 * geom.size)
+    x, y, z = grid.project(tri.reshape(-1, 3))
+    return ProjectedBoundary(x.reshape(-1, 3), y.reshape(-1, 3), z.reshape(-1, 3),
+                             np.ascontiguousarray(cells, dtype=np.int32), facing)
 
 
 def _fragments(x, y, z, cells, facing, grid):
@@ -132,25 +199,19 @@ def _fragments(x, y, z, cells, facing, grid):
     return tuple(np.concatenate([o[k] for o in out]) for k in range(4))
 
 
-def boundary_edges(topo, grid):
+def boundary_edges(topo, grid, geometry: Optional[BoundaryGeometry] = None):
     """Extra visibility edges of a non-convex or disconnected mesh for the
-    pixel rays of ``grid`` (a :class:`PixelGrid`).
+    pixel rays of ``grid`` (a :class:`PixelGrid`): the numpy pass, the
+    oracle of the device pass (:mod:`tetsprite.sorter.boundary_cl`).
 
-    Returns ``src, dst`` (k,) int32, unique: ``src`` comes before ``dst``
-    (the ray leaves the mesh through ``src``'s boundary face and next enters
-    it through ``dst``'s), and ``n_fragments``.
+    ``geometry``: the mesh's :func:`boundary_geometry`, when the caller
+    keeps it between views.  Returns ``src, dst`` (k,) int32, unique and
+    sorted by (src, dst): ``src`` comes before ``dst`` (the ray leaves the
+    mesh through ``src``'s boundary face and next enters it through
+    ``dst``'s), and ``n_fragments``.
     """
-    mesh = topo.mesh
-    tri = mesh.points[topo.boundary_triangles()]          # (nb, 3, 3) user coordinates
-    cells = topo.boundary_cells()
-    facing = _facing(topo, grid, (tri[:, 0], tri[:, 1], tri[:, 2]))
-    use = facing != 0
-    tri, cells, facing = tri[use], cells[use], facing[use]
-    if grid.persp:
-        size = float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
-        tri, cells, facing = _clip_near(tri, cells, facing, grid, 1e-9 * size)
-    x, y, z = grid.project(tri.reshape(-1, 3))
-    frag = _fragments(x.reshape(-1, 3), y.reshape(-1, 3), z.reshape(-1, 3), cells, facing, grid)
+    pb = project_boundary(geometry or boundary_geometry(topo), grid)
+    frag = _fragments(pb.x, pb.y, pb.z, pb.cells, pb.facing, grid)
     pix, depth, cell, face = frag
     if grid.persp:
         ok = depth > 0

@@ -262,6 +262,15 @@ class OpenCLEngine:
                          for k in (0, 1)]
         self.k_succ = env.kernel("successors", "successors", {"BLOCK": self.block})
         self.real = real
+        self._boundary = None
+
+    def boundary_edges(self, grid):
+        """The exact mode's boundary edges for ``grid`` on the device
+        (:mod:`tetsprite.sorter.boundary_cl`): ``(src, dst, n_fragments)``."""
+        if self._boundary is None:
+            from .boundary_cl import for_engine
+            self._boundary = for_engine(self.env, self.topo)
+        return self._boundary(grid)
 
     def _geometry(self, n):
         """(global size, local size) of a launch over ``n`` faces or cells."""

@@ -167,7 +167,7 @@ class Sorter:
         else:
             if grid is None:
                 grid = PixelGrid.covering(self.topo.mesh, view_dir, eye)
-            src, dst, _ = nonconvex.boundary_edges(self.topo, grid)
+            src, dst, _ = self.engine.boundary_edges(grid)
         return mode, nonconvex.extra_csr(self.topo.n_cells, src, dst)
 
     def _run(self, view_dir, eye, keep_stages, mode="auto", grid=None):

@@ -189,7 +189,15 @@ class NumpyEngine:
 
     def __init__(self, topo):
         self.topo = topo
-        self._dec = self._indeg = self._succ = self._extra = None
+        self._dec = self._indeg = self._succ = self._extra = self._boundary = None
+
+    def boundary_edges(self, grid):
+        """The exact mode's boundary edges for ``grid``, the numpy pass
+        (:func:`tetsprite.sorter.nonconvex.boundary_edges`): ``(src, dst, n_fragments)``."""
+        from . import nonconvex
+        if self._boundary is None:
+            self._boundary = nonconvex.boundary_geometry(self.topo)
+        return nonconvex.boundary_edges(self.topo, grid, self._boundary)
 
     def orient(self, view):
         """Kernel 1: decides every interior face for ``view`` (recentred frame)."""

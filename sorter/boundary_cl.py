@@ -1,0 +1,221 @@
+"""The exact mode's boundary pass on the OpenCL device (kernels/boundary.cl).
+
+The same extra edges as the numpy pass
+(:func:`tetsprite.sorter.nonconvex.boundary_edges`, the oracle): the host
+projects the boundary with the oracle's own code
+(:func:`~tetsprite.sorter.nonconvex.project_boundary`), the device bins the
+triangles by image row, lists each pixel's fragments, sorts them by depth
+and emits the edges into a hash set.  Coverage and depths are the oracle's
+float64 expressions with contraction off, so the fragments, their order and
+the edges are the same bit for bit.
+
+Memory per view: 12 bytes per candidate (triangle, pixel) pair of the rows
+processed at once (the fragment scratch), 4 per (triangle, row) pair (the
+row bins), 4 * (width + 1) per row, 24 per triangle and the edge set.
+Rows are processed in slabs whose scratch fits ``budget_bytes``; a single
+row that does not fit raises :class:`BoundaryBudgetError`.
+"""
+
+import logging
+from typing import Tuple
+
+import numpy as np
+
+from ..errors import TetspriteError
+from . import nonconvex
+from .constants import BND_EMPTY_KEY, BND_ST_EDGES, BND_ST_FULL, BND_ST_SIZE
+
+log = logging.getLogger(__name__)
+
+__all__ = ["BoundaryPass", "BoundaryBudgetError", "device_supports", "for_engine", "DEFAULT_BUDGET"]
+
+#: Bytes of fragment scratch and row bins one view may use on the device.
+DEFAULT_BUDGET = 512 << 20
+BLOCK_CPU = 256          # triangles per work-item of kernels 1 and 2 on CPU devices
+WG = 64                  # work-group size on GPU devices
+_CAND_BYTES = 12         # depth (float64) + key (uint32) per candidate pixel
+_MIN_EDGE_CAP = 1 << 12
+
+
+class BoundaryBudgetError(TetspriteError, MemoryError):
+    """The boundary pass of one image row needs more device memory than its budget."""
+
+
+def device_supports(env) -> bool:
+    """True when the device has what kernels/boundary.cl needs: float64 and
+    64-bit global atomics."""
+    return bool(env.has_fp64 and "cl_khr_int64_base_atomics" in env.device.extensions)
+
+
+def for_engine(env, topo):
+    """The boundary pass of an OpenCL engine: ``grid -> (src, dst, n_fragments)``,
+    on the device where it has float64 and 64-bit atomics, else the numpy
+    pass (logged once)."""
+    if device_supports(env):
+        return BoundaryPass(env, topo).edges
+    log.info("%s lacks float64 or 64-bit atomics: the exact mode's boundary pass runs in numpy",
+             env.name)
+    geometry = nonconvex.boundary_geometry(topo)
+    return lambda grid: nonconvex.boundary_edges(topo, grid, geometry)
+
+
+def _pow2(n):
+    return 1 << max(0, int(n - 1).bit_length())
+
+
+class BoundaryPass:
+    """The device boundary pass of one :class:`Topology`, reused across views.
+
+    ``edges(grid)`` -> ``(src (k,) int32, dst (k,) int32, n_fragments)``,
+    sorted by (src, dst), exactly as
+    :func:`~tetsprite.sorter.nonconvex.boundary_edges`.
+    """
+
+    def __init__(self, env, topo, budget_bytes: int = DEFAULT_BUDGET) -> None:
+        if not device_supports(env):
+            raise ValueError(f"{env.name} lacks float64 or 64-bit atomics for the boundary pass")
+        self.env, self.topo = env, topo
+        cl = env.cl
+        self.budget = int(min(budget_bytes, env.device.max_mem_alloc_size))
+        self.geometry = nonconvex.boundary_geometry(topo)
+        self.block = BLOCK_CPU if env.is_cpu else 1
+        mf = cl.mem_flags
+        self._host = mf.USE_HOST_PTR if env.is_cpu else mf.COPY_HOST_PTR
+        self._nbr_host = np.ascontiguousarray(topo.nbr, dtype=np.int32)
+        self.nbr = cl.Buffer(env.ctx, mf.READ_ONLY | self._host, hostbuf=self._nbr_host)
+        self.k_count = env.kernel("boundary", "bin_count", {"BLOCK": self.block, "PERSP": 0})
+        self.k_fill = env.kernel("boundary", "bin_fill", {"BLOCK": self.block, "PERSP": 0})
+        self.k_rows = [env.kernel("boundary", "rows", {"BLOCK": self.block, "PERSP": p})
+                       for p in (0, 1)]
+        self._bufs = {}
+        self.edge_cap = _pow2(max(_MIN_EDGE_CAP, len(self.geometry.cells)))
+        self.state = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * BND_ST_SIZE)
+        self.last = {}
+
+    # ------------------------------------------------------------ buffers
+    def _buf(self, name, nbytes):
+        """A device buffer of at least ``nbytes`` kept between views (grown by doubling)."""
+        buf = self._bufs.get(name)
+        if buf is None or buf.size < nbytes:
+            old = 0 if buf is None else buf.size
+            buf = self.env.cl.Buffer(self.env.ctx, self.env.cl.mem_flags.READ_WRITE,
+                                     max(64, nbytes, 2 * old if old else 0))
+            self._bufs[name] = buf
+        return buf
+
+    def _fill(self, buf, value, dtype, count):
+        cl = self.env.cl
+        cl.enqueue_fill_buffer(self.env.queue, buf, np.array([value], dtype=dtype), 0,
+                               count * np.dtype(dtype).itemsize)
+
+    def _launch_1d(self, n):
+        """(global, local) sizes of a launch over ``n`` items (one work-item
+        each on a CPU device in work-groups of one; WG-wide groups on a GPU)."""
+        if self.env.is_cpu:
+            return (max(1, n),), (1,)
+        return (max(WG, (n + WG - 1) // WG * WG),), (WG,)
+
+    # ------------------------------------------------------------ one view
+    def edges(self, grid) -> Tuple[np.ndarray, np.ndarray, int]:
+        """The boundary edges for the pixel rays of ``grid`` (a :class:`PixelGrid`)."""
+        pb = nonconvex.project_boundary(self.geometry, grid)
+        k = len(pb.cells)
+        empty = np.zeros(0, np.int32)
+        if k == 0:
+            return empty, empty, 0
+        cl, q, mf = self.env.cl, self.env.queue, self.env.cl.mem_flags
+        W, H = grid.width, grid.height
+        keep = {
+            "tri": np.ascontiguousarray(np.concatenate([pb.x, pb.y, pb.z], axis=1)),
+            "facing": np.ascontiguousarray(pb.facing, dtype=np.int8),
+            "cells": pb.cells,
+        }
+        dev = {n: cl.Buffer(self.env.ctx, mf.READ_ONLY | self._host, hostbuf=a)
+               for n, a in keep.items()}
+        box = self._buf("box", 16 * k)
+        rowtris, rowcand = self._buf("rowtris", 4 * H), self._buf("rowcand", 8 * H)
+        cursor = self._buf("cursor", 4 * H)
+        self._fill(rowtris, 0, np.int32, H)
+        self._fill(rowcand, 0, np.int64, H)
+        self._fill(cursor, 0, np.int32, H)
+        items = (k + self.block - 1) // self.block
+        gs, ls = self._launch_1d(items)
+        # 1. reads tri; writes box, rowtris, rowcand
+        self.k_count(q, gs, ls, dev["tri"], np.int32(k), np.int32(W), np.int32(H), box,
+                     rowtris, rowcand)
+        ntri, ncand = np.empty(H, np.int32), np.empty(H, np.int64)
+        cl.enqueue_copy(q, ntri, rowtris, is_blocking=False)
+        cl.enqueue_copy(q, ncand, rowcand)
+        rowstart = np.zeros(H + 1, np.int64)
+        np.cumsum(ntri, out=rowstart[1:])
+        candstart = np.zeros(H + 1, np.int64)
+        np.cumsum(ncand, out=candstart[1:])
+        slabs = self._slabs(candstart, int(ncand.max()), W, H, int(rowstart[-1]))
+        rowstart32 = rowstart.astype(np.int32)
+        d_rowstart = self._buf("rowstart", 4 * (H + 1))
+        d_candstart = self._buf("candstart", 8 * (H + 1))
+        bins = self._buf("bins", 4 * int(rowstart[-1]))
+        cl.enqueue_copy(q, d_rowstart, rowstart32, is_blocking=False)
+        cl.enqueue_copy(q, d_candstart, candstart, is_blocking=False)
+        # 2. reads box, rowstart; writes bins (cursor counting)
+        self.k_fill(q, gs, ls, box, np.int32(k), d_rowstart, cursor, bins)
+        rows = max(b - a for a, b in slabs)
+        hist = self._buf("hist", 4 * rows * (W + 1))
+        ncand_slab = max(int(candstart[b] - candstart[a]) for a, b in slabs)
+        depth = self._buf("depth", 8 * max(1, ncand_slab))
+        key = self._buf("key", 4 * max(1, ncand_slab))
+        rowfrags = self._buf("rowfrags", 4 * H)
+        krows = self.k_rows[int(grid.persp)]
+        while True:
+            cap = self.edge_cap
+            table = self._buf("table", 8 * 2 * cap)
+            edges = self._buf("edges", 8 * cap)
+            self._fill(table, BND_EMPTY_KEY, np.uint64, 2 * cap)
+            self._fill(self.state, 0, np.int32, BND_ST_SIZE)
+            for a, b in slabs:
+                gs3, ls3 = self._launch_1d(b - a)
+                # 3. reads tri, facing, cells, nbr, box, bins, the starts; writes
+                # rowfrags, the edge set, edges[], state
+                krows(q, gs3, ls3, dev["tri"], dev["facing"], dev["cells"], self.nbr, box,
+                      d_rowstart, bins, d_candstart, np.int32(W), np.int32(a), np.int32(b - a),
+                      np.int64(candstart[a]), hist, depth, key, rowfrags, table,
+                      np.uint32(2 * cap - 1), edges, np.int32(cap), self.state)
+            st = np.empty(BND_ST_SIZE, np.int32)
+            cl.enqueue_copy(q, st, self.state)
+            if not st[BND_ST_FULL]:
+                break
+            self.edge_cap = 4 * cap
+            log.debug("boundary pass: edge set of %d full, growing to %d", cap, self.edge_cap)
+        n = int(st[BND_ST_EDGES])
+        keys = np.empty(n, np.uint64)
+        frags = np.empty(H, np.int32)
+        if n:
+            cl.enqueue_copy(q, keys, edges, is_blocking=False)
+        cl.enqueue_copy(q, frags, rowfrags)
+        keys.sort()
+        self.last = {"triangles": k, "candidates": int(candstart[-1]), "slabs": len(slabs),
+                     "bins": int(rowstart[-1])}
+        return ((keys >> np.uint64(32)).astype(np.int32),
+                (keys & np.uint64(0xFFFFFFFF)).astype(np.int32), int(frags.sum(dtype=np.int64)))
+
+    def _slabs(self, candstart, row_max, W, H, nbins):
+        """Row ranges [a, b) whose fragment scratch and histograms fit the
+        budget (a quarter of it at most for the histograms)."""
+        per_row = 4 * (W + 1)
+        scratch = self.budget - 4 * nbins
+        max_rows = min(H, max(1, (scratch // 4) // per_row))
+        cand_cap = (scratch - max_rows * per_row) // _CAND_BYTES
+        if nbins >= 2 ** 31 or row_max > cand_cap:
+            need = 4 * nbins + _CAND_BYTES * row_max + per_row
+            raise BoundaryBudgetError(
+                f"the exact mode's boundary pass at {W}x{H} needs {need / 2 ** 20:.0f} MiB of "
+                f"device memory for one image row ({row_max:,} candidate pixels), over its "
+                f"budget of {self.budget / 2 ** 20:.0f} MiB: sort for a smaller image, or pass "
+                "a larger budget_bytes to BoundaryPass")
+        slabs, a = [], 0
+        while a < H:        # one slab per budget's worth of rows (one on ordinary views)
+            b = int(np.searchsorted(candstart, candstart[a] + cand_cap, side="right")) - 1
+            b = max(a + 1, min(H, b, a + max_rows))
+            slabs.append((a, b))
+            a = b
+        return slabs
