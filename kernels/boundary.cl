@@ -8,18 +8,18 @@
  *   it (edge-on ones dropped, perspective ones clipped at the near plane)
  *   to pixel coordinates x, y and depth z, in float64, with the oracle's
  *   own code, and uploads them as tri[9t .. 9t+9) = x0 x1 x2 y0 y1 y2 z0 z1 z2.
- *   1. bin_count   per triangle: its pixel-centre box (box[4t..]); per image
- *                  row it spans, one more triangle (rowtris) and the box
- *                  width more candidate pixels (rowcand).
- *   (host)         exclusive sums of both: rowstart (where a row's triangles
- *                  go in bins) and candstart (where its fragments go in the
- *                  scratch); rows are split into slabs whose candidates fit
- *                  the scratch.
- *   2. bin_fill    per triangle: its index into each of its rows' bins.
- *   3. rows        per image row of a slab, one work-item: counts the
- *                  fragments of each pixel (coverage of its triangles at the
- *                  pixel centres, inclusive on edges), places them pixel by
- *                  pixel in its share of the scratch, sorts each pixel's list
+ *   (host)         each triangle's pixel-centre box (the oracle's), and per
+ *                  image row the triangles whose box spans it and their box
+ *                  widths summed, as exclusive sums: rowstart (where a row's
+ *                  triangles go in bins) and candstart (where its fragments
+ *                  go in the scratch); rows are split into slabs whose
+ *                  candidates fit the scratch.
+ *   1. bin_fill    per triangle: its index into each of its rows' bins, and
+ *                  the columns of that row it can cover (its span).
+ *   2. rows        per image row of a slab: counts the spans crossing each
+ *                  pixel, tests coverage of the pixel centres in the spans
+ *                  (inclusive on edges), places the fragments pixel by pixel
+ *                  in its share of the scratch, sorts each pixel's list
  *                  by (depth, exits before entries, triangle index) -- the
  *                  oracle's stable lexsort -- and for every exit followed by
  *                  an entry of another cell that is not its face neighbour
@@ -28,7 +28,7 @@
  *                  previous pixel of the row already had is not looked up
  *                  again.
  *   (host)         reads the edge count and the edges; on a full set it
- *                  grows the set and runs step 3 again.
+ *                  grows the set and runs step 2 again.
  *
  * Coverage and depth use the oracle's expressions in its order of
  * operations, float64, with contraction into fused multiply-adds off, so
@@ -53,83 +53,97 @@
 /* PERSP (0 or 1) is a build-time define: perspective depths are 1 / the
  * screen-linear 1/z, and fragments at depth <= 0 are left out. */
 
-/* The pixel-centre box of triangle t: columns i0..i1, rows j0..j1 (empty
- * when i1 < i0 or j1 < j0), as the oracle clips it to the image. */
-inline int4 pixel_box(__global const double *tri, int t, int W, int H)
-{
-    __global const double *x = tri + 9 * (size_t)t, *y = x + 3;
-    double xmin = fmin(fmin(x[0], x[1]), x[2]), xmax = fmax(fmax(x[0], x[1]), x[2]);
-    double ymin = fmin(fmin(y[0], y[1]), y[2]), ymax = fmax(fmax(y[0], y[1]), y[2]);
-    int4 b;
-    b.x = (int)clamp(ceil(xmin - 0.5), 0.0, (double)W);
-    b.y = (int)clamp(floor(xmax - 0.5), -1.0, (double)(W - 1));
-    b.z = (int)clamp(ceil(ymin - 0.5), 0.0, (double)H);
-    b.w = (int)clamp(floor(ymax - 0.5), -1.0, (double)(H - 1));
-    return b;
-}
+/* One projected triangle in registers. */
+typedef struct {
+    double x[3], y[3], z[3];
+} tri_t;
 
-/* 1. Reads tri; writes box, and adds to rowtris and rowcand (zeroed by the host). */
-__kernel void bin_count(__global const double *tri, const int k, const int W, const int H,
-                        __global int4 *box, volatile __global int *rowtris,
-                        volatile __global long *rowcand)
+inline tri_t load_tri(__global const double *restrict tri, int t)
 {
-    int t0 = get_global_id(0) * BLOCK, t1 = min(k, t0 + BLOCK);
-    for (int t = t0; t < t1; ++t) {
-        int4 b = pixel_box(tri, t, W, H);
-        box[t] = b;
-        int nw = b.y - b.x + 1;
-        if (nw <= 0)
-            continue;
-        for (int j = b.z; j <= b.w; ++j) {
-            atomic_inc(&rowtris[j]);
-            atom_add(&rowcand[j], (long)nw);
-        }
+    __global const double *p = tri + 9 * (size_t)t;
+    tri_t r;
+    for (int k = 0; k < 3; ++k) {
+        r.x[k] = p[k];
+        r.y[k] = p[3 + k];
+        r.z[k] = p[6 + k];
     }
+    return r;
 }
 
-/* 2. Reads box, rowstart; writes bins, counting in cursor (zeroed by the host). */
-__kernel void bin_fill(__global const int4 *box, const int k, __global const int *rowstart,
-                       volatile __global int *cursor, __global int *bins)
+/* Where the line y = py crosses the edge (xa, ya) - (xb, yb): widens
+ * [*xl, *xr] to hold that point (both ends for an edge along the line). */
+inline void edge_cross(double xa, double ya, double xb, double yb, double py,
+                       double *xl, double *xr)
+{
+    double lo = ya < yb ? ya : yb, hi = ya < yb ? yb : ya;
+    if (py < lo || py > hi)
+        return;
+    double x0 = xa, x1 = xb;
+    if (ya != yb)
+        x0 = x1 = xa + (py - ya) * (xb - xa) / (yb - ya);
+    double m0 = x0 < x1 ? x0 : x1, m1 = x0 < x1 ? x1 : x0;
+    *xl = m0 < *xl ? m0 : *xl;
+    *xr = m1 > *xr ? m1 : *xr;
+}
+
+/* The columns lo..hi of row j (pixel centres at y = j + 0.5) that can hold
+ * a fragment of the triangle: where the row's line crosses its edges,
+ * widened by far more than the rounding of either this or the coverage
+ * test, within its box b.  Only a filter: the coverage test decides. */
+inline int2 row_span(const tri_t *T, int j, int4 b)
+{
+    double py = (double)j + 0.5;
+    double xl = INFINITY, xr = -INFINITY;
+    edge_cross(T->x[0], T->y[0], T->x[1], T->y[1], py, &xl, &xr);
+    edge_cross(T->x[1], T->y[1], T->x[2], T->y[2], py, &xl, &xr);
+    edge_cross(T->x[2], T->y[2], T->x[0], T->y[0], py, &xl, &xr);
+    if (!(xl <= xr))
+        return (int2)(b.x, b.y);
+    double big = fabs(T->x[0]) + fabs(T->x[1]) + fabs(T->x[2]);
+    double eps = 1e-6 + 1e-9 * big;
+    /* columns i with xl - eps <= i + 0.5 <= xr + eps, within b (the box is
+     * never wider than the image, so the bounds fit an int once clamped) */
+    double l = xl - eps - 0.5, r = xr + eps - 0.5;
+    if (l > (double)b.y || r < (double)b.x)
+        return (int2)(1, 0);
+    int il = b.x, ir = b.y;
+    if (l > (double)b.x) {
+        il = (int)l;
+        il += (double)il < l;
+    }
+    if (r < (double)b.y) {
+        ir = (int)r;
+        ir -= (double)ir > r;
+    }
+    return (int2)(il, ir);
+}
+
+/* 1. Reads tri, box, rowstart; writes bins and span (one entry per
+ * (triangle, row)), counting in cursor (zeroed by the host). */
+__kernel void bin_fill(__global const double *restrict tri, __global const int4 *restrict box,
+                       const int k, __global const int *restrict rowstart,
+                       volatile __global int *cursor, __global int *restrict bins,
+                       __global int2 *restrict span)
 {
     int t0 = get_global_id(0) * BLOCK, t1 = min(k, t0 + BLOCK);
     for (int t = t0; t < t1; ++t) {
         int4 b = box[t];
         if (b.y < b.x)
             continue;
-        for (int j = b.z; j <= b.w; ++j)
-            bins[rowstart[j] + atomic_inc(&cursor[j])] = t;
+        tri_t T = load_tri(tri, t);
+        for (int j = b.z; j <= b.w; ++j) {
+            int q = rowstart[j] + atomic_inc(&cursor[j]);
+            bins[q] = t;
+            span[q] = row_span(&T, j, b);
+        }
     }
-}
-
-/* Coverage of pixel (i, j)'s centre by triangle t and the depth there: the
- * oracle's edge functions, barycentric weights and interpolation. */
-inline int covers(__global const double *tri, int t, int i, int j, double *depth)
-{
-    __global const double *X = tri + 9 * (size_t)t, *Y = X + 3, *Z = X + 6;
-    double px = (double)i + 0.5, py = (double)j + 0.5;
-    double e0 = (X[2] - X[1]) * (py - Y[1]) - (Y[2] - Y[1]) * (px - X[1]);
-    double e1 = (X[0] - X[2]) * (py - Y[2]) - (Y[0] - Y[2]) * (px - X[2]);
-    double e2 = (X[1] - X[0]) * (py - Y[0]) - (Y[1] - Y[0]) * (px - X[0]);
-    double tot = e0 + e1 + e2;
-    if (!(tot != 0.0 && ((e0 >= 0.0 && e1 >= 0.0 && e2 >= 0.0) ||
-                         (e0 <= 0.0 && e1 <= 0.0 && e2 <= 0.0))))
-        return 0;
-    double l0 = e0 / tot, l1 = e1 / tot, l2 = e2 / tot;
-#if PERSP
-    double iz = l0 * (1.0 / Z[0]) + l1 * (1.0 / Z[1]) + l2 * (1.0 / Z[2]);
-    *depth = 1.0 / iz;
-    return *depth > 0.0;
-#else
-    *depth = l0 * Z[0] + l1 * Z[1] + l2 * Z[2];
-    return 1;
-#endif
 }
 
 /* Sort key after the depth: exits (facing +1) before entries, then the
  * triangle index -- the order of the oracle's stable lexsort. */
-inline uint frag_key(__global const char *facing, int t)
+inline uint frag_key(char facing, int t)
 {
-    return (facing[t] == 1 ? 0u : 0x80000000u) | (uint)t;
+    return (facing == 1 ? 0u : 0x80000000u) | (uint)t;
 }
 
 /* Adds edge a -> b to the set (open addressing); a new edge is appended to
@@ -164,64 +178,104 @@ inline int neighbours(__global const int *nbr, int a, int b)
     return n[0] == b || n[1] == b || n[2] == b || n[3] == b;
 }
 
-/* 3. Rows row0 .. row0 + nrows of one slab, one work-item each.  Reads tri,
- * facing, cells, nbr, box, rowstart, bins, candstart; uses hist (W + 1 ints
- * per row of the slab) and its share of the scratch (depth, key) from
- * candstart[j] - cand0; writes rowfrags[j] (fragments of row j), the edge
- * set, edges[] and state. */
-__kernel void rows(__global const double *tri, __global const char *facing,
-                   __global const int *cells, __global const int *nbr,
-                   __global const int4 *box, __global const int *rowstart,
-                   __global const int *bins, __global const long *candstart,
-                   const int W, const int row0, const int nrows, const long cand0,
-                   __global int *hist_all, __global double *depth_all, __global uint *key_all,
-                   __global int *rowfrags,
-                   volatile __global ulong *table, const uint mask,
-                   __global ulong *edges, const int cap, volatile __global int *state)
+/* The fragments of triangle T (sort key kt) in columns sp of row j: the
+ * oracle's edge functions at the pixel centres (the factors that do not
+ * depend on the column computed once, by the same operations), its
+ * barycentric weights and depth; appended to each pixel's list at end[i].
+ * Returns the number of fragments. */
+inline int cover_span(const tri_t *T, uint kt, int j, int2 sp, __global int *restrict end,
+                      __global double *restrict dep, __global uint *restrict key)
 {
-    int g = get_global_id(0);
-    if (g >= nrows)
-        return;
-    int j = row0 + g;
-    __global int *hist = hist_all + (size_t)g * (W + 1);
-    __global double *dep = depth_all + (candstart[j] - cand0);
-    __global uint *key = key_all + (candstart[j] - cand0);
-    int b0 = rowstart[j], b1 = rowstart[j + 1];
-    for (int i = 0; i <= W; ++i)
-        hist[i] = 0;
-    /* fragments per pixel, counted in hist[i + 1] */
-    for (int q = b0; q < b1; ++q) {
-        int t = bins[q];
-        int4 b = box[t];
-        double d;
-        for (int i = b.x; i <= b.y; ++i)
-            if (covers(tri, t, i, j, &d))
-                hist[i + 1]++;
+    double py = (double)j + 0.5;
+    double X0 = T->x[0], X1 = T->x[1], X2 = T->x[2];
+    double Y0 = T->y[0], Y1 = T->y[1], Y2 = T->y[2];
+    double c0 = (X2 - X1) * (py - Y1), d0 = Y2 - Y1;
+    double c1 = (X0 - X2) * (py - Y2), d1 = Y0 - Y2;
+    double c2 = (X1 - X0) * (py - Y0), d2 = Y1 - Y0;
+#if PERSP
+    double w0 = 1.0 / T->z[0], w1 = 1.0 / T->z[1], w2 = 1.0 / T->z[2];
+#else
+    double w0 = T->z[0], w1 = T->z[1], w2 = T->z[2];
+#endif
+    int n = 0;
+    for (int i = sp.x; i <= sp.y; ++i) {
+        double px = (double)i + 0.5;
+        double e0 = c0 - d0 * (px - X1);
+        double e1 = c1 - d1 * (px - X2);
+        double e2 = c2 - d2 * (px - X0);
+        double tot = e0 + e1 + e2;
+        if (!(tot != 0.0 && ((e0 >= 0.0 && e1 >= 0.0 && e2 >= 0.0) ||
+                             (e0 <= 0.0 && e1 <= 0.0 && e2 <= 0.0))))
+            continue;
+        double l0 = e0 / tot, l1 = e1 / tot, l2 = e2 / tot;
+        double d = l0 * w0 + l1 * w1 + l2 * w2;
+#if PERSP
+        d = 1.0 / d;
+        if (!(d > 0.0))
+            continue;
+#endif
+        int p = end[i]++;
+        dep[p] = d;
+        key[p] = kt;
+        ++n;
     }
-    for (int i = 0; i < W; ++i)
-        hist[i + 1] += hist[i];
-    int n = hist[W];
+    return n;
+}
+
+/* One image row j (see rows below): start and end (W + 1 ints each) are
+ * the work-item's, dep and key the row's share of the scratch. */
+inline void one_row(__global const double *restrict tri, __global const char *restrict facing,
+                    __global const int *restrict cells, __global const int *restrict nbr,
+                    __global const int *restrict rowstart, __global const int *restrict bins,
+                    __global const int2 *restrict span, const int W, const int j,
+                    __global int *restrict start, __global int *restrict end,
+                    __global double *restrict dep, __global uint *restrict key,
+                    __global int *rowfrags, volatile __global ulong *table, const uint mask,
+                    __global ulong *edges, const int cap, volatile __global int *state)
+{
+    int b0 = rowstart[j], b1 = rowstart[j + 1];
+    /* the columns the spans occupy; how many spans cross each pixel */
+    int lo = W, hi = -1;
+    for (int q = b0; q < b1; ++q) {
+        int2 sp = span[q];
+        if (sp.x <= sp.y) {
+            lo = min(lo, sp.x);
+            hi = max(hi, sp.y);
+        }
+    }
+    rowfrags[j] = 0;
+    if (hi < lo)
+        return;
+    for (int i = lo; i <= hi + 1; ++i)
+        start[i] = 0;
+    for (int q = b0; q < b1; ++q) {
+        int2 sp = span[q];
+        if (sp.x <= sp.y) {
+            start[sp.x]++;
+            start[sp.y + 1]--;
+        }
+    }
+    for (int i = lo, run = 0, c = 0; i <= hi; ++i) {
+        run += start[i];
+        start[i] = end[i] = c;
+        c += run;
+    }
+    int n = 0;
+    for (int q = b0; q < b1; ++q) {
+        int2 sp = span[q];
+        if (sp.x > sp.y)
+            continue;
+        int t = bins[q];
+        tri_t T = load_tri(tri, t);
+        n += cover_span(&T, frag_key(facing[t], t), j, sp, end, dep, key);
+    }
     rowfrags[j] = n;
     if (n == 0)
         return;
-    /* placed pixel by pixel: afterwards hist[i] is where pixel i + 1 starts */
-    for (int q = b0; q < b1; ++q) {
-        int t = bins[q];
-        int4 b = box[t];
-        double d;
-        uint kt = frag_key(facing, t);
-        for (int i = b.x; i <= b.y; ++i)
-            if (covers(tri, t, i, j, &d)) {
-                int p = hist[i]++;
-                dep[p] = d;
-                key[p] = kt;
-            }
-    }
     int prev_a[BND_PREV_MAX], prev_b[BND_PREV_MAX], cur_a[BND_PREV_MAX], cur_b[BND_PREV_MAX];
     int n_prev = 0;
-    int s = 0;
-    for (int i = 0; i < W; ++i) {
-        int e = hist[i];
+    for (int i = lo; i <= hi; ++i) {
+        int s = start[i], e = end[i];
         int n_cur = 0;
         /* insertion sort of pixel i's fragments by (depth, key) */
         for (int p = s + 1; p < e; ++p) {
@@ -260,6 +314,32 @@ __kernel void rows(__global const double *tri, __global const char *facing,
             prev_b[r] = cur_b[r];
         }
         n_prev = n_cur;
-        s = e;
+    }
+}
+
+/* 2. Rows row0 .. row0 + nrows of one slab: work-item g of G takes rows
+ * row0 + g, row0 + g + G, ...  Reads tri, facing, cells, nbr, rowstart,
+ * bins, span, candstart; uses hist (2 (W + 1) ints per work-item: where
+ * each pixel's list starts, and its end so far) and the row's share of the
+ * scratch (depth, key) from candstart[j] - cand0 (room for every column of
+ * every box, so pixel i's list has room for every span that crosses it);
+ * writes rowfrags[j] (fragments of row j), the edge set, edges[] and state. */
+__kernel void rows(__global const double *restrict tri, __global const char *restrict facing,
+                   __global const int *restrict cells, __global const int *restrict nbr,
+                   __global const int *restrict rowstart, __global const int *restrict bins,
+                   __global const int2 *restrict span, __global const long *restrict candstart,
+                   const int W, const int row0, const int nrows, const long cand0,
+                   __global int *restrict hist_all, __global double *restrict depth_all,
+                   __global uint *restrict key_all, __global int *rowfrags,
+                   volatile __global ulong *table, const uint mask,
+                   __global ulong *edges, const int cap, volatile __global int *state)
+{
+    int g = get_global_id(0), G = get_global_size(0);
+    __global int *start = hist_all + (size_t)g * 2 * (W + 1), *end = start + W + 1;
+    for (int r = g; r < nrows; r += G) {
+        int j = row0 + r;
+        long off = candstart[j] - cand0;
+        one_row(tri, facing, cells, nbr, rowstart, bins, span, W, j, start, end,
+                depth_all + off, key_all + off, rowfrags, table, mask, edges, cap, state);
     }
 }

@@ -10,7 +10,7 @@ float64 expressions with contraction off, so the fragments, their order and
 the edges are the same bit for bit.
 
 Memory per view: 12 bytes per candidate (triangle, pixel) pair of the rows
-processed at once (the fragment scratch), 4 per (triangle, row) pair (the
+processed at once (the fragment scratch), 12 per (triangle, row) pair (the
 row bins), 4 * (width + 1) per row, 24 per triangle and the edge set.
 Rows are processed in slabs whose scratch fits ``budget_bytes``; a single
 row that does not fit raises :class:`BoundaryBudgetError`.
@@ -31,8 +31,9 @@ __all__ = ["BoundaryPass", "BoundaryBudgetError", "device_supports", "for_engine
 
 #: Bytes of fragment scratch and row bins one view may use on the device.
 DEFAULT_BUDGET = 512 << 20
-BLOCK_CPU = 256          # triangles per work-item of kernels 1 and 2 on CPU devices
+BLOCK_CPU = 256          # triangles per work-item of kernel 1 on CPU devices
 WG = 64                  # work-group size on GPU devices
+ROWS_ITEMS_PER_CU = 8    # work-items of kernel 2 per compute unit on CPU devices
 _CAND_BYTES = 12         # depth (float64) + key (uint32) per candidate pixel
 _MIN_EDGE_CAP = 1 << 12
 
@@ -59,6 +60,10 @@ def for_engine(env, topo):
     return lambda grid: nonconvex.boundary_edges(topo, grid, geometry)
 
 
+def _elapsed(ev):
+    return (ev.profile.end - ev.profile.start) * 1e-9
+
+
 def _pow2(n):
     return 1 << max(0, int(n - 1).bit_length())
 
@@ -83,11 +88,13 @@ class BoundaryPass:
         self._host = mf.USE_HOST_PTR if env.is_cpu else mf.COPY_HOST_PTR
         self._nbr_host = np.ascontiguousarray(topo.nbr, dtype=np.int32)
         self.nbr = cl.Buffer(env.ctx, mf.READ_ONLY | self._host, hostbuf=self._nbr_host)
-        self.k_count = env.kernel("boundary", "bin_count", {"BLOCK": self.block, "PERSP": 0})
         self.k_fill = env.kernel("boundary", "bin_fill", {"BLOCK": self.block, "PERSP": 0})
         self.k_rows = [env.kernel("boundary", "rows", {"BLOCK": self.block, "PERSP": p})
                        for p in (0, 1)]
         self._bufs = {}
+        # work-items of kernel 2: on a CPU device a few per compute unit, each
+        # taking every G-th row (work-groups of one cost a scheduling step each)
+        self.row_items = ROWS_ITEMS_PER_CU * env.compute_units if env.is_cpu else 1 << 30
         self.edge_cap = _pow2(max(_MIN_EDGE_CAP, len(self.geometry.cells)))
         self.state = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * BND_ST_SIZE)
         self.last = {}
@@ -130,37 +137,39 @@ class BoundaryPass:
             "facing": np.ascontiguousarray(pb.facing, dtype=np.int8),
             "cells": pb.cells,
         }
-        dev = {n: cl.Buffer(self.env.ctx, mf.READ_ONLY | self._host, hostbuf=a)
-               for n, a in keep.items()}
-        box = self._buf("box", 16 * k)
-        rowtris, rowcand = self._buf("rowtris", 4 * H), self._buf("rowcand", 8 * H)
-        cursor = self._buf("cursor", 4 * H)
-        self._fill(rowtris, 0, np.int32, H)
-        self._fill(rowcand, 0, np.int64, H)
-        self._fill(cursor, 0, np.int32, H)
-        items = (k + self.block - 1) // self.block
-        gs, ls = self._launch_1d(items)
-        # 1. reads tri; writes box, rowtris, rowcand
-        self.k_count(q, gs, ls, dev["tri"], np.int32(k), np.int32(W), np.int32(H), box,
-                     rowtris, rowcand)
-        ntri, ncand = np.empty(H, np.int32), np.empty(H, np.int64)
-        cl.enqueue_copy(q, ntri, rowtris, is_blocking=False)
-        cl.enqueue_copy(q, ncand, rowcand)
+        dev = {}
+        for n, a in keep.items():       # written into buffers kept between views
+            dev[n] = self._buf(n, a.nbytes)
+            cl.enqueue_copy(q, dev[n], a, is_blocking=False)
+        # the pixel boxes and the per-row counts on the host, from the oracle's boxes
+        i0, i1, j0, j1 = nonconvex.pixel_boxes(pb.x, pb.y, W, H)
+        nw = np.maximum(i1 - i0 + 1, 0)
+        live = np.flatnonzero((nw > 0) & (j1 >= j0))
+        # (differences along the rows: +1 where a box starts, -1 after it ends)
+        dtri = np.bincount(j0[live], minlength=H + 1) - np.bincount(j1[live] + 1, minlength=H + 1)
+        dcand = (np.bincount(j0[live], weights=nw[live], minlength=H + 1)
+                 - np.bincount(j1[live] + 1, weights=nw[live], minlength=H + 1))
         rowstart = np.zeros(H + 1, np.int64)
-        np.cumsum(ntri, out=rowstart[1:])
+        np.cumsum(np.cumsum(dtri[:H]), out=rowstart[1:])
         candstart = np.zeros(H + 1, np.int64)
-        np.cumsum(ncand, out=candstart[1:])
-        slabs = self._slabs(candstart, int(ncand.max()), W, H, int(rowstart[-1]))
-        rowstart32 = rowstart.astype(np.int32)
-        d_rowstart = self._buf("rowstart", 4 * (H + 1))
-        d_candstart = self._buf("candstart", 8 * (H + 1))
+        np.cumsum(np.rint(np.cumsum(dcand[:H])).astype(np.int64), out=candstart[1:])
+        slabs = self._slabs(candstart, int(np.diff(candstart).max()), W, H, int(rowstart[-1]))
+        host = {"box": np.ascontiguousarray(np.stack([i0, i1, j0, j1], axis=1), dtype=np.int32),
+                "rowstart": rowstart.astype(np.int32), "candstart": candstart}
+        for n, a in host.items():
+            dev[n] = self._buf(n, a.nbytes)
+            cl.enqueue_copy(q, dev[n], a, is_blocking=False)
+        cursor = self._buf("cursor", 4 * H)
+        self._fill(cursor, 0, np.int32, H)
         bins = self._buf("bins", 4 * int(rowstart[-1]))
-        cl.enqueue_copy(q, d_rowstart, rowstart32, is_blocking=False)
-        cl.enqueue_copy(q, d_candstart, candstart, is_blocking=False)
-        # 2. reads box, rowstart; writes bins (cursor counting)
-        self.k_fill(q, gs, ls, box, np.int32(k), d_rowstart, cursor, bins)
+        span = self._buf("span", 8 * int(rowstart[-1]))
+        gs, ls = self._launch_1d((k + self.block - 1) // self.block)
+        # 1. reads tri, box, rowstart; writes bins and span (cursor counting)
+        ev_fill = self.k_fill(q, gs, ls, dev["tri"], dev["box"], np.int32(k), dev["rowstart"],
+                              cursor, bins, span)
         rows = max(b - a for a, b in slabs)
-        hist = self._buf("hist", 4 * rows * (W + 1))
+        gs3, ls3 = self._launch_1d(min(rows, self.row_items))
+        hist = self._buf("hist", 8 * gs3[0] * (W + 1))
         ncand_slab = max(int(candstart[b] - candstart[a]) for a, b in slabs)
         depth = self._buf("depth", 8 * max(1, ncand_slab))
         key = self._buf("key", 4 * max(1, ncand_slab))
@@ -172,14 +181,15 @@ class BoundaryPass:
             edges = self._buf("edges", 8 * cap)
             self._fill(table, BND_EMPTY_KEY, np.uint64, 2 * cap)
             self._fill(self.state, 0, np.int32, BND_ST_SIZE)
+            ev_rows = []
             for a, b in slabs:
-                gs3, ls3 = self._launch_1d(b - a)
-                # 3. reads tri, facing, cells, nbr, box, bins, the starts; writes
-                # rowfrags, the edge set, edges[], state
-                krows(q, gs3, ls3, dev["tri"], dev["facing"], dev["cells"], self.nbr, box,
-                      d_rowstart, bins, d_candstart, np.int32(W), np.int32(a), np.int32(b - a),
-                      np.int64(candstart[a]), hist, depth, key, rowfrags, table,
-                      np.uint32(2 * cap - 1), edges, np.int32(cap), self.state)
+                # 2. reads tri, facing, cells, nbr, rowstart, bins, span, candstart;
+                # writes rowfrags, the edge set, edges[], state
+                ev_rows.append(krows(
+                    q, gs3, ls3, dev["tri"], dev["facing"], dev["cells"], self.nbr, dev["rowstart"],
+                    bins, span, dev["candstart"], np.int32(W), np.int32(a), np.int32(b - a),
+                    np.int64(candstart[a]), hist, depth, key, rowfrags, table,
+                    np.uint32(2 * cap - 1), edges, np.int32(cap), self.state))
             st = np.empty(BND_ST_SIZE, np.int32)
             cl.enqueue_copy(q, st, self.state)
             if not st[BND_ST_FULL]:
@@ -194,19 +204,19 @@ class BoundaryPass:
         cl.enqueue_copy(q, frags, rowfrags)
         keys.sort()
         self.last = {"triangles": k, "candidates": int(candstart[-1]), "slabs": len(slabs),
-                     "bins": int(rowstart[-1])}
+                     "bins": int(rowstart[-1]), "fill_s": _elapsed(ev_fill), "rows_s": sum(_elapsed(e) for e in ev_rows)}
         return ((keys >> np.uint64(32)).astype(np.int32),
                 (keys & np.uint64(0xFFFFFFFF)).astype(np.int32), int(frags.sum(dtype=np.int64)))
 
     def _slabs(self, candstart, row_max, W, H, nbins):
         """Row ranges [a, b) whose fragment scratch and histograms fit the
         budget (a quarter of it at most for the histograms)."""
-        per_row = 4 * (W + 1)
-        scratch = self.budget - 4 * nbins
+        per_row = 8 * (W + 1)
+        scratch = self.budget - 12 * nbins
         max_rows = min(H, max(1, (scratch // 4) // per_row))
         cand_cap = (scratch - max_rows * per_row) // _CAND_BYTES
         if nbins >= 2 ** 31 or row_max > cand_cap:
-            need = 4 * nbins + _CAND_BYTES * row_max + per_row
+            need = 12 * nbins + _CAND_BYTES * row_max + per_row
             raise BoundaryBudgetError(
                 f"the exact mode's boundary pass at {W}x{H} needs {need / 2 ** 20:.0f} MiB of "
                 f"device memory for one image row ({row_max:,} candidate pixels), over its "

@@ -154,15 +154,23 @@ def project_boundary(geom: BoundaryGeometry, grid) -> ProjectedBoundary:
                              np.ascontiguousarray(cells, dtype=np.int32), facing)
 
 
+def pixel_boxes(x, y, w, h):
+    """The pixel centres each projected triangle's bounding box holds, in an
+    image of ``w`` x ``h`` pixels: columns ``i0..i1``, rows ``j0..j1``, each
+    (k,) int64 (empty where ``i1 < i0`` or ``j1 < j0``), from x, y (k, 3)."""
+    i0 = np.clip(np.ceil(x.min(axis=1) - 0.5), 0, w).astype(np.int64)
+    i1 = np.clip(np.floor(x.max(axis=1) - 0.5), -1, w - 1).astype(np.int64)
+    j0 = np.clip(np.ceil(y.min(axis=1) - 0.5), 0, h).astype(np.int64)
+    j1 = np.clip(np.floor(y.max(axis=1) - 0.5), -1, h - 1).astype(np.int64)
+    return i0, i1, j0, j1
+
+
 def _fragments(x, y, z, cells, facing, grid):
     """Pixel-centre coverage of projected triangles (k, 3) -> fragments
     (pixel (q,) int64, depth (q,), cell (q,), facing (q,)).  Coverage is
     inclusive on edges (a ray through an edge sees both triangles)."""
     w, h = grid.width, grid.height
-    i0 = np.clip(np.ceil(x.min(axis=1) - 0.5), 0, w).astype(np.int64)
-    i1 = np.clip(np.floor(x.max(axis=1) - 0.5), -1, w - 1).astype(np.int64)
-    j0 = np.clip(np.ceil(y.min(axis=1) - 0.5), 0, h).astype(np.int64)
-    j1 = np.clip(np.floor(y.max(axis=1) - 0.5), -1, h - 1).astype(np.int64)
+    i0, i1, j0, j1 = pixel_boxes(x, y, w, h)
     nw, nh = np.maximum(i1 - i0 + 1, 0), np.maximum(j1 - j0 + 1, 0)
     area = nw * nh
     live = np.flatnonzero(area > 0)
