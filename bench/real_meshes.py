@@ -4,8 +4,11 @@ For each file in ../shared/data (or --data): what was read and repaired,
 cells after tetrahedralization, convexity, sort time per mode (MPVO, exact
 at the rendering resolution, the MPVONC-style heuristic), ray-order
 violations per mode (pixel rays of a --check-size image), render time at
---size, and a thumbnail.  Writes bench/results/real_meshes.{json,md} and
-bench/results/real_meshes/<name>.png.
+--size, and a thumbnail.  For non-convex meshes also the exact mode's
+boundary pass alone, the numpy pass and the device pass side by side with
+the MPVO sort it corrects (medians of --repeat runs after a warm-up, in
+the same run), and whether the two passes gave the same edges.  Writes
+bench/results/real_meshes.{json,md} and bench/results/real_meshes/<name>.png.
 """
 
 import argparse
@@ -48,7 +51,35 @@ def repairs_of(rep):
     return ", ".join(out) or "—"
 
 
-def one(path, size, check_size, renderer_obj, out):
+def median_ms(fn, repeat):
+    """Median wall time of ``fn()`` over ``repeat`` runs after one warm-up, in ms."""
+    fn()
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return float(np.median(times)) * 1e3
+
+
+def boundary_times(topo, sorter_obj, grid, repeat):
+    """The exact mode's boundary pass against the MPVO sort it corrects, for
+    one view: a dict of medians (ms) of the MPVO sort, the numpy pass and the
+    sorter engine's pass (the device pass on an OpenCL engine), and whether
+    the two passes gave the same edges."""
+    from ..sorter import nonconvex
+    geometry = nonconvex.boundary_geometry(topo)
+    mpvo = median_ms(lambda: sorter_obj.sort(mode="mpvo", **grid.view), repeat)
+    host = median_ms(lambda: nonconvex.boundary_edges(topo, grid, geometry), repeat)
+    dev = median_ms(lambda: sorter_obj.engine.boundary_edges(grid), repeat)
+    a = nonconvex.boundary_edges(topo, grid, geometry)
+    b = sorter_obj.engine.boundary_edges(grid)
+    same = bool(np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]) and a[2] == b[2])
+    return {"mpvo_ms": mpvo, "numpy_ms": host, "device_ms": dev, "same_edges": same,
+            "edges": int(len(a[0])), "fragments": int(a[2]), "engine": sorter_obj.backend}
+
+
+def one(path, size, check_size, renderer_obj, out, repeat=5):
     row = {"file": str(path), "name": path.name}
     t = time.perf_counter()
     try:
@@ -75,6 +106,8 @@ def one(path, size, check_size, renderer_obj, out):
         row["modes"][mode] = {"sort_ms": res.timings["total"] * 1e3, "released": res.released,
                               "extra_edges": res.extra_edges, "ray_violations": rv["violations"],
                               "ray_pairs": rv["pairs"], "overlaps": rv["overlaps"]}
+    if not row["convex"]:
+        row["boundary"] = boundary_times(topo, s, grid, repeat)
     field = next((f for f in ("density", "seismic", "scalars", "Pressure", "Temp", "value")
                   if f in mesh.fields), mesh.default_field())
     if renderer_obj is not None and field is not None and \
@@ -82,7 +115,7 @@ def one(path, size, check_size, renderer_obj, out):
         from ..renderer.image import save_png
         from ..renderer.transfer import TransferFunction
         lo, hi = mesh.field_range(field)     # NaN values (no value) left out
-        if not hi > lo:
+        if not hi - lo > 1e-9 * max(1.0, abs(lo)):    # constant to rounding
             hi = lo + 1
         diag = float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
         tf = TransferFunction.from_colormap("viridis", field_range=(lo, hi), tau_max=12 / diag)
@@ -113,28 +146,64 @@ def markdown(doc):
            f"ray-order violations counted on the pixel rays of a {st['check']} image of the same "
            "camera (an orbit view, azimuth 30°, elevation 20°), pairs of overlapping cells (mesh "
            f"defects) left out; render time of one frame at {st['size']} after a warm-up. Files "
-           "read with `drop_degenerate=True`.", "",
+           "read with `drop_degenerate=True`. Boundary pass (non-convex meshes): the exact mode's "
+           f"extra edges for the {st['size']} image alone, numpy pass and device pass, against the "
+           f"MPVO sort of the same view; medians of {st.get('repeat', 1)} runs after a warm-up, "
+           "side by side in one run; *same* says whether both passes gave the same edges.", "",
            "| file | read by | file cells | repairs | tets | convex | sort ms mpvo / exact / mpvonc "
-           "| ray-order violations mpvo / exact / mpvonc | released (exact) | render ms | picture |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+           "| ray-order violations mpvo / exact / mpvonc | released (exact) "
+           "| boundary ms numpy / device | device / MPVO | same | render ms | picture |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in rows:
         name = pathlib.Path(row["file"]).parent.name + "/" + row["name"]
         if "error" in row:
-            out.append(f"| {name} | — | — | {row['error']} | — | | | | | | |")
+            out.append(f"| {name} | — | — | {row['error']} | — | | | | | | | | | |")
             continue
         m = row["modes"]
         sort = " / ".join(f"{m[k]['sort_ms']:.1f}" for k in MODES)
         viol = " / ".join(f"{m[k]['ray_violations']:,}" for k in MODES)
         pic = f"![]({row['thumbnail']})" if "thumbnail" in row else ""
+        bnd, ratio, same = "—", "—", ""
+        if "boundary" in row:
+            b = row["boundary"]
+            bnd = f"{b['numpy_ms']:.1f} / {b['device_ms']:.1f}"
+            ratio = f"{b['device_ms'] / b['mpvo_ms']:.2f}×"
+            same = "yes" if b["same_edges"] else "**no**"
         out.append(f"| {name} | {row['reader']} | {row['cells_in_file']} | {row['repairs']} | "
                    f"{row['tets']:,} | {'yes' if row['convex'] else 'no'} | {sort} | {viol} | "
-                   f"{m['exact']['released']} | {row.get('render_ms', float('nan')):.0f} | {pic} |")
+                   f"{m['exact']['released']} | {bnd} | {ratio} | {same} | "
+                   f"{row.get('render_ms', float('nan')):.0f} | {pic} |")
+    return "\n".join(out) + "\n"
+
+
+def boundary_block(doc):
+    """The README block ``boundary``: per non-convex mesh the boundary pass,
+    numpy and device, against the MPVO sort of the same view."""
+    st = doc["results"]["settings"]
+    out = [f"| file | tets | boundary triangles' fragments | MPVO sort ms | boundary pass ms, "
+           f"numpy | device | device / MPVO | numpy / device | same edges |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for row in doc["results"]["rows"]:
+        b = row.get("boundary")
+        if b is None:
+            continue
+        out.append(f"| {pathlib.Path(row['file']).parent.name}/{row['name']} | {row['tets']:,} | "
+                   f"{b['fragments']:,} | {b['mpvo_ms']:.1f} | {b['numpy_ms']:.1f} | "
+                   f"{b['device_ms']:.1f} | {b['device_ms'] / b['mpvo_ms']:.2f}× | "
+                   f"{b['numpy_ms'] / b['device_ms']:.0f}× | "
+                   f"{'yes' if b['same_edges'] else '**no**'} |")
+    out.append("")
+    out.append(f"At {st['size']}, medians of {st.get('repeat', 1)} runs after a warm-up, side by "
+               "side in one run.")
     return "\n".join(out) + "\n"
 
 
 def readme_block(doc, key):
     """README blocks: ``summary`` (one line per file: tets, ray-order violations
-    of MPVO alone and of the exact mode, cells released)."""
+    of MPVO alone and of the exact mode, cells released) and ``boundary``
+    (:func:`boundary_block`)."""
+    if key == "boundary":
+        return boundary_block(doc)
     if key != "summary":
         raise KeyError(f"real_meshes has no README block {key!r}")
     out = ["| file | tets | convex | ray-order violations, MPVO alone | exact mode | released |",
@@ -157,6 +226,9 @@ def main(argv=None):
     p.add_argument("--size", default="512x512", help="render and exact-mode resolution")
     p.add_argument("--check-size", default="128x128", help="resolution of the ray-order check")
     p.add_argument("--out", default=str(results_dir()), help="output folder")
+    p.add_argument("--repeat", type=int, default=5,
+                   help="runs (after a warm-up) per median of the boundary-pass timings")
+    p.add_argument("--only", default="", help="only files whose path contains this text")
     a = p.parse_args(argv)
     data = pathlib.Path(a.data)
     if not data.is_dir():
@@ -177,12 +249,15 @@ def main(argv=None):
         rs = None
     rows = []
     for f in files(data):
+        if a.only and a.only not in str(f):
+            continue
         t = time.perf_counter()
-        rows.append(one(f, size, check, rs, out))
+        rows.append(one(f, size, check, rs, out, repeat=a.repeat))
         log.info("%s: %.1f s %s", f.relative_to(data), time.perf_counter() - t,
                  rows[-1].get("error", ""))
     env = report.environment(gl=rs[0] if rs else None)
-    results = {"settings": {"size": a.size, "check": a.check_size}, "rows": rows}
+    results = {"settings": {"size": a.size, "check": a.check_size, "repeat": a.repeat},
+               "rows": rows}
     doc = {"environment": env, "results": results}
     _, md = report.write(out, "real_meshes", results, markdown(doc), env)
     print(md.read_text())
