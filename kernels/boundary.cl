@@ -7,15 +7,19 @@
  *   The host projects the boundary triangles that face the eye or away from
  *   it (edge-on ones dropped, perspective ones clipped at the near plane)
  *   to pixel coordinates x, y and depth z, in float64, with the oracle's
- *   own code, and uploads them as tri[9t .. 9t+9) = x0 x1 x2 y0 y1 y2 z0 z1 z2.
+ *   own code, and uploads them as tri[9t .. 9t+9) = x0 x1 x2 y0 y1 y2 z0 z1 z2,
+ *   with cellf[t] = the cell behind triangle t | FACE_ENTRY where the ray
+ *   enters the mesh through it (none where it leaves).
  *   (host)         each triangle's pixel-centre box (the oracle's), and per
  *                  image row the triangles whose box spans it and their box
  *                  widths summed, as exclusive sums: rowstart (where a row's
  *                  triangles go in bins) and candstart (where its fragments
- *                  go in the scratch); rows are split into slabs whose
- *                  candidates fit the scratch.
- *   1. bin_fill    per triangle: its index into each of its rows' bins, and
- *                  the columns of that row it can cover (its span).
+ *                  go in the scratch), uploaded in one int64 array rows[]
+ *                  with a zeroed cursor per row and the state words; rows
+ *                  are split into slabs whose candidates fit the scratch.
+ *   1. bin_fill    per triangle: the same box, its index into each of its
+ *                  rows' bins, and the columns of that row it can cover
+ *                  (its span).
  *   2. rows        per image row of a slab: counts the spans crossing each
  *                  pixel, tests coverage of the pixel centres in the spans
  *                  (inclusive on edges), places the fragments pixel by pixel
@@ -27,8 +31,10 @@
  *                  set; a new edge is appended to edges[].  An edge the
  *                  previous pixel of the row already had is not looked up
  *                  again.
- *   (host)         reads the edge count and the edges; on a full set it
- *                  grows the set and runs step 2 again.
+ *   (host)         reads the state words and the edges; on a full set it
+ *                  grows the set and runs step 2 again.  The set is not
+ *                  cleared between views: each view has its own generation
+ *                  in the keys, and a slot of another generation is free.
  *
  * Coverage and depth use the oracle's expressions in its order of
  * operations, float64, with contraction into fused multiply-adds off, so
@@ -39,11 +45,12 @@
 #pragma OPENCL EXTENSION cl_khr_int64_base_atomics : enable
 
 /* From tetsprite.sorter.constants as -D options:
- *   BND_EMPTY_KEY              a free slot of the edge set (no edge has it)
- *   BND_ST_EDGES, BND_ST_FULL  the state words: edges found; set full
- *   BND_PREV_MAX               edges of the previous pixel remembered */
-#if !defined(BND_EMPTY_KEY) || !defined(BND_ST_EDGES) || !defined(BND_ST_FULL) || \
-    !defined(BND_PREV_MAX)
+ *   BND_CELL_BITS, BND_GEN_SHIFT       edge keys gen << GEN_SHIFT | src << CELL_BITS | dst
+ *   BND_ST_EDGES, BND_ST_FULL,         the state words (int64): edges found; set full;
+ *   BND_ST_FRAGS                       fragments
+ *   BND_PREV_MAX                       edges of the previous pixel remembered */
+#if !defined(BND_CELL_BITS) || !defined(BND_GEN_SHIFT) || !defined(BND_ST_EDGES) || \
+    !defined(BND_ST_FULL) || !defined(BND_ST_FRAGS) || !defined(BND_PREV_MAX)
 #error "build with tetsprite.sorter.constants.kernel_defines() as -D options"
 #endif
 
@@ -52,6 +59,9 @@
 #endif
 /* PERSP (0 or 1) is a build-time define: perspective depths are 1 / the
  * screen-linear 1/z, and fragments at depth <= 0 are left out. */
+
+#define FACE_ENTRY 0x80000000u
+#define CELL_MASK 0x7FFFFFFFu
 
 /* One projected triangle in registers. */
 typedef struct {
@@ -68,6 +78,22 @@ inline tri_t load_tri(__global const double *restrict tri, int t)
         r.z[k] = p[6 + k];
     }
     return r;
+}
+
+/* The pixel-centre box of a triangle: columns x..y, rows z..w (empty when
+ * y < x or w < z), as the oracle (nonconvex.pixel_boxes) clips it. */
+inline int4 pixel_box(const tri_t *T, int W, int H)
+{
+    double xmin = fmin(fmin(T->x[0], T->x[1]), T->x[2]);
+    double xmax = fmax(fmax(T->x[0], T->x[1]), T->x[2]);
+    double ymin = fmin(fmin(T->y[0], T->y[1]), T->y[2]);
+    double ymax = fmax(fmax(T->y[0], T->y[1]), T->y[2]);
+    int4 b;
+    b.x = (int)clamp(ceil(xmin - 0.5), 0.0, (double)W);
+    b.y = (int)clamp(floor(xmax - 0.5), -1.0, (double)(W - 1));
+    b.z = (int)clamp(ceil(ymin - 0.5), 0.0, (double)H);
+    b.w = (int)clamp(floor(ymax - 0.5), -1.0, (double)(H - 1));
+    return b;
 }
 
 /* Where the line y = py crosses the edge (xa, ya) - (xb, yb): widens
@@ -118,56 +144,62 @@ inline int2 row_span(const tri_t *T, int j, int4 b)
     return (int2)(il, ir);
 }
 
-/* 1. Reads tri, box, rowstart; writes bins and span (one entry per
- * (triangle, row)), counting in cursor (zeroed by the host). */
-__kernel void bin_fill(__global const double *restrict tri, __global const int4 *restrict box,
-                       const int k, __global const int *restrict rowstart,
-                       volatile __global int *cursor, __global int *restrict bins,
+/* The per-row words of one view, one int64 array from the host:
+ * rowstart[H + 1], candstart[H + 1], cursor[H] (zeros), state[BND_ST_SIZE]. */
+#define ROWSTART(info, H) (info)
+#define CANDSTART(info, H) ((info) + (H) + 1)
+#define CURSOR(info, H) ((info) + 2 * (H) + 2)
+#define STATE(info, H) ((info) + 3 * (H) + 2)
+
+/* 1. Reads tri, rowstart; writes bins and span (one entry per (triangle,
+ * row)), counting in cursor. */
+__kernel void bin_fill(__global const double *restrict tri, const int k, const int W,
+                       const int H, __global long *info, __global int *restrict bins,
                        __global int2 *restrict span)
 {
+    __global const long *rowstart = ROWSTART(info, H);
+    volatile __global long *cursor = CURSOR(info, H);
     int t0 = get_global_id(0) * BLOCK, t1 = min(k, t0 + BLOCK);
     for (int t = t0; t < t1; ++t) {
-        int4 b = box[t];
+        tri_t T = load_tri(tri, t);
+        int4 b = pixel_box(&T, W, H);
         if (b.y < b.x)
             continue;
-        tri_t T = load_tri(tri, t);
         for (int j = b.z; j <= b.w; ++j) {
-            int q = rowstart[j] + atomic_inc(&cursor[j]);
+            int q = (int)(rowstart[j] + atom_inc(&cursor[j]));
             bins[q] = t;
             span[q] = row_span(&T, j, b);
         }
     }
 }
 
-/* Sort key after the depth: exits (facing +1) before entries, then the
- * triangle index -- the order of the oracle's stable lexsort. */
-inline uint frag_key(char facing, int t)
+/* Adds edge a -> b to the set of generation gen (open addressing; a slot
+ * of another generation is free); a new edge is appended to edges[].
+ * Stops adding, and raises the FULL word, once cap edges are in. */
+inline void insert_edge(volatile __global ulong *table, const uint mask, const ulong gen,
+                        __global ulong *edges, const long cap, volatile __global long *state,
+                        int a, int b)
 {
-    return (facing == 1 ? 0u : 0x80000000u) | (uint)t;
-}
-
-/* Adds edge a -> b to the set (open addressing); a new edge is appended to
- * edges[].  Stops adding, and raises BND_ST_FULL, once cap edges are in. */
-inline void insert_edge(volatile __global ulong *table, const uint mask,
-                        __global ulong *edges, const int cap,
-                        volatile __global int *state, int a, int b)
-{
-    ulong key = ((ulong)(uint)a << 32) | (ulong)(uint)b;
-    ulong h = key * 0x9E3779B97F4A7C15ul;
-    uint slot = (uint)(h >> 32) & mask;
-    for (uint probe = 0; probe <= mask; ++probe) {
-        ulong old = atom_cmpxchg(&table[slot], (ulong)BND_EMPTY_KEY, key);
-        if (old == (ulong)BND_EMPTY_KEY) {
-            int n = atomic_inc(&state[BND_ST_EDGES]);
-            if (n < cap)
-                edges[n] = key;
-            else
-                state[BND_ST_FULL] = 1;
-            return;
+    ulong edge = ((ulong)a << BND_CELL_BITS) | (ulong)b;
+    ulong key = (gen << BND_GEN_SHIFT) | edge;
+    uint slot = (uint)((edge * 0x9E3779B97F4A7C15ul) >> 32) & mask;
+    for (uint probe = 0; probe <= mask;) {
+        ulong v = table[slot];
+        if ((v >> BND_GEN_SHIFT) != gen) {
+            if (atom_cmpxchg(&table[slot], v, key) == v) {
+                long n = atom_inc(&state[BND_ST_EDGES]);
+                if (n < cap)
+                    edges[n] = key;
+                else
+                    state[BND_ST_FULL] = 1;
+                return;
+            }
+            continue;          /* the slot changed under us: look at it again */
         }
-        if (old == key)
+        if (v == key)
             return;
         slot = (slot + 1) & mask;
+        ++probe;
     }
     state[BND_ST_FULL] = 1;
 }
@@ -224,16 +256,16 @@ inline int cover_span(const tri_t *T, uint kt, int j, int2 sp, __global int *res
 
 /* One image row j (see rows below): start and end (W + 1 ints each) are
  * the work-item's, dep and key the row's share of the scratch. */
-inline void one_row(__global const double *restrict tri, __global const char *restrict facing,
-                    __global const int *restrict cells, __global const int *restrict nbr,
-                    __global const int *restrict rowstart, __global const int *restrict bins,
-                    __global const int2 *restrict span, const int W, const int j,
-                    __global int *restrict start, __global int *restrict end,
-                    __global double *restrict dep, __global uint *restrict key,
-                    __global int *rowfrags, volatile __global ulong *table, const uint mask,
-                    __global ulong *edges, const int cap, volatile __global int *state)
+inline void one_row(__global const double *restrict tri, __global const uint *restrict cellf,
+                    __global const int *restrict nbr, __global const long *rowstart,
+                    __global const int *restrict bins, __global const int2 *restrict span,
+                    const int W, const int j, __global int *restrict start,
+                    __global int *restrict end, __global double *restrict dep,
+                    __global uint *restrict key, volatile __global ulong *table,
+                    const uint mask, const ulong gen, __global ulong *edges, const long cap,
+                    volatile __global long *state)
 {
-    int b0 = rowstart[j], b1 = rowstart[j + 1];
+    int b0 = (int)rowstart[j], b1 = (int)rowstart[j + 1];
     /* the columns the spans occupy; how many spans cross each pixel */
     int lo = W, hi = -1;
     for (int q = b0; q < b1; ++q) {
@@ -243,7 +275,6 @@ inline void one_row(__global const double *restrict tri, __global const char *re
             hi = max(hi, sp.y);
         }
     }
-    rowfrags[j] = 0;
     if (hi < lo)
         return;
     for (int i = lo; i <= hi + 1; ++i)
@@ -267,11 +298,13 @@ inline void one_row(__global const double *restrict tri, __global const char *re
             continue;
         int t = bins[q];
         tri_t T = load_tri(tri, t);
-        n += cover_span(&T, frag_key(facing[t], t), j, sp, end, dep, key);
+        /* sort key after the depth: exits before entries, then the triangle
+         * index -- the order of the oracle's stable lexsort */
+        n += cover_span(&T, (cellf[t] & FACE_ENTRY) | (uint)t, j, sp, end, dep, key);
     }
-    rowfrags[j] = n;
     if (n == 0)
         return;
+    atom_add(&state[BND_ST_FRAGS], (long)n);
     int prev_a[BND_PREV_MAX], prev_b[BND_PREV_MAX], cur_a[BND_PREV_MAX], cur_b[BND_PREV_MAX];
     int n_prev = 0;
     for (int i = lo; i <= hi; ++i) {
@@ -292,10 +325,11 @@ inline void one_row(__global const double *restrict tri, __global const char *re
         }
         for (int p = s; p + 1 < e; ++p) {
             uint k0 = key[p], k1 = key[p + 1];
-            /* an exit (top bit clear) followed by an entry (top bit set) */
-            if ((k0 & 0x80000000u) || !(k1 & 0x80000000u))
+            /* an exit followed by an entry */
+            if ((k0 & FACE_ENTRY) || !(k1 & FACE_ENTRY))
                 continue;
-            int a = cells[k0 & 0x7FFFFFFFu], c = cells[k1 & 0x7FFFFFFFu];
+            int a = (int)(cellf[k0 & CELL_MASK] & CELL_MASK);
+            int c = (int)(cellf[k1 & CELL_MASK] & CELL_MASK);
             if (a == c)
                 continue;
             int seen = 0;
@@ -307,7 +341,7 @@ inline void one_row(__global const double *restrict tri, __global const char *re
                 ++n_cur;
             }
             if (!seen && !neighbours(nbr, a, c))
-                insert_edge(table, mask, edges, cap, state, a, c);
+                insert_edge(table, mask, gen, edges, cap, state, a, c);
         }
         for (int r = 0; r < n_cur; ++r) {
             prev_a[r] = cur_a[r];
@@ -318,28 +352,28 @@ inline void one_row(__global const double *restrict tri, __global const char *re
 }
 
 /* 2. Rows row0 .. row0 + nrows of one slab: work-item g of G takes rows
- * row0 + g, row0 + g + G, ...  Reads tri, facing, cells, nbr, rowstart,
- * bins, span, candstart; uses hist (2 (W + 1) ints per work-item: where
- * each pixel's list starts, and its end so far) and the row's share of the
+ * row0 + g, row0 + g + G, ...  Reads tri, cellf, nbr, bins, span,
+ * rowstart and candstart; uses hist (2 (W + 1) ints per work-item: where each
+ * pixel's list starts, and its end so far) and the row's share of the
  * scratch (depth, key) from candstart[j] - cand0 (room for every column of
  * every box, so pixel i's list has room for every span that crosses it);
- * writes rowfrags[j] (fragments of row j), the edge set, edges[] and state. */
-__kernel void rows(__global const double *restrict tri, __global const char *restrict facing,
-                   __global const int *restrict cells, __global const int *restrict nbr,
-                   __global const int *restrict rowstart, __global const int *restrict bins,
-                   __global const int2 *restrict span, __global const long *restrict candstart,
-                   const int W, const int row0, const int nrows, const long cand0,
+ * writes the edge set, edges[] and the state words. */
+__kernel void rows(__global const double *restrict tri, __global const uint *restrict cellf,
+                   __global const int *restrict nbr, __global long *info,
+                   __global const int *restrict bins, __global const int2 *restrict span,
+                   const int W, const int H, const int row0, const int nrows, const long cand0,
                    __global int *restrict hist_all, __global double *restrict depth_all,
-                   __global uint *restrict key_all, __global int *rowfrags,
-                   volatile __global ulong *table, const uint mask,
-                   __global ulong *edges, const int cap, volatile __global int *state)
+                   __global uint *restrict key_all, volatile __global ulong *table,
+                   const uint mask, const ulong gen, __global ulong *edges, const long cap)
 {
+    __global const long *rowstart = ROWSTART(info, H), *candstart = CANDSTART(info, H);
+    volatile __global long *state = STATE(info, H);
     int g = get_global_id(0), G = get_global_size(0);
     __global int *start = hist_all + (size_t)g * 2 * (W + 1), *end = start + W + 1;
     for (int r = g; r < nrows; r += G) {
         int j = row0 + r;
         long off = candstart[j] - cand0;
-        one_row(tri, facing, cells, nbr, rowstart, bins, span, W, j, start, end,
-                depth_all + off, key_all + off, rowfrags, table, mask, edges, cap, state);
+        one_row(tri, cellf, nbr, rowstart, bins, span, W, j, start, end, depth_all + off,
+                key_all + off, table, mask, gen, edges, cap, state);
     }
 }

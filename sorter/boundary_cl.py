@@ -23,7 +23,10 @@ import numpy as np
 
 from ..errors import TetspriteError
 from . import nonconvex
-from .constants import BND_EMPTY_KEY, BND_ST_EDGES, BND_ST_FULL, BND_ST_SIZE
+from .constants import (
+    BND_CELL_BITS, BND_GEN_SHIFT, BND_GENERATIONS, BND_ST_EDGES, BND_ST_FRAGS, BND_ST_FULL,
+    BND_ST_SIZE,
+)
 
 log = logging.getLogger(__name__)
 
@@ -36,6 +39,7 @@ WG = 64                  # work-group size on GPU devices
 ROWS_ITEMS_PER_CU = 8    # work-items of kernel 2 per compute unit on CPU devices
 _CAND_BYTES = 12         # depth (float64) + key (uint32) per candidate pixel
 _MIN_EDGE_CAP = 1 << 12
+_FIRST_READ = 1 << 12    # edges read back with the state words (more in a second read)
 
 
 class BoundaryBudgetError(TetspriteError, MemoryError):
@@ -96,7 +100,8 @@ class BoundaryPass:
         # taking every G-th row (work-groups of one cost a scheduling step each)
         self.row_items = ROWS_ITEMS_PER_CU * env.compute_units if env.is_cpu else 1 << 30
         self.edge_cap = _pow2(max(_MIN_EDGE_CAP, len(self.geometry.cells)))
-        self.state = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * BND_ST_SIZE)
+        self._table = None       # the edge set: 2 * edge_cap uint64 slots
+        self._gen = 0            # the generation of the last view in the set
         self.last = {}
 
     # ------------------------------------------------------------ buffers
@@ -110,17 +115,25 @@ class BoundaryPass:
             self._bufs[name] = buf
         return buf
 
-    def _fill(self, buf, value, dtype, count):
-        cl = self.env.cl
-        cl.enqueue_fill_buffer(self.env.queue, buf, np.array([value], dtype=dtype), 0,
-                               count * np.dtype(dtype).itemsize)
-
     def _launch_1d(self, n):
         """(global, local) sizes of a launch over ``n`` items (one work-item
         each on a CPU device in work-groups of one; WG-wide groups on a GPU)."""
         if self.env.is_cpu:
             return (max(1, n),), (1,)
         return (max(WG, (n + WG - 1) // WG * WG),), (WG,)
+
+    def _next_generation(self):
+        """The edge set and this view's generation in it: a new set (zeroed)
+        when the capacity grew or the generations ran out."""
+        cl = self.env.cl
+        if self._table is None or self._table.size < 16 * self.edge_cap \
+                or self._gen >= BND_GENERATIONS:
+            self._table = cl.Buffer(self.env.ctx, cl.mem_flags.READ_WRITE, 16 * self.edge_cap)
+            cl.enqueue_fill_buffer(self.env.queue, self._table, np.zeros(1, np.uint64), 0,
+                                   16 * self.edge_cap)
+            self._gen = 0
+        self._gen += 1
+        return self._gen
 
     # ------------------------------------------------------------ one view
     def edges(self, grid) -> Tuple[np.ndarray, np.ndarray, int]:
@@ -130,83 +143,83 @@ class BoundaryPass:
         empty = np.zeros(0, np.int32)
         if k == 0:
             return empty, empty, 0
-        cl, q, mf = self.env.cl, self.env.queue, self.env.cl.mem_flags
+        cl, q = self.env.cl, self.env.queue
         W, H = grid.width, grid.height
-        keep = {
-            "tri": np.ascontiguousarray(np.concatenate([pb.x, pb.y, pb.z], axis=1)),
-            "facing": np.ascontiguousarray(pb.facing, dtype=np.int8),
-            "cells": pb.cells,
-        }
-        dev = {}
-        for n, a in keep.items():       # written into buffers kept between views
-            dev[n] = self._buf(n, a.nbytes)
-            cl.enqueue_copy(q, dev[n], a, is_blocking=False)
         # the pixel boxes and the per-row counts on the host, from the oracle's boxes
         i0, i1, j0, j1 = nonconvex.pixel_boxes(pb.x, pb.y, W, H)
         nw = np.maximum(i1 - i0 + 1, 0)
         live = np.flatnonzero((nw > 0) & (j1 >= j0))
-        # (differences along the rows: +1 where a box starts, -1 after it ends)
-        dtri = np.bincount(j0[live], minlength=H + 1) - np.bincount(j1[live] + 1, minlength=H + 1)
-        dcand = (np.bincount(j0[live], weights=nw[live], minlength=H + 1)
-                 - np.bincount(j1[live] + 1, weights=nw[live], minlength=H + 1))
-        rowstart = np.zeros(H + 1, np.int64)
-        np.cumsum(np.cumsum(dtri[:H]), out=rowstart[1:])
-        candstart = np.zeros(H + 1, np.int64)
+        if not len(live):
+            return empty, empty, 0
+        j0, j1, nw = j0[live], j1[live], nw[live]
+        # rowstart, candstart, cursor, state: differences along the rows (+1
+        # where a box starts, -1 after it ends), summed twice
+        info = np.zeros(3 * H + 2 + BND_ST_SIZE, np.int64)
+        rowstart, candstart = info[:H + 1], info[H + 1:2 * H + 2]
+        np.cumsum(np.cumsum(np.bincount(j0, minlength=H + 1)[:H]
+                            - np.bincount(j1 + 1, minlength=H + 1)[:H]), out=rowstart[1:])
+        dcand = np.bincount(j0, weights=nw, minlength=H + 1) - np.bincount(j1 + 1, weights=nw,
+                                                                        minlength=H + 1)
         np.cumsum(np.rint(np.cumsum(dcand[:H])).astype(np.int64), out=candstart[1:])
-        slabs = self._slabs(candstart, int(np.diff(candstart).max()), W, H, int(rowstart[-1]))
-        host = {"box": np.ascontiguousarray(np.stack([i0, i1, j0, j1], axis=1), dtype=np.int32),
-                "rowstart": rowstart.astype(np.int32), "candstart": candstart}
-        for n, a in host.items():
-            dev[n] = self._buf(n, a.nbytes)
-            cl.enqueue_copy(q, dev[n], a, is_blocking=False)
-        cursor = self._buf("cursor", 4 * H)
-        self._fill(cursor, 0, np.int32, H)
-        bins = self._buf("bins", 4 * int(rowstart[-1]))
-        span = self._buf("span", 8 * int(rowstart[-1]))
+        nbins = int(rowstart[-1])
+        slabs = self._slabs(candstart, int(np.diff(candstart).max()), W, H, nbins)
+        tri = np.concatenate([pb.x, pb.y, pb.z], axis=1)
+        cellf = pb.cells.astype(np.uint32) | np.where(pb.facing == 1, 0, 1 << 31).astype(np.uint32)
+        mf = cl.mem_flags
+        dev = {"tri": cl.Buffer(self.env.ctx, mf.READ_ONLY | self._host, hostbuf=tri),
+               "cellf": cl.Buffer(self.env.ctx, mf.READ_ONLY | self._host, hostbuf=cellf),
+               "info": cl.Buffer(self.env.ctx, mf.READ_WRITE | self._host, hostbuf=info)}
+        bins, span = self._buf("bins", 4 * nbins), self._buf("span", 8 * nbins)
         gs, ls = self._launch_1d((k + self.block - 1) // self.block)
-        # 1. reads tri, box, rowstart; writes bins and span (cursor counting)
-        ev_fill = self.k_fill(q, gs, ls, dev["tri"], dev["box"], np.int32(k), dev["rowstart"],
-                              cursor, bins, span)
-        rows = max(b - a for a, b in slabs)
-        gs3, ls3 = self._launch_1d(min(rows, self.row_items))
-        hist = self._buf("hist", 8 * gs3[0] * (W + 1))
-        ncand_slab = max(int(candstart[b] - candstart[a]) for a, b in slabs)
-        depth = self._buf("depth", 8 * max(1, ncand_slab))
-        key = self._buf("key", 4 * max(1, ncand_slab))
-        rowfrags = self._buf("rowfrags", 4 * H)
+        # 1. reads tri, rowstart; writes bins and span (counting in cursor)
+        ev_fill = self.k_fill(q, gs, ls, dev["tri"], np.int32(k), np.int32(W), np.int32(H),
+                              dev["info"], bins, span)
+        gs2, ls2 = self._launch_1d(min(max(b - a for a, b in slabs), self.row_items))
+        hist = self._buf("hist", 8 * gs2[0] * (W + 1))
+        ncand = max(1, max(int(candstart[b] - candstart[a]) for a, b in slabs))
+        depth, key = self._buf("depth", 8 * ncand), self._buf("key", 4 * ncand)
         krows = self.k_rows[int(grid.persp)]
+        state = np.empty(BND_ST_SIZE, np.int64)
+        first = np.empty(min(self.edge_cap, _FIRST_READ), np.uint64)
         while True:
             cap = self.edge_cap
-            table = self._buf("table", 8 * 2 * cap)
+            gen = self._next_generation()
             edges = self._buf("edges", 8 * cap)
-            self._fill(table, BND_EMPTY_KEY, np.uint64, 2 * cap)
-            self._fill(self.state, 0, np.int32, BND_ST_SIZE)
             ev_rows = []
             for a, b in slabs:
-                # 2. reads tri, facing, cells, nbr, rowstart, bins, span, candstart;
-                # writes rowfrags, the edge set, edges[], state
+                # 2. reads tri, cellf, nbr, bins, span, rowstart, candstart; writes
+                # the edge set, edges[] and the state words
                 ev_rows.append(krows(
-                    q, gs3, ls3, dev["tri"], dev["facing"], dev["cells"], self.nbr, dev["rowstart"],
-                    bins, span, dev["candstart"], np.int32(W), np.int32(a), np.int32(b - a),
-                    np.int64(candstart[a]), hist, depth, key, rowfrags, table,
-                    np.uint32(2 * cap - 1), edges, np.int32(cap), self.state))
-            st = np.empty(BND_ST_SIZE, np.int32)
-            cl.enqueue_copy(q, st, self.state)
-            if not st[BND_ST_FULL]:
+                    q, gs2, ls2, dev["tri"], dev["cellf"], self.nbr, dev["info"], bins, span,
+                    np.int32(W), np.int32(H), np.int32(a), np.int32(b - a),
+                    np.int64(candstart[a]), hist, depth, key, self._table,
+                    np.uint32(2 * cap - 1), np.uint64(gen), edges, np.int64(cap)))
+            # the state words and the first edges in one round trip
+            cl.enqueue_copy(q, first, edges, is_blocking=False)
+            cl.enqueue_copy(q, state, dev["info"], src_offset=8 * (3 * H + 2))
+            if not state[BND_ST_FULL]:
                 break
+            # the set was full: a larger one, and this view again (the
+            # cursors of the per-row words are spent, the starts still hold)
             self.edge_cap = 4 * cap
+            first = np.empty(min(self.edge_cap, _FIRST_READ), np.uint64)
             log.debug("boundary pass: edge set of %d full, growing to %d", cap, self.edge_cap)
-        n = int(st[BND_ST_EDGES])
-        keys = np.empty(n, np.uint64)
-        frags = np.empty(H, np.int32)
-        if n:
-            cl.enqueue_copy(q, keys, edges, is_blocking=False)
-        cl.enqueue_copy(q, frags, rowfrags)
+            cl.enqueue_copy(q, dev["info"], np.zeros(BND_ST_SIZE, np.int64),
+                            dst_offset=8 * (3 * H + 2))
+        n = int(state[BND_ST_EDGES])
+        if n <= len(first):
+            keys = first[:n].copy()
+        else:
+            keys = np.empty(n, np.uint64)
+            cl.enqueue_copy(q, keys, edges)
+        keys &= np.uint64((1 << BND_GEN_SHIFT) - 1)
         keys.sort()
         self.last = {"triangles": k, "candidates": int(candstart[-1]), "slabs": len(slabs),
-                     "bins": int(rowstart[-1]), "fill_s": _elapsed(ev_fill), "rows_s": sum(_elapsed(e) for e in ev_rows)}
-        return ((keys >> np.uint64(32)).astype(np.int32),
-                (keys & np.uint64(0xFFFFFFFF)).astype(np.int32), int(frags.sum(dtype=np.int64)))
+                     "bins": nbins, "fill_s": _elapsed(ev_fill),
+                     "rows_s": sum(_elapsed(e) for e in ev_rows)}
+        cell_mask = np.uint64((1 << BND_CELL_BITS) - 1)
+        return ((keys >> np.uint64(BND_CELL_BITS)).astype(np.int32),
+                (keys & cell_mask).astype(np.int32), int(state[BND_ST_FRAGS]))
 
     def _slabs(self, candstart, row_max, W, H, nbins):
         """Row ranges [a, b) whose fragment scratch and histograms fit the

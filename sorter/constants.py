@@ -15,8 +15,9 @@ __all__ = [
     "COUNT_MASK", "SUCC_SHIFT", "RELEASED_COUNT", "DEC_NONE", "DEC_AB", "DEC_BA",
     "DEC_UNDECIDED", "GAMMA32", "GAMMA64", "LEVEL_MARGIN", "FACE_VERTS", "ST_HEAD", "ST_TAIL",
     "ST_DONE", "ST_LEVEL_END", "ST_NLEVELS", "ST_STATUS", "ST_LEVEL_CAP", "ST_WORKERS",
-    "ST_SIZE", "STATUS_OK", "STATUS_LEVELS_FULL", "BND_EMPTY_KEY", "BND_ST_EDGES", "BND_ST_FULL",
-    "BND_ST_SIZE", "BND_PREV_MAX", "kernel_defines",
+    "ST_SIZE", "STATUS_OK", "STATUS_LEVELS_FULL", "BND_CELL_BITS", "BND_GEN_SHIFT",
+    "BND_GENERATIONS", "BND_ST_EDGES", "BND_ST_FULL", "BND_ST_FRAGS", "BND_ST_SIZE", "BND_PREV_MAX",
+    "kernel_defines",
 ]
 
 # Per-cell search word: the in-degree still to come in the low 28 bits, the
@@ -58,13 +59,16 @@ ST_WORKERS = 96      # workers that joined (diagnostics)
 ST_SIZE = 112
 STATUS_OK, STATUS_LEVELS_FULL = 0, 1
 
-# The boundary pass of the exact mode (kernels/boundary.cl): a free slot of
-# its edge set (uint64 keys src << 32 | dst; no edge has this one), the
-# state words (edges found; 1 once the set is full), and how many edges of
-# the previous pixel of a row a work-item remembers (so that runs of pixels
-# with the same edge look it up once).
-BND_EMPTY_KEY = 0xFFFFFFFFFFFFFFFF
-BND_ST_EDGES, BND_ST_FULL, BND_ST_SIZE = 0, 1, 2
+# The boundary pass of the exact mode (kernels/boundary.cl).  Its edge set
+# holds uint64 keys gen << BND_GEN_SHIFT | src << BND_CELL_BITS | dst (cells
+# below 2^29, as the topology requires); a slot whose generation is not the
+# view's is free, so the set is cleared once every BND_GENERATIONS views (0
+# is never a generation: a zeroed set is empty).  The state words (int64):
+# edges found, 1 once the set is full, fragments.  A work-item remembers the
+# edges of the previous pixel of its row, BND_PREV_MAX at most, so that runs
+# of pixels with the same edge look it up once.
+BND_CELL_BITS, BND_GEN_SHIFT, BND_GENERATIONS = 29, 58, 63
+BND_ST_EDGES, BND_ST_FULL, BND_ST_FRAGS, BND_ST_SIZE = 0, 1, 2, 3
 BND_PREV_MAX = 8
 
 
@@ -87,9 +91,9 @@ def kernel_defines() -> Dict[str, str]:
                                           for row in FACE_VERTS) + "}",
         "STATUS_OK": str(STATUS_OK), "STATUS_LEVELS_FULL": str(STATUS_LEVELS_FULL),
         "ST_SIZE": str(ST_SIZE),
-        "BND_EMPTY_KEY": f"0x{BND_EMPTY_KEY:016X}ul",
+        "BND_CELL_BITS": str(BND_CELL_BITS), "BND_GEN_SHIFT": str(BND_GEN_SHIFT),
         "BND_ST_EDGES": str(BND_ST_EDGES), "BND_ST_FULL": str(BND_ST_FULL),
-        "BND_PREV_MAX": str(BND_PREV_MAX),
+        "BND_ST_FRAGS": str(BND_ST_FRAGS), "BND_PREV_MAX": str(BND_PREV_MAX),
     }
     for name in ("ST_HEAD", "ST_TAIL", "ST_DONE", "ST_LEVEL_END", "ST_NLEVELS", "ST_STATUS",
                  "ST_LEVEL_CAP", "ST_WORKERS"):

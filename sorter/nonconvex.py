@@ -158,10 +158,13 @@ def pixel_boxes(x, y, w, h):
     """The pixel centres each projected triangle's bounding box holds, in an
     image of ``w`` x ``h`` pixels: columns ``i0..i1``, rows ``j0..j1``, each
     (k,) int64 (empty where ``i1 < i0`` or ``j1 < j0``), from x, y (k, 3)."""
-    i0 = np.clip(np.ceil(x.min(axis=1) - 0.5), 0, w).astype(np.int64)
-    i1 = np.clip(np.floor(x.max(axis=1) - 0.5), -1, w - 1).astype(np.int64)
-    j0 = np.clip(np.ceil(y.min(axis=1) - 0.5), 0, h).astype(np.int64)
-    j1 = np.clip(np.floor(y.max(axis=1) - 0.5), -1, h - 1).astype(np.int64)
+    lo, hi = np.minimum, np.maximum          # (cheaper than np.clip on small arrays)
+    xmin, xmax = lo(lo(x[:, 0], x[:, 1]), x[:, 2]), hi(hi(x[:, 0], x[:, 1]), x[:, 2])
+    ymin, ymax = lo(lo(y[:, 0], y[:, 1]), y[:, 2]), hi(hi(y[:, 0], y[:, 1]), y[:, 2])
+    i0 = lo(hi(np.ceil(xmin - 0.5), 0), w).astype(np.int64)
+    i1 = lo(hi(np.floor(xmax - 0.5), -1), w - 1).astype(np.int64)
+    j0 = lo(hi(np.ceil(ymin - 0.5), 0), h).astype(np.int64)
+    j1 = lo(hi(np.floor(ymax - 0.5), -1), h - 1).astype(np.int64)
     return i0, i1, j0, j1
 
 
