@@ -275,8 +275,13 @@ def depth_order_edges(topo, view_dir=None, eye=None):
 def extra_csr(m, src, dst):
     """The edges ``src[i] -> dst[i]`` ((k,) int each) among ``m`` cells as
     :class:`ExtraEdges`."""
+    src = np.asarray(src)
     order = np.argsort(src, kind="stable")
     xsucc = np.ascontiguousarray(dst[order], dtype=np.int32)
-    xstart = np.searchsorted(src[order], np.arange(m + 1)).astype(np.int32)
+    # xstart[c] = edges from cells below c: a step after each source cell,
+    # written as runs (O(k log k) + one pass over m, no search per cell)
+    cells, counts = np.unique(src, return_counts=True)
+    steps = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+    xstart = np.repeat(steps, np.diff(np.concatenate([[-1], cells, [m]])))
     xindeg = np.bincount(dst, minlength=m).astype(np.int32)
     return ExtraEdges(xstart, xsucc, xindeg)
