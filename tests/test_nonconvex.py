@@ -126,3 +126,17 @@ def test_exact_mode_stages_opencl_against_numpy():
         for k in range(ra.n_levels):
             s, e = ra.level_starts[k], ra.level_starts[k + 1]
             assert set(ra.order[s:e].tolist()) == set(rb.order[s:e].tolist())
+
+
+def test_extra_csr_holds_each_cells_edges():
+    from tetsprite.sorter.nonconvex import extra_csr
+    rng = np.random.default_rng(7)
+    for m, k in ((1, 0), (6, 1), (50, 200), (1000, 30)):
+        src = rng.integers(0, m, k).astype(np.int32)
+        dst = rng.integers(0, m, k).astype(np.int32)
+        x = extra_csr(m, src, dst)
+        assert x.start.shape == (m + 1,) and x.start.dtype == np.int32 and x.start[-1] == k
+        for c in range(m):
+            got = sorted(x.succ[x.start[c]:x.start[c + 1]].tolist())
+            assert got == sorted(dst[src == c].tolist()), (m, k, c)
+        assert np.array_equal(x.indeg, np.bincount(dst, minlength=m))
