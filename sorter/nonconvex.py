@@ -16,9 +16,13 @@ releasing cells, as any cycle.
 
 Why this rather than an XMPVO-style sweep: the extra edges feed the same
 device search unchanged (a CSR of extra successors), the cost is one
-vectorised rasterisation of the boundary per view (no per-pixel sorting on
-the device), and exactness is defined by exactly the rays the renderer
-draws.
+rasterisation of the boundary per view, and exactness is defined by exactly
+the rays the renderer draws.
+
+:func:`boundary_edges` here is the numpy pass: the oracle, and the pass of
+the numpy engine.  The OpenCL engine runs the same pass on the device
+(:mod:`tetsprite.sorter.boundary_cl`); both share the host part,
+:func:`project_boundary`, and give the same edges.
 
 ``depth_order_edges`` is the MPVONC-style heuristic: the cells behind
 front-facing boundary faces are chained in the depth order of those faces'
