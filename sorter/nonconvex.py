@@ -63,13 +63,17 @@ class BoundaryGeometry(NamedTuple):
     coordinates); cells : (nb,) int32, the cell behind each; normal : (nb, 3)
     float64, ``(p1 - p0) x (p2 - p0)`` (outward, not normalised); bound :
     (nb,) float64, the rounding bound below which a face counts as edge-on;
-    size : float, the diagonal of the mesh's bounding box.
+    size : float, the diagonal of the mesh's bounding box; points : (nv, 3)
+    float64, the boundary's vertices, and corner : (nb, 3) int64, each
+    triangle's corners among them (a view projects each vertex once).
     """
     tri: np.ndarray
     cells: np.ndarray
     normal: np.ndarray
     bound: np.ndarray
     size: float
+    points: np.ndarray
+    corner: np.ndarray
 
 
 class ProjectedBoundary(NamedTuple):
@@ -88,12 +92,15 @@ class ProjectedBoundary(NamedTuple):
 def boundary_geometry(topo) -> BoundaryGeometry:
     """The :class:`BoundaryGeometry` of a :class:`Topology`."""
     mesh = topo.mesh
-    tri = mesh.points[topo.boundary_triangles()]          # (nb, 3, 3) user coordinates
+    ids = topo.boundary_triangles()
+    tri = mesh.points[ids]                                 # (nb, 3, 3) user coordinates
     p0, p1, p2 = tri[:, 0], tri[:, 1], tri[:, 2]
     n = np.cross(p1 - p0, p2 - p0)                         # outward normals
     bound = np.linalg.norm(n, axis=1) * (np.abs(p0).sum(axis=1) + 1.0) * 1e-14
     size = float(np.linalg.norm(np.ptp(mesh.points, axis=0))) or 1.0
-    return BoundaryGeometry(tri, topo.boundary_cells(), n, bound, size)
+    verts, corner = np.unique(ids, return_inverse=True)
+    return BoundaryGeometry(tri, topo.boundary_cells(), n, bound, size, mesh.points[verts],
+                            corner.reshape(ids.shape).astype(np.int64))
 
 
 def _facing(geom, grid):
@@ -107,29 +114,23 @@ def _facing(geom, grid):
     return np.where(s > geom.bound, 1, np.where(s < -geom.bound, -1, 0)).astype(np.int8)
 
 
-def _clip_near(tri, cells, facing, grid, near):
-    """Perspective: clip triangles (k, 3, 3) against the plane depth = near.
-    Triangles wholly behind are dropped; a straddling one becomes the
-    polygon of its vertices in front and its edges' crossings (in edge
-    order), fanned from its first point into one or two triangles, placed
-    after the kept triangles in the order of the originals."""
-    z = (tri - np.asarray(grid.origin)) @ np.asarray(grid.forward)
-    front = z > near
-    keep = front.all(axis=1)
-    part = np.flatnonzero(front.any(axis=1) & ~keep)
-    if not len(part):
-        return tri[keep], cells[keep], facing[keep]
-    t, zp, fp = tri[part], z[part], front[part]
-    n = len(part)
+def _clip_near(tri, z, front, near):
+    """Perspective: the triangles (n, 3, 3) that straddle the plane depth =
+    near (corner depths z (n, 3), front = z > near) clipped to it: each
+    becomes the polygon of its corners in front and its edges' crossings
+    (in edge order), fanned from its first point into one or two triangles.
+    Returns the triangles (n', 3, 3) in the order of the originals and how
+    many each gave (n,) int64."""
+    n = len(tri)
     poly = np.empty((n, 4, 3))
     cnt = np.zeros(n, dtype=np.int64)
     for i in range(3):                      # the three edges, each for every triangle
         k = (i + 1) % 3
-        a, b, za, zb = t[:, i], t[:, k], zp[:, i], zp[:, k]
-        here = np.flatnonzero(fp[:, i])
+        a, b, za, zb = tri[:, i], tri[:, k], z[:, i], z[:, k]
+        here = np.flatnonzero(front[:, i])
         poly[here, cnt[here]] = a[here]
         cnt[here] += 1
-        cross = np.flatnonzero(fp[:, i] != fp[:, k])
+        cross = np.flatnonzero(front[:, i] != front[:, k])
         ac, bc, zac, zbc = a[cross], b[cross], za[cross], zb[cross]
         poly[cross, cnt[cross]] = ac + (bc - ac) * (near - zac)[:, None] / (zbc - zac)[:, None]
         cnt[cross] += 1
@@ -138,24 +139,34 @@ def _clip_near(tri, cells, facing, grid, near):
     out = np.empty((n + int(two.sum()), 3, 3))
     out[first] = poly[:, :3]
     out[first[two] + 1] = poly[two][:, [0, 2, 3]]
-    reps = 1 + two.astype(np.int64)
-    return (np.concatenate([tri[keep], out]),
-            np.concatenate([cells[keep], np.repeat(cells[part], reps)]),
-            np.concatenate([facing[keep], np.repeat(facing[part], reps)]))
+    return out, 1 + two.astype(np.int64)
 
 
 def project_boundary(geom: BoundaryGeometry, grid) -> ProjectedBoundary:
     """The boundary of one view (:class:`ProjectedBoundary`) from the mesh's
     :class:`BoundaryGeometry` and a :class:`PixelGrid`: the host part of the
-    boundary pass, shared by the numpy pass and the device pass."""
+    boundary pass, shared by the numpy pass and the device pass.  Each
+    boundary vertex is projected once; in perspective, triangles wholly
+    behind the near plane (depth 1e-9 of the mesh's size) are dropped and
+    straddling ones clipped to it, placed after the others."""
     facing = _facing(geom, grid)
     use = np.flatnonzero(facing != 0)
-    tri, cells, facing = geom.tri[use], geom.cells[use], facing[use]
+    cells, facing = geom.cells[use], facing[use]
+    corner = geom.corner[use]
+    X, Y, Z = grid.project(geom.points)
+    x, y, z = X[corner], Y[corner], Z[corner]
     if grid.persp:
-        tri, cells, facing = _clip_near(tri, cells, facing, grid, 1e-9 * geom.size)
-    x, y, z = grid.project(tri.reshape(-1, 3))
-    return ProjectedBoundary(x.reshape(-1, 3), y.reshape(-1, 3), z.reshape(-1, 3),
-                             np.ascontiguousarray(cells, dtype=np.int32), facing)
+        near = 1e-9 * geom.size
+        front = z > near
+        keep = front.all(axis=1)
+        if not keep.all():
+            part = np.flatnonzero(front.any(axis=1) & ~keep)
+            tri, reps = _clip_near(geom.tri[use[part]], z[part], front[part], near)
+            cx, cy, cz = (v.reshape(-1, 3) for v in grid.project(tri.reshape(-1, 3)))
+            x, y, z = (np.concatenate([v[keep], c]) for v, c in ((x, cx), (y, cy), (z, cz)))
+            cells = np.concatenate([cells[keep], np.repeat(cells[part], reps)])
+            facing = np.concatenate([facing[keep], np.repeat(facing[part], reps)])
+    return ProjectedBoundary(x, y, z, np.ascontiguousarray(cells, dtype=np.int32), facing)
 
 
 def pixel_boxes(x, y, w, h):
