@@ -10,10 +10,13 @@ float64 expressions with contraction off, so the fragments, their order and
 the edges are the same bit for bit.
 
 Memory per view: 12 bytes per candidate (triangle, pixel) pair of the rows
-processed at once (the fragment scratch), 12 per (triangle, row) pair (the
-row bins), 4 * (width + 1) per row, 24 per triangle and the edge set.
-Rows are processed in slabs whose scratch fits ``budget_bytes``; a single
-row that does not fit raises :class:`BoundaryBudgetError`.
+processed at once (the fragment scratch: a depth and a key for each column
+of each triangle's box in each row it spans), 12 per (triangle, row) pair
+(the row bins and spans), 8 * (width + 1) per work-item (pixel starts), 76
+per triangle and 24 per row of input, and the edge set (16 bytes per edge it
+can hold, at least 4,096 and the number of boundary triangles, grown when it
+fills).  Rows are processed in slabs whose scratch fits ``budget_bytes``; a
+single row that does not fit raises :class:`BoundaryBudgetError`.
 """
 
 import logging
@@ -27,16 +30,17 @@ from .constants import (
     BND_CELL_BITS, BND_GEN_SHIFT, BND_GENERATIONS, BND_ST_EDGES, BND_ST_FRAGS, BND_ST_FULL,
     BND_ST_SIZE,
 )
+from .errors import NoDeviceError
 
 log = logging.getLogger(__name__)
 
 __all__ = ["BoundaryPass", "BoundaryBudgetError", "device_supports", "for_engine", "DEFAULT_BUDGET"]
 
-#: Bytes of fragment scratch and row bins one view may use on the device.
+#: Bytes of fragment scratch, row bins and pixel starts one view may use on the device.
 DEFAULT_BUDGET = 512 << 20
-BLOCK_CPU = 256          # triangles per work-item of kernel 1 on CPU devices
+BLOCK_CPU = 256          # triangles per work-item of bin_fill on CPU devices
 WG = 64                  # work-group size on GPU devices
-ROWS_ITEMS_PER_CU = 8    # work-items of kernel 2 per compute unit on CPU devices
+ROWS_ITEMS_PER_CU = 8    # work-items of rows per compute unit on CPU devices
 _CAND_BYTES = 12         # depth (float64) + key (uint32) per candidate pixel
 _MIN_EDGE_CAP = 1 << 12
 _FIRST_READ = 1 << 12    # edges read back with the state words (more in a second read)
@@ -77,12 +81,16 @@ class BoundaryPass:
 
     ``edges(grid)`` -> ``(src (k,) int32, dst (k,) int32, n_fragments)``,
     sorted by (src, dst), exactly as
-    :func:`~tetsprite.sorter.nonconvex.boundary_edges`.
+    :func:`~tetsprite.sorter.nonconvex.boundary_edges`.  ``last`` describes
+    the last view: triangles, candidates, slabs, bins (triangle-row pairs)
+    and the device seconds of the two kernels (fill_s, rows_s).
     """
 
     def __init__(self, env, topo, budget_bytes: int = DEFAULT_BUDGET) -> None:
         if not device_supports(env):
-            raise ValueError(f"{env.name} lacks float64 or 64-bit atomics for the boundary pass")
+            raise NoDeviceError(f"{env.name} lacks float64 or 64-bit atomics (cl_khr_fp64, "
+                                "cl_khr_int64_base_atomics) for the boundary pass: use "
+                                "boundary_cl.for_engine, which falls back to the numpy pass")
         self.env, self.topo = env, topo
         cl = env.cl
         self.budget = int(min(budget_bytes, env.device.max_mem_alloc_size))
@@ -96,7 +104,7 @@ class BoundaryPass:
         self.k_rows = [env.kernel("boundary", "rows", {"BLOCK": self.block, "PERSP": p})
                        for p in (0, 1)]
         self._bufs = {}
-        # work-items of kernel 2: on a CPU device a few per compute unit, each
+        # work-items of rows: on a CPU device a few per compute unit, each
         # taking every G-th row (work-groups of one cost a scheduling step each)
         self.row_items = ROWS_ITEMS_PER_CU * env.compute_units if env.is_cpu else 1 << 30
         self.edge_cap = _pow2(max(_MIN_EDGE_CAP, len(self.geometry.cells)))
@@ -162,7 +170,8 @@ class BoundaryPass:
                                                                         minlength=H + 1)
         np.cumsum(np.rint(np.cumsum(dcand[:H])).astype(np.int64), out=candstart[1:])
         nbins = int(rowstart[-1])
-        slabs = self._slabs(candstart, int(np.diff(candstart).max()), W, H, nbins)
+        items = min(H, self.row_items)
+        slabs = self._slabs(candstart, int(np.diff(candstart).max()), W, H, nbins, items)
         tri = np.concatenate([pb.x, pb.y, pb.z], axis=1)
         cellf = pb.cells.astype(np.uint32) | np.where(pb.facing == 1, 0, 1 << 31).astype(np.uint32)
         mf = cl.mem_flags
@@ -174,7 +183,7 @@ class BoundaryPass:
         # 1. reads tri, rowstart; writes bins and span (counting in cursor)
         ev_fill = self.k_fill(q, gs, ls, dev["tri"], np.int32(k), np.int32(W), np.int32(H),
                               dev["info"], bins, span)
-        gs2, ls2 = self._launch_1d(min(max(b - a for a, b in slabs), self.row_items))
+        gs2, ls2 = self._launch_1d(min(max(b - a for a, b in slabs), items))
         hist = self._buf("hist", 8 * gs2[0] * (W + 1))
         ncand = max(1, max(int(candstart[b] - candstart[a]) for a, b in slabs))
         depth, key = self._buf("depth", 8 * ncand), self._buf("key", 4 * ncand)
@@ -221,24 +230,22 @@ class BoundaryPass:
         return ((keys >> np.uint64(BND_CELL_BITS)).astype(np.int32),
                 (keys & cell_mask).astype(np.int32), int(state[BND_ST_FRAGS]))
 
-    def _slabs(self, candstart, row_max, W, H, nbins):
-        """Row ranges [a, b) whose fragment scratch and histograms fit the
-        budget (a quarter of it at most for the histograms)."""
-        per_row = 8 * (W + 1)
-        scratch = self.budget - 12 * nbins
-        max_rows = min(H, max(1, (scratch // 4) // per_row))
-        cand_cap = (scratch - max_rows * per_row) // _CAND_BYTES
+    def _slabs(self, candstart, row_max, W, H, nbins, items):
+        """Row ranges [a, b) whose fragment scratch fits the budget next to
+        the row bins and the work-items' pixel starts."""
+        per_item = 8 * (W + 1)
+        cand_cap = (self.budget - 12 * nbins - items * per_item) // _CAND_BYTES
         if nbins >= 2 ** 31 or row_max > cand_cap:
-            need = 12 * nbins + _CAND_BYTES * row_max + per_row
+            need = 12 * nbins + _CAND_BYTES * row_max + items * per_item
             raise BoundaryBudgetError(
-                f"the exact mode's boundary pass at {W}x{H} needs {need / 2 ** 20:.0f} MiB of "
+                f"the exact mode's boundary pass at {W}x{H} needs {need / 2 ** 20:.1f} MiB of "
                 f"device memory for one image row ({row_max:,} candidate pixels), over its "
-                f"budget of {self.budget / 2 ** 20:.0f} MiB: sort for a smaller image, or pass "
+                f"budget of {self.budget / 2 ** 20:.1f} MiB: sort for a smaller image, or pass "
                 "a larger budget_bytes to BoundaryPass")
         slabs, a = [], 0
         while a < H:        # one slab per budget's worth of rows (one on ordinary views)
             b = int(np.searchsorted(candstart, candstart[a] + cand_cap, side="right")) - 1
-            b = max(a + 1, min(H, b, a + max_rows))
+            b = max(a + 1, min(H, b))
             slabs.append((a, b))
             a = b
         return slabs

@@ -157,6 +157,7 @@ def test_the_sorter_takes_the_device_pass_and_orders_every_ray(env):
 
 def test_a_device_without_64_bit_atomics_falls_back_to_numpy(env, caplog):
     from tetsprite.sorter import boundary_cl
+    from tetsprite.sorter.errors import NoDeviceError
 
     class NoAtomics:
         has_fp64 = True
@@ -168,6 +169,8 @@ def test_a_device_without_64_bit_atomics_falls_back_to_numpy(env, caplog):
     assert boundary_cl.device_supports(env) and not boundary_cl.device_supports(NoAtomics)
     topo = sorter.Topology(two_blocks())
     grid = PixelGrid.covering(topo.mesh, width=48, height=48, view_dir=(0.2, 0.1, 1.0))
+    with pytest.raises(NoDeviceError, match="lacks float64 or 64-bit atomics .* for_engine"):
+        boundary_cl.BoundaryPass(NoAtomics, topo)
     with caplog.at_level(logging.INFO, logger="tetsprite.sorter.boundary_cl"):
         edges = boundary_cl.for_engine(NoAtomics, topo)
     assert "runs in numpy" in caplog.text
