@@ -169,7 +169,7 @@ def test_a_device_without_64_bit_atomics_falls_back_to_numpy(env, caplog):
     assert boundary_cl.device_supports(env) and not boundary_cl.device_supports(NoAtomics)
     topo = sorter.Topology(two_blocks())
     grid = PixelGrid.covering(topo.mesh, width=48, height=48, view_dir=(0.2, 0.1, 1.0))
-    with pytest.raises(NoDeviceError, match="lacks float64 or 64-bit atomics .* for_engine"):
+    with pytest.raises(NoDeviceError, match="lacks float64 or 64-bit atomics .*for_engine"):
         boundary_cl.BoundaryPass(NoAtomics, topo)
     with caplog.at_level(logging.INFO, logger="tetsprite.sorter.boundary_cl"):
         edges = boundary_cl.for_engine(NoAtomics, topo)
