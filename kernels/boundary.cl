@@ -14,7 +14,7 @@
  *                  image row the triangles whose box spans it and their box
  *                  widths summed, as exclusive sums: rowstart (where a row's
  *                  triangles go in bins) and candstart (where its fragments
- *                  go in the scratch), uploaded in one int64 array rows[]
+ *                  go in the scratch), uploaded in one int64 array info[]
  *                  with a zeroed cursor per row and the state words; rows
  *                  are split into slabs whose candidates fit the scratch.
  *   1. bin_fill    per triangle: the same box, its index into each of its
