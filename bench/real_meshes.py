@@ -180,7 +180,7 @@ def boundary_block(doc):
     """The README block ``boundary``: per non-convex mesh the boundary pass,
     numpy and device, against the MPVO sort of the same view."""
     st = doc["results"]["settings"]
-    out = [f"| file | tets | boundary triangles' fragments | MPVO sort ms | boundary pass ms, "
+    out = [f"| file | tets | boundary fragments | MPVO sort ms | boundary pass ms, "
            f"numpy | device | device / MPVO | numpy / device | same edges |",
            "|---|---|---|---|---|---|---|---|---|"]
     for row in doc["results"]["rows"]:
