@@ -180,8 +180,8 @@ def boundary_block(doc):
     """The README block ``boundary``: per non-convex mesh the boundary pass,
     numpy and device, against the MPVO sort of the same view."""
     st = doc["results"]["settings"]
-    out = [f"| file | tets | boundary fragments | MPVO sort ms | boundary pass ms, "
-           f"numpy | device | device / MPVO | numpy / device | same edges |",
+    out = ["| file | tets | boundary fragments | MPVO sort ms | boundary pass ms, "
+           "numpy | device | device / MPVO | numpy / device | same edges |",
            "|---|---|---|---|---|---|---|---|---|"]
     for row in doc["results"]["rows"]:
         b = row.get("boundary")
