@@ -31,14 +31,20 @@ rotated through 100 views), at 256^2, 512^2, 768^2 and 1024^2:
   VTK's ray caster (Bunyk) and z-sweep mapper, each frame under a time cap
   (``--vtk-cap``).
 
+* Three scenes at 512^2 (:mod:`~tetsprite.bench.render_throughput_scenes`):
+  transfer functions under which every cell is visible, only a narrow band
+  is, and nearly everything is opaque; our frame with the hull and the sprite
+  footprint against VTK's projected tetrahedra for each, fragments shaded per
+  pixel and the shares skipped by culling and by early termination.
+
 Every configuration renders one warm-up frame, then one frame per view; the
-tables show medians over the views.  Writes ``render_throughput.{json,md,png}``
-to ``--out`` (default bench/results/).  ``--quick``: 3 views, 256^2 and 512^2,
-128^2 error view, no z-sweep.
+tables show medians over the views.  Writes ``render_throughput.{json,md}``
+(schema: :mod:`tetsprite.bench.report`) and ``render_throughput.png`` to
+``--out`` (default bench/results/).  ``--quick``: 3 views, 256^2 and 512^2,
+128^2 error view, no z-sweep, 2 views per scene.
 """
 
 import argparse
-import json
 import os
 import platform
 import statistics
@@ -49,9 +55,13 @@ import numpy as np
 
 from .. import renderer, sorter
 from . import results_dir, vtk_peer
-from .render_throughput_report import plot, readme_block, write_md  # noqa: F401
+from . import report as bench_report
+from .render_throughput_report import markdown, plot, readme_block  # noqa: F401
+from .render_throughput_runners import Ours, SharedTableTF, Vtk, interleaved, log
+from .render_throughput_scenes import SCENE_SIZE, measure_scenes
 from .render_throughput_settings import (  # noqa: F401
     ELEVATION,
+    FOOTPRINT,
     PAPER,
     PAPER_BYTES_PER_TET,
     SIZES,
@@ -60,24 +70,7 @@ from .render_throughput_settings import (  # noqa: F401
 )
 
 
-def log(msg):
-    print(msg, flush=True)
-
-
 # ---------------------------------------------------------------------- setup
-class _SharedTableTF(renderer.TransferFunction):
-    """A transfer function whose pre-integration tables are computed once per
-    set of arguments and shared by every renderer of this run (each renderer
-    would otherwise rebuild the same table, ~2 s each; frames are not affected)."""
-
-    def preintegrate(self, *args, **kwargs):
-        memo = self.__dict__.setdefault("_tables", {})
-        key = repr((args, sorted(kwargs.items())))
-        if key not in memo:
-            memo[key] = super().preintegrate(*args, **kwargs)
-        return memo[key]
-
-
 def demo_tf(mesh):
     """The demo transfer function of ``tetsprite demo`` (renderer/render_cli.py)."""
     peak = float(mesh.field("seismic").max())
@@ -85,7 +78,7 @@ def demo_tf(mesh):
     field_range = (0.08 * peak, 0.7 * peak)
     tau_max = 100.0 / diag
     tf = renderer.TransferFunction.from_colormap("viridis", field_range=field_range, tau_max=tau_max)
-    tf = _SharedTableTF(tf.s, tf.rgb, tf.tau, scale=tf.scale)
+    tf = SharedTableTF(tf.s, tf.rgb, tf.tau, scale=tf.scale)
     return tf, {"colormap": "viridis", "opacity": "ramp", "field_range": list(field_range),
                 "tau_max": tau_max, "bbox_diagonal": diag}
 
@@ -101,92 +94,6 @@ def machine_info(gl_info, vtk_info, sort_device):
             "max_point_size": gl_info.get("max_point_size"),
             "LP_NUM_THREADS": os.environ.get("LP_NUM_THREADS", "unset (llvmpipe: one per core)"),
             "sort_device": sort_device, "vtk": vtk_info}
-
-
-# ---------------------------------------------------------------------- runners
-class Ours:
-    """One of our configurations: a renderer, its scene and the render call."""
-
-    def __init__(self, mesh, tf, size, fragment="planes", vertex="full", layout="compact",
-                 cull=True, orders=None):
-        self.r = renderer.Renderer(size, size, fragment=fragment, vertex=vertex, layout=layout)
-        self.scene = self.r.scene(mesh, field="seismic", tf=tf)
-        self.cull, self.orders, self.m = cull, orders, mesh.n_cells
-        self.kind = "ours"
-
-    def __call__(self, k, cam):
-        order = None if self.orders is None else self.orders[k]
-        c0 = time.process_time()
-        f = self.r.render(self.scene, cam, order=order, cull=self.cull)
-        cpu = time.process_time() - c0          # all threads: llvmpipe's and PoCL's
-        t = f.timings
-        # Sorting disabled (an order passed in): t_frame is the rendering alone.
-        t_sort = t["sort"] if order is None else 0.0
-        t_render = t["total"] - t["sort"]
-        return {"t_sorting": t_sort, "t_rendering": t_render, "t_frame": t_sort + t_render,
-                "cpu_s": cpu, "draw": t["draw"], "cull": t["cull"], "readback": t["readback"],
-                "n_drawn": int(f.n_drawn), "n_quads": int(f.n_quads or 0),
-                "bytes_uploaded": int(f.bytes_uploaded), "image": f.image}
-
-    def release(self):
-        self.r.release()
-
-
-class Vtk:
-    def __init__(self, mesh, tf, size, cap_s):
-        self.peer = vtk_peer.VtkPeer(mesh, "seismic", tf, size, size, mapper="projected", cap_s=cap_s)
-        self.kind = "vtk"
-
-    def __call__(self, k, cam):
-        img, secs = self.peer.render(cam)
-        return {"t_frame": secs, "t_rendering": secs, "cpu_s": self.peer.last.get("cpu", float("nan")),
-                "image": img}
-
-    def release(self):
-        self.peer.release()
-
-
-def interleaved(runners, cams, m):
-    """Warm every runner up on the first view, then render every view with
-    every runner (the runners' order alternates from view to view).
-    Returns {name: {"frames": [...], "median": {...}}}; a runner that raises
-    is dropped with its reason."""
-    out, live = {}, dict(runners)
-    for name, run in list(live.items()):
-        try:
-            run(0, cams[0])
-        except Exception as exc:
-            log(f"    {name}: skipped ({type(exc).__name__}: {exc})")
-            out[name] = {"skipped": f"{type(exc).__name__}: {exc}"}
-            del live[name]
-    frames = {name: [] for name in live}
-    for k, cam in enumerate(cams):
-        names = list(live) if k % 2 == 0 else list(live)[::-1]
-        for name in names:
-            if name not in live:
-                continue
-            try:
-                rec = live[name](k, cam)
-            except Exception as exc:
-                log(f"    {name}: dropped at view {k} ({type(exc).__name__}: {exc})")
-                out[name] = {"skipped": f"{type(exc).__name__}: {exc}", "frames": frames.pop(name)}
-                del live[name]
-                continue
-            rec.pop("image", None)
-            frames[name].append(rec)
-    for name, fr in frames.items():
-        keys = [k for k, v in fr[0].items() if isinstance(v, (int, float))]
-        med = {k: float(statistics.median(r[k] for r in fr)) for k in keys}
-        med["tets_per_s"] = m / med["t_frame"]
-        if "n_drawn" in med:
-            med["drawn_tets_per_s"] = med["n_drawn"] / med["t_frame"]
-        spread = [r["t_frame"] for r in fr]
-        med["t_frame_min"], med["t_frame_max"] = min(spread), max(spread)
-        out[name] = {"frames": fr, "median": med}
-        log(f"    {name:<22} t_frame {med['t_frame']:7.3f} s  ({min(spread):.3f}-{max(spread):.3f})"
-            f"  {med['tets_per_s'] / 1e6:6.2f} M tets/s"
-            + (f"  drawn {med['n_drawn'] / 1e6:.2f} M" if "n_drawn" in med else ""))
-    return out
 
 
 def measure_size(mesh, tf, size, cams, orders, vtk_ok, cap_s, with_variants, with_vtk):
@@ -321,13 +228,12 @@ def summarize(report):
         "speed_met": None if row512 is None else row512["median_per_view_ratio"] >= TARGET_RATIO,
         "rmse_ours": ours_err, "rmse_vtk": vtk_err,
         "error_met": None if ours_err is None or vtk_err is None else ours_err < vtk_err}
-
-
-def _atomic_write(path, text):
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
+    # The same target on the scenes culling cannot help (every cell visible).
+    scene_ratios = {name: rec["ratios"].get(FOOTPRINT) for name, rec in report.get("scenes", {}).items()}
+    vis = scene_ratios.get("visible")
+    report["target"]["scenes"] = {name: None if r is None else r["median_per_view"]
+                                  for name, r in scene_ratios.items()}
+    report["target"]["visible_met"] = None if vis is None else vis["median_per_view"] >= TARGET_RATIO
 
 
 def main(argv=None):
@@ -342,6 +248,10 @@ def main(argv=None):
                    help="resolutions at which VTK's projected tetrahedra run beside ours")
     p.add_argument("--no-vtk", action="store_true")
     p.add_argument("--no-zsweep", action="store_true")
+    p.add_argument("--scene-views", type=int, default=None,
+                   help="views of the three transfer-function scenes (default 4; --quick: 2)")
+    p.add_argument("--scene-size", type=int, default=SCENE_SIZE, help="resolution of those scenes")
+    p.add_argument("--no-scenes", action="store_true", help="leave out the three scenes")
     p.add_argument("--out", default=str(results_dir()))
     a = p.parse_args(argv)
     n_views = a.views or (3 if a.quick else 8)
@@ -380,15 +290,19 @@ def main(argv=None):
     report["machine"] = machine_info(gl_info, vtk_desc, sort_device)
     err_cam = cams[1 % n_views]
     report["errors"], _ = measure_errors(mesh, tf, err_cam, err_size, vtk_ok, zsweep, a.vtk_cap)
+    if not a.no_scenes:
+        load.append(("scenes", os.getloadavg()[0]))
+        scene_cams = orbit(mesh, a.scene_views or (2 if a.quick else 4))
+        report["scene_size"], report["scene_views"] = a.scene_size, len(scene_cams)
+        report["scenes"] = measure_scenes(mesh, scene_cams, a.scene_size, vtk_ok, a.vtk_cap)
     load.append(("end", os.getloadavg()[0]))
     report["load"] = load
     report["elapsed_s"] = time.perf_counter() - t_start
     summarize(report)
-    os.makedirs(a.out, exist_ok=True)
-    _atomic_write(os.path.join(a.out, "render_throughput.json"), json.dumps(report, indent=1, default=float))
-    write_md(report, os.path.join(a.out, "render_throughput.md"))
+    env = bench_report.environment(gl=True)
+    _, md_path = bench_report.write(a.out, "render_throughput", report, markdown(report), env)
     plot(report, os.path.join(a.out, "render_throughput.png"))
-    log(open(os.path.join(a.out, "render_throughput.md")).read())
+    log(md_path.read_text())
     return 0
 
 

@@ -1,11 +1,12 @@
-"""The render-throughput report: the paper's Tables 2-4 as Markdown, the plot, and
-the README block (:mod:`tetsprite.bench.render_throughput`)."""
+"""The render-throughput report: the paper's Tables 2-4 and the three scenes as
+Markdown, the plot, and the README blocks (:mod:`tetsprite.bench.render_throughput`;
+the files are written through :mod:`tetsprite.bench.report`)."""
 
 import logging
 import os
 
-from ..output import write_text
-from .render_throughput_settings import ELEVATION, PAPER, SIZES
+from .render_throughput_scenes import scenes_intro, scenes_md
+from .render_throughput_settings import ELEVATION, FOOTPRINT, PAPER, SIZES, TARGET_RATIO
 
 _log = logging.getLogger("tetsprite.bench.render_throughput")
 
@@ -13,7 +14,8 @@ def _f(x, d=2):
     return "—" if x is None else f"{x:.{d}f}"
 
 
-def write_md(report, path):
+def markdown(report):
+    """The report's Markdown body (str)."""
     T, P, mach = report["tables"], PAPER, report["machine"]
     m = report["mesh"]["tets"]
     lines = [
@@ -129,8 +131,16 @@ def write_md(report, path):
                      f"{'met' if t['speed_met'] else 'NOT met'}. Error at "
                      f"{e['size']}²: ours RMSE {_f(t['rmse_ours'])}/255 vs VTK {_f(t['rmse_vtk'])}/255 — "
                      f"{'met' if t['error_met'] else 'NOT met'}.")
+    if report.get("scenes"):
+        lines += ["", "## Three scenes: every cell visible, a narrow band, nearly opaque", "",
+                  scenes_intro(report), "", scenes_md(report["scenes"]).rstrip()]
+        vis = t.get("scenes", {}).get("visible")
+        if vis is not None:
+            lines += ["", f"Target ≥ {TARGET_RATIO:g}× VTK's frame rate with every cell visible "
+                          f"(footprint `{FOOTPRINT}`): {vis:.2f}× — "
+                          f"{'met' if t.get('visible_met') else 'NOT met'}."]
     lines += ["", "![render throughput](render_throughput.png)", ""]
-    write_text(path, "\n".join(lines))
+    return "\n".join(lines)
 
 
 def plot(report, path):
@@ -199,9 +209,14 @@ def plot(report, path):
 
 def readme_block(doc, key):
     """README blocks of a results document: ``table`` (the paper's Table 2 with
-    VTK's projected tetrahedra beside it)."""
+    VTK's projected tetrahedra beside it) and ``scenes`` (the three transfer
+    functions: ratios to VTK, fragments per pixel, skipped shares)."""
+    if key == "scenes":
+        if not doc["results"].get("scenes"):
+            raise KeyError("this render_throughput result has no scenes (rerun without --no-scenes)")
+        return scenes_md(doc["results"]["scenes"])
     if key != "table":
-        raise KeyError(f"render_throughput has no README block {key!r}")
+        raise KeyError(f"render_throughput has README blocks 'table' and 'scenes', not {key!r}")
     T = doc["results"]["tables"]
     vtk = {r["size"]: r for r in T.get("vtk", [])}
     out = ["| resolution | t_sort (s) | t_render (s) | t_frame (s) | ours M tets/s | VTK M tets/s | "

@@ -21,3 +21,5 @@ PAPER = {  # Carrard & Juliachs 2006, Xeon 3 GHz + GeForce 6800 GT (AGP 8x), 1.2
                1024: {"t_rendering": 0.20, "t_frame": 0.20, "MB_per_s": 399}},
 }
 TARGET_RATIO = 3.0
+#: The footprint whose ratio to VTK the scenes' target reads (the renderer's default).
+FOOTPRINT = "sprite"

@@ -36,6 +36,14 @@ Decisions worth knowing:
   same point into a screen quad (clipped to the part of the cone in front of
   the eye). Runs of consecutive cells share a program, so the order holds
   across the switch; short sprite runs between quads are drawn as quads.
+* **Footprint.** A cell that fits a sprite rasterises, by default, its
+  projection's silhouette (``footprint="hull"``): the geometry stage emits the
+  convex hull of the 4 projected vertices (1 or 2 triangles' worth), grown by
+  1/8 pixel so that no pixel centre of the projection is lost to rounding;
+  ``footprint="sprite"`` draws the paper's point sprite covering the
+  projection's bounding square, of which a cell covers a fraction.  Either
+  way the fragment stage clips the pixel's ray exactly: only the number of
+  fragments shaded differs (``Renderer(statistics=True)`` counts them).
 * **Bytes.** Resident: compact layout 16 B/tet + 16 B/vertex, paper layout
   64 B/tet. Per view: the element buffer, 4 B per drawn cell, plus ~150 B of
   uniforms. Per time step (:meth:`Scene.set_field`): 4 B/vertex (compact) or
@@ -58,13 +66,15 @@ from .context import GLError, check_error, context_info, create_context, current
 from .frame import Frame
 from .programs import ProgramCache, program_key, uniforms
 from .scene import Scene
+from .statistics import FragmentCounter
 from .tables import TableCache
 
-__all__ = ["Renderer", "GLError", "FRAGMENTS", "VERTICES", "FRAMEBUFFERS"]
+__all__ = ["Renderer", "GLError", "FRAGMENTS", "VERTICES", "FRAMEBUFFERS", "FOOTPRINTS"]
 
 FRAGMENTS = ("planes", "paper", "null")
 VERTICES = ("full", "null")
 FRAMEBUFFERS = {"rgba32f": "f4", "rgba16f": "f2", "rgba8": "f1"}
+FOOTPRINTS = ("hull", "sprite")
 
 
 class Renderer:
@@ -102,11 +112,20 @@ class Renderer:
         :mod:`tetsprite.renderer.termination`).
     opaque : float
         The saturation opacity of early termination (default 1 - 1/4096).
+    footprint : {"hull", "sprite"}
+        What a cell that fits a sprite rasterises: hull, the silhouette of its
+        projection (a geometry stage emits the convex hull of the 4 projected
+        vertices, grown by 1/8 pixel); sprite, a point sprite covering the
+        projection's bounding square (the paper's).
+    statistics : bool
+        Count the fragments of every frame (``frame.statistics``; see
+        :mod:`tetsprite.renderer.statistics`); costs some time.
     """
 
     def __init__(self, width, height, framebuffer="rgba32f", fragment=None, vertex="full",
                  table_res=(128, 64), length_axis="log", layout="compact", table_format="f4",
-                 debug=False, early_termination=True, opaque=DEFAULT_OPAQUE):
+                 debug=False, early_termination=True, opaque=DEFAULT_OPAQUE, footprint="sprite",
+                 statistics=False):
         for name, v in (("width", width), ("height", height)):
             if isinstance(v, bool) or int(v) != v or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
@@ -125,6 +144,8 @@ class Renderer:
             raise ValueError(f"layout must be one of {buffers.LAYOUTS}, got {layout!r}")
         if length_axis not in ("log", "linear"):
             raise ValueError(f"length_axis must be 'log' or 'linear', got {length_axis!r}")
+        if footprint not in FOOTPRINTS:
+            raise ValueError(f"footprint must be one of {FOOTPRINTS}, got {footprint!r}")
         if table_format not in ("f4", "f2"):
             raise ValueError(f"table_format must be 'f4' or 'f2', got {table_format!r}")
         self.width, self.height = int(width), int(height)
@@ -132,6 +153,10 @@ class Renderer:
         self.table_res = (int(table_res[0]), int(table_res[1]))
         self.length_axis, self.layout, self.table_format = length_axis, layout, table_format
         self.debug = bool(debug)
+        self.footprint = footprint
+        #: Count fragments per frame (``frame.statistics``).
+        self.statistics = bool(statistics)
+        self._counter = None
         self._released = True            # until the context exists
         self.ctx = create_context()      # GLUnavailableError, with an install hint
         self._released = False
@@ -294,6 +319,7 @@ class Renderer:
         scene.bind_textures()
         prepared = set()
         n_sprites = n_quads = 0
+        counter = self._fragment_counter() if self.statistics else None
         ert = self.termination
         if ert is not None:
             ert.begin(self._fbo)
@@ -304,12 +330,18 @@ class Renderer:
             if mark:
                 ert.mark(self._fbo)
             key = program_key(cls, frame.perspective, self.fragment, self.vertex, scene.layout,
-                              scene.tf.scale == "log", scene.table.length_axis == "log")
+                              scene.tf.scale == "log", scene.table.length_axis == "log",
+                              self.footprint)
             prog = self.programs.get(key)
             if key not in prepared:
                 n_bytes += uniforms(prog, frame, scene.table, scene.tf)
                 prepared.add(key)
-            scene.vertex_array(key, prog).render(mgl.POINTS, vertices=int(count), first=int(start))
+            vao = scene.vertex_array(key, prog)
+            if counter is None:
+                vao.render(mgl.POINTS, vertices=int(count), first=int(start))
+            else:
+                with counter:
+                    vao.render(mgl.POINTS, vertices=int(count), first=int(start))
             if cls == culling.SPRITE:
                 n_sprites += int(count)
             else:
@@ -325,9 +357,19 @@ class Renderer:
         image = self._read()
         timings["readback"] = time.perf_counter() - t0
         timings["total"] = time.perf_counter() - t_start
+        stats = None
+        if counter is not None:
+            stats = counter.result(self.width * self.height)
+            stats["marks"] = ert.marks if ert is not None else 0
         return Frame(image=image, timings=timings, bytes_uploaded=n_bytes,
                      n_drawn=len(drawn), n_sprites=n_sprites, n_quads=n_quads, n_runs=len(runs),
-                     n_culled_tf=n_tf, n_culled_view=n_view, camera=cam)
+                     n_culled_tf=n_tf, n_culled_view=n_view, camera=cam, statistics=stats)
+
+    def _fragment_counter(self):
+        if self._counter is None:
+            self._counter = FragmentCounter(self.ctx)
+        self._counter.reset()
+        return self._counter
 
     @property
     def error(self):
@@ -345,6 +387,8 @@ class Renderer:
             sc.release()
         self.tables.release()
         self.programs.release()
+        if self._counter is not None:
+            self._counter.release()
         self._fbo.release()
         if self.termination is not None:
             self.termination.release()
@@ -361,7 +405,7 @@ class Renderer:
 
     def __repr__(self):
         return (f"Renderer({self.width}x{self.height}, {self.framebuffer}, fragment={self.fragment!r}, "
-                f"vertex={self.vertex!r}, on {self.info['renderer']!r})")
+                f"vertex={self.vertex!r}, footprint={self.footprint!r}, on {self.info['renderer']!r})")
 
     def _read(self):
         dtype = FRAMEBUFFERS[self.framebuffer]

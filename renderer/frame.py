@@ -21,16 +21,23 @@ class Frame:
     n_drawn : int
         Cells in the element buffer after culling.
     n_sprites, n_quads : int
-        Cells drawn as point sprites and through the geometry-shader quad path.
+        Cells that fit a point sprite (drawn with the renderer's footprint: the
+        sprite or the projection's hull) and cells drawn through the
+        geometry-shader quad path.
     n_runs : int
         Draw calls (runs of consecutive cells sharing a program).
     n_culled_tf, n_culled_view : int
         Cells left out: invisible under the transfer function; outside the view.
     camera : the Camera the frame was rendered with.
+    statistics : dict or None
+        With ``Renderer(statistics=True)``: ``fragments_shaded`` (fragment
+        program invocations; None where the driver cannot count them),
+        ``fragments_written``, both ``..._per_pixel``, and the early-termination
+        ``marks`` (:mod:`tetsprite.renderer.statistics`).
     """
 
     __slots__ = ("image", "timings", "bytes_uploaded", "n_drawn", "n_sprites", "n_quads",
-                 "n_runs", "n_culled_tf", "n_culled_view", "camera")
+                 "n_runs", "n_culled_tf", "n_culled_view", "camera", "statistics")
 
     def __init__(self, **kw):
         unknown = set(kw) - set(self.__slots__)

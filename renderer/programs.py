@@ -17,13 +17,17 @@ SHADER = "tet.glsl"
 _TEXTURE_SHIFT = int(np.log2(buffers.TEXTURE_WIDTH))
 
 
-def program_key(cls, perspective, fragment, vertex, layout, log_scale, log_length):
+def program_key(cls, perspective, fragment, vertex, layout, log_scale, log_length,
+                footprint="sprite"):
     """A hashable key naming one program: a tuple of (name, value) pairs.
 
-    cls : the cell class of the run (SPRITE draws points; QUAD and NEAR the
-    geometry-shader quad path; NEAR cells always take ``planes``)."""
+    cls : the cell class of the run (SPRITE draws points, or the hull
+    footprint when ``footprint == "hull"``; QUAD and NEAR the geometry-shader
+    quad path; NEAR cells always take ``planes``)."""
     alg = "planes" if cls == NEAR else fragment
-    return (("quad", cls != SPRITE), ("persp", bool(perspective)), ("alg", alg),
+    hull = cls == SPRITE and footprint == "hull"
+    return (("quad", cls != SPRITE or hull), ("hull", hull), ("persp", bool(perspective)),
+            ("alg", alg),
             ("vertex", vertex), ("layout", layout), ("log_scale", bool(log_scale)),
             ("log_length", bool(log_length)))
 
@@ -49,6 +53,7 @@ class ProgramCache:
                 "LOG_SCALE": int(k["log_scale"]),
                 "LOG_LENGTH": int(k["log_length"]),
                 "QUAD_PATH": True if k["quad"] else None,
+                "HULL_PATH": True if k["hull"] else None,
                 "VERTEX_NULL": True if k["vertex"] == "null" else None,
                 f"ALG_{k['alg'].upper()}": True,
             }

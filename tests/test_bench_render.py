@@ -2,7 +2,6 @@
 convention, camera alignment, opacity reading) and one tiny run of
 bench/render_throughput.py.  No timing is asserted."""
 
-import json
 import os
 
 import numpy as np
@@ -41,11 +40,15 @@ def test_peer_reads_opacity_as_attenuation(vtk_ok):
 @pytest.mark.slow
 def test_render_throughput_runs(tmp_path):
     from tetsprite.bench import render_throughput
+    from tetsprite.bench import report
     render_throughput.main(["--quick", "--grid", "4", "--views", "2", "--sizes", "32", "48",
-                            "--vtk-sizes", "32", "--error-size", "16", "--out", str(tmp_path)])
+                            "--vtk-sizes", "32", "--error-size", "16", "--scene-size", "32",
+                            "--out", str(tmp_path)])
     for ext in ("json", "md", "png"):
         assert (tmp_path / f"render_throughput.{ext}").stat().st_size > 0
-    rep = json.loads((tmp_path / "render_throughput.json").read_text())
+    doc = report.load(tmp_path / "render_throughput.json")
+    assert doc["benchmark"] == "render_throughput" and doc["environment"]["gl"]["renderer"]
+    rep = doc["results"]
     t = rep["tables"]
     assert [r["size"] for r in t["table2"]] == [32, 48]
     assert len(t["table3"]) == 2 and all("compact" in r and "paper" in r for r in t["table4"])
@@ -55,3 +58,14 @@ def test_render_throughput_runs(tmp_path):
         assert "vtk_tets_per_s" in t["vtk"][0]
         assert "rmse_255" in rep["errors"]["methods"]["vtk_projected"]
     assert rep["machine"]["gl_renderer"] and rep["machine"]["cpu_count"]
+    # the three scenes: both footprints, fragments per pixel, skipped shares
+    assert set(rep["scenes"]) == {"visible", "band", "opaque"}
+    for name, sc in rep["scenes"].items():
+        for fp in ("hull", "sprite"):
+            st = sc["stats"][fp]
+            assert st["written_per_pixel"] > 0 and 0 <= st["culled_tf_share"] < 1, (name, fp, st)
+            assert "median" in sc["runs"][f"ours_{fp}"]
+    assert rep["scenes"]["visible"]["stats"]["hull"]["culled_tf_share"] == 0
+    assert rep["scenes"]["band"]["stats"]["hull"]["culled_tf_share"] > 0
+    for key in ("table", "scenes"):
+        assert render_throughput.readme_block(doc, key).startswith("| ")

@@ -7,6 +7,10 @@
 //   quad path     QUAD_PATH: VERTEX_SHADER + GEOMETRY_SHADER + FRAGMENT_SHADER;
 //                 the geometry stage turns the same point into a screen quad of
 //                 any size (tets over the sprite limit, tets reaching behind the eye).
+//   hull path     QUAD_PATH + HULL_PATH: the geometry stage emits the projection's
+//                 silhouette instead (the convex hull of the 4 projected vertices,
+//                 grown by HULL_MARGIN pixels): 1-2 triangles' worth of fragments
+//                 where the sprite rasterises the whole bounding square.
 //
 // Defines:
 //   LAYOUT_COMPACT  vertex a_tet = 4 point indices; points and scalars fetched
@@ -80,6 +84,12 @@ in vec4 a_s;
 #endif
 
 out TetData { TET_VARYINGS } tet;
+#if defined HULL_PATH
+// Window coordinates of the 4 projected vertices, for the geometry stage only
+// (x of hull_w01 is BIG when a vertex lies behind the eye: the box is drawn).
+out vec4 hull_w01;
+out vec4 hull_w23;
+#endif
 
 vec3 to_camera(vec3 p)
 {
@@ -182,6 +192,13 @@ void main()
     // the rasteriser's snapping (a centre on the box edge only touches the cell).
     gl_PointSize = empty ? 1.0 : max(whi.x - wlo.x, whi.y - wlo.y) + 0.125;
 #endif
+#if defined HULL_PATH
+    hull_w01 = vec4(p0 * u_to_window + half_vp, p1 * u_to_window + half_vp);
+    hull_w23 = vec4(p2 * u_to_window + half_vp, p3 * u_to_window + half_vp);
+#if PERSPECTIVE
+    if (!all(greaterThan(z, vec4(0.0)))) hull_w01.x = BIG;
+#endif
+#endif
 
 #if defined ALG_PAPER
     // Faces k opposite vertex k; outward normals (left-handed camera frame).
@@ -273,7 +290,13 @@ void main()
 // ---------------------------------------------------------------- geometry
 #if defined GEOMETRY_SHADER
 layout(points) in;
+#if defined HULL_PATH
+layout(triangle_strip, max_vertices = 8) out;
+in vec4 hull_w01[];
+in vec4 hull_w23[];
+#else
 layout(triangle_strip, max_vertices = 4) out;
+#endif
 
 uniform vec2 u_viewport;
 
@@ -287,10 +310,82 @@ void corner(vec2 w)
     EmitVertex();
 }
 
+#if defined HULL_PATH
+// Pixels the silhouette grows by: every point of the projection lies at least
+// this far inside the emitted polygon, so float rounding and the rasteriser's
+// snapping lose no pixel centre (the fragment stage clips the ray exactly).
+#define HULL_MARGIN 0.125
+
+float orient(vec2 a, vec2 b, vec2 c) { return (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x); }
+
+// Emit the convex hull of the 4 window points grown by HULL_MARGIN as one
+// convex polygon (a strip zig-zagging across it, no pixel covered twice);
+// false when the projection is degenerate (all 4 points nearly on a line) or
+// reaches behind the eye: the caller draws the box.
+bool hull_footprint(vec4 box)
+{
+    vec2 w[4] = vec2[4](hull_w01[0].xy, hull_w01[0].zw, hull_w23[0].xy, hull_w23[0].zw);
+    if (!(hull_w01[0].x < 0.5 * BIG)) return false;
+    // a_k: signed area of the triangle of the 3 points other than k. Edges
+    // i-j and k-l are the diagonals of a quadrilateral hull when they cross.
+    vec4 a = vec4(orient(w[1], w[2], w[3]), orient(w[0], w[2], w[3]),
+                  orient(w[0], w[1], w[3]), orient(w[0], w[1], w[2]));
+    ivec4 idx;
+    int n = 4;
+    if (a.w * a.z < 0.0 && a.y * a.x < 0.0) idx = ivec4(0, 2, 1, 3);       // 01 x 23
+    else if (a.w * a.y > 0.0 && a.z * a.x > 0.0) idx = ivec4(0, 1, 2, 3);  // 02 x 13
+    else if (a.z * a.y < 0.0 && a.w * a.x < 0.0) idx = ivec4(0, 1, 3, 2);  // 03 x 12
+    else {
+        // One point inside the others' triangle: the hull is the largest triangle.
+        vec4 m = abs(a);
+        float big = max(max(m.x, m.y), max(m.z, m.w));
+        float ext = max(box.z - box.x, box.w - box.y) + 1.0;
+        if (big <= 1e-3 * ext * ext) return false;
+        n = 3;
+        idx = m.x == big ? ivec4(1, 2, 3, 0) : m.y == big ? ivec4(0, 2, 3, 1)
+            : m.z == big ? ivec4(0, 1, 3, 2) : ivec4(0, 1, 2, 3);
+    }
+    vec2 v[4] = vec2[4](w[idx.x], w[idx.y], w[idx.z], w[idx.w]);
+    if (orient(v[0], v[1], v[2]) < 0.0) {          // counter-clockwise
+        vec2 t = v[0]; v[0] = v[n - 1]; v[n - 1] = t;
+        if (n == 4) { t = v[1]; v[1] = v[2]; v[2] = t; }
+    }
+    // Grown polygon: each edge moved out by the margin; a corner sharper than
+    // a right angle is cut square at the margin (no long spike), so it keeps
+    // at most 2 points per vertex and stays convex.
+    vec2 u[8];
+    int k = 0;
+    for (int i = 0; i < n; i++) {
+        vec2 c = v[i];
+        vec2 din = normalize(c - v[(i + n - 1) % n]), dout = normalize(v[(i + 1) % n] - c);
+        vec2 nin = vec2(din.y, -din.x), nout = vec2(dout.y, -dout.x);
+        float cs = dot(nin, nout);
+        if (cs >= 0.0) {
+            u[k++] = c + HULL_MARGIN * (nin + nout) / (1.0 + cs);
+        } else {
+            u[k++] = c + HULL_MARGIN * (nin + din);
+            u[k++] = c + HULL_MARGIN * (nout - dout);
+        }
+    }
+    // Strip order over a convex polygon: 0, 1, k-1, 2, k-2, ...
+    int lo = 1, hi = k - 1;
+    corner(u[0]);
+    for (int j = 1; j < k; j++) {
+        if ((j & 1) == 1) corner(u[lo++]);
+        else corner(u[hi--]);
+    }
+    EndPrimitive();
+    return true;
+}
+#endif
+
 void main()
 {
     vec4 b = tet_in[0].box;
     if (b.x > b.z || b.y > b.w) return;
+#if defined HULL_PATH
+    if (hull_footprint(b)) return;
+#endif
     // Half a pixel of margin: every pixel centre of the box is covered.
     vec2 lo = max(b.xy - 0.5, vec2(0.0)), hi = min(b.zw + 0.5, u_viewport);
     corner(vec2(lo.x, lo.y));

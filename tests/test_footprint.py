@@ -1,0 +1,153 @@
+"""The hull footprint (the silhouette of each projected cell) against the
+point sprite (its bounding square): the same pixels, judged by the exact
+reference and by the fragments that reach the framebuffer.
+
+The fragment program clips every pixel's ray exactly, so a footprint may
+only change which fragments are *shaded*: a pixel centre of the projection
+that the hull missed would be a missing fragment (counted below), a pixel
+covered twice a doubled one.  Tolerance as tests/test_gl_render.py (RMSE
+<= 0.5/255, max <= 4/255) at 96 x 96.
+"""
+
+import numpy as np
+import pytest
+from scipy.spatial import Delaunay
+
+from tetsprite import Camera, sorter
+from tetsprite.renderer.draw import Renderer
+from tetsprite.renderer.exact import render_reference
+from tetsprite.renderer.image import image_error
+from tetsprite.renderer.transfer import TransferFunction
+from tetsprite.sorter.hard_cases import sliver_mesh
+from tetsprite.sorter.mesh import TetMesh
+from tetsprite.sorter.samples import grid_tets, seismic_field
+
+pytestmark = pytest.mark.gl
+W = H = 96
+FOOTPRINTS = ("hull", "sprite")
+
+
+def grid(n=8, scheme=5):
+    pts, tets = grid_tets(n, scheme=scheme)
+    return TetMesh(pts, tets, fields={"f": seismic_field(pts)})
+
+
+def delaunay(n=300, seed=3):
+    p = np.random.default_rng(seed).random((n, 3))
+    return TetMesh(p, Delaunay(p).simplices, drop_degenerate=True,
+                   fields={"f": np.sin(3 * p[:, 0]) + p[:, 2]})
+
+
+def visible_tf(mesh, tau=6.0):
+    """Extinction everywhere (no cell can be culled), varying colour."""
+    v = mesh.field("f")
+    return TransferFunction(s=np.linspace(v.min(), v.max(), 3),
+                            rgb=[[0.1, 0.3, 1.0], [0.3, 0.9, 0.3], [1.0, 0.3, 0.1]],
+                            tau=[tau, 0.5 * tau, tau])
+
+
+def render_both(renderer, mesh, tf, cam, **kw):
+    """{footprint: frame} rendered with fragment statistics."""
+    out = {}
+    for fp in FOOTPRINTS:
+        r = renderer(W, H, footprint=fp, statistics=True)
+        sc = r.scene(mesh, field="f", tf=tf)
+        out[fp] = r.render(sc, cam, sort_backend="numpy", **kw)
+        sc.release()
+    return out
+
+
+def check_same_pixels(frames, mesh, tf, cam, rmse=0.5, mx=4.0):
+    ref = render_reference(mesh, "f", tf, cam, W, H)
+    assert ref[..., 3].max() > 0.05, "the view must show something"
+    for fp, fr in frames.items():
+        err = image_error(fr.image, ref)
+        assert err["rmse_255"] <= rmse and err["max_255"] <= mx, (fp, err)
+    hull, sprite = frames["hull"].statistics, frames["sprite"].statistics
+    # Every fragment inside a cell reaches the framebuffer once with either footprint.
+    assert hull["fragments_written"] == sprite["fragments_written"] > 0, (hull, sprite)
+    for st in (hull, sprite):
+        assert st["fragments_shaded"] is None or st["fragments_shaded"] >= st["fragments_written"]
+    return hull, sprite
+
+
+CAMERAS = {
+    "ortho-orbit": lambda m: Camera.orbit(m, 25, 20),
+    "ortho-axis": Camera.default,           # faces seen edge-on: rays inside faces
+    "persp-orbit": lambda m: Camera.orbit(m, 35, 20, perspective=True),
+    "persp-axis": lambda m: Camera.perspective(m.bounds[0] * 0.5 + m.bounds[1] * 0.5 + [0, 0, 1.2],
+                                               m.bounds[0] * 0.5 + m.bounds[1] * 0.5, (0, 1, 0), 60),
+    # eye near the surface: large cells next to small ones
+    "persp-near": lambda m: Camera.perspective((0.45, 0.55, 1.06), (0.5, 0.45, 0.0), (0, 1, 0), 50),
+    # eye inside: cells across the eye plane take the box quad
+    "persp-inside": lambda m: Camera.perspective((0.41, 0.47, 0.53), (0.9, 0.2, 0.1), (0, 1, 0), 75),
+}
+
+
+@pytest.mark.parametrize("mesh_name, make", [("grid5", lambda: grid(8, 5)),
+                                             ("grid6", lambda: grid(6, 6)),
+                                             ("delaunay", delaunay)])
+@pytest.mark.parametrize("view", sorted(CAMERAS))
+def test_hull_draws_the_pixels_of_the_sprite(renderer, mesh_name, make, view):
+    mesh = make()
+    tf = visible_tf(mesh)
+    cam = CAMERAS[view](mesh)
+    frames = render_both(renderer, mesh, tf, cam)
+    hull, sprite = check_same_pixels(frames, mesh, tf, cam)
+    assert frames["hull"].n_culled_tf == 0
+    if view == "persp-inside":
+        assert frames["hull"].n_quads > 0
+
+
+def test_slivers_and_flat_projections(renderer):
+    mesh = sliver_mesh(2)
+    mesh.add_field("f", np.sin(4 * mesh.points[:, 0]) + mesh.points[:, 2])
+    tf = visible_tf(mesh)
+    for cam in (Camera.orbit(mesh, 25, 15), Camera.default(mesh),
+                Camera.ortho((1, 0, 0), (0, 0, 1), mesh.bounds.mean(axis=0), 0.6 * np.ptp(mesh.bounds))):
+        check_same_pixels(render_both(renderer, mesh, tf, cam), mesh, tf, cam)
+
+
+def test_single_cells_cover_every_pixel_centre(renderer):
+    """One cell at a time, random shapes from needles to caps, orthographic
+    and perspective: the hull shades every fragment the sprite writes."""
+    rng = np.random.default_rng(11)
+    base = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    for k in range(12):
+        pts = base @ np.diag(10.0 ** rng.uniform(-1.5, 0, 3)) + 0.05 * rng.standard_normal((4, 3))
+        pts = pts @ np.linalg.qr(rng.standard_normal((3, 3)))[0]
+        if k % 4 == 0:                      # nearly flat
+            pts[3] = pts[:3].mean(axis=0) + 1e-3 * rng.standard_normal(3)
+        try:
+            mesh = TetMesh(pts, np.array([[0, 1, 2, 3]]), fields={"f": pts[:, 0]})
+        except sorter.MeshError:
+            continue
+        tf = TransferFunction(s=[pts[:, 0].min() - 1, pts[:, 0].max() + 1],
+                              rgb=[[1, 0.5, 0.2], [0.2, 0.5, 1]], tau=[40.0, 40.0])
+        c = mesh.bounds.mean(axis=0)
+        size = float(np.ptp(mesh.bounds))
+        for cam in (Camera.orbit(mesh, 30 * k, 10 * k - 50),
+                    Camera.perspective(c + [0.4 * size, 0.3 * size, 1.5 * size], c, (0, 1, 0), 50)):
+            check_same_pixels(render_both(renderer, mesh, tf, cam), mesh, tf, cam)
+
+
+def test_statistics_count_fragments(renderer):
+    mesh = grid(6)
+    tf = visible_tf(mesh)
+    r = renderer(W, H, footprint="hull", statistics=True)
+    sc = r.scene(mesh, field="f", tf=tf)
+    fr = r.render(sc, Camera.orbit(mesh, 25, 20), sort_backend="numpy")
+    st = fr.statistics
+    covered = int((fr.image[..., 3] > 0).sum())
+    # a pixel inside the mesh is written by the cells its ray crosses: 2 or more
+    assert st["fragments_written"] >= 2 * covered > 0
+    if st["fragments_shaded"] is not None:
+        assert st["fragments_shaded"] >= st["fragments_written"]
+    r.statistics = False
+    assert r.render(sc, Camera.orbit(mesh, 25, 20), sort_backend="numpy").statistics is None
+    sc.release()
+
+
+def test_unknown_footprint_is_refused():
+    with pytest.raises(ValueError, match="footprint"):
+        Renderer(8, 8, footprint="octagon")
