@@ -12,8 +12,8 @@ On the seismic grid at ``SCENE_SIZE``, orthographic orbit views:
 * ``opaque``: flat extinction of 60 optical depths along the diagonal: most
   pixels saturate after the first few layers, early termination helps.
 
-For each: our frame with the hull footprint and with the sprite footprint,
-and VTK's ``vtkProjectedTetrahedraMapper``, interleaved view by view after
+For each: our frame with each footprint (``auto``, the default; ``hull``;
+``sprite``), and VTK's ``vtkProjectedTetrahedraMapper``, interleaved view by view after
 one warm-up frame each (medians over the views); then one untimed frame per
 footprint with fragment statistics (``Renderer(statistics=True)``), with and
 without early termination: fragments shaded and written per pixel, and the
@@ -34,7 +34,7 @@ SCENE_SIZE = 512
 #: name -> (opacity profile, tau_max x bounding-box diagonal, band centre)
 SCENES = {"visible": ("flat", 2.0, None), "band": ("band", 200.0, 0.35),
           "opaque": ("flat", 60.0, None)}
-FOOTPRINTS = ("hull", "sprite")
+FOOTPRINTS = ("auto", "hull", "sprite")
 
 
 def scene_tf(mesh, name):

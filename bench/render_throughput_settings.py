@@ -22,4 +22,4 @@ PAPER = {  # Carrard & Juliachs 2006, Xeon 3 GHz + GeForce 6800 GT (AGP 8x), 1.2
 }
 TARGET_RATIO = 3.0
 #: The footprint whose ratio to VTK the scenes' target reads (the renderer's default).
-FOOTPRINT = "sprite"
+FOOTPRINT = "auto"

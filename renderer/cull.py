@@ -2,7 +2,8 @@
 
 Per field and transfer function, :func:`visible_mask` finds the cells the
 transfer function makes invisible; per view, :func:`classify_cells` sorts the
-others into outside the view, point sprite, or screen quad (too large for a
+others into outside the view, point sprite, hull footprint (fits a sprite but
+projects to at least ``hull_min`` pixels), or screen quad (too large for a
 sprite, or reaching behind the eye) from bounding spheres; :func:`cull`
 applies both to a visibility order (keeping its order) and :func:`runs` cuts
 the result into draw calls of one program each.
@@ -10,11 +11,11 @@ the result into draw calls of one program each.
 
 import numpy as np
 
-__all__ = ["CULLED", "SPRITE", "QUAD", "NEAR", "visible_mask", "classify_cells", "cull",
+__all__ = ["CULLED", "SPRITE", "QUAD", "NEAR", "HULL", "visible_mask", "classify_cells", "cull",
            "all_sprites", "runs", "MIN_SPRITE_RUN"]
 
 # Cell classes of classify_cells.
-CULLED, SPRITE, QUAD, NEAR = 0, 1, 2, 3
+CULLED, SPRITE, QUAD, NEAR, HULL = 0, 1, 2, 3, 4
 
 #: Sprite runs shorter than this between quad runs are drawn as quads too
 #: (one draw call fewer; the quad path draws every cell correctly).
@@ -39,7 +40,7 @@ def visible_mask(lo, hi, tf):
     return ~np.asarray(tf.transparent(lo, hi), dtype=bool)
 
 
-def classify_cells(centres, radii, frame, limit, paper_near=False):
+def classify_cells(centres, radii, frame, limit, paper_near=False, hull_min=np.inf):
     """Per view: which cells to draw, and through which path.
 
     Parameters
@@ -53,12 +54,15 @@ def classify_cells(centres, radii, frame, limit, paper_near=False):
     paper_near : bool
         Mark cells that reach behind the eye plane ``NEAR`` instead of ``QUAD``
         (the paper's projection needs every vertex in front of the eye).
+    hull_min : float
+        Cells that fit a sprite whose sprite would be at least this many
+        pixels wide are ``HULL`` (0: every such cell; inf: none).
 
     Returns
     -------
     (m,) uint8: ``CULLED`` (entirely outside the view: beside the frustum or
     behind the eye), ``SPRITE`` (bounding box of its projection fits a point
-    sprite), ``QUAD`` (drawn as a screen quad by the geometry-shader path),
+    sprite), ``HULL`` (fits, drawn with the hull footprint), ``QUAD`` (drawn as a screen quad by the geometry-shader path),
     ``NEAR`` (``paper_near`` only).
 
     The tests are conservative (spheres): a cell kept may still turn out
@@ -77,7 +81,9 @@ def classify_cells(centres, radii, frame, limit, paper_near=False):
     out = np.full(len(c), SPRITE, dtype=np.uint8)
     if not frame.perspective:
         outside = (np.abs(x) - r > sx) | (np.abs(y) - r > sy)
-        big = 2 * r * ppu + pad > limit
+        size = 2 * r * ppu + pad
+        out[size >= hull_min] = HULL
+        big = size > limit
         out[big] = QUAD
         out[outside] = CULLED
         return out
@@ -89,7 +95,9 @@ def classify_cells(centres, radii, frame, limit, paper_near=False):
     # |X/Z - x/z| <= r |q| / ((z - r) z) for every point of the sphere.
     rad = r * np.sqrt(x * x + y * y + z * z) / (safe * zz)
     outside = ~near & ((np.abs(x / zz) - rad > sx) | (np.abs(y / zz) - rad > sy))
-    big = 2 * rad * ppu + pad > limit
+    size = 2 * rad * ppu + pad
+    out[size >= hull_min] = HULL
+    big = size > limit
     out[big] = QUAD
     out[near] = NEAR if paper_near else QUAD
     out[outside | behind] = CULLED
@@ -97,9 +105,9 @@ def classify_cells(centres, radii, frame, limit, paper_near=False):
 
 
 def all_sprites(frame, mesh_radius, max_radius, limit):
-    """True when every cell is in view and fits a sprite: orthographic, decided
-    from the mesh's bounding sphere (``mesh_radius`` about the recentred
-    origin) and the largest cell's radius."""
+    """True when every cell is in view and fits a sprite (``limit`` pixels):
+    orthographic, decided from the mesh's bounding sphere (``mesh_radius``
+    about the recentred origin) and the largest cell's radius."""
     if frame.perspective:
         return False
     o = np.asarray(frame.origin)
@@ -110,13 +118,14 @@ def all_sprites(frame, mesh_radius, max_radius, limit):
     return inside and 2 * float(max_radius) * ppu + 1.0 <= limit
 
 
-def cull(order, frame, centres, radii, mesh_radius, visible, limit, paper_near=False, enabled=True):
+def cull(order, frame, centres, radii, mesh_radius, visible, limit, paper_near=False, enabled=True,
+         hull_min=np.inf):
     """The cells of ``order`` to draw and their classes.
 
     order : (k,) int32, front to back; frame : LocalFrame
     centres, radii : bounding spheres of every cell; mesh_radius : float
     visible : (m,) bool or None, :func:`visible_mask` (None: every cell)
-    limit : largest sprite in pixels; paper_near : see :func:`classify_cells`
+    limit : largest sprite in pixels; paper_near, hull_min : see :func:`classify_cells`
     enabled : False draws every cell of ``order`` (off-screen ones as quads)
 
     Returns drawn (d,) int32, classes (d,) uint8, and the numbers of cells
@@ -128,12 +137,13 @@ def cull(order, frame, centres, radii, mesh_radius, visible, limit, paper_near=F
         keep = visible[order]
         n_tf = int(len(order) - keep.sum())
         order = order[keep]
-    if all_sprites(frame, mesh_radius, float(radii.max()) if len(radii) else 0.0, limit):
+    r_max = float(radii.max()) if len(radii) else 0.0
+    if all_sprites(frame, mesh_radius, r_max, min(limit, hull_min - 1e-3)):
         return order, np.full(len(order), SPRITE, np.uint8), n_tf, 0
     if len(order) < m // 4:
-        cls = classify_cells(centres[order], radii[order], frame, limit, paper_near)
+        cls = classify_cells(centres[order], radii[order], frame, limit, paper_near, hull_min)
     else:
-        cls = classify_cells(centres, radii, frame, limit, paper_near)[order]
+        cls = classify_cells(centres, radii, frame, limit, paper_near, hull_min)[order]
     if not enabled:
         # Drawn anyway: the quad path draws any cell (nothing, if off screen).
         cls[cls == CULLED] = QUAD
@@ -142,15 +152,21 @@ def cull(order, frame, centres, radii, mesh_radius, visible, limit, paper_near=F
     return order[keep], cls[keep], n_tf, int(len(order) - keep.sum())
 
 
-def runs(classes, min_sprite_run=MIN_SPRITE_RUN):
+def runs(classes, min_sprite_run=MIN_SPRITE_RUN, min_hull_run=MIN_SPRITE_RUN):
     """Runs of equal class in draw order: list of (class, start, count).
 
-    Short sprite runs between quad runs become quads, so that a view with
-    scattered large cells does not cost a draw call per switch.
+    Hull runs shorter than ``min_hull_run`` become sprite runs, and sprite
+    runs shorter than ``min_sprite_run`` between quad runs become quads (each path draws those cells correctly), so that
+    scattered large cells do not cost a draw call per switch.
     """
     if len(classes) == 0:
         return []
     cls = np.asarray(classes, dtype=np.uint8)
+    if (cls == HULL).any():
+        starts, counts = _segments(cls)
+        short = (cls[starts] == HULL) & (counts < min_hull_run)
+        if short.any():
+            cls = np.where(np.repeat(short, counts), np.uint8(SPRITE), cls)
     starts, counts = _segments(cls)
     if len(starts) > 1:
         short = (cls[starts] == SPRITE) & (counts < min_sprite_run)

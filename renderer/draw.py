@@ -36,14 +36,18 @@ Decisions worth knowing:
   same point into a screen quad (clipped to the part of the cone in front of
   the eye). Runs of consecutive cells share a program, so the order holds
   across the switch; short sprite runs between quads are drawn as quads.
-* **Footprint.** A cell that fits a sprite rasterises, by default, its
-  projection's silhouette (``footprint="hull"``): the geometry stage emits the
-  convex hull of the 4 projected vertices (1 or 2 triangles' worth), grown by
-  1/8 pixel so that no pixel centre of the projection is lost to rounding;
-  ``footprint="sprite"`` draws the paper's point sprite covering the
-  projection's bounding square, of which a cell covers a fraction.  Either
-  way the fragment stage clips the pixel's ray exactly: only the number of
-  fragments shaded differs (``Renderer(statistics=True)`` counts them).
+* **Footprint.** A cell that fits a sprite rasterises either the paper's
+  point sprite, covering its projection's bounding square, or its
+  projection's silhouette: the geometry stage emits the convex hull of the 4
+  projected vertices (1 or 2 triangles' worth), grown by 1/8 pixel so that
+  no pixel centre of the projection is lost to rounding.  The hull costs a
+  geometry stage and more triangles per cell, which pays only where the
+  square wastes many fragments: ``footprint="auto"`` (the default) takes it
+  for cells whose sprite is at least :attr:`Renderer.hull_min_size` pixels
+  wide (runs of fewer than :attr:`Renderer.min_sprite_run` such cells take
+  the sprite).  Either way the fragment stage clips the pixel's ray exactly:
+  only the number of fragments shaded differs (``Renderer(statistics=True)``
+  counts them).
 * **Bytes.** Resident: compact layout 16 B/tet + 16 B/vertex, paper layout
   64 B/tet. Per view: the element buffer, 4 B per drawn cell, plus ~150 B of
   uniforms. Per time step (:meth:`Scene.set_field`): 4 B/vertex (compact) or
@@ -69,12 +73,16 @@ from .scene import Scene
 from .statistics import FragmentCounter
 from .tables import TableCache
 
-__all__ = ["Renderer", "GLError", "FRAGMENTS", "VERTICES", "FRAMEBUFFERS", "FOOTPRINTS"]
+__all__ = ["Renderer", "GLError", "FRAGMENTS", "VERTICES", "FRAMEBUFFERS", "FOOTPRINTS",
+           "HULL_MIN_SIZE"]
 
 FRAGMENTS = ("planes", "paper", "null")
 VERTICES = ("full", "null")
 FRAMEBUFFERS = {"rgba32f": "f4", "rgba16f": "f2", "rgba8": "f1"}
-FOOTPRINTS = ("hull", "sprite")
+FOOTPRINTS = ("auto", "hull", "sprite")
+#: footprint="auto": cells whose sprite would be at least this many pixels wide
+#: take the hull (measured on llvmpipe: see bench/render_throughput.py).
+HULL_MIN_SIZE = 16.0
 
 
 class Renderer:
@@ -112,11 +120,13 @@ class Renderer:
         :mod:`tetsprite.renderer.termination`).
     opaque : float
         The saturation opacity of early termination (default 1 - 1/4096).
-    footprint : {"hull", "sprite"}
+    footprint : {"auto", "hull", "sprite"}
         What a cell that fits a sprite rasterises: hull, the silhouette of its
         projection (a geometry stage emits the convex hull of the 4 projected
         vertices, grown by 1/8 pixel); sprite, a point sprite covering the
-        projection's bounding square (the paper's).
+        projection's bounding square (the paper's); auto, the hull for cells
+        whose sprite would be at least :attr:`hull_min_size` pixels wide
+        (default :data:`HULL_MIN_SIZE`), the sprite for smaller ones.
     statistics : bool
         Count the fragments of every frame (``frame.statistics``; see
         :mod:`tetsprite.renderer.statistics`); costs some time.
@@ -124,7 +134,7 @@ class Renderer:
 
     def __init__(self, width, height, framebuffer="rgba32f", fragment=None, vertex="full",
                  table_res=(128, 64), length_axis="log", layout="compact", table_format="f4",
-                 debug=False, early_termination=True, opaque=DEFAULT_OPAQUE, footprint="sprite",
+                 debug=False, early_termination=True, opaque=DEFAULT_OPAQUE, footprint="auto",
                  statistics=False):
         for name, v in (("width", width), ("height", height)):
             if isinstance(v, bool) or int(v) != v or v < 1:
@@ -154,6 +164,8 @@ class Renderer:
         self.length_axis, self.layout, self.table_format = length_axis, layout, table_format
         self.debug = bool(debug)
         self.footprint = footprint
+        #: footprint="auto": smallest sprite (pixels) drawn with the hull instead.
+        self.hull_min_size = HULL_MIN_SIZE
         #: Count fragments per frame (``frame.statistics``).
         self.statistics = bool(statistics)
         self._counter = None
@@ -299,8 +311,9 @@ class Renderer:
         paper_near = self.fragment == "paper" and frame.perspective
         drawn, classes, n_tf, n_view = culling.cull(
             order, frame, scene.centres, scene.radii, scene.mesh_radius, scene.visible,
-            self.max_point_size, paper_near, enabled=cull)
-        runs = culling.runs(classes, self.min_sprite_run)
+            self.max_point_size, paper_near, enabled=cull, hull_min=self._hull_min())
+        runs = culling.runs(classes, self.min_sprite_run,
+                            0 if self.footprint == "hull" else self.min_sprite_run)
         timings["cull"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -330,8 +343,7 @@ class Renderer:
             if mark:
                 ert.mark(self._fbo)
             key = program_key(cls, frame.perspective, self.fragment, self.vertex, scene.layout,
-                              scene.tf.scale == "log", scene.table.length_axis == "log",
-                              self.footprint)
+                              scene.tf.scale == "log", scene.table.length_axis == "log")
             prog = self.programs.get(key)
             if key not in prepared:
                 n_bytes += uniforms(prog, frame, scene.table, scene.tf)
@@ -342,7 +354,7 @@ class Renderer:
             else:
                 with counter:
                     vao.render(mgl.POINTS, vertices=int(count), first=int(start))
-            if cls == culling.SPRITE:
+            if cls in (culling.SPRITE, culling.HULL):
                 n_sprites += int(count)
             else:
                 n_quads += int(count)
@@ -364,6 +376,10 @@ class Renderer:
         return Frame(image=image, timings=timings, bytes_uploaded=n_bytes,
                      n_drawn=len(drawn), n_sprites=n_sprites, n_quads=n_quads, n_runs=len(runs),
                      n_culled_tf=n_tf, n_culled_view=n_view, camera=cam, statistics=stats)
+
+    def _hull_min(self):
+        """Sprite size (pixels) from which cells take the hull footprint."""
+        return {"hull": 0.0, "sprite": np.inf}.get(self.footprint, float(self.hull_min_size))
 
     def _fragment_counter(self):
         if self._counter is None:

@@ -8,7 +8,7 @@ import numpy as np
 
 from . import buffers
 from .context import GLError
-from .cull import NEAR, SPRITE
+from .cull import HULL, NEAR, SPRITE
 from .shaders import program_sources
 
 __all__ = ["ProgramCache", "program_key", "uniforms"]
@@ -17,16 +17,15 @@ SHADER = "tet.glsl"
 _TEXTURE_SHIFT = int(np.log2(buffers.TEXTURE_WIDTH))
 
 
-def program_key(cls, perspective, fragment, vertex, layout, log_scale, log_length,
-                footprint="sprite"):
+def program_key(cls, perspective, fragment, vertex, layout, log_scale, log_length):
     """A hashable key naming one program: a tuple of (name, value) pairs.
 
-    cls : the cell class of the run (SPRITE draws points, or the hull
-    footprint when ``footprint == "hull"``; QUAD and NEAR the geometry-shader
-    quad path; NEAR cells always take ``planes``)."""
+    cls : the cell class of the run (SPRITE draws points; HULL the geometry
+    stage's hull footprint; QUAD and NEAR the geometry-shader quad path; NEAR
+    cells always take ``planes``)."""
     alg = "planes" if cls == NEAR else fragment
-    hull = cls == SPRITE and footprint == "hull"
-    return (("quad", cls != SPRITE or hull), ("hull", hull), ("persp", bool(perspective)),
+    hull = cls == HULL
+    return (("quad", cls != SPRITE), ("hull", hull), ("persp", bool(perspective)),
             ("alg", alg),
             ("vertex", vertex), ("layout", layout), ("log_scale", bool(log_scale)),
             ("log_length", bool(log_length)))

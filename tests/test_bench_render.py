@@ -61,7 +61,7 @@ def test_render_throughput_runs(tmp_path):
     # the three scenes: both footprints, fragments per pixel, skipped shares
     assert set(rep["scenes"]) == {"visible", "band", "opaque"}
     for name, sc in rep["scenes"].items():
-        for fp in ("hull", "sprite"):
+        for fp in ("auto", "hull", "sprite"):
             st = sc["stats"][fp]
             assert st["written_per_pixel"] > 0 and 0 <= st["culled_tf_share"] < 1, (name, fp, st)
             assert "median" in sc["runs"][f"ours_{fp}"]
