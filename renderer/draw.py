@@ -81,8 +81,10 @@ VERTICES = ("full", "null")
 FRAMEBUFFERS = {"rgba32f": "f4", "rgba16f": "f2", "rgba8": "f1"}
 FOOTPRINTS = ("auto", "hull", "sprite")
 #: footprint="auto": cells whose sprite would be at least this many pixels wide
-#: take the hull (measured on llvmpipe: see bench/render_throughput.py).
-HULL_MIN_SIZE = 16.0
+#: take the hull.  Measured on llvmpipe (2 cores), draw time of the hull over
+#: the sprite's with every cell visible: 1.54 at 9 px (1.25M tets, 512^2), 1.05
+#: at 17 px (1024^2), 0.69 at 43 px (69k tets, 1024^2): even near 20 px.
+HULL_MIN_SIZE = 24.0
 
 
 class Renderer:
