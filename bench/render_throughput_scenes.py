@@ -101,7 +101,8 @@ def measure_scenes(mesh, cams, size=SCENE_SIZE, with_vtk=True, cap_s=None):
         for fp in FOOTPRINTS:
             s = stats[fp]
             log(f"    {fp}: {s['shaded_per_pixel']} shaded/px, culled {s['culled_tf_share']:.0%}, "
-                f"ERT skipped {s.get('ert_skipped_shaded_share', float('nan')):.0%} of the fragments"
+                f"ERT skipped {s.get('ert_skipped_written_share', float('nan')):.0%} of the "
+                "fragments written"
                 + (f"; {rec['ratios'][fp]['median_per_view']:.2f}x VTK" if fp in rec["ratios"] else ""))
         out[name] = rec
     return out
@@ -115,7 +116,7 @@ def scenes_md(scenes):
     """The per-scene table: frame times, ratios to VTK, fragments per pixel, skipped shares."""
     rows = ["| scene | footprint | t_frame (s) | VTK t_frame (s) | ours / VTK frame rate "
             "(per view: median, min–max) | fragments shaded / pixel | written / pixel | "
-            "cells culled (TF / view) | shaded fragments skipped by early termination |",
+            "cells culled (TF / view) | fragments written / shaded skipped by early termination |",
             "|---|---|---|---|---|---|---|---|---|"]
     for name, rec in scenes.items():
         v = rec["runs"].get("vtk_projected", {}).get("median", {}).get("t_frame")
@@ -129,19 +130,22 @@ def scenes_md(scenes):
                 f"| {name} | {fp} | {_x(o, '{:.3f}')} | {_x(v, '{:.3f}')} | {ratio} | "
                 f"{_x(s['shaded_per_pixel'], '{:.1f}')} | {_x(s['written_per_pixel'], '{:.1f}')} | "
                 f"{100 * s['culled_tf_share']:.0f} % / {100 * s['culled_view_share']:.0f} % | "
+                f"{_x(s.get('ert_skipped_written_share'), '{:.0%}')} / "
                 f"{_x(s.get('ert_skipped_shaded_share'), '{:.0%}')} |")
     return "\n".join(rows) + "\n"
 
 
 def scenes_intro(report):
     sc = report["scenes"]
-    n = report["n_views"]
+    n = report.get("scene_views", report["n_views"])
     return (f"{report['mesh']['tets']:,} tets at {report['scene_size']}², {n} orthographic orbit "
             "views; each configuration renders one warm-up frame, then one frame per view "
             "(configurations interleaved view by view); times are medians over the views, the ratio "
             "is VTK's frame time over ours per view. Fragment counts come from one extra untimed "
             "frame of the first view (GL_ARB_pipeline_statistics_query: fragment-program "
-            "invocations; an occlusion query: fragments written). Transfer functions (viridis "
+            "invocations, which llvmpipe counts before its depth test, so early termination "
+            "shows only in the fragments written; an occlusion query: fragments written). "
+            "Transfer functions (viridis "
             "colours): " + "; ".join(
                 f"{k}: {v['tf']['opacity']} extinction, {v['tf']['optical_depth_along_diagonal']:g} "
                 "optical depths along the diagonal"
