@@ -153,7 +153,8 @@ def plot(report, path):
         _log.warning("matplotlib not installed: no plot (pip install .[bench])")
         return
     T, m = report["tables"], report["mesh"]["tets"]
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
+    scenes = report.get("scenes") or {}
+    fig, axes = plt.subplots(1, 3 if scenes else 2, figsize=(18 if scenes else 12, 4.6))
     ax = axes[0]
     sz = [r["size"] for r in T["table2"]]
     ax.plot(sz, [r["tets_per_s"] / 1e6 for r in T["table2"]], "o-", label="ours, full pipeline (Table 2)")
@@ -200,11 +201,32 @@ def plot(report, path):
     if "size" in report.get("errors", {}):
         ax.set_title(f"speed vs error, {report['errors']['size']}², one view", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
+    if scenes:
+        _plot_scenes(axes[2], report)
     fig.tight_layout()
     tmp = path + ".tmp.png"
     fig.savefig(tmp, dpi=110)
     os.replace(tmp, path)
     plt.close(fig)
+
+
+def _plot_scenes(ax, report):
+    """Frame time per scene: each footprint of ours and VTK's projected tetrahedra."""
+    names = list(report["scenes"])
+    kinds = [("ours_auto", "ours, auto (default)"), ("ours_hull", "ours, hull"),
+             ("ours_sprite", "ours, sprite"), ("vtk_projected", "VTK projected tetrahedra")]
+    width = 0.8 / len(kinds)
+    for i, (key, label) in enumerate(kinds):
+        ys = [report["scenes"][n]["runs"].get(key, {}).get("median", {}).get("t_frame", 0.0)
+              for n in names]
+        ax.bar([k + (i - 1.5) * width for k in range(len(names))], ys, width, label=label,
+               color="C3" if key == "vtk_projected" else f"C{i}")
+    ax.set_xticks(range(len(names)))
+    ax.set_xticklabels(names)
+    ax.set_ylabel("frame time (s), median over the views")
+    ax.set_title(f"three transfer functions, {report.get('scene_size', 512)}²", fontsize=9)
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=7)
 
 
 def readme_block(doc, key):
