@@ -1,11 +1,12 @@
-"""The render-throughput report: the paper's Tables 2-4 as Markdown, the plot, and
-the README block (:mod:`tetsprite.bench.render_throughput`)."""
+"""The render-throughput report: the paper's Tables 2-4 and the three scenes as
+Markdown, the plot, and the README blocks (:mod:`tetsprite.bench.render_throughput`;
+the files are written through :mod:`tetsprite.bench.report`)."""
 
 import logging
 import os
 
-from ..output import write_text
-from .render_throughput_settings import ELEVATION, PAPER, SIZES
+from .render_throughput_scenes import scenes_intro, scenes_md
+from .render_throughput_settings import ELEVATION, FOOTPRINT, PAPER, SIZES, TARGET_RATIO
 
 _log = logging.getLogger("tetsprite.bench.render_throughput")
 
@@ -13,7 +14,8 @@ def _f(x, d=2):
     return "—" if x is None else f"{x:.{d}f}"
 
 
-def write_md(report, path):
+def markdown(report):
+    """The report's Markdown body (str)."""
     T, P, mach = report["tables"], PAPER, report["machine"]
     m = report["mesh"]["tets"]
     lines = [
@@ -129,8 +131,16 @@ def write_md(report, path):
                      f"{'met' if t['speed_met'] else 'NOT met'}. Error at "
                      f"{e['size']}²: ours RMSE {_f(t['rmse_ours'])}/255 vs VTK {_f(t['rmse_vtk'])}/255 — "
                      f"{'met' if t['error_met'] else 'NOT met'}.")
+    if report.get("scenes"):
+        lines += ["", "## Three scenes: every cell visible, a narrow band, nearly opaque", "",
+                  scenes_intro(report), "", scenes_md(report["scenes"]).rstrip()]
+        vis = t.get("scenes", {}).get("visible")
+        if vis is not None:
+            lines += ["", f"Target ≥ {TARGET_RATIO:g}× VTK's frame rate with every cell visible "
+                          f"(footprint `{FOOTPRINT}`): {vis:.2f}× — "
+                          f"{'met' if t.get('visible_met') else 'NOT met'}."]
     lines += ["", "![render throughput](render_throughput.png)", ""]
-    write_text(path, "\n".join(lines))
+    return "\n".join(lines)
 
 
 def plot(report, path):
@@ -143,7 +153,8 @@ def plot(report, path):
         _log.warning("matplotlib not installed: no plot (pip install .[bench])")
         return
     T, m = report["tables"], report["mesh"]["tets"]
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
+    scenes = report.get("scenes") or {}
+    fig, axes = plt.subplots(1, 3 if scenes else 2, figsize=(18 if scenes else 12, 4.6))
     ax = axes[0]
     sz = [r["size"] for r in T["table2"]]
     ax.plot(sz, [r["tets_per_s"] / 1e6 for r in T["table2"]], "o-", label="ours, full pipeline (Table 2)")
@@ -190,6 +201,8 @@ def plot(report, path):
     if "size" in report.get("errors", {}):
         ax.set_title(f"speed vs error, {report['errors']['size']}², one view", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
+    if scenes:
+        _plot_scenes(axes[2], report)
     fig.tight_layout()
     tmp = path + ".tmp.png"
     fig.savefig(tmp, dpi=110)
@@ -197,11 +210,35 @@ def plot(report, path):
     plt.close(fig)
 
 
+def _plot_scenes(ax, report):
+    """Frame time per scene: each footprint of ours and VTK's projected tetrahedra."""
+    names = list(report["scenes"])
+    kinds = [("ours_auto", "ours, auto (default)"), ("ours_hull", "ours, hull"),
+             ("ours_sprite", "ours, sprite"), ("vtk_projected", "VTK projected tetrahedra")]
+    width = 0.8 / len(kinds)
+    for i, (key, label) in enumerate(kinds):
+        ys = [report["scenes"][n]["runs"].get(key, {}).get("median", {}).get("t_frame", 0.0)
+              for n in names]
+        ax.bar([k + (i - 1.5) * width for k in range(len(names))], ys, width, label=label,
+               color="C3" if key == "vtk_projected" else f"C{i}")
+    ax.set_xticks(range(len(names)))
+    ax.set_xticklabels(names)
+    ax.set_ylabel("frame time (s), median over the views")
+    ax.set_title(f"three transfer functions, {report.get('scene_size', 512)}²", fontsize=9)
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=7)
+
+
 def readme_block(doc, key):
     """README blocks of a results document: ``table`` (the paper's Table 2 with
-    VTK's projected tetrahedra beside it)."""
+    VTK's projected tetrahedra beside it) and ``scenes`` (the three transfer
+    functions: ratios to VTK, fragments per pixel, skipped shares)."""
+    if key == "scenes":
+        if not doc["results"].get("scenes"):
+            raise KeyError("this render_throughput result has no scenes (rerun without --no-scenes)")
+        return scenes_md(doc["results"]["scenes"])
     if key != "table":
-        raise KeyError(f"render_throughput has no README block {key!r}")
+        raise KeyError(f"render_throughput has README blocks 'table' and 'scenes', not {key!r}")
     T = doc["results"]["tables"]
     vtk = {r["size"]: r for r in T.get("vtk", [])}
     out = ["| resolution | t_sort (s) | t_render (s) | t_frame (s) | ours M tets/s | VTK M tets/s | "

@@ -36,6 +36,18 @@ Decisions worth knowing:
   same point into a screen quad (clipped to the part of the cone in front of
   the eye). Runs of consecutive cells share a program, so the order holds
   across the switch; short sprite runs between quads are drawn as quads.
+* **Footprint.** A cell that fits a sprite rasterises either the paper's
+  point sprite, covering its projection's bounding square, or its
+  projection's silhouette: the geometry stage emits the convex hull of the 4
+  projected vertices (1 or 2 triangles' worth), grown by 1/8 pixel so that
+  no pixel centre of the projection is lost to rounding.  The hull costs a
+  geometry stage and more triangles per cell, which pays only where the
+  square wastes many fragments: ``footprint="auto"`` (the default) takes it
+  for cells whose sprite is at least :attr:`Renderer.hull_min_size` pixels
+  wide (runs of fewer than :attr:`Renderer.min_sprite_run` such cells take
+  the sprite).  Either way the fragment stage clips the pixel's ray exactly:
+  only the number of fragments shaded differs (``Renderer(statistics=True)``
+  counts them).
 * **Bytes.** Resident: compact layout 16 B/tet + 16 B/vertex, paper layout
   64 B/tet. Per view: the element buffer, 4 B per drawn cell, plus ~150 B of
   uniforms. Per time step (:meth:`Scene.set_field`): 4 B/vertex (compact) or
@@ -58,13 +70,21 @@ from .context import GLError, check_error, context_info, create_context, current
 from .frame import Frame
 from .programs import ProgramCache, program_key, uniforms
 from .scene import Scene
+from .statistics import FragmentCounter
 from .tables import TableCache
 
-__all__ = ["Renderer", "GLError", "FRAGMENTS", "VERTICES", "FRAMEBUFFERS"]
+__all__ = ["Renderer", "GLError", "FRAGMENTS", "VERTICES", "FRAMEBUFFERS", "FOOTPRINTS",
+           "HULL_MIN_SIZE"]
 
 FRAGMENTS = ("planes", "paper", "null")
 VERTICES = ("full", "null")
 FRAMEBUFFERS = {"rgba32f": "f4", "rgba16f": "f2", "rgba8": "f1"}
+FOOTPRINTS = ("auto", "hull", "sprite")
+#: footprint="auto": cells whose sprite would be at least this many pixels wide
+#: take the hull.  Measured on llvmpipe (2 cores), draw time of the hull over
+#: the sprite's with every cell visible: 1.54 at 9 px (1.25M tets, 512^2), 1.05
+#: at 17 px (1024^2), 0.69 at 43 px (69k tets, 1024^2): even near 20 px.
+HULL_MIN_SIZE = 24.0
 
 
 class Renderer:
@@ -102,11 +122,22 @@ class Renderer:
         :mod:`tetsprite.renderer.termination`).
     opaque : float
         The saturation opacity of early termination (default 1 - 1/4096).
+    footprint : {"auto", "hull", "sprite"}
+        What a cell that fits a sprite rasterises: hull, the silhouette of its
+        projection (a geometry stage emits the convex hull of the 4 projected
+        vertices, grown by 1/8 pixel); sprite, a point sprite covering the
+        projection's bounding square (the paper's); auto, the hull for cells
+        whose sprite would be at least :attr:`hull_min_size` pixels wide
+        (default :data:`HULL_MIN_SIZE`), the sprite for smaller ones.
+    statistics : bool
+        Count the fragments of every frame (``frame.statistics``; see
+        :mod:`tetsprite.renderer.statistics`); costs some time.
     """
 
     def __init__(self, width, height, framebuffer="rgba32f", fragment=None, vertex="full",
                  table_res=(128, 64), length_axis="log", layout="compact", table_format="f4",
-                 debug=False, early_termination=True, opaque=DEFAULT_OPAQUE):
+                 debug=False, early_termination=True, opaque=DEFAULT_OPAQUE, footprint="auto",
+                 statistics=False):
         for name, v in (("width", width), ("height", height)):
             if isinstance(v, bool) or int(v) != v or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
@@ -125,6 +156,8 @@ class Renderer:
             raise ValueError(f"layout must be one of {buffers.LAYOUTS}, got {layout!r}")
         if length_axis not in ("log", "linear"):
             raise ValueError(f"length_axis must be 'log' or 'linear', got {length_axis!r}")
+        if footprint not in FOOTPRINTS:
+            raise ValueError(f"footprint must be one of {FOOTPRINTS}, got {footprint!r}")
         if table_format not in ("f4", "f2"):
             raise ValueError(f"table_format must be 'f4' or 'f2', got {table_format!r}")
         self.width, self.height = int(width), int(height)
@@ -132,6 +165,12 @@ class Renderer:
         self.table_res = (int(table_res[0]), int(table_res[1]))
         self.length_axis, self.layout, self.table_format = length_axis, layout, table_format
         self.debug = bool(debug)
+        self.footprint = footprint
+        #: footprint="auto": smallest sprite (pixels) drawn with the hull instead.
+        self.hull_min_size = HULL_MIN_SIZE
+        #: Count fragments per frame (``frame.statistics``).
+        self.statistics = bool(statistics)
+        self._counter = None
         self._released = True            # until the context exists
         self.ctx = create_context()      # GLUnavailableError, with an install hint
         self._released = False
@@ -274,8 +313,9 @@ class Renderer:
         paper_near = self.fragment == "paper" and frame.perspective
         drawn, classes, n_tf, n_view = culling.cull(
             order, frame, scene.centres, scene.radii, scene.mesh_radius, scene.visible,
-            self.max_point_size, paper_near, enabled=cull)
-        runs = culling.runs(classes, self.min_sprite_run)
+            self.max_point_size, paper_near, enabled=cull, hull_min=self._hull_min())
+        runs = culling.runs(classes, self.min_sprite_run,
+                            0 if self.footprint == "hull" else self.min_sprite_run)
         timings["cull"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -294,6 +334,7 @@ class Renderer:
         scene.bind_textures()
         prepared = set()
         n_sprites = n_quads = 0
+        counter = self._fragment_counter() if self.statistics else None
         ert = self.termination
         if ert is not None:
             ert.begin(self._fbo)
@@ -309,8 +350,13 @@ class Renderer:
             if key not in prepared:
                 n_bytes += uniforms(prog, frame, scene.table, scene.tf)
                 prepared.add(key)
-            scene.vertex_array(key, prog).render(mgl.POINTS, vertices=int(count), first=int(start))
-            if cls == culling.SPRITE:
+            vao = scene.vertex_array(key, prog)
+            if counter is None:
+                vao.render(mgl.POINTS, vertices=int(count), first=int(start))
+            else:
+                with counter:
+                    vao.render(mgl.POINTS, vertices=int(count), first=int(start))
+            if cls in (culling.SPRITE, culling.HULL):
                 n_sprites += int(count)
             else:
                 n_quads += int(count)
@@ -325,9 +371,23 @@ class Renderer:
         image = self._read()
         timings["readback"] = time.perf_counter() - t0
         timings["total"] = time.perf_counter() - t_start
+        stats = None
+        if counter is not None:
+            stats = counter.result(self.width * self.height)
+            stats["marks"] = ert.marks if ert is not None else 0
         return Frame(image=image, timings=timings, bytes_uploaded=n_bytes,
                      n_drawn=len(drawn), n_sprites=n_sprites, n_quads=n_quads, n_runs=len(runs),
-                     n_culled_tf=n_tf, n_culled_view=n_view, camera=cam)
+                     n_culled_tf=n_tf, n_culled_view=n_view, camera=cam, statistics=stats)
+
+    def _hull_min(self):
+        """Sprite size (pixels) from which cells take the hull footprint."""
+        return {"hull": 0.0, "sprite": np.inf}.get(self.footprint, float(self.hull_min_size))
+
+    def _fragment_counter(self):
+        if self._counter is None:
+            self._counter = FragmentCounter(self.ctx)
+        self._counter.reset()
+        return self._counter
 
     @property
     def error(self):
@@ -345,6 +405,8 @@ class Renderer:
             sc.release()
         self.tables.release()
         self.programs.release()
+        if self._counter is not None:
+            self._counter.release()
         self._fbo.release()
         if self.termination is not None:
             self.termination.release()
@@ -361,7 +423,7 @@ class Renderer:
 
     def __repr__(self):
         return (f"Renderer({self.width}x{self.height}, {self.framebuffer}, fragment={self.fragment!r}, "
-                f"vertex={self.vertex!r}, on {self.info['renderer']!r})")
+                f"vertex={self.vertex!r}, footprint={self.footprint!r}, on {self.info['renderer']!r})")
 
     def _read(self):
         dtype = FRAMEBUFFERS[self.framebuffer]
