@@ -44,6 +44,10 @@ def signed_volumes(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
 # exactly.
 _ORIENT_BOUND = (7.0 + 56.0 * 2.0 ** -53) * 2.0 ** -53
 
+# Cells whose float64 geometry is evaluated at once: bounds the temporaries
+# (~200 B a cell) to ~200 MB whatever the mesh size.
+_BLOCK = 1 << 20
+
 
 def _exact_sign(p):
     """Sign of det[p1 - p0, p2 - p0, p3 - p0] for (4, 3) float64 points, exactly."""
@@ -70,16 +74,21 @@ def orientations(points, tets, vol6=None, flat=False):
     Returns (m,) int8 in {-1, 0, 1}, and with ``flat=True`` also (m,) bool:
     the cells decided exactly (flat to float64 rounding).
     """
-    p = [np.take(points, np.ascontiguousarray(tets[:, k]), axis=0) for k in range(4)]
-    a, b, c = p[1] - p[0], p[2] - p[0], p[3] - p[0]
-    if vol6 is None:
-        vol6 = np.einsum("ij,ij->i", a, np.cross(b, c))
-    aa, ab, ac = np.abs(a), np.abs(b), np.abs(c)
-    perm = (aa[:, 0] * (ab[:, 1] * ac[:, 2] + ab[:, 2] * ac[:, 1])
-            + aa[:, 1] * (ab[:, 0] * ac[:, 2] + ab[:, 2] * ac[:, 0])
-            + aa[:, 2] * (ab[:, 0] * ac[:, 1] + ab[:, 1] * ac[:, 0]))
-    sign = np.sign(vol6).astype(np.int8)
-    unsure = np.abs(vol6) <= _ORIENT_BOUND * perm
+    m = len(tets)
+    sign = np.empty(m, dtype=np.int8)
+    unsure = np.empty(m, dtype=bool)
+    for s in range(0, m, _BLOCK):
+        block = tets[s:s + _BLOCK]
+        p = [np.take(points, np.ascontiguousarray(block[:, k]), axis=0) for k in range(4)]
+        a, b, c = p[1] - p[0], p[2] - p[0], p[3] - p[0]
+        v = (np.einsum("ij,ij->i", a, np.cross(b, c)) if vol6 is None
+             else vol6[s:s + len(block)])
+        aa, ab, ac = np.abs(a), np.abs(b), np.abs(c)
+        perm = (aa[:, 0] * (ab[:, 1] * ac[:, 2] + ab[:, 2] * ac[:, 1])
+                + aa[:, 1] * (ab[:, 0] * ac[:, 2] + ab[:, 2] * ac[:, 0])
+                + aa[:, 2] * (ab[:, 0] * ac[:, 1] + ab[:, 1] * ac[:, 0]))
+        sign[s:s + len(block)] = np.sign(v)
+        unsure[s:s + len(block)] = np.abs(v) <= _ORIENT_BOUND * perm
     for i in np.flatnonzero(unsure):
         sign[i] = _exact_sign(points[tets[i]])
     return (sign, unsure) if flat else sign
@@ -94,6 +103,22 @@ def _volumes_and_longest_edge2(points, tets):
     for u in (b, c, p[2] - p[1], p[3] - p[1], p[3] - p[2]):
         np.maximum(longest2, np.einsum("ij,ij->i", u, u), out=longest2)
     return vol6, longest2
+
+
+def _degenerate_cells(points, tets, rel_volume_tol):
+    """(6 V (m,) float64, degenerate (m,) bool) of ``tets`` (m, 4), in blocks
+    of cells so the float64 temporaries stay bounded whatever m is."""
+    m = len(tets)
+    vol6 = np.empty(m, dtype=np.float64)
+    degenerate = np.empty(m, dtype=bool)
+    for s in range(0, m, _BLOCK):
+        block = tets[s:s + _BLOCK].astype(np.int64)
+        srt = np.sort(block, axis=1)
+        v, longest2 = _volumes_and_longest_edge2(points, block)
+        vol6[s:s + len(block)] = v
+        degenerate[s:s + len(block)] = ((srt[:, 1:] == srt[:, :-1]).any(axis=1)
+                                        | (np.abs(v) <= rel_volume_tol * longest2 ** 1.5))
+    return vol6, degenerate
 
 
 
@@ -160,7 +185,6 @@ class TetMesh:
             raise NonFiniteError(
                 f"{int(bad.sum())} points have NaN or infinite coordinates "
                 f"(first: point {i} = {pts[i].tolist()})")
-        cells = cells.astype(np.int64, copy=True)
         lo, hi = cells.min(), cells.max()
         if lo < 0 or hi >= n:
             which = np.flatnonzero(((cells < 0) | (cells >= n)).any(axis=1))
@@ -169,12 +193,9 @@ class TetMesh:
                 f"{len(which)} cells refer to vertices outside 0..{n - 1} "
                 f"(first: cell {c} = {cells[c].tolist()})")
 
-        s = np.sort(cells, axis=1)
-        repeated = (s[:, 1:] == s[:, :-1]).any(axis=1)
         self.offset = readonly(0.5 * (pts.min(axis=0) + pts.max(axis=0)))
         local = pts - self.offset
-        vol6, longest2 = _volumes_and_longest_edge2(local, cells)
-        degenerate = repeated | (np.abs(vol6) <= rel_volume_tol * longest2 ** 1.5)
+        vol6, degenerate = _degenerate_cells(local, cells, rel_volume_tol)
         if degenerate.any():
             if not drop_degenerate:
                 c = int(np.flatnonzero(degenerate)[0])
@@ -185,9 +206,10 @@ class TetMesh:
             keep = np.flatnonzero(~degenerate)
             if len(keep) == 0:
                 raise EmptyMeshError(f"all {m} cells are degenerate")
-            cells, vol6 = cells[keep], vol6[keep]
+            cells, vol6 = cells[keep].astype(np.int32), vol6[keep]
         else:
             keep = np.arange(m)
+            cells = cells.astype(np.int32)   # a copy: the input is never modified
         self.n_dropped = int(m - len(keep))
         sign, flat = orientations(local, cells, vol6, flat=True)
         neg = sign < 0
@@ -198,7 +220,7 @@ class TetMesh:
         self.flat_cells = readonly(flat)
         self.points = readonly(pts)
         self.local_points = readonly(local)
-        self.tets = readonly(cells.astype(np.int32))
+        self.tets = readonly(cells)
         self.fields = {}
         for name, values in (fields or {}).items():
             self.add_field(name, values)

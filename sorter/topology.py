@@ -12,6 +12,7 @@ import numpy as np
 from .arrays import readonly
 from .constants import FACE_VERTS
 from .errors import NonManifoldError
+from .face_match import match_faces
 from .memory import check_memory
 from .mesh import TetMesh
 
@@ -20,6 +21,10 @@ __all__ = ["Topology", "FACE_VERTS"]
 # A face whose normal direction is known to fewer digits than the float32
 # fast path assumes (|e1| |e2| / |n| above this) always takes the float64 path.
 _SLIVER_CONDITION = 1.0e6
+
+# Interior faces whose float64 planes are computed at once (bounds the
+# temporaries to ~150 MB whatever the mesh size).
+_PLANE_BLOCK = 1 << 20
 
 #: Peak bytes per tetrahedron while the topology is built (measured: ~370).
 TOPOLOGY_PEAK_BYTES = 400
@@ -73,31 +78,30 @@ class Topology:
             progress = m > 2_000_000
         bar = _progress(progress, 4, "topology")
         tets = mesh.tets
-        rec, new = self._sorted_faces(tets)
+        partner, boundary, n_bad, first_bad = match_faces(tets)
+        if n_bad:
+            self._raise_non_manifold(n_bad, first_bad)
         if bar: bar.update(2)
-        starts = np.flatnonzero(new)
-        counts = np.diff(np.append(starts, len(rec)))
-        if (counts > 2).any():
-            self._raise_non_manifold(rec, starts, counts)
-        inner = starts[counts == 2]
-        ra, rb = rec[inner], rec[inner + 1]
+        # Each interior face once, from its smaller slot record.
+        ra = np.flatnonzero(partner > np.arange(4 * m, dtype=np.int32))
+        rb = partner[ra]
         # A face's plane and decision come from its owner a.  A cell flat to
         # rounding has no trustworthy inside: where it meets a proper cell,
         # the proper cell owns the face (its outward normal is the geometry).
         flat = mesh.flat_cells
         if flat.any():
             swap = flat[ra >> 2] & ~flat[rb >> 2]
-            ra, rb = np.where(swap, rb, ra), np.where(swap, ra, rb)
-        self.boundary = readonly(rec[starts[counts == 1]].astype(np.int32))
-        del rec, new, starts, counts, inner
-        # Interior faces numbered in the order of their owner's slot records,
-        # so a pass over the cells reads the face records near-sequentially
-        # (a scatter and a scan, no sort).
-        partner = np.full(4 * m, -1, dtype=np.int64)
-        partner[ra] = rb
-        ra = np.flatnonzero(partner >= 0)
-        rb = partner[ra]
-        del partner
+            if swap.any():
+                ra, rb = np.where(swap, rb, ra), np.where(swap, ra, rb)
+                # Interior faces numbered in the order of their owner's slot
+                # records, so a pass over the cells reads the face records
+                # near-sequentially (a scatter and a scan, no sort).
+                partner.fill(-1)
+                partner[ra] = rb
+                ra = np.flatnonzero(partner >= 0)
+                rb = partner[ra]
+        self.boundary = readonly(boundary)
+        del partner, boundary
         if bar: bar.update(1)
 
         nf = len(ra)
@@ -118,40 +122,12 @@ class Topology:
             bar.update(1)
             bar.close()
 
-    @staticmethod
-    def _sorted_faces(tets):
-        """Cell slots sorted by their face's vertex triple.
-
-        Returns ``rec`` (4m,) int64, the slot records ``4 * cell + slot`` in
-        key order (stable: equal keys keep increasing record order), and
-        ``new`` (4m,) bool, True where a record starts a new key.
-        """
-        n = int(tets.max()) + 1
-        f = np.sort(tets[:, FACE_VERTS].reshape(-1, 3), axis=1).astype(np.int64)
-        new = np.empty(len(f), dtype=bool)
-        new[0] = True
-        if n < 2 ** 21:
-            key = (f[:, 0] << 42) | (f[:, 1] << 21) | f[:, 2]
-            del f
-            rec = np.argsort(key, kind="stable")
-            key = key[rec]
-            np.not_equal(key[1:], key[:-1], out=new[1:])
-        else:
-            hi, lo = f[:, 0] * n + f[:, 1], f[:, 2]
-            del f
-            rec = np.lexsort((lo, hi))
-            hi, lo = hi[rec], lo[rec]
-            new[1:] = (hi[1:] != hi[:-1]) | (lo[1:] != lo[:-1])
-        return rec.astype(np.int64), new
-
-    def _raise_non_manifold(self, rec, starts, counts):
-        bad = np.flatnonzero(counts > 2)
-        s, c = starts[bad[0]], counts[bad[0]]
-        cells = (rec[s:s + c] >> 2).tolist()
-        cell, slot = cells[0], int(rec[s] & 3)
+    def _raise_non_manifold(self, n_bad, rec):
+        cells = (rec >> 2).tolist()
+        cell, slot = cells[0], int(rec[0] & 3)
         verts = sorted(self.mesh.tets[cell][FACE_VERTS[slot]].tolist())
         raise NonManifoldError(
-            f"{len(bad)} faces are shared by three or more cells (first: face with "
+            f"{n_bad} faces are shared by three or more cells (first: face with "
             f"vertices {verts} is shared by cells {cells}); split the mesh into "
             "manifold pieces or remove the overlapping cells")
 
@@ -170,18 +146,24 @@ class Topology:
         return p0, pts[fv[:, 1]] - p0, pts[fv[:, 2]] - p0
 
     def _planes(self, pts, tets, ra):
-        p0, e1, e2 = self.face_geometry()
-        n = np.cross(e1, e2)
-        nn = np.linalg.norm(n, axis=1)
-        cond = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1) / np.maximum(nn, 1e-300)
-        unit = n / np.maximum(nn, 1e-300)[:, None]
-        d = np.einsum("ij,ij->i", unit, p0)
-        p32 = np.empty((len(ra), 4), dtype=np.float32)
-        p32[:, :3] = unit
-        p32[:, 3] = d
-        p32[cond > _SLIVER_CONDITION] = 0.0
+        nf = len(ra)
+        p32 = np.empty((nf, 4), dtype=np.float32)
+        slivers = 0
+        for s in range(0, nf, _PLANE_BLOCK):
+            faces = np.arange(s, min(nf, s + _PLANE_BLOCK))
+            p0, e1, e2 = self.face_geometry(faces)
+            n = np.cross(e1, e2)
+            nn = np.linalg.norm(n, axis=1)
+            cond = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1) / np.maximum(nn, 1e-300)
+            n /= np.maximum(nn, 1e-300)[:, None]
+            block = p32[s:s + len(faces)]
+            block[:, :3] = n
+            block[:, 3] = np.einsum("ij,ij->i", n, p0)
+            sliver = cond > _SLIVER_CONDITION
+            block[sliver] = 0.0
+            slivers += int(sliver.sum())
         self.plane32 = readonly(p32)
-        self.n_slivers = int((cond > _SLIVER_CONDITION).sum())
+        self.n_slivers = slivers
 
     # ------------------------------------------------------------------ queries
     @property

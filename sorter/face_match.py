@@ -1,0 +1,191 @@
+"""Face matching: which cell slots share a face, without an indirect sort.
+
+Face ``j`` of a cell is the face opposite its vertex ``j``; a slot record is
+``4 * cell + j``.  Two records match when their faces have the same vertex
+triple.  Sorting the records by their triple with ``argsort``/``lexsort``
+(an indirect, comparison-based sort over 4m records) is the slow and
+memory-hungry way; here the records are sorted *by value*:
+
+1. each face's triple (sorted) is hashed to ``hb`` bits and packed above the
+   record's ``rb`` bits into one uint64, ``hb + rb = 64``;
+2. the 4m packed values are sorted in place (numpy's vectorised value sort,
+   an order of magnitude faster than an indirect sort of the same keys);
+3. records with equal hashes are now adjacent.  A run of one record is a
+   boundary face (its triple is unique); a run of two whose triples are
+   equal (checked exactly, from the cells) is an interior face; every other
+   run -- unequal triples in a run of two, runs of three or more -- is
+   settled exactly by a lexicographic sort of just those records' triples.
+
+The hash only groups; every match is verified on the vertex ids, so the
+result is exact whatever the hash does.  Work is done in blocks of
+``BLOCK`` records so temporaries stay a few bytes per cell.
+"""
+
+from typing import Tuple
+
+import numpy as np
+
+from .constants import FACE_VERTS
+
+__all__ = ["match_faces", "BLOCK", "PEAK_BYTES_PER_CELL"]
+
+#: Records processed per block (bounds the temporaries to ~100 MB).
+BLOCK = 1 << 22
+
+#: Bytes per cell held at the peak of :func:`match_faces`: the packed
+#: records (32) and the partner array (16); blocks add a constant.
+PEAK_BYTES_PER_CELL = 48
+
+_M1 = np.uint64(0x9E3779B97F4A7C15)
+_M2 = np.uint64(0xBF58476D1CE4E5B9)
+_M3 = np.uint64(0x94D049BB133111EB)
+
+
+def _sort3(a, b, c):
+    """Element-wise sorted (lo, mid, hi) of three int64 arrays."""
+    lo = np.minimum(np.minimum(a, b), c)
+    hi = np.maximum(np.maximum(a, b), c)
+    mid = a ^ b ^ c ^ lo ^ hi        # the one left when lo and hi are taken out
+    return lo, mid, hi
+
+
+def _sorted_triples(tets: np.ndarray, rec: np.ndarray) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lo, mid, hi) int64 vertex ids of the faces of slot records ``rec`` (any order)."""
+    out = np.empty((3, len(rec)), dtype=np.int64)
+    slot = rec & 3
+    for j in range(4):
+        sel = np.flatnonzero(slot == j)
+        if len(sel):
+            rows = np.take(tets, rec[sel] >> 2, axis=0)
+            out[:, sel] = _slot_triples(rows, j)
+    return out[0], out[1], out[2]
+
+
+def _slot_triples(tets: np.ndarray, j: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lo, mid, hi) int64 vertex ids of face ``j`` of every cell of ``tets``."""
+    fv = FACE_VERTS[j]
+    return _sort3(tets[:, fv[0]].astype(np.int64), tets[:, fv[1]].astype(np.int64),
+                  tets[:, fv[2]].astype(np.int64))
+
+
+def _hash(lo: np.ndarray, mid: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(k,) uint64 mix of three vertex ids (splitmix64-style finaliser)."""
+    with np.errstate(over="ignore"):
+        h = lo.astype(np.uint64) * _M1
+        h ^= mid.astype(np.uint64) * _M2
+        h ^= hi.astype(np.uint64) * _M3
+        h ^= h >> np.uint64(31)
+        h *= _M2
+        h ^= h >> np.uint64(29)
+        h *= _M3
+        h ^= h >> np.uint64(32)
+    return h
+
+
+def _packed_records(tets: np.ndarray, rb: int) -> np.ndarray:
+    """(4m,) uint64: ``hash(triple) >> rb << rb | record`` for every slot record."""
+    m = len(tets)
+    out = np.empty(4 * m, dtype=np.uint64)
+    shift = np.uint64(rb)
+    step = max(1, BLOCK // 4)
+    at = 0
+    for s in range(0, m, step):
+        block = tets[s:s + step]
+        cells = np.arange(s, s + len(block), dtype=np.uint64) << np.uint64(2)
+        for j in range(4):
+            h = _hash(*_slot_triples(block, j))
+            h >>= shift
+            h <<= shift
+            h |= cells + np.uint64(j)
+            out[at:at + len(block)] = h
+            at += len(block)
+    return out
+
+
+def match_faces(tets: np.ndarray) -> Tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+    """Match the faces of ``tets`` (m, 4) int32 (vertex ids).
+
+    Returns
+    -------
+    partner : (4m,) int32
+        For each slot record ``4 * cell + slot`` the record sharing its face,
+        -1 for a boundary face.
+    boundary : (nb,) int32
+        Boundary face records, increasing.
+    n_bad : int
+        Number of faces shared by three or more cells (0 for a manifold mesh).
+    first_bad : (k,) int64
+        The records of one such face, increasing (empty when ``n_bad == 0``).
+    """
+    m = len(tets)
+    n = 4 * m
+    rb = max(1, int(n - 1).bit_length())
+    mask = np.uint64((1 << rb) - 1)
+    v = _packed_records(tets, rb)
+    v.sort()
+    partner = np.full(n, -1, dtype=np.int32)
+    boundary = []
+    left = []                      # records whose run needs the exact sort
+    shift = np.uint64(rb)
+    # Runs may straddle a block edge: each block ends at the last run start
+    # it fully contains, the next one begins there.
+    s = 0
+    while s < n:
+        e = min(n, s + BLOCK)
+        while True:
+            h = v[s:e] >> shift
+            new = np.empty(len(h), dtype=bool)
+            new[0] = True
+            np.not_equal(h[1:], h[:-1], out=new[1:])
+            starts = np.flatnonzero(new)
+            if e == n or len(starts) > 1:
+                break
+            e = min(n, e + BLOCK)      # one run longer than a block
+        if e < n:
+            stop = starts[-1]          # the last run may continue past e
+            starts = starts[:-1]
+        else:
+            stop = len(h)
+        counts = np.diff(np.append(starts, stop))
+        rec = (v[s:s + stop] & mask).astype(np.int64)
+        boundary.append(rec[starts[counts == 1]])
+        two = starts[counts == 2]
+        r1, r2 = rec[two], rec[two + 1]
+        t1, t2 = _sorted_triples(tets, r1), _sorted_triples(tets, r2)
+        same = (t1[0] == t2[0]) & (t1[1] == t2[1]) & (t1[2] == t2[2])
+        partner[r1[same]] = r2[same]
+        partner[r2[same]] = r1[same]
+        boundary.append(r1[~same])
+        boundary.append(r2[~same])
+        many = np.flatnonzero(counts >= 3)
+        if len(many):
+            run = np.repeat(starts[many], counts[many])
+            run += np.arange(len(run)) - np.repeat(np.cumsum(counts[many]) - counts[many],
+                                                   counts[many])
+            left.append(rec[run])
+        s += stop
+    n_bad, first_bad = 0, np.empty(0, dtype=np.int64)
+    if left:
+        n_bad, first_bad = _settle(tets, np.concatenate(left), partner, boundary)
+    boundary = np.sort(np.concatenate(boundary)).astype(np.int32)
+    return partner, boundary, n_bad, first_bad
+
+
+def _settle(tets, rec, partner, boundary):
+    """Match ``rec`` exactly by their triples (runs the hash could not split)."""
+    lo, mid, hi = _sorted_triples(tets, rec)
+    order = np.lexsort((rec, hi, mid, lo))
+    rec, lo, mid, hi = rec[order], lo[order], mid[order], hi[order]
+    new = np.ones(len(rec), dtype=bool)
+    new[1:] = (lo[1:] != lo[:-1]) | (mid[1:] != mid[:-1]) | (hi[1:] != hi[:-1])
+    starts = np.flatnonzero(new)
+    counts = np.diff(np.append(starts, len(rec)))
+    boundary.append(rec[starts[counts == 1]])
+    two = starts[counts == 2]
+    partner[rec[two]] = rec[two + 1]
+    partner[rec[two + 1]] = rec[two]
+    over = np.flatnonzero(counts > 2)
+    if len(over):
+        s, c = starts[over[0]], counts[over[0]]
+        return len(over), np.sort(rec[s:s + c])
+    return 0, np.empty(0, dtype=np.int64)
