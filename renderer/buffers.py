@@ -31,6 +31,10 @@ __all__ = [
 TEXTURE_WIDTH = 4096
 LAYOUTS = ("compact", "paper")
 
+# Cells whose corners are gathered at once by the per-cell functions below:
+# their temporaries stay ~100 MB whatever the mesh size.
+_BLOCK = 1 << 20
+
 
 def _tets(tets):
     t = np.asarray(tets)
@@ -106,25 +110,35 @@ def bounding_spheres(points, tets):
     radii : (m,) float32, padded for float32 rounding (relative 1e-6 of the
         coordinates' size), so that every vertex lies inside.
     """
-    v = _corners(points, _tets(tets))
-    c = (v[0] + v[1] + v[2] + v[3]) * np.float32(0.25)
-    r2 = np.zeros(len(c), dtype=np.float32)
-    for vk in v:
-        d = vk - c
-        np.maximum(r2, np.einsum("ij,ij->i", d, d), out=r2)
-    r = np.sqrt(r2)
-    size = np.abs(c).max(axis=1) + r
-    return c, (r * np.float32(1 + 1e-5) + np.float32(1e-6) * size + np.float32(1e-30))
+    t = _tets(tets)
+    p = np.asarray(points, dtype=np.float32)
+    centres = np.empty((len(t), 3), dtype=np.float32)
+    radii = np.empty(len(t), dtype=np.float32)
+    for s in range(0, len(t), _BLOCK):
+        v = _corners(p, t[s:s + _BLOCK])
+        c = (v[0] + v[1] + v[2] + v[3]) * np.float32(0.25)
+        r2 = np.zeros(len(c), dtype=np.float32)
+        for vk in v:
+            d = vk - c
+            np.maximum(r2, np.einsum("ij,ij->i", d, d), out=r2)
+        r = np.sqrt(r2)
+        size = np.abs(c).max(axis=1) + r
+        centres[s:s + len(c)] = c
+        radii[s:s + len(c)] = r * np.float32(1 + 1e-5) + np.float32(1e-6) * size + np.float32(1e-30)
+    return centres, radii
 
 
 def longest_edge(points, tets):
     """Length of the longest cell edge (float, rounded up by 1e-6 relative):
     the longest chord of any cell."""
-    v = _corners(points, _tets(tets))
+    t = _tets(tets)
+    p = np.asarray(points, dtype=np.float32)
     best = 0.0
-    for a, b in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)):
-        d = v[a] - v[b]
-        best = max(best, float(np.einsum("ij,ij->i", d, d).max()))
+    for s in range(0, len(t), _BLOCK):
+        v = _corners(p, t[s:s + _BLOCK])
+        for a, b in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)):
+            d = v[a] - v[b]
+            best = max(best, float(np.einsum("ij,ij->i", d, d).max()))
     return float(np.sqrt(best)) * (1 + 1e-6)
 
 
@@ -133,7 +147,10 @@ def cell_ranges(tets, scalars):
     cell (the dtype of ``scalars``), the range a linear field takes inside it."""
     t = _tets(tets)
     s = np.asarray(scalars)
-    cols = [s[np.ascontiguousarray(t[:, k])] for k in range(4)]
-    lo = np.minimum(np.minimum(cols[0], cols[1]), np.minimum(cols[2], cols[3]))
-    hi = np.maximum(np.maximum(cols[0], cols[1]), np.maximum(cols[2], cols[3]))
+    lo = np.empty(len(t), dtype=s.dtype)
+    hi = np.empty(len(t), dtype=s.dtype)
+    for b in range(0, len(t), _BLOCK):
+        cols = [s[np.ascontiguousarray(t[b:b + _BLOCK, k])] for k in range(4)]
+        np.minimum(np.minimum(cols[0], cols[1]), np.minimum(cols[2], cols[3]), out=lo[b:b + _BLOCK])
+        np.maximum(np.maximum(cols[0], cols[1]), np.maximum(cols[2], cols[3]), out=hi[b:b + _BLOCK])
     return lo, hi

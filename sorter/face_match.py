@@ -6,22 +6,27 @@ triple.  Sorting the records by their triple with ``argsort``/``lexsort``
 (an indirect, comparison-based sort over 4m records) is the slow and
 memory-hungry way; here the records are sorted *by value*:
 
-1. each face's triple (sorted) is hashed to ``hb`` bits and packed above the
-   record's ``rb`` bits into one uint64, ``hb + rb = 64``;
+1. each face's sorted triple ``lo < mid < hi`` becomes a key packed above
+   the record's ``rb`` bits into one uint64.  Where the mesh's index spread
+   (the largest ``hi - lo`` of a cell) leaves room, the key is the triple
+   itself (``lo``, ``mid - lo``, ``hi - lo``); otherwise ``lo`` followed by a
+   hash of ``(mid, hi)``, or a hash of all three for the largest meshes;
 2. the 4m packed values are sorted in place (numpy's vectorised value sort,
    an order of magnitude faster than an indirect sort of the same keys);
-3. records with equal hashes are now adjacent.  A run of one record is a
-   boundary face (its triple is unique); a run of two whose triples are
-   equal (checked exactly, from the cells) is an interior face; every other
-   run -- unequal triples in a run of two, runs of three or more -- is
-   settled exactly by a lexicographic sort of just those records' triples.
+3. records with equal keys are now adjacent.  A run of one record is a
+   boundary face (its triple is unique); a run of two is an interior face
+   (with a hashed key, only once the two triples are compared exactly, from
+   the cells); every other run -- unequal triples in a run of two, runs of
+   three or more -- is settled exactly by a lexicographic sort of just those
+   records' triples.
 
-The hash only groups; every match is verified on the vertex ids, so the
-result is exact whatever the hash does.  Work is done in blocks of
+A hash only groups; every match it suggests is verified on the vertex ids,
+so the result is exact whatever the hash does.  Keys led by ``lo`` keep the
+verification's reads local: records sort by their face's smallest vertex.  Work is done in blocks of
 ``BLOCK`` records so temporaries stay a few bytes per cell.
 """
 
-from typing import Tuple
+from typing import NamedTuple, Tuple
 
 import numpy as np
 
@@ -39,6 +44,7 @@ PEAK_BYTES_PER_CELL = 48
 _M1 = np.uint64(0x9E3779B97F4A7C15)
 _M2 = np.uint64(0xBF58476D1CE4E5B9)
 _M3 = np.uint64(0x94D049BB133111EB)
+_MULTS = (_M1, _M2, _M3)
 
 
 def _sort3(a, b, c):
@@ -68,12 +74,12 @@ def _slot_triples(tets: np.ndarray, j: int) -> Tuple[np.ndarray, np.ndarray, np.
                   tets[:, fv[2]].astype(np.int64))
 
 
-def _hash(lo: np.ndarray, mid: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """(k,) uint64 mix of three vertex ids (splitmix64-style finaliser)."""
+def _hash(*cols: np.ndarray) -> np.ndarray:
+    """(k,) uint64 mix of integer columns (splitmix64-style finaliser)."""
     with np.errstate(over="ignore"):
-        h = lo.astype(np.uint64) * _M1
-        h ^= mid.astype(np.uint64) * _M2
-        h ^= hi.astype(np.uint64) * _M3
+        h = np.zeros(len(cols[0]), dtype=np.uint64)
+        for col, mult in zip(cols, _MULTS):
+            h ^= col.astype(np.uint64) * mult
         h ^= h >> np.uint64(31)
         h *= _M2
         h ^= h >> np.uint64(29)
@@ -82,20 +88,75 @@ def _hash(lo: np.ndarray, mid: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return h
 
 
-def _packed_records(tets: np.ndarray, rb: int) -> np.ndarray:
-    """(4m,) uint64: ``hash(triple) >> rb << rb | record`` for every slot record."""
+def _bits(x: int) -> int:
+    return max(1, int(x).bit_length())
+
+
+class _Layout(NamedTuple):
+    """How a face's triple and its record share the 64 bits of a value.
+
+    mode ``exact``: ``lo | mid - lo | hi - lo | record`` (the triple itself,
+    when the mesh's index spread leaves room: no verification needed);
+    ``prefix``: ``lo | hash(mid, hi) | record`` (records sort by their face's
+    smallest vertex, so verification reads cells near each other);
+    ``hash``: ``hash(lo, mid, hi) | record``.
+    """
+    mode: str
+    rb: int       # record bits
+    vb: int       # bits of a vertex id
+    bb: int       # bits of a face's index spread hi - lo
+
+
+def _choose_mode(rb: int, vb: int, bb: int) -> str:
+    room = 64 - rb - vb
+    if 2 * bb <= room:
+        return "exact"
+    return "prefix" if room >= 16 else "hash"
+
+
+def _layout(tets: np.ndarray) -> _Layout:
+    m = len(tets)
+    spread, top = 0, 0
+    for s in range(0, m, BLOCK):
+        block = tets[s:s + BLOCK]
+        hi, lo = block.max(axis=1), block.min(axis=1)
+        spread = max(spread, int((hi - lo).max()))
+        top = max(top, int(hi.max()))
+    rb, vb, bb = _bits(4 * m - 1), _bits(top), _bits(spread)
+    return _Layout(_choose_mode(rb, vb, bb), rb, vb, bb)
+
+
+def _keys(lo, mid, hi, lay: _Layout) -> np.ndarray:
+    """(k,) uint64 face keys in the top ``64 - rb`` bits of a value."""
+    u = np.uint64
+    if lay.mode == "exact":
+        k = lo.astype(u) << u(lay.rb + 2 * lay.bb)
+        k |= (mid - lo).astype(u) << u(lay.rb + lay.bb)
+        k |= (hi - lo).astype(u) << u(lay.rb)
+        return k
+    if lay.mode == "prefix":
+        h = _hash(mid, hi)
+        h >>= u(lay.vb + lay.rb)
+        h <<= u(lay.rb)
+        h |= lo.astype(u) << u(64 - lay.vb)
+        return h
+    h = _hash(lo, mid, hi)
+    h >>= u(lay.rb)
+    h <<= u(lay.rb)
+    return h
+
+
+def _packed_records(tets: np.ndarray, lay: _Layout) -> np.ndarray:
+    """(4m,) uint64: ``key(face) | record`` for every slot record."""
     m = len(tets)
     out = np.empty(4 * m, dtype=np.uint64)
-    shift = np.uint64(rb)
     step = max(1, BLOCK // 4)
     at = 0
     for s in range(0, m, step):
         block = tets[s:s + step]
         cells = np.arange(s, s + len(block), dtype=np.uint64) << np.uint64(2)
         for j in range(4):
-            h = _hash(*_slot_triples(block, j))
-            h >>= shift
-            h <<= shift
+            h = _keys(*_slot_triples(block, j), lay)
             h |= cells + np.uint64(j)
             out[at:at + len(block)] = h
             at += len(block)
@@ -119,9 +180,10 @@ def match_faces(tets: np.ndarray) -> Tuple[np.ndarray, np.ndarray, int, np.ndarr
     """
     m = len(tets)
     n = 4 * m
-    rb = max(1, int(n - 1).bit_length())
+    lay = _layout(tets)
+    rb = lay.rb
     mask = np.uint64((1 << rb) - 1)
-    v = _packed_records(tets, rb)
+    v = _packed_records(tets, lay)
     v.sort()
     partner = np.full(n, -1, dtype=np.int32)
     boundary = []
@@ -151,8 +213,11 @@ def match_faces(tets: np.ndarray) -> Tuple[np.ndarray, np.ndarray, int, np.ndarr
         boundary.append(rec[starts[counts == 1]])
         two = starts[counts == 2]
         r1, r2 = rec[two], rec[two + 1]
-        t1, t2 = _sorted_triples(tets, r1), _sorted_triples(tets, r2)
-        same = (t1[0] == t2[0]) & (t1[1] == t2[1]) & (t1[2] == t2[2])
+        if lay.mode == "exact":
+            same = np.ones(len(two), dtype=bool)
+        else:
+            t1, t2 = _sorted_triples(tets, r1), _sorted_triples(tets, r2)
+            same = (t1[0] == t2[0]) & (t1[1] == t2[1]) & (t1[2] == t2[2])
         partner[r1[same]] = r2[same]
         partner[r2[same]] = r1[same]
         boundary.append(r1[~same])

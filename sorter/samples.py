@@ -41,22 +41,27 @@ def grid_tets(nx, ny=None, nz=None, scheme=5, bounds=((0, 0, 0), (1, 1, 1))):
     X, Y, Z = np.meshgrid(*axes, indexing="ij")
     points = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
 
-    i, j, k = np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij")
-    i, j, k = i.ravel(), j.ravel(), k.ravel()
+    if scheme not in (5, 6):
+        raise ValueError(f"scheme must be 5 or 6, got {scheme!r}")
     sy, sx = nz + 1, (ny + 1) * (nz + 1)
     bits = np.arange(8)
-    dx, dy, dz = bits & 1, (bits >> 1) & 1, (bits >> 2) & 1
-    corner = ((i[:, None] + dx) * sx + (j[:, None] + dy) * sy + (k[:, None] + dz))
-    corner = corner.astype(np.int32)
-    if scheme == 5:
-        odd = ((i + j + k) & 1).astype(bool)
-        tets = np.empty((len(i), 5, 4), dtype=np.int32)
-        tets[~odd] = corner[~odd][:, _oriented(_FIVE)]
-        tets[odd] = corner[odd][:, _oriented(_FIVE ^ 1)]
-    elif scheme == 6:
-        tets = corner[:, _oriented(_SIX)]
-    else:
-        raise ValueError(f"scheme must be 5 or 6, got {scheme!r}")
+    offset = (bits & 1) * sx + ((bits >> 1) & 1) * sy + ((bits >> 2) & 1)
+    tets = np.empty((nx * ny * nz, scheme, 4), dtype=np.int32)
+    # slabs of constant i, a few at a time: temporaries stay ~100 MB
+    step = max(1, (1 << 20) // (ny * nz))
+    for i0 in range(0, nx, step):
+        i, j, k = np.meshgrid(np.arange(i0, min(nx, i0 + step)), np.arange(ny), np.arange(nz),
+                              indexing="ij")
+        i, j, k = i.ravel(), j.ravel(), k.ravel()
+        corner = (i * sx + j * sy + k)[:, None] + offset
+        corner = corner.astype(np.int32)
+        block = tets[i0 * ny * nz:i0 * ny * nz + len(i)]
+        if scheme == 5:
+            odd = ((i + j + k) & 1).astype(bool)
+            block[~odd] = corner[~odd][:, _oriented(_FIVE)]
+            block[odd] = corner[odd][:, _oriented(_FIVE ^ 1)]
+        else:
+            block[:] = corner[:, _oriented(_SIX)]
     return points, tets.reshape(-1, 4)
 
 

@@ -131,6 +131,20 @@ class Topology:
             f"vertices {verts} is shared by cells {cells}); split the mesh into "
             "manifold pieces or remove the overlapping cells")
 
+    def face_vertices(self, faces=None):
+        """(k, 3) int32 vertex ids of interior faces (all, or the indices
+        ``faces``), ordered so that ``(v1 - v0) x (v2 - v0)`` points out of
+        ``a`` into ``b``."""
+        own = self.owner if faces is None else self.owner[faces]
+        out = np.empty((len(own), 3), dtype=np.int32)
+        slot = own & 3
+        for j in range(4):
+            sel = np.flatnonzero(slot == j)
+            if len(sel):
+                rows = np.take(self.mesh.tets, own[sel] >> 2, axis=0)
+                out[sel] = rows[:, FACE_VERTS[j]]
+        return out
+
     def face_geometry(self, faces=None):
         """Float64 geometry of interior faces (all, or the indices ``faces``).
 
@@ -138,28 +152,38 @@ class Topology:
         of the face and two edges from it, with ``e1 x e2`` pointing out of
         ``a`` into ``b``.
         """
-        own = self.owner if faces is None else self.owner[faces]
-        cell, slot = own >> 2, own & 3
-        fv = self.mesh.tets[cell[:, None], FACE_VERTS[slot]]
+        fv = self.face_vertices(faces)
         pts = self.mesh.local_points
-        p0 = pts[fv[:, 0]]
-        return p0, pts[fv[:, 1]] - p0, pts[fv[:, 2]] - p0
+        p0 = np.take(pts, fv[:, 0], axis=0)
+        return p0, np.take(pts, fv[:, 1], axis=0) - p0, np.take(pts, fv[:, 2], axis=0) - p0
 
     def _planes(self, pts, tets, ra):
         nf = len(ra)
         p32 = np.empty((nf, 4), dtype=np.float32)
         slivers = 0
+        # coordinates as three columns: the cross product and norms as 1-D
+        # arithmetic, no (k, 3) temporaries
+        cols = [np.ascontiguousarray(pts[:, k]) for k in range(3)]
         for s in range(0, nf, _PLANE_BLOCK):
-            faces = np.arange(s, min(nf, s + _PLANE_BLOCK))
-            p0, e1, e2 = self.face_geometry(faces)
-            n = np.cross(e1, e2)
-            nn = np.linalg.norm(n, axis=1)
-            cond = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1) / np.maximum(nn, 1e-300)
-            n /= np.maximum(nn, 1e-300)[:, None]
-            block = p32[s:s + len(faces)]
-            block[:, :3] = n
-            block[:, 3] = np.einsum("ij,ij->i", n, p0)
-            sliver = cond > _SLIVER_CONDITION
+            fv = self.face_vertices(np.arange(s, min(nf, s + _PLANE_BLOCK)))
+            i0, i1, i2 = fv[:, 0], fv[:, 1], fv[:, 2]
+            p = [np.take(c, i0) for c in cols]
+            e1 = [np.take(c, i1) - q for c, q in zip(cols, p)]
+            e2 = [np.take(c, i2) - q for c, q in zip(cols, p)]
+            n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2],
+                 e1[0] * e2[1] - e1[1] * e2[0]]
+            nn = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+            l1 = np.sqrt(e1[0] * e1[0] + e1[1] * e1[1] + e1[2] * e1[2])
+            l2 = np.sqrt(e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2])
+            safe = np.maximum(nn, 1e-300)
+            sliver = l1 * l2 / safe > _SLIVER_CONDITION
+            block = p32[s:s + len(fv)]
+            d = np.zeros(len(fv))
+            for k in range(3):
+                n[k] /= safe
+                block[:, k] = n[k]
+                d += n[k] * p[k]
+            block[:, 3] = d
             block[sliver] = 0.0
             slivers += int(sliver.sum())
         self.plane32 = readonly(p32)

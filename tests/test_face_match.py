@@ -44,12 +44,15 @@ def check(tets):
     np.testing.assert_array_equal(boundary, want_b)
 
 
-def weak_hash(lo, mid, hi):
-    return ((lo + mid + hi) % 5).astype(np.uint64) << np.uint64(61)
+def weak_hash(*cols):
+    return (sum(cols) % 5).astype(np.uint64) << np.uint64(61)
 
 
-def constant_hash(lo, mid, hi):
-    return np.zeros(len(lo), dtype=np.uint64)
+def constant_hash(*cols):
+    return np.zeros(len(cols[0]), dtype=np.uint64)
+
+
+MODES = ["exact", "prefix", "hash"]
 
 
 random_tets = st.integers(1, 60).flatmap(
@@ -57,25 +60,40 @@ random_tets = st.integers(1, 60).flatmap(
                        min_size=m, max_size=m))
 
 
-@settings(max_examples=60, deadline=None)
-@given(random_tets, st.sampled_from([None, weak_hash, constant_hash]), st.sampled_from([3, 8, 1 << 22]))
-def test_matches_the_dictionary_oracle(monkeypatch_tets, hash_fn, block):
-    tets = np.array(monkeypatch_tets, dtype=np.int32)
+@settings(max_examples=80, deadline=None)
+@given(random_tets, st.sampled_from([None, weak_hash, constant_hash]),
+       st.sampled_from([3, 8, 1 << 22]), st.sampled_from(MODES))
+def test_matches_the_dictionary_oracle(cells, hash_fn, block, mode):
+    tets = np.array(cells, dtype=np.int32)
     with pytest.MonkeyPatch.context() as mp:
         if hash_fn is not None:
             mp.setattr(face_match, "_hash", hash_fn)
         mp.setattr(face_match, "BLOCK", block)
+        mp.setattr(face_match, "_choose_mode", lambda rb, vb, bb: mode)
         check(tets)
 
 
 @pytest.mark.parametrize("hash_fn", [None, weak_hash])
 @pytest.mark.parametrize("block", [7, 64, 1 << 22])
-def test_grid_interior_and_boundary(monkeypatch, hash_fn, block):
+@pytest.mark.parametrize("mode", MODES)
+def test_grid_interior_and_boundary(monkeypatch, hash_fn, block, mode):
     pts, tets = grid_tets(4, 3, 5)
     if hash_fn is not None:
         monkeypatch.setattr(face_match, "_hash", hash_fn)
     monkeypatch.setattr(face_match, "BLOCK", block)
+    monkeypatch.setattr(face_match, "_choose_mode", lambda rb, vb, bb: mode)
     check(tets.astype(np.int32))
+
+
+def test_layout_follows_the_index_spread():
+    pts, tets = grid_tets(59)
+    assert face_match._layout(tets).mode == "exact"
+    wide = tets.astype(np.int64) * 200             # spread too wide for the triple itself
+    assert face_match._layout(wide).mode == "prefix"
+    huge = tets.astype(np.int64) * 9_000_001       # ids too wide for a prefix
+    assert face_match._layout(huge).mode == "hash"
+    check(wide[:3000])
+    check(huge[:3000])
 
 
 def test_vertex_ids_above_2_to_the_21():
