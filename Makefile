@@ -61,7 +61,8 @@ demo: gl-libs $(VENV)/.test
 
 # Every benchmark, in this order (each writes bench/results/<name>.{json,md,png}):
 # sort throughput, render throughput, speed against error, real meshes, time series, viewer
-# latency, distributed (mpiexec, P = 1..4), PyVista side by side; then the
+# latency, distributed (mpiexec, P = 1..4), PyVista side by side, end to end at scale
+# (up to 10^8 tets: ~20 GiB and tens of minutes); then the
 # README's measured tables are regenerated from those files.
 bench: gl-libs $(VENV)/.bench
 	$(BIN)/tetsprite bench sort
@@ -73,6 +74,7 @@ bench: gl-libs $(VENV)/.bench
 	$(BIN)/tetsprite bench viewer-latency --data $(DATA)
 	$(BIN)/python -m tetsprite.bench.distributed
 	$(BIN)/tetsprite bench pyvista
+	$(BIN)/tetsprite bench scale
 	$(BIN)/python -m tetsprite.bench.readme README.md
 
 wheel-check: $(BIN)/python

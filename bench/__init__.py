@@ -3,7 +3,7 @@
 Each module has ``main(argv)`` and runs as ``tetsprite bench NAME`` or
 ``python -m tetsprite.bench.MODULE``: ``sort_throughput``,
 ``render_throughput``, ``speed_vs_error``, ``real_meshes``, ``termination``
-(early ray termination); ``vtk_peer``
+(early ray termination), ``scale`` (end to end up to 10^8 tets); ``vtk_peer``
 runs VTK's mappers in a child process; ``kahn.c`` is the compiled
 single-thread baseline.  Results go to ``bench/results/`` in a source
 checkout and to ``./tetsprite-bench-results`` for an installed package

@@ -1,0 +1,35 @@
+"""bench/scale.py on tiny grids: the schema, every stage measured, memory
+per tet accounted, the skip of a size that cannot fit.  No timing is asserted."""
+
+import json
+
+import pytest
+
+from tetsprite.bench import scale
+from tetsprite.sorter.device import opencl_available
+
+pytestmark = [pytest.mark.gl,
+              pytest.mark.skipif(not opencl_available(), reason="needs an OpenCL device")]
+
+
+def test_scale_benchmark_writes_its_report(tmp_path, monkeypatch):
+    monkeypatch.setattr(scale, "available_bytes", lambda: 2 ** 30)
+    scale.main(["--tets", "2000,40000,1e12", "--repeat", "1", "--size", "32",
+                "--out", str(tmp_path)])
+    doc = json.loads((tmp_path / "scale.json").read_text())
+    assert doc["schema"] == "tetsprite-bench/1"
+    small, mid, huge = doc["results"]["sizes"]
+    assert small["tets"] == 5 * small["n"] ** 3 and mid["tets"] > small["tets"]
+    for r in (small, mid):
+        for stage in ("generate", "mesh", "topology", "sorter", "sort", "frame"):
+            assert r["stages"][stage]["s"] > 0
+        assert r["stages"]["topology"]["numpy_peak_B_per_tet"] > 0
+        assert 0 < r["stages"]["frame"]["covered_pixels"] <= 1
+        assert r["stages"]["frame"]["drawn"] == r["tets"]       # nothing culled
+        assert r["topology_B_per_tet"] > 50
+    assert "GiB available" in huge["skipped"]
+    md = (tmp_path / "scale.md").read_text()
+    assert "| topology / C sort |" in md and "skipped" in md
+    assert "B (" in scale.readme_block(doc, "memory")
+    with pytest.raises(KeyError):
+        scale.readme_block(doc, "nope")
