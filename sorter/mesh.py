@@ -94,32 +94,47 @@ def orientations(points, tets, vol6=None, flat=False):
     return (sign, unsure) if flat else sign
 
 
-def _volumes_and_longest_edge2(points, tets):
-    """(6 V, squared longest edge) of each cell, both (m,) float64."""
-    p = [np.take(points, np.ascontiguousarray(tets[:, k]), axis=0) for k in range(4)]
-    a, b, c = p[1] - p[0], p[2] - p[0], p[3] - p[0]
-    vol6 = np.einsum("ij,ij->i", a, np.cross(b, c))
-    longest2 = np.einsum("ij,ij->i", a, a)
-    for u in (b, c, p[2] - p[1], p[3] - p[1], p[3] - p[2]):
-        np.maximum(longest2, np.einsum("ij,ij->i", u, u), out=longest2)
-    return vol6, longest2
+def _cell_checks(points, tets, rel_volume_tol):
+    """One pass over the cells, in blocks: what TetMesh needs of each.
 
+    points : (n, 3) float64 (recentred), tets : (m, 4) int.
 
-def _degenerate_cells(points, tets, rel_volume_tol):
-    """(6 V (m,) float64, degenerate (m,) bool) of ``tets`` (m, 4), in blocks
-    of cells so the float64 temporaries stay bounded whatever m is."""
+    Returns (m,) arrays: ``vol6`` float64 (six times the signed volume),
+    ``degenerate`` bool (a repeated vertex, or ``|6 V| <= rel_volume_tol *
+    L**3`` with ``L`` the longest edge), ``sign`` int8 (the float64
+    determinant's sign) and ``unsure`` bool (the determinant within its
+    rounding bound: the sign must be decided exactly).  Coordinates are
+    handled as columns, so every temporary is a 1-D block.
+    """
     m = len(tets)
     vol6 = np.empty(m, dtype=np.float64)
     degenerate = np.empty(m, dtype=bool)
+    sign = np.empty(m, dtype=np.int8)
+    unsure = np.empty(m, dtype=bool)
+    cols = [np.ascontiguousarray(points[:, k]) for k in range(3)]
     for s in range(0, m, _BLOCK):
-        block = tets[s:s + _BLOCK].astype(np.int64)
-        srt = np.sort(block, axis=1)
-        v, longest2 = _volumes_and_longest_edge2(points, block)
-        vol6[s:s + len(block)] = v
-        degenerate[s:s + len(block)] = ((srt[:, 1:] == srt[:, :-1]).any(axis=1)
-                                        | (np.abs(v) <= rel_volume_tol * longest2 ** 1.5))
-    return vol6, degenerate
-
+        t = [np.ascontiguousarray(tets[s:s + _BLOCK, k]) for k in range(4)]
+        e = slice(s, s + len(t[0]))
+        p = [[np.take(c, t[k]) for c in cols] for k in range(4)]
+        a, b, c = ([p[k][i] - p[0][i] for i in range(3)] for k in (1, 2, 3))
+        v = (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+             + a[2] * (b[0] * c[1] - b[1] * c[0]))
+        aa, ab, ac = ([np.abs(x) for x in y] for y in (a, b, c))
+        perm = (aa[0] * (ab[1] * ac[2] + ab[2] * ac[1]) + aa[1] * (ab[0] * ac[2] + ab[2] * ac[0])
+                + aa[2] * (ab[0] * ac[1] + ab[1] * ac[0]))
+        longest2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
+        for i, j in ((0, 2), (0, 3), (1, 2), (1, 3), (2, 3)):
+            d2 = sum((p[j][k] - p[i][k]) ** 2 for k in range(3))
+            np.maximum(longest2, d2, out=longest2)
+        repeated = np.zeros(len(v), dtype=bool)
+        for i, j in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)):
+            repeated |= t[i] == t[j]
+        vol6[e] = v
+        av = np.abs(v)
+        degenerate[e] = repeated | (av <= rel_volume_tol * longest2 ** 1.5)
+        sign[e] = np.sign(v)
+        unsure[e] = av <= _ORIENT_BOUND * perm
+    return vol6, degenerate, sign, unsure
 
 
 class TetMesh:
@@ -195,7 +210,7 @@ class TetMesh:
 
         self.offset = readonly(0.5 * (pts.min(axis=0) + pts.max(axis=0)))
         local = pts - self.offset
-        vol6, degenerate = _degenerate_cells(local, cells, rel_volume_tol)
+        vol6, degenerate, sign, unsure = _cell_checks(local, cells, rel_volume_tol)
         if degenerate.any():
             if not drop_degenerate:
                 c = int(np.flatnonzero(degenerate)[0])
@@ -206,12 +221,14 @@ class TetMesh:
             keep = np.flatnonzero(~degenerate)
             if len(keep) == 0:
                 raise EmptyMeshError(f"all {m} cells are degenerate")
-            cells, vol6 = cells[keep].astype(np.int32), vol6[keep]
+            cells, sign, unsure = cells[keep].astype(np.int32), sign[keep], unsure[keep]
         else:
             keep = np.arange(m)
             cells = cells.astype(np.int32)   # a copy: the input is never modified
         self.n_dropped = int(m - len(keep))
-        sign, flat = orientations(local, cells, vol6, flat=True)
+        for i in np.flatnonzero(unsure):      # flat to rounding: decided exactly
+            sign[i] = _exact_sign(local[cells[i]])
+        flat = unsure
         neg = sign < 0
         self.n_flipped = int(neg.sum())
         if self.n_flipped:

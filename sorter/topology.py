@@ -26,8 +26,9 @@ _SLIVER_CONDITION = 1.0e6
 # temporaries to ~150 MB whatever the mesh size).
 _PLANE_BLOCK = 1 << 20
 
-#: Peak bytes per tetrahedron while the topology is built (measured: ~370).
-TOPOLOGY_PEAK_BYTES = 400
+#: Peak bytes per tetrahedron while the topology is built, beyond the mesh
+#: (measured at 10^7 tets: see bench/results/scale.md).
+TOPOLOGY_PEAK_BYTES = 120
 
 
 
@@ -105,18 +106,20 @@ class Topology:
         if bar: bar.update(1)
 
         nf = len(ra)
-        a, b = (ra >> 2).astype(np.int32), (rb >> 2).astype(np.int32)
-        self.owner = readonly(ra.astype(np.int32))
+        ra = ra.astype(np.int32)
+        self.owner = readonly(ra)
         nbr = np.full(4 * m, -1, dtype=np.int32)
-        nbr[ra] = b
-        nbr[rb] = a
+        nbr[ra] = rb >> 2
+        nbr[rb] = ra >> 2
         fid = np.arange(nf, dtype=np.int32)
+        fid <<= 1
         cface = np.full(4 * m, -1, dtype=np.int32)
-        cface[ra] = fid << 1
-        cface[rb] = (fid << 1) | 1
+        cface[ra] = fid
+        fid |= 1
+        cface[rb] = fid
         self.nbr = readonly(nbr.reshape(m, 4))
         self.cface = readonly(cface.reshape(m, 4))
-        del a, b, fid, rb
+        del fid, rb, nbr, cface
         self._planes(mesh.local_points, tets, ra)
         if bar:
             bar.update(1)
