@@ -111,7 +111,9 @@ def _choose_mode(rb: int, vb: int, bb: int) -> str:
     room = 64 - rb - vb
     if 2 * bb <= room:
         return "exact"
-    return "prefix" if room >= 16 else "hash"
+    # a prefix key needs a few hash bits to split the faces that share their
+    # smallest vertex (tens at most); below that, hash the whole triple
+    return "prefix" if room >= 8 else "hash"
 
 
 def _layout(tets: np.ndarray) -> _Layout:
