@@ -111,7 +111,10 @@ def measure(n, size, repeat, lib):
         st.rows["c_kahn"] = {"s": kahn}
         del k
     order = res.order
-    del s
+    # the frame needs the mesh only: what the sort held is given back first
+    out_topology_bytes = topo.nbytes
+    del s, topo
+    gc.collect()
     r = renderer.Renderer(size, size)
     tf = scene_tf(mesh, SCENES["visible"])      # every cell semi-transparent
     scene = st.run("scene", lambda: r.scene(mesh, field="seismic", tf=tf))
@@ -124,7 +127,7 @@ def measure(n, size, repeat, lib):
     out = {"n": n, "tets": m, "points": mesh.n_points, "levels": int(res.n_levels),
            "stages": st.rows, "peak_rss_GiB": _hwm() / 2 ** 30,
            "topology_over_c_sort": (st.rows["topology"]["s"] / kahn) if kahn else None,
-           "topology_B_per_tet": topo.nbytes / m}
+           "topology_B_per_tet": out_topology_bytes / m}
     return out
 
 

@@ -32,14 +32,15 @@ import numpy as np
 
 from .constants import FACE_VERTS
 
-__all__ = ["match_faces", "BLOCK", "PEAK_BYTES_PER_CELL"]
+__all__ = ["match_faces", "BLOCK"]
 
 #: Records processed per block (bounds the temporaries to ~100 MB).
 BLOCK = 1 << 22
 
-#: Bytes per cell held at the peak of :func:`match_faces`: the packed
-#: records (32) and the partner array (16); blocks add a constant.
-PEAK_BYTES_PER_CELL = 48
+# Held at the peak of match_faces, per cell: the packed records (32 B), the
+# partner array (16 B) and, for meshes whose index spread leaves no room for
+# the exact key, the faces' exact remainders (16 or 32 B); blocks add a
+# constant.
 
 _M1 = np.uint64(0x9E3779B97F4A7C15)
 _M2 = np.uint64(0xBF58476D1CE4E5B9)
@@ -48,7 +49,7 @@ _MULTS = (_M1, _M2, _M3)
 
 
 def _sort3(a, b, c):
-    """Element-wise sorted (lo, mid, hi) of three int64 arrays."""
+    """Element-wise sorted (lo, mid, hi) of three integer arrays."""
     lo = np.minimum(np.minimum(a, b), c)
     hi = np.maximum(np.maximum(a, b), c)
     mid = a ^ b ^ c ^ lo ^ hi        # the one left when lo and hi are taken out
@@ -68,10 +69,9 @@ def _sorted_triples(tets: np.ndarray, rec: np.ndarray) -> Tuple[np.ndarray, np.n
 
 
 def _slot_triples(tets: np.ndarray, j: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(lo, mid, hi) int64 vertex ids of face ``j`` of every cell of ``tets``."""
+    """(lo, mid, hi) vertex ids (the dtype of ``tets``) of face ``j`` of every cell."""
     fv = FACE_VERTS[j]
-    return _sort3(tets[:, fv[0]].astype(np.int64), tets[:, fv[1]].astype(np.int64),
-                  tets[:, fv[2]].astype(np.int64))
+    return _sort3(tets[:, fv[0]], tets[:, fv[1]], tets[:, fv[2]])
 
 
 def _hash(*cols: np.ndarray) -> np.ndarray:
@@ -98,7 +98,8 @@ class _Layout(NamedTuple):
     mode ``exact``: ``lo | mid - lo | hi - lo | record`` (the triple itself,
     when the mesh's index spread leaves room: no verification needed);
     ``prefix``: ``lo | hash(mid, hi) | record`` (records sort by their face's
-    smallest vertex, so verification reads cells near each other);
+    smallest vertex; ``(mid, hi)`` kept exactly beside, by record, for the
+    verification);
     ``hash``: ``hash(lo, mid, hi) | record``.
     """
     mode: str
@@ -148,21 +149,33 @@ def _keys(lo, mid, hi, lay: _Layout) -> np.ndarray:
     return h
 
 
-def _packed_records(tets: np.ndarray, lay: _Layout) -> np.ndarray:
-    """(4m,) uint64: ``key(face) | record`` for every slot record."""
+def _packed_records(tets: np.ndarray, lay: _Layout):
+    """(4m,) uint64 ``key(face) | record`` for every slot record, and with a
+    ``prefix`` layout also (4m,) uint32/uint64 by record: the face's exact
+    ``(mid - lo) << bb | (hi - lo)``, what its key hashed (else None)."""
     m = len(tets)
     out = np.empty(4 * m, dtype=np.uint64)
+    rel = None
+    if lay.mode == "prefix":
+        rel = np.empty((m, 4), dtype=np.uint32 if 2 * lay.bb <= 32 else np.uint64)
     step = max(1, BLOCK // 4)
     at = 0
     for s in range(0, m, step):
         block = tets[s:s + step]
-        cells = np.arange(s, s + len(block), dtype=np.uint64) << np.uint64(2)
+        recs = np.arange(s, s + len(block), dtype=np.uint64) << np.uint64(2)
         for j in range(4):
-            h = _keys(*_slot_triples(block, j), lay)
-            h |= cells + np.uint64(j)
+            lo, mid, hi = _slot_triples(block, j)
+            h = _keys(lo, mid, hi, lay)
+            h |= recs
+            recs += np.uint64(1)
             out[at:at + len(block)] = h
             at += len(block)
-    return out
+            if rel is not None:
+                r = (mid - lo).astype(rel.dtype)
+                r <<= rel.dtype.type(lay.bb)
+                r |= (hi - lo).astype(rel.dtype)
+                rel[s:s + len(block), j] = r
+    return out, (None if rel is None else rel.reshape(-1))
 
 
 def match_faces(tets: np.ndarray) -> Tuple[np.ndarray, np.ndarray, int, np.ndarray]:
@@ -185,7 +198,7 @@ def match_faces(tets: np.ndarray) -> Tuple[np.ndarray, np.ndarray, int, np.ndarr
     lay = _layout(tets)
     rb = lay.rb
     mask = np.uint64((1 << rb) - 1)
-    v = _packed_records(tets, lay)
+    v, rel = _packed_records(tets, lay)
     v.sort()
     partner = np.full(n, -1, dtype=np.int32)
     boundary = []
@@ -211,12 +224,15 @@ def match_faces(tets: np.ndarray) -> Tuple[np.ndarray, np.ndarray, int, np.ndarr
         else:
             stop = len(h)
         counts = np.diff(np.append(starts, stop))
-        rec = (v[s:s + stop] & mask).astype(np.int64)
+        rec = np.bitwise_and(v[s:s + stop], mask).view(np.int64)   # < 2^31: same bits
         boundary.append(rec[starts[counts == 1]])
         two = starts[counts == 2]
         r1, r2 = rec[two], rec[two + 1]
         if lay.mode == "exact":
             same = np.ones(len(two), dtype=bool)
+        elif rel is not None:
+            # lo is exact in the key (equal here): compare the rest exactly
+            same = np.take(rel, r1) == np.take(rel, r2)
         else:
             t1, t2 = _sorted_triples(tets, r1), _sorted_triples(tets, r2)
             same = (t1[0] == t2[0]) & (t1[1] == t2[1]) & (t1[2] == t2[2])
