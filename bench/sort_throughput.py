@@ -7,9 +7,10 @@ directions, this measures
   t_topology (once), t_orient, t_successors, t_bfs, levels, per-view total,
   sorted Mtets/s and memory per tet
 
-for the OpenCL backend (as shipped: on CPU devices the single-worker search;
-and "opencl_persistent", the same kernels 1 and 2 with the search shared by
-one worker per compute unit),
+for the OpenCL backend (as shipped: on CPU devices with two or more compute
+units the owner-partitioned search; and the other search strategies with the
+same kernels 1 and 2: "opencl_single", one worker with plain loads and
+stores, and "opencl_persistent", workers claiming chunks with atomics),
 the numpy twin, a compiled single-thread Kahn sort on the same topology
 arrays (bench/kahn.c, built here with the system compiler) and VTK's
 approximate vtkCellCenterDepthSort when the vtk wheel is installed.  Each
@@ -167,7 +168,39 @@ def sorter_fn(s):
         out = dict(r.timings)
         out["levels"] = r.n_levels
         return out
+    run.sorter = s
     return run
+
+
+def launch_overhead_us(env, repeat=200):
+    """Median microseconds of one launch of an empty kernel, enqueue to wait."""
+    k = env.cl.Program(env.ctx, "__kernel void nop(void) {}").build().nop
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        k(env.queue, (1,), (1,)).wait()
+        times.append(time.perf_counter() - t0)
+    return 1e6 * statistics.median(times[repeat // 10:])
+
+
+def owner_stats(s, topo):
+    """Balance and cross traffic of the owner-partitioned search, per view:
+    share of cells in partition 1, the level-by-level balance (ideal / actual
+    time of two workers, 1 = even) and the decrements sent across per cell."""
+    from ..sorter.owners import owners_of
+    out = {"own_shift": s.engine.bfs.owners.own_shift, "views": []}
+    own = owners_of(np.arange(topo.n_cells), out["own_shift"])
+    for v in VIEWS:
+        r = s.sort(view_dir=v)
+        sizes1 = np.add.reduceat(own[r.order].astype(np.int64), r.level_starts[:-1])
+        sizes = np.diff(r.level_starts)
+        sizes0 = sizes - sizes1
+        out["views"].append({
+            "share_p1": float(sizes1.sum() / sizes.sum()),
+            "balance": float(sizes.sum() / 2 / np.maximum(sizes0, sizes1).sum()),
+            "cross_per_cell": float(s.engine.bfs.owners.last_cross / topo.n_cells),
+        })
+    return out
 
 
 def measure(n, repeat, numpy_max, lib):
@@ -191,9 +224,14 @@ def measure(n, repeat, numpy_max, lib):
         row["device"] = s.device_name
         row["strategy"] = s.engine.bfs.strategy
         engines.append(("opencl", sorter_fn(s)))
-        if s.engine.bfs.strategy != "persistent":
-            engines.append(("opencl_persistent",
-                            sorter_fn(sorter.Sorter(topo, backend="opencl", strategy="persistent"))))
+        for strategy in ("owners", "single", "persistent"):
+            if strategy != s.engine.bfs.strategy:
+                engines.append((f"opencl_{strategy}", sorter_fn(
+                    sorter.Sorter(topo, backend="opencl", strategy=strategy))))
+        owners = next((fn for name, fn in engines if name in ("opencl", "opencl_owners")
+                       and fn.sorter.engine.bfs.owners is not None), None)
+        if owners is not None:
+            row["owners"] = owner_stats(owners.sorter, topo)
     if m <= numpy_max:
         engines.append(("numpy", sorter_fn(sorter.Sorter(topo, backend="numpy"))))
     if lib is not None:
@@ -204,6 +242,8 @@ def measure(n, repeat, numpy_max, lib):
     except ImportError:
         vs = None
     row["roof_s"] = roofs(m, topo.n_interior)
+    if opencl_available():
+        row["launch_us"] = launch_overhead_us(s.engine.env)
     for name, r in interleaved_medians(engines, repeat).items():
         r["Mtets_per_s"] = m / r["total"] / 1e6
         row["results"][name] = r
@@ -216,7 +256,9 @@ def measure(n, repeat, numpy_max, lib):
     return row
 
 
-NAMES = ("opencl", "opencl_persistent", "c_kahn_1thread", "numpy", "vtk_cell_center_depth_sort")
+NAMES = ("opencl", "opencl_owners", "opencl_single", "opencl_persistent", "c_kahn_1thread", "numpy",
+         "vtk_cell_center_depth_sort")
+OPENCL = [n for n in NAMES if n.startswith("opencl")]
 
 
 def _ratio(res, a, b="c_kahn_1thread"):
@@ -227,19 +269,40 @@ def table_md(results):
     """The per-view table: ms/view (M tets/s) per engine and the ratios to C."""
     rows = results["rows"]
     names = [k for k in NAMES if any(k in r["results"] for r in rows)]
+    ratios = [n for n in OPENCL if n in names]
     out = ["| grid | tets | t_topology (s, once) | levels | " +
-           " | ".join(f"{n} ms/view (M tets/s)" for n in names) +
-           " | OpenCL / C Kahn | opencl_persistent / C Kahn |",
-           "|---" * (6 + len(names)) + "|"]
+           " | ".join(f"{n} ms/view (M tets/s)" for n in names) + " | " +
+           " | ".join(f"{n} / C Kahn" for n in ratios) + " |",
+           "|---" * (4 + len(names) + len(ratios)) + "|"]
     for r in rows:
         res = r["results"]
         cells = [f"{res[n]['total'] * 1e3:.1f} ({res[n]['Mtets_per_s']:.1f})" if n in res else "—"
                  for n in names]
         lv = int(res.get("opencl", res.get("numpy", {})).get("levels", 0))
         out.append(f"| {r['grid']}³ | {r['tets'] / 1e6:.2f}M | {r['t_topology']:.2f} | {lv} | "
-                   + " | ".join(cells) + f" | {_ratio(res, 'opencl'):.2f}× | "
-                   f"{_ratio(res, 'opencl_persistent'):.2f}× |")
+                   + " | ".join(cells) + " | " +
+                   " | ".join(f"{_ratio(res, n):.2f}×" for n in ratios) + " |")
     return "\n".join(out) + "\n"
+
+
+def launch_md(rows):
+    """One line: the launch overhead and the owner search's balance per grid."""
+    parts = []
+    for r in rows:
+        o = r.get("owners")
+        if o:
+            vs = o["views"]
+            parts.append(f"{r['grid']}³: blocks of 2^{o['own_shift']} ids, cells in partition 1 "
+                         + "/".join(f"{v['share_p1']:.2f}" for v in vs) + ", level balance "
+                         + "/".join(f"{v['balance']:.2f}" for v in vs) + ", decrements sent "
+                         "across " + "/".join(f"{v['cross_per_cell']:.2f}" for v in vs) +
+                         " per cell")
+    launch = [f"{r['grid']}³ {r['launch_us']:.0f} µs" for r in rows if "launch_us" in r]
+    out = "Owner-partitioned search (two views): " + "; ".join(parts) + "." if parts else ""
+    if launch:
+        out += (" " if out else "") + ("Empty-kernel launch + wait on this device: "
+                                        + ", ".join(launch) + ".")
+    return out
 
 
 def stages_md(results):
@@ -248,7 +311,7 @@ def stages_md(results):
            "roof successors | roof BFS |", "|---|---|---|---|---|---|---|---|---|"]
     for r in results["rows"]:
         roof = r["roof_s"]
-        for name in ("opencl", "opencl_persistent", "c_kahn_1thread"):
+        for name in OPENCL + ["c_kahn_1thread"]:
             o = r["results"].get(name)
             if not o:
                 continue
@@ -266,8 +329,10 @@ def markdown(results):
            f"{results['repeat']} runs after warm-up, two alternating view directions, the "
            "engines taking turns run by run. Per-view time = orient + successors + BFS "
            "(+ result read-back). opencl: as shipped (search strategy "
-           f"{rows[0].get('strategy', '?')!r}); opencl_persistent: the search shared by one "
-           "worker per compute unit.", "",
+           f"{rows[0].get('strategy', '?')!r}); opencl_owners: two workers each owning the "
+           "in-degrees of alternate blocks of cell ids, no atomics; opencl_single: one worker, "
+           "plain loads and stores; opencl_persistent: workers claiming chunks with atomics.",
+           "", launch_md(rows), "",
            table_md(results), "",
            f"Stages (ms, median) against their memory roofs (bytes moved at "
            f"{ROOF_BPS / 1e9:.0f} GB/s):", "",
@@ -308,7 +373,8 @@ def plot(results, path):
         return
     rows = results["rows"]
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    for name, style in [("opencl", "o-"), ("opencl_persistent", "o:"), ("c_kahn_1thread", "s-"),
+    for name, style in [("opencl", "o-"), ("opencl_owners", "o-"), ("opencl_single", "o--"),
+                        ("opencl_persistent", "o:"), ("c_kahn_1thread", "s-"),
                         ("numpy", "^-"),
                         ("vtk_cell_center_depth_sort", "x--")]:
         xs = [r["tets"] / 1e6 for r in rows if name in r["results"]]

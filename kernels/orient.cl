@@ -36,12 +36,18 @@ __kernel void orient(__global const float4 *plane,
 {
     int f0 = get_global_id(0) * BLOCK;
     int f1 = min(nf, f0 + BLOCK);
+    /* two passes: a branch-free float32 loop the compiler can vectorise,
+     * then (rarely) the float64 path over the faces it left undecided */
+    int unsure = 0;
     for (int f = f0; f < f1; ++f) {
         char d = decide32(plane[f], vx, vy, vz);
-#ifdef HAVE_FP64
-        if (d == DEC_UNDECIDED)
-            d = decide64(owner, tets, pts, f, PERSP, wx, wy, wz);
-#endif
+        unsure |= d == DEC_UNDECIDED;
         dec[f] = d;
     }
+#ifdef HAVE_FP64
+    if (unsure)
+        for (int f = f0; f < f1; ++f)
+            if (dec[f] == DEC_UNDECIDED)
+                dec[f] = decide64(owner, tets, pts, f, PERSP, wx, wy, wz);
+#endif
 }

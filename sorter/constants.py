@@ -15,7 +15,8 @@ __all__ = [
     "COUNT_MASK", "SUCC_SHIFT", "RELEASED_COUNT", "DEC_NONE", "DEC_AB", "DEC_BA",
     "DEC_UNDECIDED", "GAMMA32", "GAMMA64", "LEVEL_MARGIN", "FACE_VERTS", "ST_HEAD", "ST_TAIL",
     "ST_DONE", "ST_LEVEL_END", "ST_NLEVELS", "ST_STATUS", "ST_LEVEL_CAP", "ST_WORKERS",
-    "ST_SIZE", "STATUS_OK", "STATUS_LEVELS_FULL", "kernel_defines",
+    "ST_SIZE", "STATUS_OK", "STATUS_LEVELS_FULL", "ST_PART", "ST_PART_STRIDE", "PO_CLAIM",
+    "PO_DONE", "PO_QTAIL", "PO_OBTAIL", "PO_INREAD", "kernel_defines",
 ]
 
 # Per-cell search word: the in-degree still to come in the low 28 bits, the
@@ -53,8 +54,17 @@ ST_LEVEL_END = 48    # end of the level being expanded
 ST_NLEVELS = 64      # level boundaries recorded in levels[1 ..]
 ST_STATUS = 80       # STATUS_OK running or finished, STATUS_LEVELS_FULL
 ST_LEVEL_CAP = 81    # capacity of levels[] (entries)
-ST_WORKERS = 96      # workers that joined (diagnostics)
-ST_SIZE = 112
+ST_WORKERS = 96      # workers that joined (diagnostics; the owner-partitioned search reads it)
+# The owner-partitioned search (kernels/bfs_owners.cl): one cache line per
+# partition p at ST_PART + p * ST_PART_STRIDE, with these fields:
+ST_PART = 112
+ST_PART_STRIDE = 16
+PO_CLAIM = 0         # last level whose task of p was claimed (-1 before level 0)
+PO_DONE = 1          # last level whose task of p is finished (-1 before level 0)
+PO_QTAIL = 2         # cells appended to p's queue
+PO_OBTAIL = 3        # decrements p sent the other partition (its outbox fill)
+PO_INREAD = 4        # entries of the other partition's outbox p has applied
+ST_SIZE = 144
 STATUS_OK, STATUS_LEVELS_FULL = 0, 1
 
 
@@ -79,6 +89,7 @@ def kernel_defines() -> Dict[str, str]:
         "ST_SIZE": str(ST_SIZE),
     }
     for name in ("ST_HEAD", "ST_TAIL", "ST_DONE", "ST_LEVEL_END", "ST_NLEVELS", "ST_STATUS",
-                 "ST_LEVEL_CAP", "ST_WORKERS"):
+                 "ST_LEVEL_CAP", "ST_WORKERS", "ST_PART", "ST_PART_STRIDE", "PO_CLAIM", "PO_DONE",
+                 "PO_QTAIL", "PO_OBTAIL", "PO_INREAD"):
         out[name] = str(globals()[name])
     return out

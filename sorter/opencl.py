@@ -21,7 +21,7 @@ __all__ = ["OpenCLEngine", "BfsBuffers", "pack_cells"]
 
 WG = 256                     # work-group size on GPU devices
 BLOCK_CPU = 4096             # faces or cells per work-item of kernels 1 and 2 on CPU devices
-STRATEGIES = ("single", "persistent", "levels")
+STRATEGIES = ("single", "persistent", "levels", "owners")
 
 
 def _roundup(n, k=WG):
@@ -47,7 +47,7 @@ class BfsBuffers:
     ``b = BfsBuffers(env, nbr); b.upload(succ, indeg); b.run(depth_key)``.
     """
 
-    def __init__(self, env, nbr, strategy=None, level_capacity=None):
+    def __init__(self, env, nbr, strategy=None, level_capacity=None, own_shift=None):
         cl = env.cl
         self.env, self.m = env, len(nbr)
         self.strategy = strategy or ("single" if env.is_cpu else "levels")
@@ -58,7 +58,9 @@ class BfsBuffers:
         host = mf.USE_HOST_PTR if env.is_cpu else mf.COPY_HOST_PTR
         self.nbr = cl.Buffer(env.ctx, mf.READ_ONLY | host, hostbuf=self._nbr_host)
         m = max(self.m, 1)
-        self.cell = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
+        # scratch words past the cells, one cache line each (the
+        # owner-partitioned search's, kernels/bfs_owners.cl)
+        self.cell = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * (m + 48))
         self.order = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
         self.state = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * ST_SIZE)
         self.level_cap = int(level_capacity or min(self.m + 2, 4096) + LEVEL_MARGIN)
@@ -68,6 +70,15 @@ class BfsBuffers:
         self.k_single = env.kernel("bfs", "bfs_single", {"WG": WG})
         self.k_level = env.kernel("bfs", "bfs_level", {"WG": WG})
         self.workers = max(1, env.compute_units)
+        self.owners = None
+        if self.strategy == "owners":
+            from .owners import OwnerSearch
+            self.owners = OwnerSearch(self, own_shift)
+
+    @property
+    def nbr_host(self):
+        """(m, 4) int32, the neighbour table on the host."""
+        return self._nbr_host
 
     def set_extra(self, extra):
         """Extra successors (xstart (m+1,), xsucc (k,)) for kernel 3, or None."""
@@ -78,8 +89,10 @@ class BfsBuffers:
                                         hostbuf=np.zeros(1, np.int32))
             self.xstart = self.xsucc = self._dummy
             self.has_extra = np.int32(0)
+            self._extra_host = None
             return
         xstart, xsucc = (np.ascontiguousarray(a, dtype=np.int32) for a in extra)
+        self._extra_host = (xstart, xsucc)
         if len(xsucc) == 0:
             xsucc = np.zeros(1, np.int32)
         self.xstart = cl.Buffer(self.env.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=xstart)
@@ -94,13 +107,16 @@ class BfsBuffers:
         st[ST_LEVEL_CAP] = self.level_cap
         self.env.cl.enqueue_copy(self.env.queue, self.state, st)
 
-    def _read_state(self):
+    def read_state(self):
+        """(ST_SIZE,) int32, the search state block (tetsprite.sorter.constants)."""
         st = np.empty(ST_SIZE, dtype=np.int32)
         self.env.cl.enqueue_copy(self.env.queue, st, self.state)
         return st
 
-    def _write_state(self, st):
+    def write_state(self, st):
+        """Writes the search state block from ``st`` (ST_SIZE,) int32."""
         self.env.cl.enqueue_copy(self.env.queue, self.state, st)
+
 
     def _write_int(self, buf, index, value):
         self.env.cl.enqueue_copy(self.env.queue, buf, np.array([value], dtype=np.int32),
@@ -117,9 +133,9 @@ class BfsBuffers:
         if len(src):
             cl.enqueue_copy(q, self.order, src)
         self.reset_state()
-        st = self._read_state()
+        st = self.read_state()
         st[ST_TAIL] = len(src)
-        self._write_state(st)
+        self.write_state(st)
 
     # -------------------------------------------------------------- search
     def read_cells(self):
@@ -132,13 +148,15 @@ class BfsBuffers:
         """Kernel 3 and its host loop. Reads nbr and the cell words (consuming
         their counts); writes order.  Returns ``(order (m,) int32, level_starts (k+1,) int64,
         released, seconds of device time)``."""
+        if self.owners is not None:
+            return self.owners.run(depth_key, self._extra_host)
         cl, q = self.env.cl, self.env.queue
         if self.strategy != "single":    # bfs_single sets level 0 up itself
-            st = self._read_state()
+            st = self.read_state()
             lend = st[ST_TAIL]
             st[ST_LEVEL_END] = lend
             st[ST_NLEVELS] = 1 if lend > 0 else 0
-            self._write_state(st)
+            self.write_state(st)
             self._write_int(self.levels, 0, 0)
             if lend > 0:
                 self._write_int(self.levels, 1, lend)
@@ -165,7 +183,7 @@ class BfsBuffers:
             self._write_int(self.levels, k + 1, tail + 1)
             st[ST_TAIL] = st[ST_LEVEL_END] = tail + 1
             st[ST_NLEVELS] = k + 1
-            self._write_state(st)
+            self.write_state(st)
         order = np.empty(self.m, dtype=np.int32)
         n = int(st[ST_NLEVELS])
         lv = np.empty(n + 1, dtype=np.int32)
@@ -184,17 +202,17 @@ class BfsBuffers:
                    self.has_extra, self.cell, self.order, self.levels, self.state)
             ev.wait()
             seconds += _elapsed(ev)
-            st = self._read_state()
+            st = self.read_state()
             if st[ST_STATUS] != STATUS_LEVELS_FULL:
                 return st, seconds
             self._ensure_levels(2 * self.level_cap)
             st[ST_STATUS] = 0
             st[ST_LEVEL_CAP] = self.level_cap
-            self._write_state(st)
+            self.write_state(st)
 
     def _run_levels(self):
         cl, q = self.env.cl, self.env.queue
-        st = self._read_state()
+        st = self.read_state()
         start, end = int(st[ST_HEAD]), int(st[ST_LEVEL_END])
         k = int(st[ST_NLEVELS])
         seconds = 0.0
@@ -213,7 +231,7 @@ class BfsBuffers:
             start, end = end, tail
         st[ST_HEAD] = st[ST_DONE] = st[ST_LEVEL_END] = st[ST_TAIL] = end
         st[ST_NLEVELS] = k
-        self._write_state(st)
+        self.write_state(st)
         return st, seconds
 
     def _ensure_levels(self, need):
@@ -235,7 +253,7 @@ class OpenCLEngine:
     ``read_decisions()``, ``read_cells()``.  Seconds are device time.
     """
 
-    def __init__(self, topo, strategy=None):
+    def __init__(self, topo, strategy=None, own_shift=None):
         env = self.env = get_env()
         cl = env.cl
         mf = cl.mem_flags
@@ -254,7 +272,7 @@ class OpenCLEngine:
         self.buf = {k: cl.Buffer(env.ctx, mf.READ_ONLY | host, hostbuf=v)
                     for k, v in self._keep.items()}
         self.dec = cl.Buffer(env.ctx, mf.READ_WRITE, max(self.nf, 1))
-        self.bfs = BfsBuffers(env, topo.nbr, strategy=strategy)
+        self.bfs = BfsBuffers(env, topo.nbr, strategy=strategy, own_shift=own_shift)
         # CPU devices: each work-item loops over BLOCK consecutive faces or
         # cells (one work-group each); GPU devices: one work-item per element.
         self.block = BLOCK_CPU if env.is_cpu else 1

@@ -42,7 +42,7 @@ def run_both(nbr, succ, indeg, key, extra=None):
     if opencl_available():
         from tetsprite.sorter.device import get_env
         from tetsprite.sorter.opencl import BfsBuffers
-        for strategy in ("single", "persistent", "levels"):
+        for strategy in ("single", "persistent", "levels", "owners"):
             b = BfsBuffers(get_env(), nbr, strategy=strategy, level_capacity=8)
             b.set_extra(extra)
             b.upload(succ, indeg)
