@@ -33,18 +33,17 @@ __kernel void successors(__global const int *cface,
     for (int c = c0; c < c1; ++c) {
         int deg = has_extra ? xindeg[c] : 0;
         uint mask = 0;
+        /* branch-free over the four slots (the in-front test is a coin toss
+         * per face, a branch on it would mispredict half the time) */
         for (int j = 0; j < 4; ++j) {
             int cf = cface[4 * c + j];
-            if (cf < 0)
-                continue;
-            char d = dec[cf >> 1];
-            if (d == DEC_NONE)
-                continue;
+            int valid = cf >= 0;
+            char d = dec[valid ? cf >> 1 : 0];
+            int edge = valid & (d != DEC_NONE);
             /* this cell is in front when it is a and the edge is a -> b, or b and b -> a */
-            if ((d == DEC_AB) == ((cf & 1) == 0))
-                mask |= 1u << j;
-            else
-                ++deg;
+            int front = (d == DEC_AB) == ((cf & 1) == 0);
+            mask |= (uint)(edge & front) << j;
+            deg += edge & !front;
         }
         cell[c] = (uint)deg | (mask << SUCC_SHIFT);
         if (deg == 0) {
