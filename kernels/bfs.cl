@@ -30,6 +30,9 @@
  *   bfs_level       one work-item per frontier cell (GPU devices), appends
  *                   aggregated per work-group; the host launches once per
  *                   level and learns only the new TAIL.
+ * A fourth driver, without atomics on the in-degrees, has a file of its own:
+ * bfs_owners.cl (two workers, each owning the counters of alternate blocks
+ * of cell ids; CPU devices with two or more compute units).
  */
 #include "common.h"
 #include "bfs_state.h"

@@ -17,11 +17,20 @@ from .constants import (
 )
 from .device import get_env
 
-__all__ = ["OpenCLEngine", "BfsBuffers", "pack_cells"]
+__all__ = ["OpenCLEngine", "BfsBuffers", "pack_cells", "default_strategy"]
 
 WG = 256                     # work-group size on GPU devices
 BLOCK_CPU = 4096             # faces or cells per work-item of kernels 1 and 2 on CPU devices
 STRATEGIES = ("single", "persistent", "levels", "owners")
+
+
+def default_strategy(env):
+    """The search driver measured fastest on ``env``'s kind of device
+    (bench/sort_throughput.py): "owners" on CPU devices with two or more
+    compute units, "single" on one, "levels" on GPU devices."""
+    if not env.is_cpu:
+        return "levels"
+    return "owners" if env.compute_units >= 2 else "single"
 
 
 def _roundup(n, k=WG):
@@ -50,7 +59,7 @@ class BfsBuffers:
     def __init__(self, env, nbr, strategy=None, level_capacity=None, own_shift=None):
         cl = env.cl
         self.env, self.m = env, len(nbr)
-        self.strategy = strategy or ("single" if env.is_cpu else "levels")
+        self.strategy = strategy or default_strategy(env)
         if self.strategy not in STRATEGIES:
             raise ValueError(f"strategy must be one of {STRATEGIES}, got {self.strategy!r}")
         mf = cl.mem_flags

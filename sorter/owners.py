@@ -68,11 +68,13 @@ class OwnerSearch:
         self.bfs, self.m = bfs, bfs.m
         own_shift = self.own_shift = int(default_own_shift(bfs.m) if own_shift is None else own_shift)
         nbr = bfs.nbr_host
+        own = owners_of(np.arange(self.m), own_shift)
+        cross = (nbr >= 0) & ((((nbr >> own_shift) & 1).astype(np.int8)) != own[:, None])
+        self.face_cross = np.array([np.count_nonzero(cross[own == p]) for p in (0, 1)], np.int64)
+        del cross
         # one spare entry at the end of each queue and outbox (the kernel
         # writes one entry past the last it keeps)
-        self.q1base = int(np.count_nonzero(owners_of(np.arange(self.m), own_shift) == 0)) + 1
-        rows = np.repeat(np.arange(self.m, dtype=np.int64), 4)
-        self.face_cross = cross_counts(rows, nbr.ravel(), own_shift)
+        self.q1base = int(np.count_nonzero(own == 0)) + 1
         self.queue = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * (self.m + 2))
         self.cap = int(bfs.level_cap)
         self.rec = cl.Buffer(env.ctx, mf.READ_WRITE, 16 * self.cap)
