@@ -12,8 +12,9 @@ import numpy as np
 
 from . import twin
 from .constants import (
-    COUNT_MASK, LEVEL_MARGIN, RELEASED_COUNT, ST_DONE, ST_HEAD, ST_LEVEL_CAP, ST_LEVEL_END,
-    ST_NLEVELS, ST_SIZE, ST_STATUS, ST_TAIL, STATUS_LEVELS_FULL, SUCC_SHIFT,
+    COUNT_MASK, LEVEL_MARGIN, PO_CLAIM, PO_DONE, RELEASED_COUNT, ST_DONE, ST_HEAD, ST_LEVEL_CAP,
+    ST_LEVEL_END, ST_NLEVELS, ST_PART, ST_PART_STRIDE, ST_SIZE, ST_STATUS, ST_TAIL,
+    STATUS_LEVELS_FULL, SUCC_SHIFT,
 )
 from .device import get_env
 
@@ -110,10 +111,14 @@ class BfsBuffers:
 
     # -------------------------------------------------------------- state
     def reset_state(self):
-        """Writes state: HEAD = TAIL = DONE = 0, LEVEL_END = -1 (before kernel 2)."""
+        """Writes state: HEAD = TAIL = DONE = 0, LEVEL_END = -1 (before kernel
+        2); for the owner-partitioned search CLAIM = DONE = -1 per partition."""
         st = np.zeros(ST_SIZE, dtype=np.int32)
         st[ST_LEVEL_END] = -1
         st[ST_LEVEL_CAP] = self.level_cap
+        for p in (0, 1):
+            st[ST_PART + p * ST_PART_STRIDE + PO_CLAIM] = -1
+            st[ST_PART + p * ST_PART_STRIDE + PO_DONE] = -1
         self.env.cl.enqueue_copy(self.env.queue, self.state, st)
 
     def read_state(self):

@@ -16,7 +16,7 @@ import numpy as np
 
 from . import twin
 from .constants import (
-    PO_CLAIM, PO_DONE, PO_INREAD, PO_OBTAIL, PO_QTAIL, RELEASED_COUNT, ST_LEVEL_CAP, ST_NLEVELS,
+    PO_CLAIM, PO_DONE, PO_OBTAIL, PO_QTAIL, RELEASED_COUNT, ST_LEVEL_CAP, ST_NLEVELS,
     ST_PART, ST_PART_STRIDE, ST_STATUS, ST_TAIL, ST_WORKERS, STATUS_LEVELS_FULL, STATUS_OK,
     SUCC_SHIFT,
 )
@@ -77,7 +77,8 @@ class OwnerSearch:
         self.q1base = int(np.count_nonzero(own == 0)) + 1
         self.queue = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * (self.m + 2))
         self.cap = int(bfs.level_cap)
-        self.rec = cl.Buffer(env.ctx, mf.READ_WRITE, 16 * self.cap)
+        self.rec = cl.Buffer(env.ctx, mf.READ_WRITE | mf.COPY_HOST_PTR,
+                             hostbuf=np.zeros(4 * self.cap, np.int32))   # rec[0:4] stays 0
         self.outbox, self.ob_cap = None, np.zeros(2, np.int64)
         self.kernel = env.kernel("bfs_owners", "bfs_owners", {"OWN_SHIFT": self.own_shift})
         self.last_cross = 0      # decrements sent across partitions in the last search
@@ -100,6 +101,7 @@ class OwnerSearch:
         new = cl.Buffer(self.env.ctx, cl.mem_flags.READ_WRITE, 16 * cap)
         cl.enqueue_copy(self.env.queue, new, self.rec, byte_count=16 * self.cap)
         self.rec, self.cap = new, cap
+        self.bfs.level_cap = cap        # what reset_state writes for the next search
 
     def run(self, depth_key, extra):
         """The search over the cell words and sources kernel 2 (or
@@ -110,18 +112,15 @@ class OwnerSearch:
         if self.m == 0:
             return np.zeros(0, np.int32), np.zeros(1, np.int64), 0, 0.0
         self._ensure_outbox(extra)
-        st = b.read_state()
-        st[ST_NLEVELS] = 0
-        st[ST_STATUS] = STATUS_OK
-        for p in (0, 1):
-            st[_part(p, PO_CLAIM)] = st[_part(p, PO_DONE)] = -1
-            st[_part(p, PO_QTAIL)] = st[_part(p, PO_OBTAIL)] = st[_part(p, PO_INREAD)] = 0
-        cl.enqueue_copy(q, self.rec, np.zeros(4, np.int32))
-        released, seconds = 0, 0.0
+        # the first launch runs on the state BfsBuffers.reset_state wrote
+        # before kernel 2 (no host round trip); later ones on the state as
+        # the last launch left it, amended here
+        released, seconds, st = 0, 0.0, None
         while True:
-            st[ST_WORKERS] = 0
-            st[ST_LEVEL_CAP] = self.cap
-            b.write_state(st)
+            if st is not None:
+                st[ST_WORKERS] = 0
+                st[ST_LEVEL_CAP] = self.cap
+                b.write_state(st)
             ev = self.kernel(q, (2,), (1,), b.nbr, b.xstart, b.xsucc, b.has_extra, b.cell,
                              b.order, self.queue, self.outbox, self.rec, b.state,
                              np.int32(self.m), np.int32(self.q1base), np.int32(self.ob_cap[0]))
