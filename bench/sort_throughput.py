@@ -7,10 +7,11 @@ directions, this measures
   t_topology (once), t_orient, t_successors, t_bfs, levels, per-view total,
   sorted Mtets/s and memory per tet
 
-for the OpenCL backend (as shipped: on CPU devices with two or more compute
-units the owner-partitioned search; and the other search strategies with the
-same kernels 1 and 2: "opencl_single", one worker with plain loads and
-stores, and "opencl_persistent", workers claiming chunks with atomics),
+for the OpenCL backend with each CPU search strategy on the same kernels 1
+and 2 ("opencl_owners", two workers owning alternate blocks of cell ids, the
+default on CPU devices with two or more compute units; "opencl_single", one
+worker with plain loads and stores; "opencl_persistent", workers claiming
+chunks with atomics),
 the numpy twin, a compiled single-thread Kahn sort on the same topology
 arrays (bench/kahn.c, built here with the system compiler) and VTK's
 approximate vtkCellCenterDepthSort when the vtk wheel is installed.  Each
@@ -222,16 +223,12 @@ def measure(n, repeat, numpy_max, lib):
     if opencl_available():
         s = sorter.Sorter(topo, backend="opencl")
         row["device"] = s.device_name
-        row["strategy"] = s.engine.bfs.strategy
-        engines.append(("opencl", sorter_fn(s)))
+        row["strategy"] = s.engine.bfs.strategy      # the default on this device
         for strategy in ("owners", "single", "persistent"):
-            if strategy != s.engine.bfs.strategy:
-                engines.append((f"opencl_{strategy}", sorter_fn(
-                    sorter.Sorter(topo, backend="opencl", strategy=strategy))))
-        owners = next((fn for name, fn in engines if name in ("opencl", "opencl_owners")
-                       and fn.sorter.engine.bfs.owners is not None), None)
-        if owners is not None:
-            row["owners"] = owner_stats(owners.sorter, topo)
+            engines.append((f"opencl_{strategy}", sorter_fn(
+                s if strategy == row["strategy"] else
+                sorter.Sorter(topo, backend="opencl", strategy=strategy))))
+        row["owners"] = owner_stats(engines[0][1].sorter, topo)
     if m <= numpy_max:
         engines.append(("numpy", sorter_fn(sorter.Sorter(topo, backend="numpy"))))
     if lib is not None:
@@ -257,7 +254,7 @@ def measure(n, repeat, numpy_max, lib):
 
 
 NAMES = ("opencl", "opencl_owners", "opencl_single", "opencl_persistent", "c_kahn_1thread", "numpy",
-         "vtk_cell_center_depth_sort")
+         "vtk_cell_center_depth_sort")   # "opencl": the default strategy (results before the split)
 OPENCL = [n for n in NAMES if n.startswith("opencl")]
 
 
@@ -278,7 +275,7 @@ def table_md(results):
         res = r["results"]
         cells = [f"{res[n]['total'] * 1e3:.1f} ({res[n]['Mtets_per_s']:.1f})" if n in res else "—"
                  for n in names]
-        lv = int(res.get("opencl", res.get("numpy", {})).get("levels", 0))
+        lv = int(res.get("opencl_owners", res.get("numpy", {})).get("levels", 0))
         out.append(f"| {r['grid']}³ | {r['tets'] / 1e6:.2f}M | {r['t_topology']:.2f} | {lv} | "
                    + " | ".join(cells) + " | " +
                    " | ".join(f"{_ratio(res, n):.2f}×" for n in ratios) + " |")
@@ -328,8 +325,8 @@ def markdown(results):
            f"C baseline: {results['cc']} -O3, one thread, on the input numbering. Median of "
            f"{results['repeat']} runs after warm-up, two alternating view directions, the "
            "engines taking turns run by run. Per-view time = orient + successors + BFS "
-           "(+ result read-back). opencl: as shipped (search strategy "
-           f"{rows[0].get('strategy', '?')!r}); opencl_owners: two workers each owning the "
+           "(+ result read-back). The OpenCL search strategies, same kernels 1 and 2 (default on "
+           f"this device: {rows[0].get('strategy', '?')!r}): opencl_owners: two workers each owning the "
            "in-degrees of alternate blocks of cell ids, no atomics; opencl_single: one worker, "
            "plain loads and stores; opencl_persistent: workers claiming chunks with atomics.",
            "", launch_md(rows), "",

@@ -52,8 +52,11 @@
 #ifndef OWN_SHIFT
 #error "build with OWN_SHIFT (the owner block shift, tetsprite.sorter.owners) as a -D option"
 #endif
+/* Polls before a worker takes the other partition's unclaimed task: long
+ * enough for a running worker to claim its own (a microsecond), short enough
+ * that a worker the OS has descheduled costs little. */
 #ifndef PATIENCE
-#define PATIENCE 4096
+#define PATIENCE 256
 #endif
 
 #define OWNER(c) (((c) >> OWN_SHIFT) & 1)
