@@ -8,10 +8,9 @@ directions, this measures
   sorted Mtets/s and memory per tet
 
 for the OpenCL backend with each CPU search strategy on the same kernels 1
-and 2 ("opencl_owners", two workers owning alternate blocks of cell ids, the
-default on CPU devices with two or more compute units; "opencl_single", one
-worker with plain loads and stores; "opencl_persistent", workers claiming
-chunks with atomics),
+and 2 ("opencl_owners", two workers owning alternate blocks of cell ids;
+"opencl_single", one worker with plain loads and stores, the default on CPU
+devices; "opencl_persistent", workers claiming chunks with atomics),
 the numpy twin, a compiled single-thread Kahn sort on the same topology
 arrays (bench/kahn.c, built here with the system compiler) and VTK's
 approximate vtkCellCenterDepthSort when the vtk wheel is installed.  Each

@@ -32,7 +32,7 @@
  *                   level and learns only the new TAIL.
  * A fourth driver, without atomics on the in-degrees, has a file of its own:
  * bfs_owners.cl (two workers, each owning the counters of alternate blocks
- * of cell ids; CPU devices with two or more compute units).
+ * of cell ids).
  */
 #include "common.h"
 #include "bfs_state.h"

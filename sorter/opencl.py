@@ -27,11 +27,10 @@ STRATEGIES = ("single", "persistent", "levels", "owners")
 
 def default_strategy(env):
     """The search driver measured fastest on ``env``'s kind of device
-    (bench/sort_throughput.py): "owners" on CPU devices with two or more
-    compute units, "single" on one, "levels" on GPU devices."""
-    if not env.is_cpu:
-        return "levels"
-    return "owners" if env.compute_units >= 2 else "single"
+    (bench/results/sort_throughput.md): "single" on CPU devices (on the 2-CU
+    PoCL device the owner-partitioned and the persistent searches were
+    slower), "levels" on GPU devices."""
+    return "single" if env.is_cpu else "levels"
 
 
 def _roundup(n, k=WG):

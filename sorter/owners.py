@@ -24,7 +24,9 @@ from .constants import (
 __all__ = ["OwnerSearch", "OWN_SHIFT", "default_own_shift", "owners_of", "cross_counts"]
 
 # Blocks of 2**OWN_SHIFT consecutive cell ids alternate between the two
-# partitions (chosen by measurement in bench/sort_throughput.py).
+# partitions.  On the 100^3 grid blocks of 2^8, 2^10 and 2^12 ids all split
+# the frontier evenly (level balance >= 0.99) and the larger blocks send
+# fewer decrements across; bench/results/sort_throughput.md uses 2^10.
 OWN_SHIFT = 10
 
 

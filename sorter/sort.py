@@ -77,12 +77,11 @@ class Sorter:
         one logged warning; "opencl" raises :class:`NoDeviceError` without a device.
     strategy : None | "owners" | "single" | "persistent" | "levels"
         OpenCL search driver: two workers each owning the in-degrees of
-        alternate blocks of cell ids, no atomics (the default on CPU devices
-        with two or more compute units); one work-item running the whole
-        search with plain loads and stores (the default on other CPU
-        devices); one launch with a worker per compute unit claiming chunks
-        with atomics; or one launch per level (GPU devices).  All give the
-        same levels.
+        alternate blocks of cell ids, no atomics; one work-item running the
+        whole search with plain loads and stores (the default on CPU
+        devices, measured fastest there); one launch with a worker per
+        compute unit claiming chunks with atomics; or one launch per level
+        (the default on GPU devices).  All give the same levels.
     engine : optional, an engine object to use instead of ``backend``
         (:class:`~tetsprite.sorter.twin.NumpyEngine` or
         :class:`~tetsprite.sorter.opencl.OpenCLEngine` of the same topology).
