@@ -58,6 +58,7 @@ from .context import GLError, check_error, context_info, create_context, current
 from .frame import Frame
 from .programs import ProgramCache, program_key, uniforms
 from .scene import Scene
+from .preintegration import AXES
 from .tables import TableCache
 
 __all__ = ["Renderer", "GLError", "FRAGMENTS", "VERTICES", "FRAMEBUFFERS"]
@@ -93,6 +94,11 @@ class Renderer:
         Default resident layout of scenes (see :mod:`tetsprite.renderer.buffers`).
     table_format : {"f4", "f2"}
         Texel type of the 3D table texture.
+    table_axis : {"pieces", "support", "uniform"}
+        The table's scalar axes (:mod:`tetsprite.renderer.preintegration`):
+        pieces (default) puts texels on the transfer function's control
+        points over the range where it has extinction, support spreads them
+        evenly over that range, uniform over the whole field range.
     debug : bool
         Check the GL error state after every draw (raises :class:`GLError`).
     early_termination : bool
@@ -106,7 +112,7 @@ class Renderer:
 
     def __init__(self, width, height, framebuffer="rgba32f", fragment=None, vertex="full",
                  table_res=(128, 64), length_axis="log", layout="compact", table_format="f4",
-                 debug=False, early_termination=True, opaque=DEFAULT_OPAQUE):
+                 debug=False, early_termination=True, opaque=DEFAULT_OPAQUE, table_axis="pieces"):
         for name, v in (("width", width), ("height", height)):
             if isinstance(v, bool) or int(v) != v or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
@@ -127,6 +133,8 @@ class Renderer:
             raise ValueError(f"length_axis must be 'log' or 'linear', got {length_axis!r}")
         if table_format not in ("f4", "f2"):
             raise ValueError(f"table_format must be 'f4' or 'f2', got {table_format!r}")
+        if table_axis not in AXES:
+            raise ValueError(f"table_axis must be one of {AXES}, got {table_axis!r}")
         self.width, self.height = int(width), int(height)
         self.framebuffer, self.fragment, self.vertex = framebuffer, fragment, vertex
         self.table_res = (int(table_res[0]), int(table_res[1]))
@@ -144,7 +152,8 @@ class Renderer:
         #: Sprite runs shorter than this between quad runs are drawn as quads.
         self.min_sprite_run = culling.MIN_SPRITE_RUN
         self.programs = ProgramCache(self.ctx)
-        self.tables = TableCache(self.ctx, moderngl, self.table_res, length_axis, table_format)
+        self.tables = TableCache(self.ctx, moderngl, self.table_res, length_axis, table_format,
+                                 table_axis)
         self._scenes = []
         #: Early termination (None when off) and its chunk of cells.
         self.termination = None
@@ -304,7 +313,8 @@ class Renderer:
             if mark:
                 ert.mark(self._fbo)
             key = program_key(cls, frame.perspective, self.fragment, self.vertex, scene.layout,
-                              scene.tf.scale == "log", scene.table.length_axis == "log")
+                              scene.tf.scale == "log", scene.table.length_axis == "log",
+                              scene.table)
             prog = self.programs.get(key)
             if key not in prepared:
                 n_bytes += uniforms(prog, frame, scene.table, scene.tf)

@@ -8,6 +8,20 @@ into sub-steps over which colour and extinction come from the transfer
 function's closed-form antiderivative, and the transparency is carried
 analytically from sub-step to sub-step.  Length axis linear or logarithmic
 (Kraus et al. 2004).
+
+Scalar axes (``axis``):
+
+* ``"uniform"``: ``res_s`` evenly spaced texels over the range;
+* ``"support"``: the same over the part of the range where the extinction is
+  not identically 0 (:meth:`TransferFunction.support`); the fragment stage
+  first clips each segment to that interval (the parts outside it emit and
+  absorb nothing), so a narrow feature gets all the texels;
+* ``"pieces"``: as ``"support"``, with a non-uniform axis: every control
+  point of the transfer function lies on a texel, and each linear piece gets
+  its own texels (at least :data:`PER_PIECE`, the rest by width), so no
+  texel interval straddles a bend of the function.  The fragment stage maps
+  the TF coordinate to the texel coordinate through the axis' knots (a
+  monotone piecewise-linear warp, one uniform array, binary search).
 """
 
 import math
@@ -16,12 +30,66 @@ import numpy as np
 
 from ..sorter.arrays import readonly
 
-__all__ = ["preintegrate", "PreintegrationTable", "table_smearing"]
+__all__ = ["preintegrate", "PreintegrationTable", "table_smearing", "piece_knots", "AXES",
+           "MAX_KNOTS", "PER_PIECE"]
+
+#: Scalar axes of a table (see the module doc).
+AXES = ("uniform", "support", "pieces")
+#: Most knots of a ``"pieces"`` axis (the fragment stage's search array; a
+#: function with more pieces falls back to an even axis).
+MAX_KNOTS = 64
+#: Texel intervals each linear piece gets at least (when the axis has them).
+PER_PIECE = 4
+
+
+def piece_knots(tf, s_range, res_s, per_piece=PER_PIECE):
+    """Knots of a ``"pieces"`` axis of ``res_s`` texels over ``s_range``.
+
+    The control points' TF coordinates inside ``s_range`` and its two ends
+    are the knots; piece ``i`` gets ``n_i`` texel intervals: ``min(per_piece,
+    (res_s - 1) // pieces)`` each, the rest shared by width (largest
+    remainder).  Returns ``(knot_u, knot_i)``, (K,) float64 TF coordinates and
+    (K,) float64 texel indices (integers, 0 .. res_s - 1), or None when the
+    function has more pieces than the axis has intervals (or than
+    :data:`MAX_KNOTS` - 1), or knots that float32 cannot tell apart.
+    """
+    lo, hi = (float(v) for v in s_range)
+    w = tf.coordinate(tf.s)
+    u = np.concatenate([[lo], w[(w > lo) & (w < hi)], [hi]])
+    widths = np.diff(u)
+    pieces, n_int = len(widths), int(res_s) - 1
+    if pieces > n_int or len(u) > MAX_KNOTS - 1:
+        return None
+    if not (np.diff(u.astype(np.float32)) > 0).all():
+        return None
+    m = min(int(per_piece), n_int // pieces)
+    share = widths / widths.sum() * (n_int - m * pieces)
+    n = m + np.floor(share).astype(np.int64)
+    left = n_int - int(n.sum())
+    if left > 0:
+        n[np.argsort(np.floor(share) - share, kind="stable")[:left]] += 1
+    return u, np.concatenate([[0], np.cumsum(n)]).astype(np.float64)
+
+
+def _support_range(tf, s_range):
+    """``s_range`` narrowed to the TF coordinates of ``tf.support()`` and the
+    field interval segments are clipped to: ``((lo, hi), (clip_lo, clip_hi))``
+    (clip ends infinite where the support is open), or ``(s_range, None)``."""
+    sup = tf.support()
+    if sup is None:
+        return s_range, None
+    lo, hi = s_range
+    cl = -math.inf if not np.isfinite(sup[0]) else float(tf.coordinate(sup[0]))
+    ch = math.inf if not np.isfinite(sup[1]) else float(tf.coordinate(sup[1]))
+    nlo, nhi = max(lo, cl), min(hi, ch)
+    if not nlo < nhi:
+        return s_range, None
+    return (nlo, nhi), sup
 
 
 
 def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
-             min_length=None, s_range=None, n_steps=None):
+                 min_length=None, s_range=None, n_steps=None, axis="uniform"):
     """The 3D pre-integration table ``(s_front, s_back, length) -> RGBA`` of
     transfer function ``tf`` (:meth:`TransferFunction.preintegrate`).
 
@@ -42,7 +110,11 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
         Range of the TF coordinate (log10 of the field for log scale) the
         scalar axes cover; default :attr:`coordinate_range`.
     n_steps : int, optional
-        Sub-steps per segment (default from the largest optical depth).
+        Sub-steps per segment (default from the largest optical depth); the
+        control points a segment crosses are added as sub-step ends.
+    axis : {"uniform", "support", "pieces"}
+        The scalar axes (module doc); "pieces" falls back to "support" when
+        the function has more pieces than the axis can hold.
 
     Returns
     -------
@@ -70,19 +142,40 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
     lo, hi = tf.coordinate_range if s_range is None else (float(v) for v in s_range)
     if not (np.isfinite(lo) and np.isfinite(hi)) or not lo < hi:
         raise ValueError(f"s_range must be finite with lo < hi, got {(lo, hi)!r}")
-    u = np.linspace(lo, hi, res_s)
+    if axis not in AXES:
+        raise ValueError(f"axis must be one of {AXES}, got {axis!r}")
+    clip = None
+    if axis != "uniform":
+        (lo, hi), clip = _support_range(tf, (lo, hi))
+    knots = piece_knots(tf, (lo, hi), res_s) if axis == "pieces" else None
+    if knots is None:
+        axis = "uniform" if axis == "uniform" else "support"
+        knots = (np.array([lo, hi]), np.array([0.0, res_s - 1.0]))
+    u = np.interp(np.arange(res_s), knots[1], knots[0])
     sig_axis = 10.0 ** u if tf.scale == "log" else u
     if n_steps is None:
         n_steps = int(np.clip(np.ceil(12 * np.sqrt(tf.tau_max * max_length)), 24, 128))
     rgba = np.empty((res_l, res_s, res_s, 4), dtype=np.float32)
     q = np.arange(n_steps + 1) / n_steps
     span = float(sig_axis[-1] - sig_axis[0])
-    rows = max(1, 2_000_000 // (res_s * n_steps * 4))
+    # Control points inside the axis: sub-step ends too, so that no sub-step
+    # straddles a bend of the transfer function.
+    ctrl = np.asarray(tf.s, dtype=np.float64)
+    ctrl = ctrl[(ctrl > sig_axis[0]) & (ctrl < sig_axis[-1])]
+    n_sub = n_steps + len(ctrl)
+    rows = max(1, 2_000_000 // (res_s * n_sub * 4))
     for b0 in range(0, res_s, rows):
         sb = sig_axis[b0:b0 + rows, None]                  # (nb, 1)   s_back
         sf = sig_axis[None, :]                             # (1, res_s) s_front
         ds = sb - sf                                       # (nb, res_s)
-        sig = sf[..., None] + ds[..., None] * q            # (nb, res_s, N+1)
+        qq = np.broadcast_to(q, ds.shape + q.shape)
+        if len(ctrl):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                qc = np.clip((ctrl - sf[..., None]) / ds[..., None], 0.0, 1.0)
+            qc = np.where(np.isfinite(qc), qc, 0.0)
+            qq = np.sort(np.concatenate([qq, qc], axis=-1), axis=-1)
+        sig = sf[..., None] + ds[..., None] * qq           # (nb, res_s, n_sub+1)
+        sig[..., 0] = np.broadcast_to(sf, ds.shape)
         sig[..., -1] = np.broadcast_to(sb, ds.shape)
         dF = np.diff(tf.antiderivative(sig), axis=-2)   # (nb, res_s, N, 4)
         flat = np.abs(ds) <= 1e-9 * np.maximum(np.maximum(np.abs(sb), np.abs(sf)), span)
@@ -90,14 +183,15 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
             per_u = dF / np.where(flat, 1.0, ds)[..., None, None]
         if flat.any():
             c, t = tf.evaluate(0.5 * (sig[..., 1:] + sig[..., :-1])[flat])
-            per_u[flat] = np.concatenate([c * t[..., None], t[..., None]], axis=-1) / n_steps
+            dq = np.diff(qq, axis=-1)[flat]
+            per_u[flat] = np.concatenate([c * t[..., None], t[..., None]], axis=-1) * dq[..., None]
         d1 = np.maximum(per_u[..., 3], 0.0)                # optical depth per unit length
         with np.errstate(divide="ignore", invalid="ignore"):
             cavg = np.where(d1[..., None] > 0, per_u[..., :3] / d1[..., None], 0.0)
         cavg = np.clip(cavg, 0.0, 1.0)
         nb = len(sb)
-        d1 = d1.reshape(nb * res_s, n_steps)
-        cavg = cavg.reshape(nb * res_s, n_steps, 3)
+        d1 = d1.reshape(nb * res_s, n_sub)
+        cavg = cavg.reshape(nb * res_s, n_sub, 3)
         wgt = np.empty_like(d1)
         for l0 in range(res_l):
             # Sub-step n emits cavg[n] with weight T(before n) - T(after n).
@@ -107,7 +201,8 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
             out = rgba[l0, b0:b0 + nb].reshape(nb * res_s, 4)
             out[:, :3] = np.matmul(wgt[:, None, :], cavg)[:, 0]
             out[:, 3] = 1.0 - trans[:, -1]
-    return PreintegrationTable(rgba, (lo, hi), length_axis, min_length, max_length, tf.scale)
+    return PreintegrationTable(rgba, (lo, hi), length_axis, min_length, max_length, tf.scale,
+                               axis=axis, knots=knots, clip=clip)
 
 
 
@@ -122,14 +217,23 @@ class PreintegrationTable:
         ``s_axis[b]`` at exit.  C order, so it uploads as a 3D texture of size
         ``(res_s, res_s, res_l)`` with x = s_front, y = s_back, z = length.
     s_axis : (res_s,) float64, TF coordinate of each scalar texel
-        (``linspace(*s_range, res_s)``; log10 of the field for a log scale).
+        (log10 of the field for a log scale): ``interp(arange(res_s),
+        knot_i, knot_u)``, ``linspace(*s_range, res_s)`` on an even axis.
+    knots : ((K,) float64 knot_u, (K,) float64 knot_i), the axis' knots
+        (TF coordinates and their texel indices; K = 2 on an even axis).
+    axis : "uniform" | "support" | "pieces" (module doc).
+    clip : (lo, hi) float field values, or None: segments are clipped to this
+        interval before the lookup (ends may be infinite).
     lengths : (res_l,) float64, segment length of each layer.
     s_range : (lo, hi) float; length_axis : "log" | "linear";
     min_length, max_length : float; scale : the TF's scale.
 
-    Shader recipe (what :meth:`lookup` emulates): with ``u = coordinate(field)``
-    at entry and exit, ``x = (0.5 + clamp((u_f - lo) / (hi - lo), 0, 1) *
-    (res_s - 1)) / res_s`` (same for ``y`` with ``u_b``), ``z = (0.5 + a(L) *
+    Shader recipe (what :meth:`segment` and :meth:`lookup` emulate): the
+    segment is clipped to ``clip`` (its field values are linear along it, so
+    the entry, exit and length shrink in proportion); with ``u =
+    coordinate(field)`` at entry and exit, ``x = (0.5 + interp(u_f, knot_u,
+    knot_i)) / res_s`` (clamped at the ends; on an even axis ``clamp((u_f -
+    lo) / (hi - lo), 0, 1) * (res_s - 1)`` inside), same for ``y`` with ``u_b``, ``z = (0.5 + a(L) *
     (res_l - 1)) / res_l`` with ``a(L) = clamp(log(L / min_length) /
     log(max_length / min_length), 0, 1)`` (log) or ``clamp(L / max_length, 0,
     1)`` (linear); ``rgba = texture(table, (x, y, z)) * k(L)`` with linear
@@ -139,13 +243,20 @@ class PreintegrationTable:
     axis (whose first layer is length 0).
     """
 
-    def __init__(self, rgba, s_range, length_axis, min_length, max_length, scale="linear"):
+    def __init__(self, rgba, s_range, length_axis, min_length, max_length, scale="linear",
+                 axis="uniform", knots=None, clip=None):
         self.rgba = readonly(np.ascontiguousarray(rgba, dtype=np.float32))
         res_l, res_s = self.rgba.shape[0], self.rgba.shape[1]
         self.s_range = (float(s_range[0]), float(s_range[1]))
         self.length_axis, self.scale = length_axis, scale
         self.min_length, self.max_length = float(min_length), float(max_length)
-        self.s_axis = readonly(np.linspace(*self.s_range, res_s))
+        self.axis = axis
+        self.clip = None if clip is None else (float(clip[0]), float(clip[1]))
+        if knots is None:
+            knots = (np.array(self.s_range), np.array([0.0, res_s - 1.0]))
+        self.knots = (readonly(np.asarray(knots[0], np.float64)),
+                      readonly(np.asarray(knots[1], np.float64)))
+        self.s_axis = readonly(np.interp(np.arange(res_s), self.knots[1], self.knots[0]))
         if length_axis == "log":
             r = self.max_length / self.min_length
             self.lengths = readonly(self.min_length * r ** (np.arange(res_l) / (res_l - 1)))
@@ -158,11 +269,11 @@ class PreintegrationTable:
 
     def texcoords(self, u_front, u_back, length):
         """Texture coordinates (..., 3) float64 (x, y, z) in [0, 1]; see the class doc."""
-        lo, hi = self.s_range
         res_l, res_s = self.rgba.shape[0], self.rgba.shape[1]
         uf, ub, L = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (u_front, u_back, length)))
-        x = (0.5 + np.clip((uf - lo) / (hi - lo), 0, 1) * (res_s - 1)) / res_s
-        y = (0.5 + np.clip((ub - lo) / (hi - lo), 0, 1) * (res_s - 1)) / res_s
+        ku, ki = self.knots
+        x = (0.5 + np.interp(uf, ku, ki)) / res_s
+        y = (0.5 + np.interp(ub, ku, ki)) / res_s
         if self.length_axis == "log":
             with np.errstate(divide="ignore"):
                 a = np.log(np.maximum(L, 0) / self.min_length) / math.log(self.max_length / self.min_length)
@@ -206,19 +317,71 @@ class PreintegrationTable:
                     out = out + wx * wy * wz * texel
         return out * self.length_scale(length)[..., None]
 
+    @property
+    def warp_size(self):
+        """Entries of the fragment stage's knot array: 0 on an even axis (a
+        linear map), else the smallest power of two above the knot count."""
+        if self.axis != "pieces":
+            return 0
+        return max(4, 1 << int(len(self.knots[0])).bit_length())
+
+    def warp_uniform(self):
+        """(warp_size, 4) float32 knot array of the fragment stage: (u, x, dx/du,
+        0) per knot, x the texture coordinate; padded with increasing u at
+        the last x (so a search never leaves the axis)."""
+        n = self.warp_size
+        ku, ki = self.knots
+        res_s = self.rgba.shape[1]
+        out = np.zeros((n, 4), dtype=np.float64)
+        k = len(ku)
+        out[:k, 0] = ku
+        out[:k, 1] = (0.5 + ki) / res_s
+        out[:k - 1, 2] = np.diff(out[:k, 1]) / np.diff(ku)
+        pad = np.arange(1, n - k + 1)
+        out[k:, 0] = ku[-1] + pad * (ku[-1] - ku[0] + 1.0)
+        out[k:, 1] = out[k - 1, 1]
+        return out.astype(np.float32)
+
+    def clip_segment(self, s_front, s_back, length):
+        """The part of each segment inside :attr:`clip`, as the fragment stage
+        takes it: ``(s_front, s_back, length)`` (...) float64 field values and
+        lengths (length 0 where a segment misses the interval)."""
+        sf, sb, L = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (s_front, s_back, length)))
+        if self.clip is None:
+            return sf, sb, L
+        lo, hi = self.clip
+        ds = sb - sf
+        with np.errstate(divide="ignore", invalid="ignore"):
+            fa = np.where(ds != 0, (lo - sf) / ds, np.where(sf >= lo, -np.inf, np.inf))
+            fb = np.where(ds != 0, (hi - sf) / ds, np.where(sf <= hi, np.inf, -np.inf))
+        f0 = np.clip(np.minimum(fa, fb), 0.0, 1.0)
+        f1 = np.clip(np.maximum(fa, fb), 0.0, 1.0)
+        f1 = np.maximum(f1, f0)
+        return sf + ds * f0, sf + ds * f1, L * (f1 - f0)
+
+    def segment(self, s_front, s_back, length, tf):
+        """What the fragment stage computes for segments with field values
+        ``s_front``, ``s_back`` (...) and lengths ``length`` (...) of the
+        table's transfer function ``tf``: clip, then :meth:`lookup`; (..., 4)
+        float64."""
+        sf, sb, L = self.clip_segment(s_front, s_back, length)
+        return self.lookup(tf.coordinate(sf), tf.coordinate(sb), L)
+
     def __repr__(self):
         res_l, res_s = self.rgba.shape[0], self.rgba.shape[1]
-        return (f"PreintegrationTable({res_s}x{res_s}x{res_l}, s_range={self.s_range}, "
+        return (f"PreintegrationTable({res_s}x{res_s}x{res_l}, {self.axis} axis, s_range={self.s_range}, "
                 f"length_axis={self.length_axis!r}, lengths {self.min_length:.3g}..{self.max_length:.3g})")
 
 
-def table_smearing(tf, s_range, res_s):
+def table_smearing(tf, s_range, res_s, axis_knots=None):
     """How much a table of ``res_s`` texels over the TF-axis range ``s_range``
     smears ``tf``: sampled at the texels and interpolated linearly (what the
     texture does), the largest departure of the extinction or the emission
     from the transfer function, as a fraction of its largest extinction;
     and the smallest power-of-two resolution (up to 4096) that brings it to
-    10 % or less.  Returns ``(deviation, resolution)``."""
+    10 % or less.  ``axis_knots``: those of a non-uniform axis
+    (:attr:`PreintegrationTable.knots`; default: an even axis).  Returns
+    ``(deviation, resolution)``."""
     lo, hi = s_range
     knots = tf.coordinate(tf.s)
     knots = knots[(knots > lo) & (knots < hi)]
@@ -229,7 +392,10 @@ def table_smearing(tf, s_range, res_s):
         return np.column_stack([rgb * tau[:, None], tau])
 
     def deviation(res, oversample):
-        u_tex = np.linspace(lo, hi, res)
+        if axis_knots is not None and res == res_s:
+            u_tex = np.interp(np.arange(res), axis_knots[1], axis_knots[0])
+        else:
+            u_tex = np.linspace(lo, hi, res)
         u_fine = np.union1d(np.linspace(lo, hi, oversample * (res - 1) + 1), knots)
         exact, coarse = em(u_fine), em(u_tex)
         interp = np.column_stack([np.interp(u_fine, u_tex, coarse[:, k]) for k in range(4)])

@@ -17,15 +17,19 @@ SHADER = "tet.glsl"
 _TEXTURE_SHIFT = int(np.log2(buffers.TEXTURE_WIDTH))
 
 
-def program_key(cls, perspective, fragment, vertex, layout, log_scale, log_length):
+def program_key(cls, perspective, fragment, vertex, layout, log_scale, log_length, table=None):
     """A hashable key naming one program: a tuple of (name, value) pairs.
 
     cls : the cell class of the run (SPRITE draws points; QUAD and NEAR the
-    geometry-shader quad path; NEAR cells always take ``planes``)."""
+    geometry-shader quad path; NEAR cells always take ``planes``).
+    table : the scene's PreintegrationTable (its scalar axis: knot array
+    size and segment clipping), or None for an even axis without clipping."""
     alg = "planes" if cls == NEAR else fragment
+    warp = 0 if table is None else int(table.warp_size)
+    clip = table is not None and table.clip is not None
     return (("quad", cls != SPRITE), ("persp", bool(perspective)), ("alg", alg),
             ("vertex", vertex), ("layout", layout), ("log_scale", bool(log_scale)),
-            ("log_length", bool(log_length)))
+            ("log_length", bool(log_length)), ("warp", warp), ("clip", clip))
 
 
 class ProgramCache:
@@ -48,6 +52,8 @@ class ProgramCache:
                 "TEXTURE_SHIFT": _TEXTURE_SHIFT,
                 "LOG_SCALE": int(k["log_scale"]),
                 "LOG_LENGTH": int(k["log_length"]),
+                "WARP_SIZE": int(k.get("warp", 0)),
+                "TABLE_CLIP": int(k.get("clip", False)),
                 "QUAD_PATH": True if k["quad"] else None,
                 "VERTEX_NULL": True if k["vertex"] == "null" else None,
                 f"ALG_{k['alg'].upper()}": True,
@@ -93,6 +99,7 @@ def uniforms(prog, frame, table, tf):
         "u_min_length": float(max(table.min_length, 1e-30)),
         "u_smin": float(10.0 ** lo) if tf.scale == "log" else 0.0,
         "u_zero": 0.0,
+        "u_clip": _clip(table.clip),
         "u_table": 0,
         "u_points": 1,
         "u_scalars": 2,
@@ -102,4 +109,15 @@ def uniforms(prog, frame, table, tf):
         if name in prog:
             prog[name].value = v
             nbytes += 4 * (len(v) if isinstance(v, tuple) else 1)
+    if "u_knots" in prog:
+        knots = table.warp_uniform().tobytes()
+        prog["u_knots"].write(knots)
+        nbytes += len(knots)
     return nbytes
+
+
+def _clip(clip):
+    """u_clip: the table's clip interval as float32-safe values (open ends +-1e30)."""
+    if clip is None:
+        return (-1e30, 1e30)
+    return tuple(float(np.clip(v, -1e30, 1e30)) for v in clip)

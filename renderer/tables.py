@@ -4,6 +4,11 @@ A table depends on the transfer function, the range of the TF axis it
 covers, the longest segment and the table's resolution and format; the cache
 keeps the most recently used ones (each is ``res_s**2 * res_l`` texels of
 16 B) and releases the least recently used that no live scene holds.
+
+On the default ``"pieces"`` axis (:mod:`.preintegration`) the scalar
+resolution grows with the number of the function's linear pieces inside the
+table's range, to :data:`PER_PIECE` texel intervals each, up to
+:data:`MAX_AUTO_RES` texels.
 """
 
 import logging
@@ -11,15 +16,29 @@ import warnings
 
 import numpy as np
 
-from .preintegration import table_smearing
+from .preintegration import AXES, PER_PIECE, table_smearing
 from .table_probe import TableProbe, check_table_size
 
-__all__ = ["TableCache", "MAX_TABLES"]
+__all__ = ["TableCache", "MAX_TABLES", "MAX_AUTO_RES", "scalar_resolution"]
 
 log = logging.getLogger(__name__)
 
 #: Tables kept per context (least recently used released first).
 MAX_TABLES = 8
+#: Largest scalar resolution the "pieces" axis chooses by itself (a 256 x 256
+#: x 64 RGBA32F table is 64 MiB).
+MAX_AUTO_RES = 256
+
+
+def scalar_resolution(tf, s_range, res_s, axis):
+    """Texels per scalar axis of a table of ``tf`` over ``s_range``: ``res_s``,
+    or on a "pieces" axis enough for :data:`PER_PIECE` intervals per piece of
+    the function inside the range (at most :data:`MAX_AUTO_RES`)."""
+    if axis != "pieces":
+        return int(res_s)
+    w = tf.coordinate(tf.s)
+    pieces = 1 + int(((w > s_range[0]) & (w < s_range[1])).sum())
+    return int(max(res_s, min(MAX_AUTO_RES, PER_PIECE * pieces + 1)))
 
 
 class TableCache:
@@ -28,12 +47,16 @@ class TableCache:
     ctx : moderngl context; moderngl : the module (for filter constants)
     table_res : (res_s, res_l); length_axis : "log" | "linear"
     table_format : "f4" | "f2"
+    table_axis : "pieces" | "support" | "uniform" (:mod:`.preintegration`)
     """
 
-    def __init__(self, ctx, moderngl, table_res, length_axis, table_format):
+    def __init__(self, ctx, moderngl, table_res, length_axis, table_format, table_axis="pieces"):
+        if table_axis not in AXES:
+            raise ValueError(f"table_axis must be one of {AXES}, got {table_axis!r}")
         self.ctx, self._mgl = ctx, moderngl
         self.res_s, self.res_l = int(table_res[0]), int(table_res[1])
         self.length_axis, self.table_format = length_axis, table_format
+        self.table_axis = table_axis
         self._tables = {}
         self._probe = None
 
@@ -42,14 +65,16 @@ class TableCache:
         segments up to ``max_length``.  ``in_use``: textures live scenes hold
         (never released)."""
         key = (tf.key(), self.res_s, self.res_l, self.length_axis, s_range, float(max_length),
-               self.table_format)
+               self.table_format, self.table_axis)
         hit = self._tables.pop(key, None)
         if hit is None:
-            _warn_if_coarse(tf, s_range, self.res_s)
-            table = tf.preintegrate(res_s=self.res_s, res_l=self.res_l, max_length=max_length,
-                                    length_axis=self.length_axis, s_range=s_range)
+            res_s = scalar_resolution(tf, s_range, self.res_s, self.table_axis)
+            table = tf.preintegrate(res_s=res_s, res_l=self.res_l, max_length=max_length,
+                                    length_axis=self.length_axis, s_range=s_range,
+                                    axis=self.table_axis)
+            _warn_if_coarse(tf, table)
             data = table.rgba if self.table_format == "f4" else table.rgba.astype(np.float16)
-            shape = (self.res_s, self.res_s, self.res_l)
+            shape = (res_s, res_s, self.res_l)
             if self._probe is None:
                 from .context import context_info
                 self._probe = TableProbe(self.ctx, self._mgl, context_info(self.ctx))
@@ -90,12 +115,14 @@ class TableCache:
             self._probe = None
 
 
-def _warn_if_coarse(tf, s_range, res_s):
+def _warn_if_coarse(tf, table):
     """Warn (the user should change the table size) when sampling the transfer
     function at the table's texels smears more than 10 % of its extinction."""
-    dev, need = table_smearing(tf, s_range, res_s)
+    res_s = table.rgba.shape[1]
+    dev, need = table_smearing(tf, table.s_range, res_s,
+                               axis_knots=table.knots if table.axis == "pieces" else None)
     if dev > 0.1:
-        lo, hi = s_range
+        lo, hi = table.s_range
         warnings.warn(
             f"the transfer function has features narrower than the pre-integration table's "
             f"{res_s} texels over [{lo:.3g}, {hi:.3g}] (up to {dev:.0%} of its extinction is "

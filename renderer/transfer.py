@@ -139,6 +139,20 @@ class TransferFunction:
         out = np.stack([np.interp(u, self._w, self._v[:, c]) for c in range(4)], axis=-1)
         return out[..., :3], out[..., 3]
 
+    def support(self):
+        """The field interval ``(lo, hi)`` outside which ``tau`` is exactly 0:
+        ``lo = s[i - 1]`` where ``tau[i]`` is the first non-zero control value
+        (``-inf`` when it is ``tau[0]``, held constant below ``s[0]``), and
+        ``hi`` likewise from the end; None when ``tau`` is 0 everywhere.
+        Returns two floats (field units) or None."""
+        nz = np.flatnonzero(self._tau > 0)
+        if not len(nz):
+            return None
+        i, j = int(nz[0]), int(nz[-1])
+        lo = -math.inf if i == 0 else float(self._s[i - 1])
+        hi = math.inf if j == len(self._s) - 1 else float(self._s[j + 1])
+        return lo, hi
+
     def transparent(self, lo, hi):
         """True where ``tau`` is exactly 0 on the whole field interval [lo, hi].
 
@@ -353,9 +367,9 @@ class TransferFunction:
         return self.integrator.antiderivative(sigma)
 
     def preintegrate(self, res_s=128, res_l=64, max_length=None, length_axis="log",
-                     min_length=None, s_range=None, n_steps=None):
+                     min_length=None, s_range=None, n_steps=None, axis="uniform"):
         """The 3D pre-integration table ``(s_front, s_back, length) -> RGBA``:
         a :class:`renderer.preintegration.PreintegrationTable`; see
         :func:`renderer.preintegration.preintegrate` for the parameters."""
         return _preintegrate(self, res_s, res_l, max_length, length_axis, min_length, s_range,
-                            n_steps)
+                             n_steps, axis)

@@ -20,6 +20,8 @@
 //   VERTEX_NULL     vertex: projection and sprite size only (the paper's Table 4).
 //   LOG_SCALE       the transfer function's axis is log10 of the field.
 //   LOG_LENGTH      the table's length axis is logarithmic.
+//   WARP_SIZE       > 0: the table's scalar axis is non-uniform (u_knots).
+//   TABLE_CLIP      segments are clipped to the transfer function's support.
 //
 // Camera space (all per-tet constants live there): X along right, Y along up',
 // Z along forward (the view direction); the frame is left-handed. The screen
@@ -313,17 +315,47 @@ uniform vec4 u_lmap;        // length: z = log(L) * x + y (log axis) or L * x + 
 uniform float u_min_length; // segments shorter than this scale the shortest entry
 uniform float u_zero;       // 0: keeps the null program's inputs alive
 uniform float u_smin;       // log scale: the field value of the table's first texel
+#if TABLE_CLIP
+uniform vec2 u_clip;        // field values outside which the extinction is 0 (+-BIG: open)
+#endif
+#if WARP_SIZE
+// The table's non-uniform scalar axis: knot k = (TF coordinate, texture
+// coordinate, slope to knot k + 1, 0), padded past the last knot with
+// increasing coordinates and slope 0.
+uniform vec4 u_knots[WARP_SIZE];
+#endif
 
 float table_s(float s)
 {
 #if LOG_SCALE
     s = log2(max(s, u_smin)) * 0.30102999566398120;  // log10, clamped at the table's start
 #endif
+#if WARP_SIZE
+    // Binary search for the last knot at or below s (clamped at the first).
+    s = max(s, u_knots[0].x);
+    int i = 0;
+    for (int step = WARP_SIZE / 2; step > 0; step /= 2)
+        if (u_knots[i + step].x <= s) i += step;
+    return u_knots[i].y + (s - u_knots[i].x) * u_knots[i].z;
+#else
     return s * u_smap.x + u_smap.y;
+#endif
 }
 
 vec4 segment(float s_front, float s_back, float len)
 {
+#if TABLE_CLIP
+    // Only the part of the segment inside u_clip emits or absorbs: the field
+    // is linear along it, so entry, exit and length shrink in proportion.
+    float ds = s_back - s_front;
+    vec2 f = ds != 0.0 ? (u_clip - s_front) / ds
+                       : vec2(s_front >= u_clip.x ? -BIG : BIG, s_front <= u_clip.y ? BIG : -BIG);
+    float f0 = clamp(min(f.x, f.y), 0.0, 1.0), f1 = clamp(max(f.x, f.y), 0.0, 1.0);
+    if (!(f1 > f0)) discard;
+    s_back = s_front + ds * f1;
+    s_front += ds * f0;
+    len *= f1 - f0;
+#endif
 #if LOG_LENGTH
     float z = log(max(len, u_min_length)) * u_lmap.x + u_lmap.y;
 #else

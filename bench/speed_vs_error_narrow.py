@@ -1,0 +1,82 @@
+"""The narrow-feature scenes of the speed-vs-error report.
+
+A transfer function with a 1 %-wide opaque band (of the field's range) that
+holds a sharp colour step (0.1 % wide) at its centre, on a 20k-point Delaunay
+ball and a 24^3 grid, orthographic and perspective, at 96 x 96: features far
+narrower than one texel of an even 128-texel table over the field's range,
+and (on the grid) far thinner than a cell.
+"""
+
+import numpy as np
+
+from .. import sorter
+from ..renderer.colormaps import colormap_colors
+from ..renderer.transfer import TransferFunction
+from ..sorter.samples import grid_tets, seismic_field
+from ..sorter.view import Camera
+
+__all__ = ["NARROW_SCENES", "narrow_tf", "ball_mesh", "grid_mesh", "narrow_scene"]
+
+#: Scene name -> (mesh, projection).
+NARROW_SCENES = {"narrow-ball-ortho": ("ball", False), "narrow-ball-persp": ("ball", True),
+                 "narrow-grid-ortho": ("grid", False), "narrow-grid-persp": ("grid", True)}
+SIZE = 96
+WARM, COLD = (1.0, 0.45, 0.05), (0.1, 0.45, 1.0)
+
+
+def ball_mesh(n_points=20000, seed=7):
+    """Delaunay of ``n_points`` uniform random points in the unit ball (scipy),
+    with a smooth field ``f`` in about [0, 1]."""
+    from scipy.spatial import Delaunay
+    rng = np.random.default_rng(seed)
+    p = rng.random((int(n_points * 2.2), 3)) * 2 - 1
+    p = p[np.linalg.norm(p, axis=1) <= 1][:n_points]
+    x, y, z = p.T
+    f = (0.5 + 0.25 * np.sin(1.5 * np.pi * x) * np.sin(np.pi * y)
+         + 0.25 * np.cos(1.2 * np.pi * z + 1.0) * np.cos(0.5 * np.pi * x))
+    return sorter.TetMesh(p, Delaunay(p).simplices, fields={"f": f}, drop_degenerate=True)
+
+
+def grid_mesh(n=24):
+    """The unit cube as ``n^3`` hexahedra x 5 tets, field ``f`` = the seismic wave."""
+    pts, tets = grid_tets(n)
+    return sorter.TetMesh(pts, tets, fields={"f": seismic_field(pts)})
+
+
+def _median_gradient(mesh, values):
+    """Median |grad f| over the cells (f linear in each tet)."""
+    p = mesh.points[mesh.tets]
+    e = p[:, 1:] - p[:, :1]
+    ds = values[mesh.tets[:, 1:]] - values[mesh.tets[:, :1]]
+    g = np.linalg.solve(e, ds[..., None])[..., 0]
+    return float(np.median(np.linalg.norm(g, axis=1)))
+
+
+def narrow_tf(mesh, field="f", center=0.5, width=0.01, step=0.001, depth=2.0):
+    """The narrow-band transfer function over the field's range [lo, hi]:
+    extinction 0 outside ``center -+ width / 2`` (fractions of the range),
+    rising linearly to ``tau`` at ``center -+ width / 4``; colour warm below
+    ``center - step / 2`` and cold above ``center + step / 2``; ``tau`` gives
+    the band an optical depth of about ``depth`` across, at the median field
+    gradient."""
+    v = mesh.field(field)
+    lo, hi = float(v.min()), float(v.max())
+    tau = depth * _median_gradient(mesh, v) / (width * (hi - lo))
+    c, w, h = center, width, step
+    x = np.array([0.0, c - w / 2, c - w / 4, c - h / 2, c + h / 2, c + w / 4, c + w / 2, 1.0])
+    ends = colormap_colors("viridis", [0.0, 1.0])
+    rgb = np.array([ends[0], WARM, WARM, WARM, COLD, COLD, COLD, ends[1]])
+    t = tau * np.array([0, 0, 1, 1, 1, 1, 0, 0], dtype=np.float64)
+    return TransferFunction(lo + x * (hi - lo), rgb, t)
+
+
+def narrow_scene(name):
+    """(mesh, field, tf, cam, width, height, description) of a NARROW_SCENES entry."""
+    kind, persp = NARROW_SCENES[name]
+    mesh = ball_mesh() if kind == "ball" else grid_mesh()
+    cam = (Camera.orbit(mesh, 40, 25, perspective=True) if persp else Camera.orbit(mesh, 30, 20))
+    what = ("Delaunay of 20,000 random points in the unit ball (scipy, seed 7)" if kind == "ball"
+            else "24^3 grid x 5 tets, seismic field")
+    desc = (f"{what}, {'perspective orbit (40, 25)' if persp else 'orthographic orbit (30, 20)'}; "
+            "1 %-wide opaque band with a 0.1 %-wide colour step")
+    return mesh, "f", narrow_tf(mesh), cam, SIZE, SIZE, desc

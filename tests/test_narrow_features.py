@@ -1,0 +1,46 @@
+"""Narrow transfer-function features at the default settings, against the
+exact reference: a 1 %-wide opaque band holding a 0.1 %-wide colour step, on
+a 20k-point Delaunay ball and a 24^3 grid at 96 x 96, orthographic and
+perspective.  Target (CONTRACT.md units, four channels): RMSE <= 0.1/255
+and max <= 2/255.  An even 128-texel table over the field's range gives
+RMSE 2-8/255 and max 60-130/255 on these scenes.
+"""
+
+import numpy as np
+import pytest
+
+from tetsprite.bench.speed_vs_error_narrow import NARROW_SCENES, narrow_scene
+from tetsprite.renderer.exact import render_reference
+from tetsprite.renderer.image import image_error, save_png
+
+pytestmark = pytest.mark.gl
+
+RMSE, MAX = 0.1, 2.0
+
+
+@pytest.mark.parametrize("name", sorted(NARROW_SCENES))
+def test_narrow_band_at_default_settings(renderer, name, tmp_path):
+    mesh, field, tf, cam, w, h, _ = narrow_scene(name)
+    ref = render_reference(mesh, field, tf, cam, w, h)
+    assert ref[..., 3].max() > 0.5            # the band is there, and opaque somewhere
+    r = renderer(w, h)
+    img = r.render(r.scene(mesh, field=field, tf=tf), cam).image
+    err = image_error(img, ref)
+    if not (err["rmse_255"] <= RMSE and err["max_255"] <= MAX):
+        save_png(img, tmp_path / "ours.png")
+        save_png(ref, tmp_path / "reference.png")
+        save_png(np.abs(img - ref) * 16, tmp_path / "diff16.png")
+    assert err["rmse_255"] <= RMSE, err
+    assert err["max_255"] <= MAX, err
+
+
+def test_even_table_smears_the_band(renderer):
+    # The same scene through an even axis over the whole field range: the
+    # failure the default axis removes (so the scene really is a hard one).
+    mesh, field, tf, cam, w, h, _ = narrow_scene("narrow-grid-ortho")
+    ref = render_reference(mesh, field, tf, cam, w, h)
+    r = renderer(w, h, table_axis="uniform")
+    with pytest.warns(RuntimeWarning, match="narrower than the pre-integration table"):
+        sc = r.scene(mesh, field=field, tf=tf)
+    err = image_error(r.render(sc, cam).image, ref)
+    assert err["max_255"] > 10 * MAX, err
