@@ -63,6 +63,7 @@ from .speed_vs_error_common import (
     SORTS,
     TILE_ROWS,
 )
+from .speed_vs_error_narrow import NARROW_SCENES, narrow_scene
 from .speed_vs_error_peers import _peer_module, _peer_worker, run_peer
 from .speed_vs_error_reference import (
     cached_reference,
@@ -155,6 +156,9 @@ def build_scene(name, quick=False, size=None):
         tf = band_tf(mesh.field(fld), center=0.12, width=0.08, tau_max=4.0)
         cam = Camera.orbit(mesh, 20, 30)
         desc = "SPX (spx.inp, degenerate cells dropped; strongly non-convex), orthographic orbit (20, 30)"
+    elif name in NARROW_SCENES:
+        mesh, fld, tf, cam, w, h, desc = narrow_scene(name)
+        side = w
     else:
         raise ValueError(f"unknown scene {name!r}; choose from {', '.join(SCENES)}")
     w, h = size if size is not None else (side, side)
@@ -171,12 +175,14 @@ class Config:
     fragment: str = "planes"
     table_res: tuple = (128, 64)
     length_axis: str = "log"
+    table_axis: str = "pieces"
     sort: str = "exact"
     primitive: str = "sprites"       # "sprites" or "quads" (every cell through the geometry shader)
 
     def renderer_kwargs(self):
         return {"framebuffer": self.framebuffer, "fragment": self.fragment,
-                "table_res": tuple(self.table_res), "length_axis": self.length_axis}
+                "table_res": tuple(self.table_res), "length_axis": self.length_axis,
+                "table_axis": self.table_axis}
 
     def options(self):
         d = asdict(self)
@@ -197,6 +203,13 @@ def configurations(quick=False):
                 continue
             out.append(replace(d, name=f"table {res}x{res}x{res // 2} {axis}", axis="table",
                                table_res=(res, res // 2), length_axis=axis))
+    # The table's scalar axis: even over the support, even over the field's
+    # range (the previous default), also at 256 texels.
+    out.append(replace(d, name="support axis", axis="table axis", table_axis="support"))
+    out.append(replace(d, name="uniform axis (previous default)", axis="table axis",
+                       table_axis="uniform"))
+    out.append(replace(d, name="uniform axis 256x256x128", axis="table axis",
+                       table_axis="uniform", table_res=(256, 128)))
     for fb in ("rgba16f", "rgba8"):
         out.append(replace(d, name=fb, axis="framebuffer", framebuffer=fb))
     out.append(replace(d, name="paper fragment", axis="fragment", fragment="paper"))

@@ -11,7 +11,8 @@ __all__ = ["DATA", "RESULTS", "CACHE", "SCENES", "PEERS", "SORTS", "REFERENCE_SO
 DATA = str(data_dir())
 RESULTS = str(results_dir())
 CACHE = str(cache_dir())
-SCENES = ("seismic", "comb", "delaunay", "spx")
+SCENES = ("seismic", "comb", "delaunay", "spx", "narrow-ball-ortho", "narrow-ball-persp",
+          "narrow-grid-ortho", "narrow-grid-persp")
 PEERS = ("projected", "raycast", "zsweep")
 SORTS = ("exact", "mpvo", "centroid", "none")
 # Source files whose change invalidates cached references.

@@ -46,9 +46,14 @@ def markdown(report):
          "same size as the timed frame (orthographic references in bands of "
          f"{TILE_ROWS} rows with exactly the full image's rays). Every scene's transfer function is "
          "viridis with one narrow opaque band (`opacity=\"band\"`), the case where the table's "
-         "resolution matters; cells the band makes invisible are culled (`n drawn`).",
+         "resolution matters; the *narrow-* scenes (`bench/speed_vs_error_narrow.py`) have a "
+         "1 %-wide opaque band holding a 0.1 %-wide colour step instead. Cells the band makes "
+         "invisible are culled (`n drawn`).",
          "",
-         "Default: planes fragment, RGBA32F, table 128x128x64 with a log length axis, exact sort "
+         "Default: planes fragment, RGBA32F, table 128x128x64 with a log length axis and the "
+         "*pieces* scalar axis (segments clipped to the range where the transfer function has "
+         "extinction, texels on its control points; *support axis*: even texels over that range; "
+         "*uniform axis*: even texels over the field's whole range, the previous default), exact sort "
          "(`Sorter.sort(mode=\"exact\", grid=PixelGrid.from_camera(cam, w, h))`), point sprites. "
          "Each other row changes one axis (column *varies*) unless it is a *combo*. Sorts: *mpvo* = "
          "adjacency graph only; *centroid* = argsort of the cell centroids' depth along the view "
@@ -164,8 +169,8 @@ def summary_lines(report):
     return L + [""]
 
 
-_MARKERS = {"default": "*", "table": "o", "framebuffer": "s", "fragment": "^", "sort": "v",
-            "primitive": "D", "combo": "P"}
+_MARKERS = {"default": "*", "table": "o", "table axis": "<", "framebuffer": "s", "fragment": "^",
+            "sort": "v", "primitive": "D", "combo": "P"}
 
 
 _PEER_MARKERS = {"projected": "X", "raycast": "h", "zsweep": "p"}
