@@ -2,8 +2,9 @@
 exact reference: a 1 %-wide opaque band holding a 0.1 %-wide colour step, on
 a 20k-point Delaunay ball and a 24^3 grid at 96 x 96, orthographic and
 perspective.  Target (CONTRACT.md units, four channels): RMSE <= 0.1/255
-and max <= 2/255.  An even 128-texel table over the field's range gives
-RMSE 2-8/255 and max 60-130/255 on these scenes.
+and max <= 2/255.  Before the table's support clipping and control-point
+axis (an even 128-texel table over the field's range, the previous default)
+these scenes gave RMSE 2.5-10.4/255 and max 102-244/255.
 """
 
 import numpy as np
