@@ -4,6 +4,8 @@ eye, non-convex and disconnected meshes, a visibility cycle.
 
 Tolerance as tests/test_gl_render.py (RMSE <= 0.5/255, max <= 4/255) unless
 a test states and explains its own."""
+import warnings
+
 import numpy as np
 import pytest
 from scipy.spatial import Delaunay
@@ -86,11 +88,18 @@ def test_huge_and_sub_pixel_cells_in_one_view(r):
     assert frame.n_quads > 0 and frame.n_sprites > 0
 
 
-def test_features_narrower_than_the_table_warn(r):
+def test_features_narrower_than_the_table_warn(renderer):
+    # An even axis over the whole field range smears the 0.02 %-wide band; the
+    # default axis (texels on the control points, over the band) resolves it.
     pts, tets = sorter.grid_tets(3)
     mesh = sorter.TetMesh(pts, tets, fields={"f": pts[:, 0] * 100})
     tf = TransferFunction(s=[0.0, 0.01, 0.02, 100.0], rgb=[[1, 0, 0]] * 4, tau=[0, 50, 0, 0])
+    even = renderer(W, H, table_axis="uniform")
     with pytest.warns(RuntimeWarning, match="smeared"):
+        even.render(even.scene(mesh, field="f", tf=tf), Camera.default(mesh))
+    r = renderer(W, H)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
         r.render(r.scene(mesh, field="f", tf=tf), Camera.default(mesh))
 
 

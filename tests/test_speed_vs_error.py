@@ -119,11 +119,14 @@ def test_configurations_vary_one_axis_at_a_time():
     configs = sve.configurations()
     names = [c.name for c in configs]
     assert len(names) == len(set(names)) and configs[0] == sve.DEFAULT
-    fields = ("framebuffer", "fragment", "table_res", "length_axis", "sort", "primitive")
+    fields = ("framebuffer", "fragment", "table_res", "length_axis", "table_axis", "sort",
+              "primitive")
     for c in configs:
         changed = [f for f in fields if getattr(c, f) != getattr(sve.DEFAULT, f)]
         if c.axis == "table":
             assert set(changed) <= {"table_res", "length_axis"} and changed
+        elif c.axis == "table axis":
+            assert "table_axis" in changed and set(changed) <= {"table_axis", "table_res"}
         elif c.axis not in ("default", "combo"):
             assert len(changed) == 1, (c.name, changed)
     assert {c.sort for c in configs} == set(sve.SORTS)
