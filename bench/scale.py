@@ -15,7 +15,7 @@ a hex) the stages run in one process, in order:
   topology (median of ``--repeat``): the topology is reported as a multiple
   of one such sort;
 - ``frame``: one ``--size``² frame with that order (upload included), then a
-  second one.
+  second one when the first took under a minute.
 
 Memory per stage: the peak of numpy's allocations during the stage
 (``tracemalloc``, which sees every numpy array) in bytes per tet, and the
@@ -40,6 +40,9 @@ from ..sorter.samples import grid_tets, seismic_field
 from . import report, results_dir
 from .sort_throughput import KahnC, build_kahn
 from .termination import SCENES, scene_tf
+
+# A second frame is drawn (and reported) only when the first took less.
+_SECOND_FRAME_S = 60.0
 
 # Resident bytes per tet the whole run holds at its peak (measured at 10^7:
 # mesh, topology, OpenCL buffers, GL buffers), for the skip decision.
@@ -119,10 +122,12 @@ def measure(n, size, repeat, lib):
     tf = scene_tf(mesh, SCENES["visible"])      # every cell semi-transparent
     scene = st.run("scene", lambda: r.scene(mesh, field="seismic", tf=tf))
     frame = st.run("frame_first", lambda: r.render(scene, cam, order=order))
-    t0 = time.perf_counter()
-    frame = r.render(scene, cam, order=order)
-    st.rows["frame"] = {"s": time.perf_counter() - t0, "drawn": int(frame.n_drawn),
-                        "covered_pixels": float((frame.image[..., 3] > 0).mean())}
+    st.rows["frame_first"].update(drawn=int(frame.n_drawn),
+                                  covered_pixels=float((frame.image[..., 3] > 0).mean()))
+    if st.rows["frame_first"]["s"] < _SECOND_FRAME_S:
+        t0 = time.perf_counter()
+        frame = r.render(scene, cam, order=order)
+        st.rows["frame"] = {"s": time.perf_counter() - t0}
     r.release()
     out = {"n": n, "tets": m, "points": mesh.n_points, "levels": int(res.n_levels),
            "stages": st.rows, "peak_rss_GiB": _hwm() / 2 ** 30,

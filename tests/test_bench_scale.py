@@ -24,8 +24,8 @@ def test_scale_benchmark_writes_its_report(tmp_path, monkeypatch):
         for stage in ("generate", "mesh", "topology", "sorter", "sort", "frame"):
             assert r["stages"][stage]["s"] > 0
         assert r["stages"]["topology"]["numpy_peak_B_per_tet"] > 0
-        assert 0 < r["stages"]["frame"]["covered_pixels"] <= 1
-        assert r["stages"]["frame"]["drawn"] == r["tets"]       # nothing culled
+        assert 0 < r["stages"]["frame_first"]["covered_pixels"] <= 1
+        assert r["stages"]["frame_first"]["drawn"] == r["tets"]       # nothing culled
         assert r["topology_B_per_tet"] > 50
     assert "GiB available" in huge["skipped"]
     md = (tmp_path / "scale.md").read_text()
