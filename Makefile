@@ -43,7 +43,7 @@ $(VENV)/.bench: setup.cfg setup.py pyproject.toml constraints.txt | $(BIN)/pytho
 	touch $@
 
 test: gl-libs browser $(VENV)/.test
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=15
 
 test-fast: gl-libs browser $(VENV)/.test
 	$(BIN)/python -m pytest -q -m "not slow"
