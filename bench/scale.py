@@ -49,20 +49,21 @@ _SECOND_FRAME_S = 60.0
 _BYTES_PER_TET = 230
 
 
-def _rss():
+def _status(field):
+    """A size field of /proc/self/status (``VmRSS``, ``VmHWM``) in bytes."""
     with open("/proc/self/status") as f:
         for ln in f:
-            if ln.startswith("VmRSS:"):
+            if ln.startswith(field + ":"):
                 return int(ln.split()[1]) * 1024
     return 0
+
+
+def _rss():
+    return _status("VmRSS")
 
 
 def _hwm():
-    with open("/proc/self/status") as f:
-        for ln in f:
-            if ln.startswith("VmHWM:"):
-                return int(ln.split()[1]) * 1024
-    return 0
+    return _status("VmHWM")
 
 
 class Stages:
