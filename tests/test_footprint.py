@@ -206,3 +206,8 @@ def test_auto_footprint_mixes_both_and_matches_the_reference():
         err = image_error(fr.image, ref)
         assert err["rmse_255"] <= 0.5 and err["max_255"] <= 4.0, err
         assert fr.n_runs >= 3 and fr.n_sprites > 0, fr
+
+
+def test_unknown_footprint_is_refused_before_any_context():
+    with pytest.raises(ValueError, match=r"footprint must be one of \('auto', 'hull', 'sprite'\)"):
+        Renderer(8, 8, footprint="silhouette")
