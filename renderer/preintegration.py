@@ -25,6 +25,8 @@ Scalar axes (``axis``):
 """
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -38,6 +40,8 @@ AXES = ("uniform", "support", "pieces")
 #: Most knots of a ``"pieces"`` axis (the fragment stage's search array; a
 #: function with more pieces falls back to an even axis).
 MAX_KNOTS = 64
+#: Threads that fill a table's length layers (numpy releases the GIL).
+TABLE_THREADS = min(4, os.cpu_count() or 1)
 #: Texel intervals each linear piece gets at least (when the axis has them).
 PER_PIECE = 4
 
@@ -190,20 +194,44 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
             cavg = np.where(d1[..., None] > 0, per_u[..., :3] / d1[..., None], 0.0)
         cavg = np.clip(cavg, 0.0, 1.0)
         nb = len(sb)
-        d1 = d1.reshape(nb * res_s, n_sub)
-        cavg = cavg.reshape(nb * res_s, n_sub, 3)
-        wgt = np.empty_like(d1)
-        for l0 in range(res_l):
-            # Sub-step n emits cavg[n] with weight T(before n) - T(after n).
-            trans = np.exp(-np.cumsum(lengths[l0] * d1, axis=-1))
-            wgt[:, 0] = 1.0 - trans[:, 0]
-            np.subtract(trans[:, :-1], trans[:, 1:], out=wgt[:, 1:])
-            out = rgba[l0, b0:b0 + nb].reshape(nb * res_s, 4)
-            out[:, :3] = np.matmul(wgt[:, None, :], cavg)[:, 0]
-            out[:, 3] = 1.0 - trans[:, -1]
+        depth = np.cumsum(d1.reshape(nb * res_s, n_sub), axis=-1)   # per unit length
+        cavg = np.ascontiguousarray(np.moveaxis(cavg.reshape(nb * res_s, n_sub, 3), -1, 0))
+        _fill_layers(rgba[:, b0:b0 + nb].reshape(res_l, nb * res_s, 4), depth, cavg, lengths)
     return PreintegrationTable(rgba, (lo, hi), length_axis, min_length, max_length, tf.scale,
                                axis=axis, knots=knots, clip=clip)
 
+
+
+def _fill_layers(out, depth, cavg, lengths):
+    """Composite the sub-steps of every (s_front, s_back) pair for each length.
+
+    out : (res_l, N, 4) float32 view, written; depth : (N, n_sub) float64,
+    optical depth per unit length at the end of each sub-step (cumulative);
+    cavg : (3, N, n_sub) float64, each sub-step's mean colour; lengths :
+    (res_l,) float64.  Sub-step n emits cavg[:, n] with weight T(before n) -
+    T(after n).  The layers are independent: they are shared out over
+    :data:`TABLE_THREADS` threads (numpy releases the GIL in these loops).
+    """
+    def layers(ls):
+        trans = np.empty_like(depth)
+        wgt = np.empty_like(depth)
+        for l0 in ls:
+            np.multiply(depth, -lengths[l0], out=trans)
+            np.exp(trans, out=trans)
+            np.subtract(1.0, trans[:, 0], out=wgt[:, 0])
+            np.subtract(trans[:, :-1], trans[:, 1:], out=wgt[:, 1:])
+            dst = out[l0]
+            dst[:, :3] = np.einsum("ij,cij->ic", wgt, cavg)
+            np.subtract(1.0, trans[:, -1], out=dst[:, 3], casting="same_kind")
+
+    n = len(lengths)
+    workers = max(1, min(TABLE_THREADS, n))
+    if workers == 1 or depth.size < 1 << 16:
+        layers(range(n))
+        return
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        for f in [pool.submit(layers, range(k, n, workers)) for k in range(workers)]:
+            f.result()
 
 
 class PreintegrationTable:

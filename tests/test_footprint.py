@@ -47,12 +47,18 @@ def visible_tf(mesh, tau=6.0):
 
 
 def render_both(renderer, mesh, tf, cam, **kw):
-    """{footprint: frame} rendered with fragment statistics."""
+    """{footprint: frame} rendered with fragment statistics: one scene (and
+    one pre-integration table), the renderer's footprint switched between
+    the two frames."""
     out = {}
-    for fp in FOOTPRINTS:
-        r = renderer(W, H, footprint=fp, statistics=True)
-        sc = r.scene(mesh, field="f", tf=tf)
-        out[fp] = r.render(sc, cam, sort_backend="numpy", **kw)
+    r = renderer(W, H, footprint=FOOTPRINTS[0], statistics=True)
+    sc = r.scene(mesh, field="f", tf=tf)
+    try:
+        for fp in FOOTPRINTS:
+            r.footprint = fp
+            out[fp] = r.render(sc, cam, sort_backend="numpy", **kw)
+    finally:
+        r.footprint = FOOTPRINTS[0]
         sc.release()
     return out
 
