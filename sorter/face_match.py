@@ -31,6 +31,7 @@ from typing import NamedTuple, Tuple
 import numpy as np
 
 from .constants import FACE_VERTS
+from .workers import map_blocks, threads
 
 __all__ = ["match_faces", "BLOCK"]
 
@@ -119,63 +120,108 @@ def _choose_mode(rb: int, vb: int, bb: int) -> str:
 
 def _layout(tets: np.ndarray) -> _Layout:
     m = len(tets)
-    spread, top = 0, 0
-    for s in range(0, m, BLOCK):
-        block = tets[s:s + BLOCK]
-        hi, lo = block.max(axis=1), block.min(axis=1)
-        spread = max(spread, int((hi - lo).max()))
-        top = max(top, int(hi.max()))
+    workers = threads()
+    step = max(1, BLOCK // workers)
+
+    def block(s):
+        c = [tets[s:s + step, k] for k in range(4)]
+        hi = np.maximum(np.maximum(c[0], c[1]), np.maximum(c[2], c[3]))
+        lo = np.minimum(np.minimum(c[0], c[1]), np.minimum(c[2], c[3]))
+        top = int(hi.max())
+        hi -= lo
+        return int(hi.max()), top
+
+    found = map_blocks(block, range(0, m, step), workers)
+    spread, top = max(f[0] for f in found), max(f[1] for f in found)
     rb, vb, bb = _bits(4 * m - 1), _bits(top), _bits(spread)
     return _Layout(_choose_mode(rb, vb, bb), rb, vb, bb)
 
 
-def _keys(lo, mid, hi, lay: _Layout) -> np.ndarray:
-    """(k,) uint64 face keys in the top ``64 - rb`` bits of a value."""
+def _remainder(lo, mid, hi, lay: _Layout, out: np.ndarray) -> np.ndarray:
+    """``(mid - lo) << bb | (hi - lo)`` into ``out`` (k,) uint32/uint64: with
+    ``lo``, the exact triple of a face."""
+    t = out.dtype
+    np.left_shift(mid - lo, lay.bb, out=out, dtype=t, casting="unsafe")
+    np.bitwise_or(out, hi - lo, out=out, dtype=t, casting="unsafe")
+    return out
+
+
+def _keys(lo, mid, hi, lay: _Layout, out: np.ndarray, rel=None) -> np.ndarray:
+    """(k,) uint64 face keys in the top ``64 - rb`` bits of a value, into
+    ``out``; a ``prefix`` key hashes ``rel``, the faces' remainders
+    (:func:`_remainder`)."""
     u = np.uint64
     if lay.mode == "exact":
-        k = lo.astype(u) << u(lay.rb + 2 * lay.bb)
-        k |= (mid - lo).astype(u) << u(lay.rb + lay.bb)
-        k |= (hi - lo).astype(u) << u(lay.rb)
-        return k
+        np.left_shift(lo, u(lay.rb + 2 * lay.bb), out=out, dtype=u, casting="unsafe")
+        d = (mid - lo).astype(u)
+        d <<= u(lay.rb + lay.bb)
+        out |= d
+        np.subtract(hi, lo, out=d, casting="unsafe")
+        d <<= u(lay.rb)
+        out |= d
+        return out
     if lay.mode == "prefix":
-        h = _hash(mid, hi)
-        h >>= u(lay.vb + lay.rb)
-        h <<= u(lay.rb)
-        h |= lo.astype(u) << u(64 - lay.vb)
-        return h
-    h = _hash(lo, mid, hi)
-    h >>= u(lay.rb)
-    h <<= u(lay.rb)
-    return h
+        out[:] = _hash(rel)
+        out >>= u(lay.vb + lay.rb)
+        out <<= u(lay.rb)
+        d = lo.astype(u)
+        d <<= u(64 - lay.vb)
+        out |= d
+        return out
+    out[:] = _hash(lo, mid, hi)
+    out >>= u(lay.rb)
+    out <<= u(lay.rb)
+    return out
 
 
 def _packed_records(tets: np.ndarray, lay: _Layout):
     """(4m,) uint64 ``key(face) | record`` for every slot record, and with a
     ``prefix`` layout also (4m,) uint32/uint64 by record: the face's exact
-    ``(mid - lo) << bb | (hi - lo)``, what its key hashed (else None)."""
+    ``(mid - lo) << bb | (hi - lo)``, what its key hashed (else None).
+
+    Blocks of cells are spread over threads; block ``[s, s + k)`` writes
+    values ``[4s, 4s + 4k)`` (slot-major within the block) and its own rows
+    of the remainders, so the result does not depend on the threads.
+    """
     m = len(tets)
     out = np.empty(4 * m, dtype=np.uint64)
     rel = None
     if lay.mode == "prefix":
         rel = np.empty((m, 4), dtype=np.uint32 if 2 * lay.bb <= 32 else np.uint64)
-    step = max(1, BLOCK // 4)
-    at = 0
-    for s in range(0, m, step):
-        block = tets[s:s + step]
-        recs = np.arange(s, s + len(block), dtype=np.uint64) << np.uint64(2)
+    workers = threads()
+    step = max(1, BLOCK // (4 * workers))
+
+    def block(s):
+        cells = tets[s:s + step]
+        k = len(cells)
+        recs = np.arange(s, s + k, dtype=np.uint64) << np.uint64(2)
         for j in range(4):
-            lo, mid, hi = _slot_triples(block, j)
-            h = _keys(lo, mid, hi, lay)
+            lo, mid, hi = _slot_triples(cells, j)
+            h = out[4 * s + j * k:4 * s + (j + 1) * k]
+            r = None
+            if rel is not None:
+                r = rel[s:s + k, j]
+                _remainder(lo, mid, hi, lay, r)
+            _keys(lo, mid, hi, lay, h, r)
             h |= recs
             recs += np.uint64(1)
-            out[at:at + len(block)] = h
-            at += len(block)
-            if rel is not None:
-                r = (mid - lo).astype(rel.dtype)
-                r <<= rel.dtype.type(lay.bb)
-                r |= (hi - lo).astype(rel.dtype)
-                rel[s:s + len(block), j] = r
+
+    map_blocks(block, range(0, m, step), workers)
     return out, (None if rel is None else rel.reshape(-1))
+
+
+def _sort(v: np.ndarray, workers: int) -> None:
+    """Sort ``v`` (n,) uint64 in place: partitioned around ``workers - 1``
+    order statistics (a selection, in place), then the parts sorted on
+    threads."""
+    n = len(v)
+    if workers <= 1 or n < 2 * workers:
+        v.sort()
+        return
+    kth = [(n * i) // workers for i in range(1, workers)]
+    v.partition(kth)
+    bounds = [0] + kth + [n]
+    map_blocks(lambda i: v[bounds[i]:bounds[i + 1]].sort(), range(workers), workers)
 
 
 def match_faces(tets: np.ndarray) -> Tuple[np.ndarray, np.ndarray, int, np.ndarray]:
@@ -196,50 +242,76 @@ def match_faces(tets: np.ndarray) -> Tuple[np.ndarray, np.ndarray, int, np.ndarr
     m = len(tets)
     n = 4 * m
     lay = _layout(tets)
-    rb = lay.rb
-    mask = np.uint64((1 << rb) - 1)
     v, rel = _packed_records(tets, lay)
-    v.sort()
+    workers = threads() if n >= BLOCK else 1
+    _sort(v, workers)
     partner = np.full(n, -1, dtype=np.int32)
-    boundary = []
-    left = []                      # records whose run needs the exact sort
-    shift = np.uint64(rb)
+    # The sorted values in one chunk per thread, each chunk starting at a run
+    # start (runs never straddle chunks); chunks write disjoint partners.
+    cuts = [0]
+    for i in range(1, workers):
+        at = (n * i) // workers
+        key = (v[at] >> np.uint64(lay.rb)) << np.uint64(lay.rb)
+        cuts.append(max(cuts[-1], int(np.searchsorted(v, key, side="left"))))
+    cuts.append(n)
+    found = map_blocks(lambda i: _match_runs(v, rel, tets, lay, cuts[i], cuts[i + 1], partner),
+                       range(workers), workers)
+    boundary = [b for bnd, _ in found for b in bnd]
+    left = [x for _, lft in found for x in lft]
+    n_bad, first_bad = 0, np.empty(0, dtype=np.int64)
+    if left:
+        n_bad, first_bad = _settle(tets, np.concatenate(left), partner, boundary)
+    boundary = np.sort(np.concatenate(boundary)).astype(np.int32)
+    return partner, boundary, n_bad, first_bad
+
+
+def _match_runs(v, rel, tets, lay, s, end, partner):
+    """Pair the runs of equal keys in sorted values ``v[s:end]`` (``s`` and
+    ``end`` run starts): partners written into ``partner``; returns the
+    boundary records and the records left to :func:`_settle` (lists of
+    int64 arrays)."""
+    mask = np.uint64((1 << lay.rb) - 1)
+    shift = np.uint64(lay.rb)
+    boundary, left = [], []
     # Runs may straddle a block edge: each block ends at the last run start
     # it fully contains, the next one begins there.
-    s = 0
-    while s < n:
-        e = min(n, s + BLOCK)
+    while s < end:
+        e = min(end, s + BLOCK)
         while True:
             h = v[s:e] >> shift
             new = np.empty(len(h), dtype=bool)
             new[0] = True
             np.not_equal(h[1:], h[:-1], out=new[1:])
             starts = np.flatnonzero(new)
-            if e == n or len(starts) > 1:
+            if e == end or len(starts) > 1:
                 break
-            e = min(n, e + BLOCK)      # one run longer than a block
-        if e < n:
+            e = min(end, e + BLOCK)      # one run longer than a block
+        del h
+        if e < end:
             stop = starts[-1]          # the last run may continue past e
             starts = starts[:-1]
         else:
-            stop = len(h)
+            stop = len(new)
+        del new
         counts = np.diff(np.append(starts, stop))
         rec = np.bitwise_and(v[s:s + stop], mask).view(np.int64)   # < 2^31: same bits
         boundary.append(rec[starts[counts == 1]])
         two = starts[counts == 2]
         r1, r2 = rec[two], rec[two + 1]
         if lay.mode == "exact":
-            same = np.ones(len(two), dtype=bool)
+            same = None
         elif rel is not None:
             # lo is exact in the key (equal here): compare the rest exactly
             same = np.take(rel, r1) == np.take(rel, r2)
         else:
             t1, t2 = _sorted_triples(tets, r1), _sorted_triples(tets, r2)
             same = (t1[0] == t2[0]) & (t1[1] == t2[1]) & (t1[2] == t2[2])
-        partner[r1[same]] = r2[same]
-        partner[r2[same]] = r1[same]
-        boundary.append(r1[~same])
-        boundary.append(r2[~same])
+        if same is not None and not same.all():
+            boundary.append(r1[~same])
+            boundary.append(r2[~same])
+            r1, r2 = r1[same], r2[same]
+        partner[r1] = r2
+        partner[r2] = r1
         many = np.flatnonzero(counts >= 3)
         if len(many):
             run = np.repeat(starts[many], counts[many])
@@ -247,11 +319,7 @@ def match_faces(tets: np.ndarray) -> Tuple[np.ndarray, np.ndarray, int, np.ndarr
                                                    counts[many])
             left.append(rec[run])
         s += stop
-    n_bad, first_bad = 0, np.empty(0, dtype=np.int64)
-    if left:
-        n_bad, first_bad = _settle(tets, np.concatenate(left), partner, boundary)
-    boundary = np.sort(np.concatenate(boundary)).astype(np.int32)
-    return partner, boundary, n_bad, first_bad
+    return boundary, left
 
 
 def _settle(tets, rec, partner, boundary):

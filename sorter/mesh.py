@@ -15,6 +15,7 @@ from .errors import (
     NonFiniteError,
     ShapeError,
 )
+from .workers import map_blocks, threads
 
 __all__ = ["TetMesh", "signed_volumes", "orientations"]
 
@@ -95,7 +96,8 @@ def orientations(points, tets, vol6=None, flat=False):
 
 
 def _cell_checks(points, tets, rel_volume_tol):
-    """One pass over the cells, in blocks: what TetMesh needs of each.
+    """One pass over the cells, in blocks spread over threads: what TetMesh
+    needs of each.
 
     points : (n, 3) float64 (recentred), tets : (m, 4) int.
 
@@ -104,7 +106,8 @@ def _cell_checks(points, tets, rel_volume_tol):
     L**3`` with ``L`` the longest edge), ``sign`` int8 (the float64
     determinant's sign) and ``unsure`` bool (the determinant within its
     rounding bound: the sign must be decided exactly).  Coordinates are
-    handled as columns, so every temporary is a 1-D block.
+    handled as columns, so every temporary is a 1-D block; each block
+    writes only its own rows, so the result does not depend on the threads.
     """
     m = len(tets)
     vol6 = np.empty(m, dtype=np.float64)
@@ -112,28 +115,52 @@ def _cell_checks(points, tets, rel_volume_tol):
     sign = np.empty(m, dtype=np.int8)
     unsure = np.empty(m, dtype=bool)
     cols = [np.ascontiguousarray(points[:, k]) for k in range(3)]
-    for s in range(0, m, _BLOCK):
-        t = [np.ascontiguousarray(tets[s:s + _BLOCK, k]) for k in range(4)]
+    workers = threads()
+    step = max(1, _BLOCK // workers)      # the temporaries of all threads: one _BLOCK
+
+    def block(s):
+        t = [np.ascontiguousarray(tets[s:s + step, k]) for k in range(4)]
         e = slice(s, s + len(t[0]))
         p = [[np.take(c, t[k]) for c in cols] for k in range(4)]
         a, b, c = ([p[k][i] - p[0][i] for i in range(3)] for k in (1, 2, 3))
-        v = (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
-             + a[2] * (b[0] * c[1] - b[1] * c[0]))
-        aa, ab, ac = ([np.abs(x) for x in y] for y in (a, b, c))
-        perm = (aa[0] * (ab[1] * ac[2] + ab[2] * ac[1]) + aa[1] * (ab[0] * ac[2] + ab[2] * ac[0])
-                + aa[2] * (ab[0] * ac[1] + ab[1] * ac[0]))
-        longest2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
-        for i, j in ((0, 2), (0, 3), (1, 2), (1, 3), (2, 3)):
-            d2 = sum((p[j][k] - p[i][k]) ** 2 for k in range(3))
-            np.maximum(longest2, d2, out=longest2)
-        repeated = np.zeros(len(v), dtype=bool)
+        v = a[0] * (b[1] * c[2] - b[2] * c[1])
+        v -= a[1] * (b[0] * c[2] - b[2] * c[0])
+        v += a[2] * (b[0] * c[1] - b[1] * c[0])
+        for x in (*a, *b, *c):
+            np.abs(x, out=x)                # a, b, c are needed no more as signed
+        perm = a[0] * (b[1] * c[2] + b[2] * c[1])
+        perm += a[1] * (b[0] * c[2] + b[2] * c[0])
+        perm += a[2] * (b[0] * c[1] + b[1] * c[0])
+        # the squared longest edge, summed in the order (x + y) + z per edge
+        longest2 = np.zeros(len(v))
+        d2, tmp = np.empty(len(v)), np.empty(len(v))
         for i, j in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)):
+            for k in range(3):
+                np.subtract(p[j][k], p[i][k], out=tmp)
+                if k:
+                    np.multiply(tmp, tmp, out=tmp)
+                    d2 += tmp
+                else:
+                    np.multiply(tmp, tmp, out=d2)
+            np.maximum(longest2, d2, out=longest2)
+        repeated = t[0] == t[1]
+        for i, j in ((0, 2), (0, 3), (1, 2), (1, 3), (2, 3)):
             repeated |= t[i] == t[j]
         vol6[e] = v
-        av = np.abs(v)
-        degenerate[e] = repeated | (av <= rel_volume_tol * longest2 ** 1.5)
-        sign[e] = np.sign(v)
-        unsure[e] = av <= _ORIENT_BOUND * perm
+        np.sign(v, out=sign[e], casting="unsafe")
+        np.abs(v, out=v)
+        np.less_equal(v, _ORIENT_BOUND * perm, out=unsure[e])
+        # |6V| <= tol L^3, with L^3 as longest2 ** 1.5 exactly; the power is
+        # evaluated only near the threshold (L2 sqrt(L2) is within a few ulps)
+        np.sqrt(longest2, out=tmp)
+        tmp *= longest2
+        tmp *= rel_volume_tol * (1.0 + 1e-9)
+        near = np.flatnonzero(v <= tmp)
+        if len(near):
+            repeated[near] |= v[near] <= rel_volume_tol * longest2[near] ** 1.5
+        degenerate[e] = repeated
+
+    map_blocks(block, range(0, m, step), workers)
     return vol6, degenerate, sign, unsure
 
 

@@ -15,6 +15,7 @@ from .errors import NonManifoldError
 from .face_match import match_faces
 from .memory import check_memory
 from .mesh import TetMesh
+from .workers import map_blocks, threads
 
 __all__ = ["Topology", "FACE_VERTS"]
 
@@ -30,6 +31,27 @@ _PLANE_BLOCK = 1 << 20
 #: (measured at 10^7 tets: see bench/results/scale.md).
 TOPOLOGY_PEAK_BYTES = 120
 
+
+
+def _owned(partner, s, e):
+    """(k,) int32: the records in ``[s, e)`` that own their interior face
+    (the smaller record of the pair), increasing."""
+    own = np.flatnonzero(partner[s:e] > np.arange(s, e, dtype=np.int32))
+    own += s
+    return own.astype(np.int32)
+
+
+# Slot record r = 4 cell + slot: vertex i of its face is tets.flat[r + _DELTA[i][slot]].
+_DELTA = [np.ascontiguousarray(FACE_VERTS[:, i] - np.arange(4), dtype=np.int32)
+          for i in range(3)]
+
+
+def _face_vertex_columns(tets, rec):
+    """The three (k,) vertex-id columns (dtype of ``tets``) of the faces of
+    slot records ``rec`` (k,) int32, in :data:`FACE_VERTS` order."""
+    flat = tets.reshape(-1)
+    slot = rec & 3
+    return [np.take(flat, np.take(d, slot) + rec) for d in _DELTA]
 
 
 def _progress(enabled, total, desc):
@@ -83,9 +105,16 @@ class Topology:
         if n_bad:
             self._raise_non_manifold(n_bad, first_bad)
         if bar: bar.update(2)
-        # Each interior face once, from its smaller slot record.
-        ra = np.flatnonzero(partner > np.arange(4 * m, dtype=np.int32))
-        rb = partner[ra]
+        # The neighbour across each slot: the partner's cell (-1 >> 2 == -1).
+        nbr = partner >> 2
+        workers = threads()
+        # Each interior face once, from its smaller slot record: in blocks of
+        # records over threads, each block's faces in increasing record order.
+        n = 4 * m
+        step = max(1, -(-n // workers))
+        ra = np.concatenate(map_blocks(lambda s: _owned(partner, s, min(n, s + step)),
+                                       range(0, n, step), workers))
+        rb = np.take(partner, ra)
         # A face's plane and decision come from its owner a.  A cell flat to
         # rounding has no trustworthy inside: where it meets a proper cell,
         # the proper cell owns the face (its outward normal is the geometry).
@@ -99,28 +128,29 @@ class Topology:
                 # near-sequentially (a scatter and a scan, no sort).
                 partner.fill(-1)
                 partner[ra] = rb
-                ra = np.flatnonzero(partner >= 0)
+                ra = np.flatnonzero(partner >= 0).astype(np.int32)
                 rb = partner[ra]
         self.boundary = readonly(boundary)
         del partner, boundary
         if bar: bar.update(1)
 
         nf = len(ra)
-        ra = ra.astype(np.int32)
         self.owner = readonly(ra)
-        nbr = np.full(4 * m, -1, dtype=np.int32)
-        nbr[ra] = rb >> 2
-        nbr[rb] = ra >> 2
-        fid = np.arange(nf, dtype=np.int32)
-        fid <<= 1
         cface = np.full(4 * m, -1, dtype=np.int32)
-        cface[ra] = fid
-        fid |= 1
-        cface[rb] = fid
+        fstep = max(1, -(-nf // workers))
+
+        def faces(s):
+            e = min(nf, s + fstep)
+            fid = np.arange(2 * s, 2 * e, 2, dtype=np.int32)
+            cface[ra[s:e]] = fid
+            fid |= 1
+            cface[rb[s:e]] = fid
+
+        map_blocks(faces, range(0, nf, fstep), workers)
         self.nbr = readonly(nbr.reshape(m, 4))
         self.cface = readonly(cface.reshape(m, 4))
-        del fid, rb, nbr, cface
-        self._planes(mesh.local_points, tets, ra)
+        del rb, nbr, cface
+        self._planes(mesh.local_points, tets, ra, workers)
         if bar:
             bar.update(1)
             bar.close()
@@ -140,12 +170,8 @@ class Topology:
         ``a`` into ``b``."""
         own = self.owner if faces is None else self.owner[faces]
         out = np.empty((len(own), 3), dtype=np.int32)
-        slot = own & 3
-        for j in range(4):
-            sel = np.flatnonzero(slot == j)
-            if len(sel):
-                rows = np.take(self.mesh.tets, own[sel] >> 2, axis=0)
-                out[sel] = rows[:, FACE_VERTS[j]]
+        for i, col in enumerate(_face_vertex_columns(self.mesh.tets, own)):
+            out[:, i] = col
         return out
 
     def face_geometry(self, faces=None):
@@ -160,16 +186,16 @@ class Topology:
         p0 = np.take(pts, fv[:, 0], axis=0)
         return p0, np.take(pts, fv[:, 1], axis=0) - p0, np.take(pts, fv[:, 2], axis=0) - p0
 
-    def _planes(self, pts, tets, ra):
+    def _planes(self, pts, tets, ra, workers):
         nf = len(ra)
         p32 = np.empty((nf, 4), dtype=np.float32)
-        slivers = 0
         # coordinates as three columns: the cross product and norms as 1-D
         # arithmetic, no (k, 3) temporaries
         cols = [np.ascontiguousarray(pts[:, k]) for k in range(3)]
-        for s in range(0, nf, _PLANE_BLOCK):
-            fv = self.face_vertices(np.arange(s, min(nf, s + _PLANE_BLOCK)))
-            i0, i1, i2 = fv[:, 0], fv[:, 1], fv[:, 2]
+        step = max(1, _PLANE_BLOCK // workers)   # all threads' temporaries: one block
+
+        def block(s):
+            i0, i1, i2 = _face_vertex_columns(tets, ra[s:s + step])
             p = [np.take(c, i0) for c in cols]
             e1 = [np.take(c, i1) - q for c, q in zip(cols, p)]
             e2 = [np.take(c, i2) - q for c, q in zip(cols, p)]
@@ -180,17 +206,18 @@ class Topology:
             l2 = np.sqrt(e2[0] * e2[0] + e2[1] * e2[1] + e2[2] * e2[2])
             safe = np.maximum(nn, 1e-300)
             sliver = l1 * l2 / safe > _SLIVER_CONDITION
-            block = p32[s:s + len(fv)]
-            d = np.zeros(len(fv))
+            out = p32[s:s + len(i0)]
+            d = np.zeros(len(i0))
             for k in range(3):
                 n[k] /= safe
-                block[:, k] = n[k]
+                out[:, k] = n[k]
                 d += n[k] * p[k]
-            block[:, 3] = d
-            block[sliver] = 0.0
-            slivers += int(sliver.sum())
+            out[:, 3] = d
+            out[sliver] = 0.0
+            return int(sliver.sum())
+
+        self.n_slivers = sum(map_blocks(block, range(0, nf, step), workers))
         self.plane32 = readonly(p32)
-        self.n_slivers = slivers
 
     # ------------------------------------------------------------------ queries
     @property
