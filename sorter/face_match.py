@@ -35,8 +35,9 @@ from .workers import map_blocks, threads
 
 __all__ = ["match_faces", "BLOCK"]
 
-#: Records processed per block (bounds the temporaries to ~100 MB).
-BLOCK = 1 << 22
+#: Records processed per block (per thread): small enough for a block's
+#: temporaries to stay in the caches.
+BLOCK = 1 << 16
 
 # Held at the peak of match_faces, per cell: the packed records (32 B), the
 # partner array (16 B) and, for meshes whose index spread leaves no room for
@@ -76,17 +77,29 @@ def _slot_triples(tets: np.ndarray, j: int) -> Tuple[np.ndarray, np.ndarray, np.
 
 
 def _hash(*cols: np.ndarray) -> np.ndarray:
-    """(k,) uint64 mix of integer columns (splitmix64-style finaliser)."""
+    """(k,) uint64 mix of integer columns, to be read from its top bits: one
+    column times an odd constant (Fibonacci hashing), several combined and
+    run through a splitmix64-style finaliser."""
     with np.errstate(over="ignore"):
-        h = np.zeros(len(cols[0]), dtype=np.uint64)
-        for col, mult in zip(cols, _MULTS):
-            h ^= col.astype(np.uint64) * mult
+        h = cols[0].astype(np.uint64)
+        h *= _M1
+        if len(cols) == 1:
+            return h
+        for col, mult in zip(cols[1:], _MULTS[1:]):
+            t = col.astype(np.uint64)
+            t *= mult
+            h ^= t
         h ^= h >> np.uint64(31)
         h *= _M2
         h ^= h >> np.uint64(29)
         h *= _M3
         h ^= h >> np.uint64(32)
     return h
+
+
+def _unsigned(x: np.ndarray, dtype) -> np.ndarray:
+    """Non-negative integers ``x`` as ``dtype`` (a view where the widths agree)."""
+    return x.view(dtype) if x.dtype.itemsize == np.dtype(dtype).itemsize else x.astype(dtype)
 
 
 def _bits(x: int) -> int:
@@ -121,7 +134,7 @@ def _choose_mode(rb: int, vb: int, bb: int) -> str:
 def _layout(tets: np.ndarray) -> _Layout:
     m = len(tets)
     workers = threads()
-    step = max(1, BLOCK // workers)
+    step = BLOCK
 
     def block(s):
         c = [tets[s:s + step, k] for k in range(4)]
@@ -140,9 +153,9 @@ def _layout(tets: np.ndarray) -> _Layout:
 def _remainder(lo, mid, hi, lay: _Layout, out: np.ndarray) -> np.ndarray:
     """``(mid - lo) << bb | (hi - lo)`` into ``out`` (k,) uint32/uint64: with
     ``lo``, the exact triple of a face."""
-    t = out.dtype
-    np.left_shift(mid - lo, lay.bb, out=out, dtype=t, casting="unsafe")
-    np.bitwise_or(out, hi - lo, out=out, dtype=t, casting="unsafe")
+    t = out.dtype.type
+    np.left_shift(_unsigned(mid - lo, t), t(lay.bb), out=out)
+    out |= _unsigned(hi - lo, t)
     return out
 
 
@@ -152,24 +165,22 @@ def _keys(lo, mid, hi, lay: _Layout, out: np.ndarray, rel=None) -> np.ndarray:
     (:func:`_remainder`)."""
     u = np.uint64
     if lay.mode == "exact":
-        np.left_shift(lo, u(lay.rb + 2 * lay.bb), out=out, dtype=u, casting="unsafe")
-        d = (mid - lo).astype(u)
+        np.left_shift(_unsigned(lo, u), u(lay.rb + 2 * lay.bb), out=out)
+        d = _unsigned(mid - lo, u)
         d <<= u(lay.rb + lay.bb)
         out |= d
-        np.subtract(hi, lo, out=d, casting="unsafe")
+        d = _unsigned(hi - lo, u)
         d <<= u(lay.rb)
         out |= d
         return out
     if lay.mode == "prefix":
-        out[:] = _hash(rel)
-        out >>= u(lay.vb + lay.rb)
+        np.right_shift(_hash(rel), u(lay.vb + lay.rb), out=out)
         out <<= u(lay.rb)
-        d = lo.astype(u)
+        d = _unsigned(lo, u)
         d <<= u(64 - lay.vb)
         out |= d
         return out
-    out[:] = _hash(lo, mid, hi)
-    out >>= u(lay.rb)
+    np.right_shift(_hash(lo, mid, hi), u(lay.rb), out=out)
     out <<= u(lay.rb)
     return out
 
@@ -189,7 +200,7 @@ def _packed_records(tets: np.ndarray, lay: _Layout):
     if lay.mode == "prefix":
         rel = np.empty((m, 4), dtype=np.uint32 if 2 * lay.bb <= 32 else np.uint64)
     workers = threads()
-    step = max(1, BLOCK // (4 * workers))
+    step = max(1, BLOCK // 4)
 
     def block(s):
         cells = tets[s:s + step]

@@ -45,9 +45,10 @@ def signed_volumes(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
 # exactly.
 _ORIENT_BOUND = (7.0 + 56.0 * 2.0 ** -53) * 2.0 ** -53
 
-# Cells whose float64 geometry is evaluated at once: bounds the temporaries
-# (~200 B a cell) to ~200 MB whatever the mesh size.
-_BLOCK = 1 << 20
+# Cells whose float64 geometry is evaluated at once (per thread): the ~40
+# live 1-D temporaries of a block (~300 B a cell) stay in the caches, which
+# makes each numpy pass several times faster than over blocks of 10^6 cells.
+_BLOCK = 1 << 14
 
 
 def _exact_sign(p):
@@ -95,7 +96,11 @@ def orientations(points, tets, vol6=None, flat=False):
     return (sign, unsure) if flat else sign
 
 
-def _cell_checks(points, tets, rel_volume_tol):
+class _OutOfRange(Exception):
+    """A cell refers to a vertex outside the points (reported by TetMesh)."""
+
+
+def _cell_checks(points, tets, rel_volume_tol, cells32=None):
     """One pass over the cells, in blocks spread over threads: what TetMesh
     needs of each.
 
@@ -105,22 +110,28 @@ def _cell_checks(points, tets, rel_volume_tol):
     ``degenerate`` bool (a repeated vertex, or ``|6 V| <= rel_volume_tol *
     L**3`` with ``L`` the longest edge), ``sign`` int8 (the float64
     determinant's sign) and ``unsure`` bool (the determinant within its
-    rounding bound: the sign must be decided exactly).  Coordinates are
+    rounding bound: the sign must be decided exactly); with ``cells32``
+    (m, 4) int32 given, the cells are copied into it.  A vertex id outside
+    the points raises ``_OutOfRange``.  Coordinates are
     handled as columns, so every temporary is a 1-D block; each block
     writes only its own rows, so the result does not depend on the threads.
     """
-    m = len(tets)
+    m, n = len(tets), len(points)
     vol6 = np.empty(m, dtype=np.float64)
     degenerate = np.empty(m, dtype=bool)
     sign = np.empty(m, dtype=np.int8)
     unsure = np.empty(m, dtype=bool)
     cols = [np.ascontiguousarray(points[:, k]) for k in range(3)]
     workers = threads()
-    step = max(1, _BLOCK // workers)      # the temporaries of all threads: one _BLOCK
+    step = _BLOCK
 
     def block(s):
         t = [np.ascontiguousarray(tets[s:s + step, k]) for k in range(4)]
         e = slice(s, s + len(t[0]))
+        if min(int(x.min()) for x in t) < 0 or max(int(x.max()) for x in t) >= n:
+            raise _OutOfRange()
+        if cells32 is not None:
+            cells32[e] = tets[e]
         p = [[np.take(c, t[k]) for c in cols] for k in range(4)]
         a, b, c = ([p[k][i] - p[0][i] for i in range(3)] for k in (1, 2, 3))
         v = a[0] * (b[1] * c[2] - b[2] * c[1])
@@ -221,23 +232,26 @@ class TetMesh:
         if n >= 2**31 - 1:
             raise ShapeError(f"too many points for int32 indices: {n}")
         pts = pts.astype(np.float64, copy=True)
-        bad = ~np.isfinite(pts).all(axis=1)
-        if bad.any():
+        if not np.isfinite(pts).all():
+            bad = ~np.isfinite(pts).all(axis=1)
             i = int(np.flatnonzero(bad)[0])
             raise NonFiniteError(
                 f"{int(bad.sum())} points have NaN or infinite coordinates "
                 f"(first: point {i} = {pts[i].tolist()})")
-        lo, hi = cells.min(), cells.max()
-        if lo < 0 or hi >= n:
-            which = np.flatnonzero(((cells < 0) | (cells >= n)).any(axis=1))
-            c = int(which[0])
-            raise IndexRangeError(
-                f"{len(which)} cells refer to vertices outside 0..{n - 1} "
-                f"(first: cell {c} = {cells[c].tolist()})")
 
         self.offset = readonly(0.5 * (pts.min(axis=0) + pts.max(axis=0)))
         local = pts - self.offset
-        vol6, degenerate, sign, unsure = _cell_checks(local, cells, rel_volume_tol)
+        given = cells
+        cells = np.empty((m, 4), dtype=np.int32)   # a copy: the input is never modified
+        try:
+            vol6, degenerate, sign, unsure = _cell_checks(local, given, rel_volume_tol, cells)
+        except _OutOfRange:
+            which = np.flatnonzero(((given < 0) | (given >= n)).any(axis=1))
+            c = int(which[0])
+            raise IndexRangeError(
+                f"{len(which)} cells refer to vertices outside 0..{n - 1} "
+                f"(first: cell {c} = {given[c].tolist()})") from None
+        del given
         if degenerate.any():
             if not drop_degenerate:
                 c = int(np.flatnonzero(degenerate)[0])
@@ -248,10 +262,9 @@ class TetMesh:
             keep = np.flatnonzero(~degenerate)
             if len(keep) == 0:
                 raise EmptyMeshError(f"all {m} cells are degenerate")
-            cells, sign, unsure = cells[keep].astype(np.int32), sign[keep], unsure[keep]
+            cells, sign, unsure = cells[keep], sign[keep], unsure[keep]
         else:
             keep = np.arange(m)
-            cells = cells.astype(np.int32)   # a copy: the input is never modified
         self.n_dropped = int(m - len(keep))
         for i in np.flatnonzero(unsure):      # flat to rounding: decided exactly
             sign[i] = _exact_sign(local[cells[i]])

@@ -23,9 +23,12 @@ __all__ = ["Topology", "FACE_VERTS"]
 # fast path assumes (|e1| |e2| / |n| above this) always takes the float64 path.
 _SLIVER_CONDITION = 1.0e6
 
-# Interior faces whose float64 planes are computed at once (bounds the
-# temporaries to ~150 MB whatever the mesh size).
-_PLANE_BLOCK = 1 << 20
+# Interior faces whose float64 planes are computed at once (per thread):
+# small enough for the block's temporaries to stay in the caches.
+_PLANE_BLOCK = 1 << 14
+
+# Slot records scanned at once (per thread) for the faces they own.
+_RECORD_BLOCK = 1 << 16
 
 #: Peak bytes per tetrahedron while the topology is built, beyond the mesh
 #: (measured at 10^7 tets: see bench/results/scale.md).
@@ -111,9 +114,9 @@ class Topology:
         # Each interior face once, from its smaller slot record: in blocks of
         # records over threads, each block's faces in increasing record order.
         n = 4 * m
-        step = max(1, -(-n // workers))
-        ra = np.concatenate(map_blocks(lambda s: _owned(partner, s, min(n, s + step)),
-                                       range(0, n, step), workers))
+        ra = np.concatenate(map_blocks(
+            lambda s: _owned(partner, s, min(n, s + _RECORD_BLOCK)),
+            range(0, n, _RECORD_BLOCK), workers))
         rb = np.take(partner, ra)
         # A face's plane and decision come from its owner a.  A cell flat to
         # rounding has no trustworthy inside: where it meets a proper cell,
@@ -192,7 +195,7 @@ class Topology:
         # coordinates as three columns: the cross product and norms as 1-D
         # arithmetic, no (k, 3) temporaries
         cols = [np.ascontiguousarray(pts[:, k]) for k in range(3)]
-        step = max(1, _PLANE_BLOCK // workers)   # all threads' temporaries: one block
+        step = _PLANE_BLOCK
 
         def block(s):
             i0, i1, i2 = _face_vertex_columns(tets, ra[s:s + step])
