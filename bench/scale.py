@@ -28,6 +28,7 @@ Writes bench/results/scale.{json,md} (schema: bench/report.py).
 
 import argparse
 import gc
+import pathlib
 import statistics
 import time
 import tracemalloc
@@ -72,7 +73,11 @@ class Stages:
     def __init__(self, m):
         self.m, self.rows = m, {}
 
-    def run(self, name, fn):
+    def run(self, name, fn, untraced=False):
+        """Run ``fn`` as stage ``name``: its numpy peak traced; with
+        ``untraced`` the stage is run a second time with tracing off (tracing
+        every allocation slows code of many small blocks) and that run timed
+        and returned."""
         gc.collect()
         tracemalloc.reset_peak()
         base = tracemalloc.get_traced_memory()[0]
@@ -80,8 +85,18 @@ class Stages:
         out = fn()
         secs = time.perf_counter() - t0
         peak = tracemalloc.get_traced_memory()[1] - base
-        self.rows[name] = {"s": secs, "numpy_peak_B_per_tet": peak / self.m,
-                           "rss_GiB": _rss() / 2 ** 30}
+        row = {"s": secs, "numpy_peak_B_per_tet": peak / self.m}
+        if untraced:
+            del out
+            gc.collect()
+            tracemalloc.stop()
+            t0 = time.perf_counter()
+            out = fn()
+            row["s"], row["s_traced"] = time.perf_counter() - t0, secs
+            tracemalloc.start()
+        row["rss_GiB"] = _rss() / 2 ** 30
+        self.rows[name] = row
+        secs = row["s"]
         print(f"  {name}: {secs:.2f} s, numpy peak {peak / self.m:.0f} B/tet, "
               f"RSS {_rss() / 2 ** 30:.2f} GiB", flush=True)
         return out
@@ -92,9 +107,10 @@ def measure(n, size, repeat, lib):
     st = Stages(m)
     pts, tets = st.run("generate", lambda: grid_tets(n))
     field = st.run("field", lambda: seismic_field(pts))
-    mesh = st.run("mesh", lambda: sorter.TetMesh(pts, tets, fields={"seismic": field}))
+    mesh = st.run("mesh", lambda: sorter.TetMesh(pts, tets, fields={"seismic": field}),
+                  untraced=True)
     del pts, tets, field
-    topo = st.run("topology", lambda: sorter.Topology(mesh, progress=False))
+    topo = st.run("topology", lambda: sorter.Topology(mesh, progress=False), untraced=True)
     s = st.run("sorter", lambda: sorter.Sorter(topo, backend="opencl"))
     cam = renderer.Camera.orbit(mesh, 30.0, 20.0)
     args = cam.sort_args()
@@ -133,25 +149,42 @@ def measure(n, size, repeat, lib):
     out = {"n": n, "tets": m, "points": mesh.n_points, "levels": int(res.n_levels),
            "stages": st.rows, "peak_rss_GiB": _hwm() / 2 ** 30,
            "topology_over_c_sort": (st.rows["topology"]["s"] / kahn) if kahn else None,
+           "mesh_topology_over_c_sort": ((st.rows["mesh"]["s"] + st.rows["topology"]["s"]) / kahn
+                                         if kahn else None),
            "topology_B_per_tet": out_topology_bytes / m}
     return out
 
 
+def _ratio(r, *stages):
+    s = r["stages"]
+    if "c_kahn" not in s or any(k not in s for k in stages):
+        return "—"
+    return f"{sum(s[k]['s'] for k in stages) / s['c_kahn']['s']:.1f}×"
+
+
+def _label(r):
+    return f"{r['tets'] / 1e6:.0f}M" + (" †" if "run" in r else "")
+
+
 def table_md(results):
     rows = ["| tets | generate | mesh | topology | sorter upload | sort (first) | sort | "
-            "C Kahn sort | frame (first) | frame | topology / C sort | peak RSS |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+            "C Kahn sort | frame (first) | frame | topology / C sort | "
+            "mesh + topology / C sort | peak RSS |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results["sizes"]:
         if "skipped" in r:
-            rows.append(f"| {r['tets'] / 1e6:.0f}M | skipped: {r['skipped']} |" + " |" * 10)
+            rows.append(f"| {r['tets'] / 1e6:.0f}M | skipped: {r['skipped']} |" + " |" * 11)
             continue
         s = r["stages"]
         g = lambda k: f"{s[k]['s']:.2f} s" if k in s else "—"  # noqa: E731
-        ratio = r["topology_over_c_sort"]
-        rows.append(f"| {r['tets'] / 1e6:.0f}M | {g('generate')} | {g('mesh')} | {g('topology')} | "
+        rows.append(f"| {_label(r)} | {g('generate')} | {g('mesh')} | {g('topology')} | "
                     f"{g('sorter')} | {g('sort_first')} | {g('sort')} | {g('c_kahn')} | "
-                    f"{g('frame_first')} | {g('frame')} | "
-                    + (f"{ratio:.0f}×" if ratio else "—") + f" | {r['peak_rss_GiB']:.1f} GiB |")
+                    f"{g('frame_first')} | {g('frame')} | {_ratio(r, 'topology')} | "
+                    f"{_ratio(r, 'mesh', 'topology')} | {r['peak_rss_GiB']:.1f} GiB |")
+    earlier = {(r["run"]["commit"], r["run"]["date"]) for r in results["sizes"] if "run" in r}
+    for commit, date in sorted(earlier):
+        rows.append(f"\n† measured in an earlier run (commit {commit}, {date}), with the code "
+                    "of that commit; its mesh and topology were timed with allocation tracing on.")
     return "\n".join(rows) + "\n"
 
 
@@ -162,7 +195,7 @@ def memory_md(results):
         if "skipped" in r:
             continue
         s = r["stages"]
-        rows.append(f"| {r['tets'] / 1e6:.0f}M | " + " | ".join(
+        rows.append(f"| {_label(r)} | " + " | ".join(
             f"{s[k]['numpy_peak_B_per_tet']:.0f} B ({s[k]['rss_GiB']:.1f} GiB)" if k in s else "—"
             for k in names) + " |")
     return "\n".join(rows) + "\n"
@@ -173,8 +206,11 @@ def markdown(results):
         "# End to end at scale", "",
         f"n³ hex grids, five tets a hex, field \"seismic\"; one orbit view, orthographic, MPVO "
         f"order on the OpenCL device; one {results['size']}² frame. Sort and C Kahn: median of "
-        f"{results['repeat']} after the first. Topology / C sort: the topology build as a "
-        "multiple of one single-thread C sort of the same mesh.", "",
+        f"{results['repeat']} after the first. Mesh and topology: timed in a second run of "
+        "the stage with allocation tracing off (the first, traced, gives the memory). "
+        "Topology / C sort: the topology build as a multiple of one single-thread C sort of "
+        "the same mesh; mesh + topology / C sort also counts the TetMesh checks before it.",
+        "",
         table_md(results), "",
         "Memory per stage: the peak of numpy's allocations during the stage, bytes per tet "
         "(resident set after the stage, which also counts the drivers' buffers):", "",
@@ -190,6 +226,23 @@ def readme_block(doc, key):
     raise KeyError(f"scale has README blocks 'table' and 'memory', not {key!r}")
 
 
+def _keep_earlier(results, out):
+    """Add the sizes of ``out``/scale.json that this run did not measure,
+    each marked with the commit and date of the run that did."""
+    path = pathlib.Path(out) / "scale.json"
+    if not path.exists():
+        return
+    doc = report.load(path)
+    env = doc["environment"]
+    have = {r["tets"] for r in results["sizes"]}
+    for r in doc["results"]["sizes"]:
+        if r["tets"] not in have and "skipped" not in r:
+            r.setdefault("run", {"commit": (env.get("commit") or "?")[:10],
+                                 "date": (env.get("date") or "?")[:10]})
+            results["sizes"].append(r)
+    results["sizes"].sort(key=lambda r: r["tets"])
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--tets", default="1e6,1e7,1e8",
@@ -197,6 +250,9 @@ def main(argv=None):
     p.add_argument("--size", type=int, default=1024)
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--out", default=str(results_dir()))
+    p.add_argument("--keep", action="store_true",
+                   help="keep the rows of the sizes not measured now from the results file "
+                        "already in --out, marked with the run that measured them")
     a = p.parse_args(argv)
     lib, cc = build_kahn()
     if lib is None:
@@ -215,6 +271,8 @@ def main(argv=None):
             continue
         results["sizes"].append(measure(n, a.size, a.repeat, lib))
         gc.collect()
+    if a.keep:
+        _keep_earlier(results, a.out)
     env = report.environment(gl=True)
     _, md = report.write(a.out, "scale", results, markdown(results), env)
     print(open(md).read())

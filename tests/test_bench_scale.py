@@ -33,3 +33,20 @@ def test_scale_benchmark_writes_its_report(tmp_path, monkeypatch):
     assert "B (" in scale.readme_block(doc, "memory")
     with pytest.raises(KeyError):
         scale.readme_block(doc, "nope")
+
+
+def test_rows_of_sizes_not_rerun_are_kept_with_their_run(tmp_path, monkeypatch):
+    monkeypatch.setattr(scale, "available_bytes", lambda: 2 ** 30)
+    scale.main(["--tets", "2000,40000", "--repeat", "1", "--size", "16", "--out", str(tmp_path)])
+    first = json.loads((tmp_path / "scale.json").read_text())
+    scale.main(["--tets", "2000", "--repeat", "1", "--size", "16", "--out", str(tmp_path),
+                "--keep"])
+    doc = json.loads((tmp_path / "scale.json").read_text())
+    small, mid = doc["results"]["sizes"]
+    assert "run" not in small and mid["run"]["commit"] == (first["environment"]["commit"]
+                                                           or "?")[:10]
+    assert mid["stages"] == first["results"]["sizes"][1]["stages"]
+    for stage in ("mesh", "topology"):          # timed untraced, the traced time kept beside
+        assert small["stages"][stage]["s_traced"] > 0
+    md = (tmp_path / "scale.md").read_text()
+    assert "† |" not in md.splitlines()[0] and "0M † |" in md and "measured in an earlier run" in md
