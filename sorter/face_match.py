@@ -10,9 +10,12 @@ memory-hungry way; here the records are sorted *by value*:
    the record's ``rb`` bits into one uint64.  Where the mesh's index spread
    (the largest ``hi - lo`` of a cell) leaves room, the key is the triple
    itself (``lo``, ``mid - lo``, ``hi - lo``); otherwise ``lo`` followed by a
-   hash of ``(mid, hi)``, or a hash of all three for the largest meshes;
+   hash of the exact remainder ``(mid - lo, hi - lo)``, or a hash of all
+   three for the largest meshes;
 2. the 4m packed values are sorted in place (numpy's vectorised value sort,
-   an order of magnitude faster than an indirect sort of the same keys);
+   an order of magnitude faster than an indirect sort of the same keys): on
+   ``T`` threads, a selection first splits them around ``T - 1`` order
+   statistics, then each part is sorted on its own thread;
 3. records with equal keys are now adjacent.  A run of one record is a
    boundary face (its triple is unique); a run of two is an interior face
    (with a hashed key, only once the two triples are compared exactly, from
@@ -22,8 +25,14 @@ memory-hungry way; here the records are sorted *by value*:
 
 A hash only groups; every match it suggests is verified on the vertex ids,
 so the result is exact whatever the hash does.  Keys led by ``lo`` keep the
-verification's reads local: records sort by their face's smallest vertex.  Work is done in blocks of
-``BLOCK`` records so temporaries stay a few bytes per cell.
+verification's reads local: records sort by their face's smallest vertex.
+
+Work is done in blocks of ``BLOCK`` records, small enough for a block's
+temporaries to stay in the caches (each numpy pass then runs several times
+faster than over blocks of millions), spread over threads
+(:mod:`.workers`); every block writes only its own records, and the sorted
+values are matched in one chunk per thread, each starting at a run, so the
+result is the same whatever the threads.
 """
 
 from typing import NamedTuple, Tuple
@@ -42,7 +51,7 @@ BLOCK = 1 << 16
 # Held at the peak of match_faces, per cell: the packed records (32 B), the
 # partner array (16 B) and, for meshes whose index spread leaves no room for
 # the exact key, the faces' exact remainders (16 or 32 B); blocks add a
-# constant.
+# constant (a few MB per thread).
 
 _M1 = np.uint64(0x9E3779B97F4A7C15)
 _M2 = np.uint64(0xBF58476D1CE4E5B9)
