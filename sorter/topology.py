@@ -76,6 +76,10 @@ class Topology:
     progress : bool or None
         Show a progress bar; ``None`` shows one for meshes over 2M cells.
 
+    The build's numpy passes run over cache-sized blocks on
+    :func:`tetsprite.sorter.workers.threads` threads (``TETSPRITE_THREADS``);
+    the arrays are the same whatever the number of threads.
+
     Attributes (all read-only numpy arrays)
     ----------
     mesh : TetMesh
