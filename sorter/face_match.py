@@ -40,13 +40,13 @@ from typing import NamedTuple, Tuple
 import numpy as np
 
 from .constants import FACE_VERTS
-from .workers import map_blocks, threads
+from .workers import filled, map_blocks, threads
 
 __all__ = ["match_faces", "BLOCK"]
 
 #: Records processed per block (per thread): small enough for a block's
 #: temporaries to stay in the caches.
-BLOCK = 1 << 16
+BLOCK = 1 << 18
 
 # Held at the peak of match_faces, per cell: the packed records (32 B), the
 # partner array (16 B) and, for meshes whose index spread leaves no room for
@@ -265,7 +265,7 @@ def match_faces(tets: np.ndarray) -> Tuple[np.ndarray, np.ndarray, int, np.ndarr
     v, rel = _packed_records(tets, lay)
     workers = threads() if n >= BLOCK else 1
     _sort(v, workers)
-    partner = np.full(n, -1, dtype=np.int32)
+    partner = filled(n, -1, workers)
     # The sorted values in one chunk per thread, each chunk starting at a run
     # start (runs never straddle chunks); chunks write disjoint partners.
     cuts = [0]

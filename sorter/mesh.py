@@ -47,8 +47,9 @@ _ORIENT_BOUND = (7.0 + 56.0 * 2.0 ** -53) * 2.0 ** -53
 
 # Cells whose float64 geometry is evaluated at once (per thread): the ~40
 # live 1-D temporaries of a block (~300 B a cell) stay in the caches, which
-# makes each numpy pass several times faster than over blocks of 10^6 cells.
-_BLOCK = 1 << 14
+# makes each numpy pass several times faster than over blocks of 10^6 cells;
+# not smaller, so that threads do not queue for the GIL between passes.
+_BLOCK = 1 << 16
 
 
 def _exact_sign(p):
@@ -126,10 +127,11 @@ def _cell_checks(points, tets, rel_volume_tol, cells32=None):
     step = _BLOCK
 
     def block(s):
-        t = [np.ascontiguousarray(tets[s:s + step, k]) for k in range(4)]
-        e = slice(s, s + len(t[0]))
-        if min(int(x.min()) for x in t) < 0 or max(int(x.max()) for x in t) >= n:
+        rows = tets[s:s + step]
+        if int(rows.min()) < 0 or int(rows.max()) >= n:
             raise _OutOfRange()
+        t = [np.ascontiguousarray(rows[:, k]) for k in range(4)]
+        e = slice(s, s + len(t[0]))
         if cells32 is not None:
             cells32[e] = tets[e]
         p = [[np.take(c, t[k]) for c in cols] for k in range(4)]

@@ -15,7 +15,7 @@ from .errors import NonManifoldError
 from .face_match import match_faces
 from .memory import check_memory
 from .mesh import TetMesh
-from .workers import map_blocks, threads
+from .workers import filled, map_blocks, threads
 
 __all__ = ["Topology", "FACE_VERTS"]
 
@@ -25,10 +25,10 @@ _SLIVER_CONDITION = 1.0e6
 
 # Interior faces whose float64 planes are computed at once (per thread):
 # small enough for the block's temporaries to stay in the caches.
-_PLANE_BLOCK = 1 << 14
+_PLANE_BLOCK = 1 << 16
 
 # Slot records scanned at once (per thread) for the faces they own.
-_RECORD_BLOCK = 1 << 16
+_RECORD_BLOCK = 1 << 18
 
 #: Peak bytes per tetrahedron while the topology is built, beyond the mesh
 #: (measured at 10^7 tets: see bench/results/scale.md).
@@ -143,7 +143,7 @@ class Topology:
 
         nf = len(ra)
         self.owner = readonly(ra)
-        cface = np.full(4 * m, -1, dtype=np.int32)
+        cface = filled(4 * m, -1, workers)
         fstep = max(1, -(-nf // workers))
 
         def faces(s):

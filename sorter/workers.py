@@ -13,7 +13,9 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, List, Sequence, TypeVar
 
-__all__ = ["threads", "map_blocks", "MAX_THREADS"]
+import numpy as np
+
+__all__ = ["threads", "map_blocks", "filled", "MAX_THREADS"]
 
 #: Threads used when ``TETSPRITE_THREADS`` is not set, at most.
 MAX_THREADS = 8
@@ -43,3 +45,12 @@ def map_blocks(fn: Callable[[int], T], starts: Sequence[int], workers: int = 0) 
         return [fn(s) for s in starts]
     with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="tetsprite") as pool:
         return list(pool.map(fn, starts))
+
+
+def filled(n: int, value: int, workers: int = 0, dtype=np.int32) -> np.ndarray:
+    """(n,) ``dtype`` array of ``value``, filled in blocks over threads (the
+    first touch of fresh memory, its page faults, is most of the cost)."""
+    out = np.empty(n, dtype=dtype)
+    step = max(1 << 20, -(-n // max(1, workers or threads())))
+    map_blocks(lambda s: out[s:s + step].fill(value), range(0, n, step), workers)
+    return out

@@ -119,3 +119,9 @@ def test_thread_count_comes_from_the_environment(monkeypatch):
     assert workers.threads() == 5
     monkeypatch.setenv("TETSPRITE_THREADS", "zero")
     assert 1 <= workers.threads() <= workers.MAX_THREADS
+
+
+@pytest.mark.parametrize("n", [0, 5, 3 * (1 << 20) + 7])
+def test_filled_covers_every_element(n):
+    out = workers.filled(n, -1, 3)
+    assert out.shape == (n,) and out.dtype == np.int32 and (out == -1).all()
