@@ -15,6 +15,7 @@ from .errors import (
     NonFiniteError,
     ShapeError,
 )
+from .workers import map_blocks, threads
 
 __all__ = ["TetMesh", "signed_volumes", "orientations"]
 
@@ -44,9 +45,11 @@ def signed_volumes(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
 # exactly.
 _ORIENT_BOUND = (7.0 + 56.0 * 2.0 ** -53) * 2.0 ** -53
 
-# Cells whose float64 geometry is evaluated at once: bounds the temporaries
-# (~200 B a cell) to ~200 MB whatever the mesh size.
-_BLOCK = 1 << 20
+# Cells whose float64 geometry is evaluated at once (per thread): the ~40
+# live 1-D temporaries of a block (~300 B a cell) stay in the caches, which
+# makes each numpy pass several times faster than over blocks of 10^6 cells;
+# not smaller, so that threads do not queue for the GIL between passes.
+_BLOCK = 1 << 16
 
 
 def _exact_sign(p):
@@ -94,8 +97,13 @@ def orientations(points, tets, vol6=None, flat=False):
     return (sign, unsure) if flat else sign
 
 
-def _cell_checks(points, tets, rel_volume_tol):
-    """One pass over the cells, in blocks: what TetMesh needs of each.
+class _OutOfRange(Exception):
+    """A cell refers to a vertex outside the points (reported by TetMesh)."""
+
+
+def _cell_checks(points, tets, rel_volume_tol, cells32=None):
+    """One pass over the cells, in blocks spread over threads: what TetMesh
+    needs of each.
 
     points : (n, 3) float64 (recentred), tets : (m, 4) int.
 
@@ -103,37 +111,69 @@ def _cell_checks(points, tets, rel_volume_tol):
     ``degenerate`` bool (a repeated vertex, or ``|6 V| <= rel_volume_tol *
     L**3`` with ``L`` the longest edge), ``sign`` int8 (the float64
     determinant's sign) and ``unsure`` bool (the determinant within its
-    rounding bound: the sign must be decided exactly).  Coordinates are
-    handled as columns, so every temporary is a 1-D block.
+    rounding bound: the sign must be decided exactly); with ``cells32``
+    (m, 4) int32 given, the cells are copied into it.  A vertex id outside
+    the points raises ``_OutOfRange``.  Coordinates are
+    handled as columns, so every temporary is a 1-D block; each block
+    writes only its own rows, so the result does not depend on the threads.
     """
-    m = len(tets)
+    m, n = len(tets), len(points)
     vol6 = np.empty(m, dtype=np.float64)
     degenerate = np.empty(m, dtype=bool)
     sign = np.empty(m, dtype=np.int8)
     unsure = np.empty(m, dtype=bool)
     cols = [np.ascontiguousarray(points[:, k]) for k in range(3)]
-    for s in range(0, m, _BLOCK):
-        t = [np.ascontiguousarray(tets[s:s + _BLOCK, k]) for k in range(4)]
+    workers = threads()
+    step = _BLOCK
+
+    def block(s):
+        rows = tets[s:s + step]
+        if int(rows.min()) < 0 or int(rows.max()) >= n:
+            raise _OutOfRange()
+        t = [np.ascontiguousarray(rows[:, k]) for k in range(4)]
         e = slice(s, s + len(t[0]))
+        if cells32 is not None:
+            cells32[e] = tets[e]
         p = [[np.take(c, t[k]) for c in cols] for k in range(4)]
         a, b, c = ([p[k][i] - p[0][i] for i in range(3)] for k in (1, 2, 3))
-        v = (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
-             + a[2] * (b[0] * c[1] - b[1] * c[0]))
-        aa, ab, ac = ([np.abs(x) for x in y] for y in (a, b, c))
-        perm = (aa[0] * (ab[1] * ac[2] + ab[2] * ac[1]) + aa[1] * (ab[0] * ac[2] + ab[2] * ac[0])
-                + aa[2] * (ab[0] * ac[1] + ab[1] * ac[0]))
-        longest2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
-        for i, j in ((0, 2), (0, 3), (1, 2), (1, 3), (2, 3)):
-            d2 = sum((p[j][k] - p[i][k]) ** 2 for k in range(3))
-            np.maximum(longest2, d2, out=longest2)
-        repeated = np.zeros(len(v), dtype=bool)
+        v = a[0] * (b[1] * c[2] - b[2] * c[1])
+        v -= a[1] * (b[0] * c[2] - b[2] * c[0])
+        v += a[2] * (b[0] * c[1] - b[1] * c[0])
+        for x in (*a, *b, *c):
+            np.abs(x, out=x)                # a, b, c are needed no more as signed
+        perm = a[0] * (b[1] * c[2] + b[2] * c[1])
+        perm += a[1] * (b[0] * c[2] + b[2] * c[0])
+        perm += a[2] * (b[0] * c[1] + b[1] * c[0])
+        # the squared longest edge, summed in the order (x + y) + z per edge
+        longest2 = np.zeros(len(v))
+        d2, tmp = np.empty(len(v)), np.empty(len(v))
         for i, j in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)):
+            for k in range(3):
+                np.subtract(p[j][k], p[i][k], out=tmp)
+                if k:
+                    np.multiply(tmp, tmp, out=tmp)
+                    d2 += tmp
+                else:
+                    np.multiply(tmp, tmp, out=d2)
+            np.maximum(longest2, d2, out=longest2)
+        repeated = t[0] == t[1]
+        for i, j in ((0, 2), (0, 3), (1, 2), (1, 3), (2, 3)):
             repeated |= t[i] == t[j]
         vol6[e] = v
-        av = np.abs(v)
-        degenerate[e] = repeated | (av <= rel_volume_tol * longest2 ** 1.5)
-        sign[e] = np.sign(v)
-        unsure[e] = av <= _ORIENT_BOUND * perm
+        np.sign(v, out=sign[e], casting="unsafe")
+        np.abs(v, out=v)
+        np.less_equal(v, _ORIENT_BOUND * perm, out=unsure[e])
+        # |6V| <= tol L^3, with L^3 as longest2 ** 1.5 exactly; the power is
+        # evaluated only near the threshold (L2 sqrt(L2) is within a few ulps)
+        np.sqrt(longest2, out=tmp)
+        tmp *= longest2
+        tmp *= rel_volume_tol * (1.0 + 1e-9)
+        near = np.flatnonzero(v <= tmp)
+        if len(near):
+            repeated[near] |= v[near] <= rel_volume_tol * longest2[near] ** 1.5
+        degenerate[e] = repeated
+
+    map_blocks(block, range(0, m, step), workers)
     return vol6, degenerate, sign, unsure
 
 
@@ -194,23 +234,26 @@ class TetMesh:
         if n >= 2**31 - 1:
             raise ShapeError(f"too many points for int32 indices: {n}")
         pts = pts.astype(np.float64, copy=True)
-        bad = ~np.isfinite(pts).all(axis=1)
-        if bad.any():
+        if not np.isfinite(pts).all():
+            bad = ~np.isfinite(pts).all(axis=1)
             i = int(np.flatnonzero(bad)[0])
             raise NonFiniteError(
                 f"{int(bad.sum())} points have NaN or infinite coordinates "
                 f"(first: point {i} = {pts[i].tolist()})")
-        lo, hi = cells.min(), cells.max()
-        if lo < 0 or hi >= n:
-            which = np.flatnonzero(((cells < 0) | (cells >= n)).any(axis=1))
-            c = int(which[0])
-            raise IndexRangeError(
-                f"{len(which)} cells refer to vertices outside 0..{n - 1} "
-                f"(first: cell {c} = {cells[c].tolist()})")
 
         self.offset = readonly(0.5 * (pts.min(axis=0) + pts.max(axis=0)))
         local = pts - self.offset
-        vol6, degenerate, sign, unsure = _cell_checks(local, cells, rel_volume_tol)
+        given = cells
+        cells = np.empty((m, 4), dtype=np.int32)   # a copy: the input is never modified
+        try:
+            vol6, degenerate, sign, unsure = _cell_checks(local, given, rel_volume_tol, cells)
+        except _OutOfRange:
+            which = np.flatnonzero(((given < 0) | (given >= n)).any(axis=1))
+            c = int(which[0])
+            raise IndexRangeError(
+                f"{len(which)} cells refer to vertices outside 0..{n - 1} "
+                f"(first: cell {c} = {given[c].tolist()})") from None
+        del given
         if degenerate.any():
             if not drop_degenerate:
                 c = int(np.flatnonzero(degenerate)[0])
@@ -221,10 +264,9 @@ class TetMesh:
             keep = np.flatnonzero(~degenerate)
             if len(keep) == 0:
                 raise EmptyMeshError(f"all {m} cells are degenerate")
-            cells, sign, unsure = cells[keep].astype(np.int32), sign[keep], unsure[keep]
+            cells, sign, unsure = cells[keep], sign[keep], unsure[keep]
         else:
             keep = np.arange(m)
-            cells = cells.astype(np.int32)   # a copy: the input is never modified
         self.n_dropped = int(m - len(keep))
         for i in np.flatnonzero(unsure):      # flat to rounding: decided exactly
             sign[i] = _exact_sign(local[cells[i]])
