@@ -25,12 +25,11 @@ Scalar axes (``axis``):
 """
 
 import math
-import os
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
 from ..sorter.arrays import readonly
+from ..sorter.workers import map_blocks, threads
 
 __all__ = ["preintegrate", "PreintegrationTable", "table_smearing", "piece_knots", "AXES",
            "MAX_KNOTS", "PER_PIECE"]
@@ -40,8 +39,6 @@ AXES = ("uniform", "support", "pieces")
 #: Most knots of a ``"pieces"`` axis (the fragment stage's search array; a
 #: function with more pieces falls back to an even axis).
 MAX_KNOTS = 64
-#: Threads that fill a table's length layers (numpy releases the GIL).
-TABLE_THREADS = min(4, os.cpu_count() or 1)
 #: Texel intervals each linear piece gets at least (when the axis has them).
 PER_PIECE = 4
 
@@ -210,7 +207,9 @@ def _fill_layers(out, depth, cavg, lengths):
     cavg : (3, N, n_sub) float64, each sub-step's mean colour; lengths :
     (res_l,) float64.  Sub-step n emits cavg[:, n] with weight T(before n) -
     T(after n).  The layers are independent: they are shared out over
-    :data:`TABLE_THREADS` threads (numpy releases the GIL in these loops).
+    threads (:func:`tetsprite.sorter.workers.threads`; numpy releases the GIL in
+    these loops), each filling every ``workers``-th layer: the same bytes whatever
+    their number.
     """
     def layers(ls):
         trans = np.empty_like(depth)
@@ -225,13 +224,8 @@ def _fill_layers(out, depth, cavg, lengths):
             np.subtract(1.0, trans[:, -1], out=dst[:, 3], casting="same_kind")
 
     n = len(lengths)
-    workers = max(1, min(TABLE_THREADS, n))
-    if workers == 1 or depth.size < 1 << 16:
-        layers(range(n))
-        return
-    with ThreadPoolExecutor(max_workers=workers) as pool:
-        for f in [pool.submit(layers, range(k, n, workers)) for k in range(workers)]:
-            f.result()
+    workers = 1 if depth.size < 1 << 16 else min(threads(), n)
+    map_blocks(lambda k: layers(range(k, n, workers)), range(workers), workers)
 
 
 class PreintegrationTable:

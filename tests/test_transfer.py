@@ -296,12 +296,11 @@ def test_table_layout_and_attributes():
 @pytest.mark.parametrize("threads", [1, 2, 3])
 def test_table_is_the_same_whatever_the_threads(monkeypatch, threads):
     """The length layers are shared out over threads: the same bits."""
-    from tetsprite.renderer import preintegration
     tf = TransferFunction(s=[0, 0.4, 0.41, 1], rgb=[[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0]],
                           tau=[0.5, 40.0, 3.0, 0.0])
-    monkeypatch.setattr(preintegration, "TABLE_THREADS", 1)
+    monkeypatch.setenv("TETSPRITE_THREADS", "1")
     want = tf.preintegrate(res_s=48, res_l=9, max_length=0.7).rgba
-    monkeypatch.setattr(preintegration, "TABLE_THREADS", threads)
+    monkeypatch.setenv("TETSPRITE_THREADS", str(threads))
     got = tf.preintegrate(res_s=48, res_l=9, max_length=0.7).rgba
     assert np.array_equal(got, want)
     assert got[..., 3].max() > 0.5 and (got[..., :3] <= got[..., 3:] + 1e-6).all()
