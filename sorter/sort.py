@@ -9,7 +9,9 @@ CONTROL FLOW of one view (:meth:`Sorter.sort`), the same for both engines
 3. ``engine.orient(view)``: one decision per interior face;
 4. ``engine.successors(extra)``: in-degree and successor mask per cell;
 5. ``engine.search(depth_key)``: Kahn's search, level by level, releasing
-   the cell nearest the eye whenever a cycle stops it.
+   the cell nearest the eye whenever a cycle stops it;
+6. with locality renumbering (:mod:`tetsprite.sorter.renumber`), the order
+   is mapped from the internal cell ids back to the user's.
 """
 
 import logging
@@ -89,16 +91,40 @@ class Sorter:
         Check the invariants of every result (a permutation; level
         boundaries increasing; no adjacency constraint violated when no cell
         was released) and raise AssertionError naming the one that failed.
+    renumber : None | bool
+        Sort on cells renumbered once along a space-filling curve of their
+        centroids (:mod:`tetsprite.sorter.renumber`), which puts neighbours
+        near each other in memory; orders and stages are still given in the
+        user's cell ids.  None (the default): on when ``topo`` is a TetMesh
+        (the topology is then built on the renumbered mesh), off when it is
+        a Topology (sorted in its own numbering; True rebuilds it).
+
+    Attributes
+    ----------
+    topo : the Topology the engine sorts (renumbered cells when ``user_ids``
+        is set: check orders against a Topology of the user's mesh)
+    user_ids : None, or (m,) int32, the user's id of each internal cell
     """
 
     def __init__(self, topo: Union[Topology, TetMesh], backend: str = "auto",
-                 strategy: Optional[str] = None, debug: bool = False, engine=None) -> None:
-        if isinstance(topo, TetMesh):
-            topo = Topology(topo)
-        if not isinstance(topo, Topology):
+                 strategy: Optional[str] = None, debug: bool = False, engine=None,
+                 renumber: Optional[bool] = None) -> None:
+        if not isinstance(topo, (Topology, TetMesh)):
             raise TypeError(f"Sorter needs a tetsprite.sorter.Topology, got {type(topo).__name__}")
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        if renumber is None:
+            renumber = isinstance(topo, TetMesh) and engine is None
+        if renumber and engine is not None:
+            raise ValueError("Sorter: an engine sorts its own topology's numbering; "
+                             "pass renumber=False with engine=")
+        self.user_ids = None
+        if renumber:
+            from .renumber import renumbered_mesh
+            mesh, self.user_ids = renumbered_mesh(topo.mesh if isinstance(topo, Topology) else topo)
+            topo = Topology(mesh)
+        elif isinstance(topo, TetMesh):
+            topo = Topology(topo)
         self.topo = topo
         self.debug = debug
         if engine is None:
@@ -127,6 +153,7 @@ class Sorter:
 
         def key(cells):
             return view.depth(pts[tets[cells]].mean(axis=1))
+        key.user_ids = self.user_ids     # ties of a release: the smallest user id
         return key
 
     def sort(self, view_dir: Optional[ArrayLike] = None, eye: Optional[ArrayLike] = None,
@@ -149,8 +176,9 @@ class Sorter:
     def stages(self, view_dir: Optional[ArrayLike] = None, eye: Optional[ArrayLike] = None,
                mode: str = "auto", grid: Optional[PixelGrid] = None) -> dict:
         """The sort with every intermediate array, for stage-by-stage checks:
-        a dict with dec (nf,) int8, indeg (m,) int32 (face edges only), succ
-        (m,) uint8, and result (a :class:`SortResult`)."""
+        a dict with dec (nf,) int8 (over the faces of ``self.topo``), indeg
+        (m,) int32 (face edges only) and succ (m,) uint8 (in the user's cell
+        ids), and result (a :class:`SortResult`)."""
         res, st = self._run(view_dir, eye, keep_stages=True, mode=mode, grid=grid)
         st["result"] = res
         return st
@@ -191,11 +219,16 @@ class Sorter:
             if extra is not None:
                 st["indeg"] = st["indeg"] - extra.indeg
         order, starts, released, times["bfs"] = e.search(self._depth_key(view))
-        times["total"] = time.perf_counter() - t0
         res = SortResult(order, starts, released, times, self.backend, mode,
                          0 if extra is None else len(extra.succ))
         if self.debug:
             self._check_invariants(res, view_dir, eye)
+        if self.user_ids is not None:
+            res.order = np.take(self.user_ids, order)
+            for k in ("indeg", "succ"):
+                if k in st:
+                    st[k] = _to_user(st[k], self.user_ids)
+        times["total"] = time.perf_counter() - t0
         return res, st
 
     def _check_invariants(self, res, view_dir, eye):
@@ -211,6 +244,13 @@ class Sorter:
         if res.released == 0:
             bad = check_order(self.topo, res.order, view_dir=view_dir, eye=eye)
             assert bad == 0, f"orient/successors ({self.backend}): {bad} constraints violated"
+
+
+def _to_user(values, user_ids):
+    """Per-cell ``values`` (m,) in the internal numbering -> the user's."""
+    out = np.empty_like(values)
+    out[user_ids] = values
+    return out
 
 
 def visibility_order(points: ArrayLike, tets: ArrayLike, view_dir: Optional[ArrayLike] = None,
@@ -233,6 +273,6 @@ def visibility_order(points: ArrayLike, tets: ArrayLike, view_dir: Optional[Arra
     (m,) int32 permutation of the cell indices.
     """
     mesh = TetMesh(points, tets)
-    res = Sorter(Topology(mesh), backend=backend).sort(view_dir=view_dir, eye=eye, mode=mode,
+    res = Sorter(mesh, backend=backend).sort(view_dir=view_dir, eye=eye, mode=mode,
                                                        grid=grid)
     return res.back_to_front() if back_to_front else res.order

@@ -109,7 +109,10 @@ def release_candidate(indeg, placed, depth_key):
     with the smallest current in-degree, then the smallest depth key (nearest
     the eye), then the smallest index.
 
-    indeg : (m,) int; placed : (m,) bool; depth_key : callable(cells) -> float64
+    indeg : (m,) int; placed : (m,) bool; depth_key : callable(cells) -> float64;
+    a ``depth_key.user_ids`` (m,) int attribute (a renumbered sort) makes
+    "smallest index" the smallest user id, so that the rule does not depend
+    on the internal numbering.
     """
     cand = np.flatnonzero(~placed)
     deg = indeg[cand]
@@ -117,6 +120,9 @@ def release_candidate(indeg, placed, depth_key):
     if len(cand) > 1:
         key = depth_key(cand)
         cand = cand[key == key.min()]
+    ids = getattr(depth_key, "user_ids", None)
+    if ids is not None:
+        return int(cand[np.argmin(ids[cand])])
     return int(cand.min())
 
 
