@@ -60,6 +60,24 @@ def build_kahn():
     return ctypes.CDLL(out), cc
 
 
+def build_omp():
+    """bench/kahn_omp.c as a shared library (the 2-thread diagnostic), or None
+    where the compiler has no OpenMP."""
+    cc = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+    if cc is None:
+        return None
+    out = os.path.join(cache_dir(), "build", "libkahn_omp.so")
+    os.makedirs(os.path.dirname(out), exist_ok=True)
+    src = os.path.join(HERE, "kahn_omp.c")
+    if not os.path.exists(out) or os.path.getmtime(out) < os.path.getmtime(src):
+        r = subprocess.run([cc, "-O3", "-march=native", "-fopenmp", "-shared", "-fPIC", "-o", out,
+                            src], capture_output=True, text=True)
+        if r.returncode:
+            print(f"no OpenMP diagnostic ({cc} -fopenmp failed): {r.stderr.strip()[:200]}")
+            return None
+    return ctypes.CDLL(out)
+
+
 class KahnC:
     """ctypes front of bench/kahn.c over a Topology's arrays."""
 
@@ -164,12 +182,43 @@ def roofs(m, nf):
 
 def sorter_fn(s):
     def run(v):
-        r = s.sort(view_dir=v)
+        r = s.sort(view_dir=v, mode="mpvo")
         out = dict(r.timings)
         out["levels"] = r.n_levels
         return out
     run.sorter = s
     return run
+
+
+# The OpenCL columns: (locality renumbering, kernels 1 and 2 fused, search strategy).
+VARIANTS = {
+    "opencl_single": (False, False, "single"),
+    "opencl_owners": (False, False, "owners"),
+    "opencl_persistent": (False, False, "persistent"),
+    "opencl_renum_single": (True, False, "single"),
+    "opencl_renum_fused_single": (True, True, "single"),
+    "opencl_renum_fused_owners": (True, True, "owners"),
+}
+
+
+def opencl_sorters(mesh, topo, names):
+    """{name: Sorter} for the VARIANTS ``names``, sharing one plain and one
+    renumbered topology, and the seconds the default construction
+    ``Sorter(mesh)`` took (renumbering and topology) with that Sorter."""
+    from ..sorter.opencl import OpenCLEngine
+    t0 = time.perf_counter()
+    default = sorter.Sorter(mesh, backend="opencl")
+    t_default = time.perf_counter() - t0
+    out = {}
+    for name in names:
+        renum, fused, strategy = VARIANTS[name]
+        base = default.topo if renum else topo
+        s = sorter.Sorter(base, engine=OpenCLEngine(base, strategy=strategy, fused=fused),
+                          renumber=False)
+        if renum:
+            s.user_ids = default.user_ids       # answers in the user's ids, as the default
+        out[name] = s
+    return out, default, t_default
 
 
 def launch_overhead_us(env, repeat=200):
@@ -183,16 +232,18 @@ def launch_overhead_us(env, repeat=200):
     return 1e6 * statistics.median(times[repeat // 10:])
 
 
-def owner_stats(s, topo):
+def owner_stats(s):
     """Balance and cross traffic of the owner-partitioned search, per view:
     share of cells in partition 1, the level-by-level balance (ideal / actual
     time of two workers, 1 = even) and the decrements sent across per cell."""
     from ..sorter.owners import owners_of
+    topo = s.topo
     out = {"own_shift": s.engine.bfs.owners.own_shift, "views": []}
     own = owners_of(np.arange(topo.n_cells), out["own_shift"])
     for v in VIEWS:
-        r = s.sort(view_dir=v)
-        sizes1 = np.add.reduceat(own[r.order].astype(np.int64), r.level_starts[:-1])
+        r = s.sort(view_dir=v, mode="mpvo")
+        internal = r.order if s.user_ids is None else _internal(s, r.order)
+        sizes1 = np.add.reduceat(own[internal].astype(np.int64), r.level_starts[:-1])
         sizes = np.diff(r.level_starts)
         sizes0 = sizes - sizes1
         out["views"].append({
@@ -203,35 +254,57 @@ def owner_stats(s, topo):
     return out
 
 
-def measure(n, repeat, numpy_max, lib):
-    t0 = time.perf_counter()
+def _internal(s, order):
+    inv = np.empty_like(s.user_ids)
+    inv[s.user_ids] = np.arange(len(inv), dtype=inv.dtype)
+    return inv[order]
+
+
+def grid_mesh(n):
     pts, tets = grid_tets(n, scheme=5)
-    mesh = sorter.TetMesh(pts, tets, fields={"seismic": seismic_field(pts)})
-    t_mesh = time.perf_counter() - t0
+    return f"{n}³", sorter.TetMesh(pts, tets, fields={"seismic": seismic_field(pts)})
+
+
+def named_mesh(name):
+    """(label, TetMesh) of "delaunay:N": N random points in a cube, the cells
+    in the order scipy's Delaunay gives them (acyclic from every view, so
+    the C baselines, which release nothing, sort them whole)."""
+    from scipy.spatial import Delaunay
+    kind, _, n = name.partition(":")
+    if kind != "delaunay" or not n.isdigit():
+        raise SystemExit(f"--meshes takes delaunay:N (N points), not {name!r}")
+    pts = np.random.default_rng(0).random((int(n), 3))
+    return (f"Delaunay {int(n) // 1000}k points",
+            sorter.TetMesh(pts, Delaunay(pts).simplices, drop_degenerate=True))
+
+
+def measure(label, mesh, repeat, numpy_max, lib, names, omp=None):
     t0 = time.perf_counter()
     topo = sorter.Topology(mesh)
     t_topo = time.perf_counter() - t0
     m = mesh.n_cells
     per_view_bytes = topo.n_interior + 4 * m + m + 4 * m   # dec, indeg, succ, order
     import resource
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    row = {"grid": n, "tets": m, "t_mesh": t_mesh, "t_topology": t_topo, "peak_rss_B": rss,
+    row = {"grid": label, "tets": m, "t_topology_input": t_topo,
            "topology_B_per_tet": topo.nbytes / m, "per_view_B_per_tet": per_view_bytes / m,
-           "results": {}}
+           "convex": bool(topo.is_convex), "results": {}}
     engines = []
     if opencl_available():
-        s = sorter.Sorter(topo, backend="opencl")
-        row["device"] = s.device_name
-        row["strategy"] = s.engine.bfs.strategy      # the default on this device
-        for strategy in ("owners", "single", "persistent"):
-            engines.append((f"opencl_{strategy}", sorter_fn(
-                s if strategy == row["strategy"] else
-                sorter.Sorter(topo, backend="opencl", strategy=strategy))))
-        row["owners"] = owner_stats(engines[0][1].sorter, topo)
+        sorters, default, row["t_topology"] = opencl_sorters(mesh, topo, names)
+        row["device"] = default.device_name
+        row["strategy"] = default.engine.bfs.strategy      # the defaults on this device
+        row["fused"] = default.engine.fused
+        row["renumbered"] = default.user_ids is not None
+        for name, s in sorters.items():
+            engines.append((name, sorter_fn(s)))
+        if "opencl_renum_fused_owners" in sorters:
+            row["owners"] = owner_stats(sorters["opencl_renum_fused_owners"])
     if m <= numpy_max:
         engines.append(("numpy", sorter_fn(sorter.Sorter(topo, backend="numpy"))))
     if lib is not None:
         engines.append(("c_kahn_1thread", KahnC(lib, topo).sort))
+    if omp is not None:
+        engines.append(("c_omp_2threads", KahnC(omp, topo).sort))
     try:
         vs = VtkDepthSort(mesh)
         engines.append(("vtk_cell_center_depth_sort", vs.sort))
@@ -239,34 +312,48 @@ def measure(n, repeat, numpy_max, lib):
         vs = None
     row["roof_s"] = roofs(m, topo.n_interior)
     if opencl_available():
-        row["launch_us"] = launch_overhead_us(s.engine.env)
+        row["launch_us"] = launch_overhead_us(default.engine.env)
+        for name, s in sorters.items():       # every variant's order is exact
+            r = s.sort(view_dir=VIEWS[0], mode="mpvo")
+            row.setdefault("violations", {})[name] = (
+                sorter.check_order(topo, r.order, view_dir=VIEWS[0]) if r.released == 0 else None)
     for name, r in interleaved_medians(engines, repeat).items():
         r["Mtets_per_s"] = m / r["total"] / 1e6
         row["results"][name] = r
-        print(f"  {n}^3 {name:<28} total {r['total'] * 1e3:8.2f} ms  {r['Mtets_per_s']:6.1f} M tets/s",
+        print(f"  {label} {name:<28} total {r['total'] * 1e3:8.2f} ms  {r['Mtets_per_s']:6.1f} M tets/s",
               flush=True)
     if vs is not None:   # how approximate the centroid sort is
         vs.sort(VIEWS[0])
         row["vtk_violations"] = sorter.check_order(topo, vs.last, view_dir=VIEWS[0])
         row["interior_faces"] = topo.n_interior
+    row["peak_rss_B"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     return row
 
 
-NAMES = ("opencl", "opencl_owners", "opencl_single", "opencl_persistent", "c_kahn_1thread", "numpy",
-         "vtk_cell_center_depth_sort")   # "opencl": the default strategy (results before the split)
+NAMES = ("opencl_single", "opencl_owners", "opencl_persistent", "opencl_renum_single",
+         "opencl_renum_fused_single", "opencl_renum_fused_owners", "c_kahn_1thread",
+         "c_omp_2threads", "numpy", "vtk_cell_center_depth_sort")
 OPENCL = [n for n in NAMES if n.startswith("opencl")]
+DEFAULT_ENGINES = [n for n in OPENCL if n != "opencl_persistent"]
 
 
 def _ratio(res, a, b="c_kahn_1thread"):
     return res[b]["total"] / res[a]["total"] if a in res and b in res else float("nan")
 
 
+def _levels(res):
+    for n in NAMES:
+        if n in res and "levels" in res[n]:
+            return int(res[n]["levels"])
+    return 0
+
+
 def table_md(results):
     """The per-view table: ms/view (M tets/s) per engine and the ratios to C."""
     rows = results["rows"]
     names = [k for k in NAMES if any(k in r["results"] for r in rows)]
-    ratios = [n for n in OPENCL if n in names]
-    out = ["| grid | tets | t_topology (s, once) | levels | " +
+    ratios = [n for n in OPENCL + ["c_omp_2threads"] if n in names]
+    out = ["| mesh | tets | t_topology (s, once) | levels | " +
            " | ".join(f"{n} ms/view (M tets/s)" for n in names) + " | " +
            " | ".join(f"{n} / C Kahn" for n in ratios) + " |",
            "|---" * (4 + len(names) + len(ratios)) + "|"]
@@ -274,11 +361,14 @@ def table_md(results):
         res = r["results"]
         cells = [f"{res[n]['total'] * 1e3:.1f} ({res[n]['Mtets_per_s']:.1f})" if n in res else "—"
                  for n in names]
-        lv = int(res.get("opencl_owners", res.get("numpy", {})).get("levels", 0))
-        out.append(f"| {r['grid']}³ | {r['tets'] / 1e6:.2f}M | {r['t_topology']:.2f} | {lv} | "
-                   + " | ".join(cells) + " | " +
+        out.append(f"| {_label(r)} | {r['tets'] / 1e6:.2f}M | {r['t_topology']:.2f} | "
+                   f"{_levels(res)} | " + " | ".join(cells) + " | " +
                    " | ".join(f"{_ratio(res, n):.2f}×" for n in ratios) + " |")
     return "\n".join(out) + "\n"
+
+
+def _label(r):
+    return f"{r['grid']}³" if isinstance(r["grid"], int) else str(r["grid"])
 
 
 def launch_md(rows):
@@ -288,13 +378,14 @@ def launch_md(rows):
         o = r.get("owners")
         if o:
             vs = o["views"]
-            parts.append(f"{r['grid']}³: blocks of 2^{o['own_shift']} ids, cells in partition 1 "
+            parts.append(f"{_label(r)}: blocks of 2^{o['own_shift']} ids, cells in partition 1 "
                          + "/".join(f"{v['share_p1']:.2f}" for v in vs) + ", level balance "
                          + "/".join(f"{v['balance']:.2f}" for v in vs) + ", decrements sent "
                          "across " + "/".join(f"{v['cross_per_cell']:.2f}" for v in vs) +
                          " per cell")
-    launch = [f"{r['grid']}³ {r['launch_us']:.0f} µs" for r in rows if "launch_us" in r]
-    out = "Owner-partitioned search (two views): " + "; ".join(parts) + "." if parts else ""
+    launch = [f"{_label(r)} {r['launch_us']:.0f} µs" for r in rows if "launch_us" in r]
+    out = ("Owner-partitioned search on the renumbered cells (two views): " + "; ".join(parts)
+           + "." if parts else "")
     if launch:
         out += (" " if out else "") + ("Empty-kernel launch + wait on this device: "
                                         + ", ".join(launch) + ".")
@@ -303,15 +394,15 @@ def launch_md(rows):
 
 def stages_md(results):
     """Per-stage times against their memory roofs (bytes moved / ROOF_BPS)."""
-    out = ["| grid | engine | orient | successors | BFS | total | roof orient | "
+    out = ["| mesh | engine | orient | successors | BFS | total | roof orient | "
            "roof successors | roof BFS |", "|---|---|---|---|---|---|---|---|---|"]
     for r in results["rows"]:
         roof = r["roof_s"]
-        for name in OPENCL + ["c_kahn_1thread"]:
+        for name in OPENCL + ["c_kahn_1thread", "c_omp_2threads"]:
             o = r["results"].get(name)
             if not o:
                 continue
-            out.append(f"| {r['grid']}³ | {name} | {o['orient'] * 1e3:.2f} | "
+            out.append(f"| {_label(r)} | {name} | {o['orient'] * 1e3:.2f} | "
                        f"{o['successors'] * 1e3:.2f} | {o['bfs'] * 1e3:.2f} | "
                        f"{o['total'] * 1e3:.2f} | {roof['orient'] * 1e3:.2f} | "
                        f"{roof['successors'] * 1e3:.2f} | {roof['bfs'] * 1e3:.2f} |")
@@ -320,28 +411,41 @@ def stages_md(results):
 
 def markdown(results):
     rows = results["rows"]
+    r0 = rows[0]
     out = ["# Sort throughput", "",
-           f"C baseline: {results['cc']} -O3, one thread, on the input numbering. Median of "
-           f"{results['repeat']} runs after warm-up, two alternating view directions, the "
-           "engines taking turns run by run. Per-view time = orient + successors + BFS "
-           "(+ result read-back). The OpenCL search strategies, same kernels 1 and 2 (default on "
-           f"this device: {rows[0].get('strategy', '?')!r}): opencl_owners: two workers each owning the "
-           "in-degrees of alternate blocks of cell ids, no atomics; opencl_single: one worker, "
-           "plain loads and stores; opencl_persistent: workers claiming chunks with atomics.",
+           f"C baseline: {results['cc']} -O3, one thread, on the input numbering (the "
+           "yardstick). c_omp_2threads: a diagnostic, not a yardstick: the same algorithm as a "
+           "2-thread OpenMP loop (orient and successors as parallel loops; each level split in "
+           "two static halves, relaxed atomic decrements, a private append buffer per thread, "
+           "concatenated at the level barrier), also on the input numbering: what these two cores "
+           f"do with plain compiled code. Median of {results['repeat']} runs after warm-up, two "
+           "alternating view directions, the engines taking turns run by run. Per-view time = "
+           "orient + successors + search + mapping the order to the user's ids + read-back. "
+           "OpenCL columns, on the same device: opencl_single / opencl_owners / "
+           "opencl_persistent: the input numbering, kernels 1 and 2 apart, one worker with plain "
+           "loads and stores / two workers each owning the in-degrees of alternate blocks of cell "
+           "ids, no atomics / workers claiming chunks with atomics (the state before "
+           "renumbering); opencl_renum_*: cells renumbered once along a Morton curve of their "
+           "centroids (`Sorter(mesh)`), results in the user's ids; *_fused_*: kernels 1 and 2 in "
+           "one pass over the cells (orient then shows 0: its time is in successors). Default "
+           f"on this device: renumbered {r0.get('renumbered')}, fused {r0.get('fused')}, search "
+           f"{r0.get('strategy', '?')!r}. t_topology: `Sorter(mesh)` construction (renumbering + "
+           "topology of the renumbered mesh); t_topology_input in the JSON: the topology of the "
+           "input numbering alone.",
            "", launch_md(rows), "",
            table_md(results), "",
            f"Stages (ms, median) against their memory roofs (bytes moved at "
            f"{ROOF_BPS / 1e9:.0f} GB/s):", "",
            stages_md(results), "",
-           "| grid | topology B/tet | per-view B/tet | process peak RSS |", "|---|---|---|---|"]
+           "| mesh | topology B/tet | per-view B/tet | process peak RSS |", "|---|---|---|---|"]
     for r in rows:
-        out.append(f"| {r['grid']}³ | {r['topology_B_per_tet']:.1f} | "
+        out.append(f"| {_label(r)} | {r['topology_B_per_tet']:.1f} | "
                    f"{r['per_view_B_per_tet']:.1f} | {r['peak_rss_B'] / 2**30:.2f} GiB |")
     viol = [r for r in rows if "vtk_violations" in r]
     if viol:
         out += ["", "VTK's centroid depth sort is approximate: interior-face constraints it "
                 "violates on these grids (first view): " +
-                ", ".join(f"{r['grid']}³: {r['vtk_violations']} of {r['interior_faces']}" for r in viol)
+                ", ".join(f"{_label(r)}: {r['vtk_violations']} of {r['interior_faces']}" for r in viol)
                 + ". Ours: 0 (checked by `check_order`)."]
     out += ["", "The paper (Xeon 3 GHz + GeForce 6800 GT, 2006), sorted nodes/s: software BFS "
             "3.7–5.1 M, CPU-GPU 1.3–3.4 M (Table 1)."]
@@ -392,20 +496,35 @@ def plot(results, path):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--grids", type=int, nargs="+", default=[40, 50, 59, 70])
+    p.add_argument("--grids", type=int, nargs="*", default=[40, 50, 59, 70])
     p.add_argument("--large", action="store_true", help="add 100^3 and 150^3")
+    p.add_argument("--meshes", nargs="*", default=[],
+                   help="also: delaunay:N (N random points)")
+    p.add_argument("--engines", nargs="+", default=DEFAULT_ENGINES, choices=list(VARIANTS),
+                   help="the OpenCL variants to measure")
+    p.add_argument("--append", action="store_true",
+                   help="keep the rows of the results already in --out (a run split in parts)")
     p.add_argument("--repeat", type=int, default=5)
     p.add_argument("--numpy-max", type=int, default=2_000_000, help="largest mesh for the numpy twin")
     p.add_argument("--out", default=str(results_dir()))
     a = p.parse_args(argv)
     grids = a.grids + ([100, 150] if a.large else [])
     lib, cc = build_kahn()
+    omp = build_omp()
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores"
     results = {"machine": machine, "cc": cc, "repeat": a.repeat, "views": VIEWS,
                "roof_Bps": ROOF_BPS, "rows": []}
-    for n in grids:
-        row = measure(n, a.repeat, a.numpy_max, lib)
-        results["rows"].append(row)
+    old = os.path.join(a.out, "sort_throughput.json")
+    if a.append and os.path.exists(old):
+        results["rows"] = report.load(old)["results"]["rows"]
+    meshes = [lambda n=n: grid_mesh(n) for n in grids] + [lambda x=x: named_mesh(x) for x in a.meshes]
+    for make in meshes:
+        t0 = time.perf_counter()
+        label, mesh = make()
+        row = measure(label, mesh, a.repeat, a.numpy_max, lib, a.engines, omp)
+        row["t_mesh"] = time.perf_counter() - t0
+        results["rows"] = [r for r in results["rows"] if _label(r) != label] + [row]
+    results["rows"].sort(key=lambda r: (not str(_label(r))[0].isdigit(), r["tets"]))
     env = report.environment(gl=None)
     _, md = report.write(a.out, "sort_throughput", results, markdown(results), env)
     plot(results, os.path.join(a.out, "sort_throughput.png"))
