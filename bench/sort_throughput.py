@@ -190,14 +190,13 @@ def sorter_fn(s):
     return run
 
 
-# The OpenCL columns: (locality renumbering, kernels 1 and 2 fused, search strategy).
+# The OpenCL columns: (locality renumbering, search strategy).
 VARIANTS = {
-    "opencl_single": (False, False, "single"),
-    "opencl_owners": (False, False, "owners"),
-    "opencl_persistent": (False, False, "persistent"),
-    "opencl_renum_single": (True, False, "single"),
-    "opencl_renum_fused_single": (True, True, "single"),
-    "opencl_renum_fused_owners": (True, True, "owners"),
+    "opencl_single": (False, "single"),
+    "opencl_owners": (False, "owners"),
+    "opencl_persistent": (False, "persistent"),
+    "opencl_renum_single": (True, "single"),
+    "opencl_renum_owners": (True, "owners"),
 }
 
 
@@ -211,10 +210,9 @@ def opencl_sorters(mesh, topo, names):
     t_default = time.perf_counter() - t0
     out = {}
     for name in names:
-        renum, fused, strategy = VARIANTS[name]
+        renum, strategy = VARIANTS[name]
         base = default.topo if renum else topo
-        s = sorter.Sorter(base, engine=OpenCLEngine(base, strategy=strategy, fused=fused),
-                          renumber=False)
+        s = sorter.Sorter(base, engine=OpenCLEngine(base, strategy=strategy), renumber=False)
         if renum:
             s.user_ids = default.user_ids       # answers in the user's ids, as the default
         out[name] = s
@@ -293,12 +291,11 @@ def measure(label, mesh, repeat, numpy_max, lib, names, omp=None):
         sorters, default, row["t_topology"] = opencl_sorters(mesh, topo, names)
         row["device"] = default.device_name
         row["strategy"] = default.engine.bfs.strategy      # the defaults on this device
-        row["fused"] = default.engine.fused
         row["renumbered"] = default.user_ids is not None
         for name, s in sorters.items():
             engines.append((name, sorter_fn(s)))
-        if "opencl_renum_fused_owners" in sorters:
-            row["owners"] = owner_stats(sorters["opencl_renum_fused_owners"])
+        if "opencl_renum_owners" in sorters:
+            row["owners"] = owner_stats(sorters["opencl_renum_owners"])
     if m <= numpy_max:
         engines.append(("numpy", sorter_fn(sorter.Sorter(topo, backend="numpy"))))
     if lib is not None:
@@ -331,7 +328,7 @@ def measure(label, mesh, repeat, numpy_max, lib, names, omp=None):
 
 
 NAMES = ("opencl_single", "opencl_owners", "opencl_persistent", "opencl_renum_single",
-         "opencl_renum_fused_single", "opencl_renum_fused_owners", "c_kahn_1thread",
+         "opencl_renum_owners", "c_kahn_1thread",
          "c_omp_2threads", "numpy", "vtk_cell_center_depth_sort")
 OPENCL = [n for n in NAMES if n.startswith("opencl")]
 DEFAULT_ENGINES = [n for n in OPENCL if n != "opencl_persistent"]
@@ -426,9 +423,8 @@ def markdown(results):
            "loads and stores / two workers each owning the in-degrees of alternate blocks of cell "
            "ids, no atomics / workers claiming chunks with atomics (the state before "
            "renumbering); opencl_renum_*: cells renumbered once along a Morton curve of their "
-           "centroids (`Sorter(mesh)`), results in the user's ids; *_fused_*: kernels 1 and 2 in "
-           "one pass over the cells (orient then shows 0: its time is in successors). Default "
-           f"on this device: renumbered {r0.get('renumbered')}, fused {r0.get('fused')}, search "
+           "centroids (`Sorter(mesh)`), results in the user's ids. Default "
+           f"on this device: renumbered {r0.get('renumbered')}, search "
            f"{r0.get('strategy', '?')!r}. t_topology: `Sorter(mesh)` construction (renumbering + "
            "topology of the renumbered mesh); t_topology_input in the JSON: the topology of the "
            "input numbering alone.",

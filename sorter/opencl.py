@@ -18,7 +18,7 @@ from .constants import (
 )
 from .device import get_env
 
-__all__ = ["OpenCLEngine", "BfsBuffers", "pack_cells", "default_strategy", "default_fused"]
+__all__ = ["OpenCLEngine", "BfsBuffers", "pack_cells", "default_strategy"]
 
 WG = 256                     # work-group size on GPU devices
 BLOCK_CPU = 4096             # faces or cells per work-item of kernels 1 and 2 on CPU devices
@@ -31,12 +31,6 @@ def default_strategy(env):
     PoCL device the owner-partitioned and the persistent searches were
     slower), "levels" on GPU devices."""
     return "single" if env.is_cpu else "levels"
-
-
-def default_fused(env):
-    """Whether kernels 1 and 2 run fused on ``env``'s kind of device
-    (bench/results/sort_throughput.md): on CPU devices."""
-    return bool(env.is_cpu)
 
 
 def _roundup(n, k=WG):
@@ -272,7 +266,7 @@ class OpenCLEngine:
     ``read_decisions()``, ``read_cells()``.  Seconds are device time.
     """
 
-    def __init__(self, topo, strategy=None, own_shift=None, fused=None):
+    def __init__(self, topo, strategy=None, own_shift=None):
         env = self.env = get_env()
         cl = env.cl
         mf = cl.mem_flags
@@ -298,13 +292,6 @@ class OpenCLEngine:
         self.k_orient = [env.kernel("orient", "orient", {"PERSP": k, "BLOCK": self.block})
                          for k in (0, 1)]
         self.k_succ = env.kernel("successors", "successors", {"BLOCK": self.block})
-        # kernels 1 and 2 fused into one pass over the cells (needs float64:
-        # without it the host decides the faces the float32 path leaves)
-        self.fused = bool(env.has_fp64 and (default_fused(env) if fused is None else fused))
-        if self.fused:
-            self.k_fused = [env.kernel("fused", "orient_successors", {"PERSP": k, "BLOCK": self.block})
-                            for k in (0, 1)]
-        self._view = None
         self.real = real
         self._boundary = None
 
@@ -326,14 +313,6 @@ class OpenCLEngine:
         plane (and owner, tets, pts for the faces inside the float32 rounding
         bound); writes dec. Returns seconds."""
         twin._check_view(view)
-        if self.fused:
-            # decided by the fused kernel in successors() (or on demand by
-            # read_decisions)
-            self._view, self._dec_ready = view, False
-            return 0.0
-        return self._orient(view)
-
-    def _orient(self, view):
         if self.nf == 0:
             return 0.0
         w = view.vector
@@ -373,20 +352,9 @@ class OpenCLEngine:
             has = np.int32(1)
         self.bfs.reset_state()
         gs, ls = self._geometry(self.m)
-        b = self.buf
-        if self.fused:
-            view = self._view
-            w = view.vector
-            v = w.astype(np.float32)
-            ev = self.k_fused[view.kernel_kind](
-                self.env.queue, gs, ls, b["cface"], b["plane"], b["owner"], b["tets"], b["pts"],
-                self.dec, xindeg, self.bfs.cell, self.bfs.order, self.bfs.state,
-                np.int32(self.m), has, v[0], v[1], v[2], *(self.real(x) for x in w))
-            self._dec_ready = True
-        else:
-            ev = self.k_succ(self.env.queue, gs, ls, b["cface"], self.dec,
-                             xindeg, self.bfs.cell, self.bfs.order, self.bfs.state,
-                             np.int32(self.m), has)
+        ev = self.k_succ(self.env.queue, gs, ls, self.buf["cface"], self.dec,
+                         xindeg, self.bfs.cell, self.bfs.order, self.bfs.state,
+                         np.int32(self.m), has)
         ev.wait()
         return _elapsed(ev)
 
@@ -397,10 +365,7 @@ class OpenCLEngine:
 
     # ------------------------------------------------ reads (tests, debugging)
     def read_decisions(self):
-        """(nf,) int8, the face decisions of the last :meth:`orient`."""
-        if self.fused and not self._dec_ready:
-            self._orient(self._view)
-            self._dec_ready = True
+        """(nf,) int8, the face decisions on the device."""
         dec = np.empty(max(self.nf, 1), dtype=np.int8)
         self.env.cl.enqueue_copy(self.env.queue, dec, self.dec)
         return dec[:self.nf]

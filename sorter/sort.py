@@ -211,9 +211,10 @@ class Sorter:
         mode, extra = self._extra(mode, view_dir, eye, grid)
         times = {"boundary": time.perf_counter() - t0}
         times["orient"] = e.orient(view)
-        times["successors"] = e.successors(extra)     # (kernels 1 and 2 may run fused here)
         if keep_stages:
             st["dec"] = e.read_decisions()
+        times["successors"] = e.successors(extra)
+        if keep_stages:
             st["indeg"], st["succ"] = e.read_cells()
             if extra is not None:
                 st["indeg"] = st["indeg"] - extra.indeg
