@@ -20,7 +20,7 @@ import numpy as np
 
 from .mesh import TetMesh
 
-__all__ = ["morton_keys", "curve_order", "renumbered_mesh", "MORTON_BITS"]
+__all__ = ["morton_keys", "curve_order", "point_order", "renumbered_mesh", "MORTON_BITS"]
 
 #: Bits per axis of the quantised centroids (3 x 21 = 63 bits per key).
 MORTON_BITS = 21
@@ -70,17 +70,34 @@ def curve_order(points: np.ndarray, tets: np.ndarray) -> np.ndarray:
     return np.argsort(keys, kind="stable")
 
 
-def renumbered_mesh(mesh: TetMesh) -> Tuple[TetMesh, np.ndarray]:
-    """``mesh`` with its cells in curve order: ``(TetMesh, user_ids)``, where
-    ``user_ids`` (m,) int32 gives the cell of ``mesh`` each new cell is.
+def point_order(points: np.ndarray) -> np.ndarray:
+    """(n,) int64: the points (n, 3) float64 sorted by their Morton key."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    n = len(points)
+    keys = np.empty(n, dtype=np.uint64)
+    for s in range(0, n, _BLOCK):
+        keys[s:s + _BLOCK] = morton_keys(points[s:s + _BLOCK], lo, hi)
+    return np.argsort(keys, kind="stable")
 
-    Points, fields and each cell's vertex order (hence its slots and
-    orientation) are unchanged; only the order of the cells differs.
+
+def renumbered_mesh(mesh: TetMesh) -> Tuple[TetMesh, np.ndarray]:
+    """``mesh`` with its cells and points in curve order: ``(TetMesh,
+    user_ids)``, where ``user_ids`` (m,) int32 gives the cell of ``mesh``
+    each new cell is.
+
+    Each cell keeps its vertex order (hence its slots and orientation) and
+    the fields follow their points; only the numbering differs.  Points are
+    renumbered too, so that the float64 path of the face decisions (which
+    reads a face's vertices) and the topology's face keys read nearby memory.
     """
     order = curve_order(mesh.local_points, mesh.tets)
     user_ids = order.astype(np.int32)
+    porder = point_order(mesh.local_points)
+    new_id = np.empty(len(porder), dtype=np.int32)
+    new_id[porder] = np.arange(len(porder), dtype=np.int32)
+    tets = np.take(new_id, np.take(mesh.tets, order, axis=0))
+    fields = {k: np.take(v, porder) for k, v in mesh.fields.items()}
     # the cells were validated when ``mesh`` was built: a zero tolerance
     # re-checks nothing that could fail, and keeps every cell
-    new = TetMesh(mesh.points, np.take(mesh.tets, order, axis=0), fields=mesh.fields,
-                  rel_volume_tol=0.0)
+    new = TetMesh(np.take(mesh.points, porder, axis=0), tets, fields=fields, rel_volume_tol=0.0)
     return new, user_ids

@@ -47,11 +47,13 @@ def test_morton_keys_interleave_the_axes():
 
 def test_renumbered_mesh_is_the_same_cells_in_curve_order():
     pts, tets = sorter.grid_tets(16)
-    mesh = sorter.TetMesh(pts, tets)
+    mesh = sorter.TetMesh(pts, tets, fields={"s": np.arange(len(pts)) * 0.5})
     new, ids = renumbered_mesh(mesh)
     assert ids.dtype == np.int32 and np.array_equal(np.sort(ids), np.arange(mesh.n_cells))
-    assert np.array_equal(new.tets, mesh.tets[ids])
-    assert np.array_equal(new.local_points, mesh.local_points)
+    # the same cells, vertex by vertex (the points are renumbered too)
+    assert np.array_equal(new.points[new.tets], mesh.points[mesh.tets[ids]])
+    assert np.array_equal(new.offset, mesh.offset)
+    assert np.array_equal(new.field("s")[new.tets], mesh.field("s")[mesh.tets[ids]])
     # more neighbours within a few cache lines of ids than in the
     # lexicographic grid numbering (0.61 of them on this grid)
     def near(t):
