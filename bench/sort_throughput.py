@@ -212,10 +212,9 @@ def opencl_sorters(mesh, topo, names):
     for name in names:
         renum, strategy = VARIANTS[name]
         base = default.topo if renum else topo
-        s = sorter.Sorter(base, engine=OpenCLEngine(base, strategy=strategy), renumber=False)
-        if renum:
-            s.user_ids = default.user_ids       # answers in the user's ids, as the default
-        out[name] = s
+        # renumbered: answers in the user's ids, as the default does
+        out[name] = sorter.Sorter(base, engine=OpenCLEngine(base, strategy=strategy),
+                                  user_ids=default.user_ids if renum else None)
     return out, default, t_default
 
 

@@ -232,3 +232,21 @@ void bfs_level(__global const int *nbr,
     for (int q = lid; q < count; q += WG)
         order[base + q] = found[q];
 }
+
+/* The order in the user's cell ids, for a sort of renumbered cells:
+ * out[i] = ids[order[i]].  Each work-item maps BLOCK consecutive entries
+ * (CPU devices; GPU devices: BLOCK 1).
+ * reads ids (m,) user id of each internal cell, order (m,); writes out (m,) */
+#ifndef BLOCK
+#define BLOCK 1
+#endif
+__kernel void map_ids(__global const int *restrict ids,
+                      __global const int *restrict order,
+                      __global int *restrict out,
+                      const int m)
+{
+    int i0 = get_global_id(0) * BLOCK;
+    int i1 = min(m, i0 + BLOCK);
+    for (int i = i0; i < i1; ++i)
+        out[i] = ids[order[i]];
+}

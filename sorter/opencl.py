@@ -79,6 +79,7 @@ class BfsBuffers:
         self.k_single = env.kernel("bfs", "bfs_single", {"WG": WG})
         self.k_level = env.kernel("bfs", "bfs_level", {"WG": WG})
         self.workers = max(1, env.compute_units)
+        self.ids = None           # user ids of the cells (a renumbered sort), see set_user_ids
         self.owners = None
         if self.strategy == "owners":
             from .owners import OwnerSearch
@@ -107,6 +108,34 @@ class BfsBuffers:
         self.xstart = cl.Buffer(self.env.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=xstart)
         self.xsucc = cl.Buffer(self.env.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=xsucc)
         self.has_extra = np.int32(1)
+
+    def set_user_ids(self, ids):
+        """Map every order this search returns through ``ids`` (m,) int (the
+        user's id of each cell), on the device; None: return cell ids."""
+        if ids is None:
+            self.ids = None
+            return
+        cl, mf = self.env.cl, self.env.cl.mem_flags
+        self._ids_host = np.ascontiguousarray(ids, dtype=np.int32)
+        host = mf.USE_HOST_PTR if self.env.is_cpu else mf.COPY_HOST_PTR
+        self.ids = cl.Buffer(self.env.ctx, mf.READ_ONLY | host, hostbuf=self._ids_host)
+        self.mapped = cl.Buffer(self.env.ctx, mf.READ_WRITE, 4 * max(self.m, 1))
+        block = BLOCK_CPU if self.env.is_cpu else 1
+        self.k_map = self.env.kernel("bfs", "map_ids", {"WG": WG, "BLOCK": block})
+        items = max(1, (self.m + block - 1) // block)
+        self._map_geometry = ((items,), (1,)) if block > 1 else ((_roundup(items),), (WG,))
+
+    def read_order(self, order_buf):
+        """(m,) int32 on the host: ``order_buf`` (the order in cell ids),
+        mapped through the user ids when set (:meth:`set_user_ids`); the
+        copy is enqueued, not waited for."""
+        order = np.empty(self.m, dtype=np.int32)
+        if self.ids is not None and self.m:
+            gs, ls = self._map_geometry
+            self.k_map(self.env.queue, gs, ls, self.ids, order_buf, self.mapped, np.int32(self.m))
+            order_buf = self.mapped
+        self.env.cl.enqueue_copy(self.env.queue, order, order_buf, is_blocking=False)
+        return order
 
     # -------------------------------------------------------------- state
     def reset_state(self):
@@ -197,10 +226,9 @@ class BfsBuffers:
             st[ST_TAIL] = st[ST_LEVEL_END] = tail + 1
             st[ST_NLEVELS] = k + 1
             self.write_state(st)
-        order = np.empty(self.m, dtype=np.int32)
+        order = self.read_order(self.order)
         n = int(st[ST_NLEVELS])
         lv = np.empty(n + 1, dtype=np.int32)
-        cl.enqueue_copy(q, order, self.order, is_blocking=False)
         cl.enqueue_copy(q, lv, self.levels, is_blocking=False)
         q.finish()
         lv[1:].sort()
@@ -360,8 +388,14 @@ class OpenCLEngine:
 
     def search(self, depth_key):
         """Kernel 3 and its host loop (releases on cycles): ``(order (m,) int32,
-        level_starts (k+1,) int64, released, seconds)``."""
+        level_starts (k+1,) int64, released, seconds)``; the order in user
+        ids after :meth:`set_user_ids`."""
         return self.bfs.run(depth_key)
+
+    def set_user_ids(self, ids):
+        """Orders from :meth:`search` in the user's ids: ``ids`` (m,) int,
+        the user id of each cell (a renumbered sort), mapped on the device."""
+        self.bfs.set_user_ids(ids)
 
     # ------------------------------------------------ reads (tests, debugging)
     def read_decisions(self):

@@ -153,9 +153,8 @@ class OwnerSearch:
             st[ST_TAIL] = 0                # the sources were taken at level 0
         self.last_cross = int(st[_part(0, PO_OBTAIL)]) + int(st[_part(1, PO_OBTAIL)])
         k = int(st[ST_NLEVELS])
-        order = np.empty(self.m, dtype=np.int32)
+        order = b.read_order(b.order)
         rec = np.empty(4 * (k + 1), dtype=np.int32)
-        cl.enqueue_copy(q, order, b.order, is_blocking=False)
         cl.enqueue_copy(q, rec, self.rec, is_blocking=False)
         q.finish()
         rec = rec.reshape(-1, 4)

@@ -99,6 +99,10 @@ class Sorter:
         (the topology is then built on the renumbered mesh), off when it is
         a Topology (sorted in its own numbering; True rebuilds it).
 
+    user_ids : None, or (m,) int, the user's id of each cell of a Topology
+        ``topo`` already built on renumbered cells (another Sorter's ``topo``
+        and ``user_ids``): sorts on it and answers in those ids.
+
     Attributes
     ----------
     topo : the Topology the engine sorts (renumbered cells when ``user_ids``
@@ -108,17 +112,21 @@ class Sorter:
 
     def __init__(self, topo: Union[Topology, TetMesh], backend: str = "auto",
                  strategy: Optional[str] = None, debug: bool = False, engine=None,
-                 renumber: Optional[bool] = None) -> None:
+                 renumber: Optional[bool] = None, user_ids: Optional[ArrayLike] = None) -> None:
         if not isinstance(topo, (Topology, TetMesh)):
             raise TypeError(f"Sorter needs a tetsprite.sorter.Topology, got {type(topo).__name__}")
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
         if renumber is None:
-            renumber = isinstance(topo, TetMesh) and engine is None
-        if renumber and engine is not None:
-            raise ValueError("Sorter: an engine sorts its own topology's numbering; "
-                             "pass renumber=False with engine=")
-        self.user_ids = None
+            renumber = isinstance(topo, TetMesh) and engine is None and user_ids is None
+        if renumber and (engine is not None or user_ids is not None):
+            raise ValueError("Sorter: an engine (or user_ids) comes with its topology's "
+                             "numbering; pass renumber=False with engine= or user_ids=")
+        self.user_ids = None if user_ids is None else np.asarray(user_ids, dtype=np.int32)
+        if self.user_ids is not None and (not isinstance(topo, Topology)
+                                          or self.user_ids.shape != (topo.n_cells,)):
+            raise ValueError("Sorter: user_ids needs a Topology and one id per cell, "
+                             f"got {self.user_ids.shape} for {topo!r}")
         if renumber:
             from .renumber import renumbered_mesh
             mesh, self.user_ids = renumbered_mesh(topo.mesh if isinstance(topo, Topology) else topo)
@@ -131,6 +139,8 @@ class Sorter:
             engine = self._make_engine(topo, backend, strategy)
         self.engine = engine
         self.backend = "numpy" if isinstance(engine, NumpyEngine) else "opencl"
+        if self.user_ids is not None:
+            engine.set_user_ids(self.user_ids)    # orders mapped by the search's read-back
 
     @staticmethod
     def _make_engine(topo, backend, strategy):
@@ -224,7 +234,6 @@ class Sorter:
         if self.debug:
             self._check_invariants(res, view_dir, eye)
         if self.user_ids is not None:
-            res.order = np.take(self.user_ids, order)
             for k in ("indeg", "succ"):
                 if k in st:
                     st[k] = _to_user(st[k], self.user_ids)
@@ -234,15 +243,20 @@ class Sorter:
     def _check_invariants(self, res, view_dir, eye):
         from .check import check_order, order_positions
         m = self.topo.n_cells
+        order = res.order
         try:
-            order_positions(res.order, m)
+            order_positions(order, m)
+            if self.user_ids is not None:       # back to the cells of self.topo
+                inv = np.empty(m, dtype=np.int64)
+                inv[self.user_ids] = np.arange(m)
+                order = inv[order]
         except ValueError as exc:
             raise AssertionError(f"bfs ({self.backend}): {exc}") from None
         ls = res.level_starts
         assert ls[0] == 0 and ls[-1] == m and (np.diff(ls) > 0).all(), \
             f"bfs ({self.backend}): level boundaries {ls[:8].tolist()}... are not increasing to {m}"
         if res.released == 0:
-            bad = check_order(self.topo, res.order, view_dir=view_dir, eye=eye)
+            bad = check_order(self.topo, order, view_dir=view_dir, eye=eye)
             assert bad == 0, f"orient/successors ({self.backend}): {bad} constraints violated"
 
 

@@ -196,6 +196,12 @@ class NumpyEngine:
     def __init__(self, topo):
         self.topo = topo
         self._dec = self._indeg = self._succ = self._extra = self._boundary = None
+        self._ids = None
+
+    def set_user_ids(self, ids):
+        """Orders from :meth:`search` in the user's ids: ``ids`` (m,) int, the
+        user id of each cell (a renumbered sort); None: cell ids."""
+        self._ids = None if ids is None else np.asarray(ids, dtype=np.int32)
 
     def boundary_edges(self, grid):
         """The exact mode's boundary edges for ``grid``, the numpy pass
@@ -224,10 +230,13 @@ class NumpyEngine:
 
     def search(self, depth_key):
         """Kernel 3 and the releases: ``(order (m,) int32, level_starts (k+1,)
-        int64, released, seconds)``."""
+        int64, released, seconds)``; the order in user ids after
+        :meth:`set_user_ids`."""
         t = time.perf_counter()
         extra = None if self._extra is None else (self._extra.start, self._extra.succ)
         order, starts, released = bfs(self.topo.nbr, self._succ, self._indeg, depth_key, extra)
+        if self._ids is not None:
+            order = np.take(self._ids, order)
         return order, starts, released, time.perf_counter() - t
 
     def read_decisions(self):

@@ -148,3 +148,8 @@ def test_renumbering_a_topology_and_refusing_an_engine():
     from tetsprite.sorter.twin import NumpyEngine
     with pytest.raises(ValueError, match="renumber"):
         sorter.Sorter(topo, engine=NumpyEngine(topo), renumber=True)
+    # a second sorter on the first one's renumbered topology, in user ids
+    other = sorter.Sorter(s.topo, backend="numpy", user_ids=s.user_ids)
+    assert sorter.check_order(topo, other.sort(view_dir=(1, 2, 3)).order, view_dir=(1, 2, 3)) == 0
+    with pytest.raises(ValueError, match="one id per cell"):
+        sorter.Sorter(s.topo, backend="numpy", user_ids=s.user_ids[:-1])
