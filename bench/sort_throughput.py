@@ -243,10 +243,15 @@ def owner_stats(s):
         sizes1 = np.add.reduceat(own[internal].astype(np.int64), r.level_starts[:-1])
         sizes = np.diff(r.level_starts)
         sizes0 = sizes - sizes1
+        diag = s.engine.bfs.owners.last_stats
         out["views"].append({
             "share_p1": float(sizes1.sum() / sizes.sum()),
             "balance": float(sizes.sum() / 2 / np.maximum(sizes0, sizes1).sum()),
             "cross_per_cell": float(s.engine.bfs.owners.last_cross / topo.n_cells),
+            # level tasks run by the worker of the other partition (each one
+            # serialises its level), and polls that found no task, per level
+            "stolen_share": float(sum(diag["stolen"]) / (2 * max(diag["levels"], 1))),
+            "polls_per_level": float(sum(diag["polls"]) / max(diag["levels"], 1)),
         })
     return out
 
@@ -378,7 +383,10 @@ def launch_md(rows):
                          + "/".join(f"{v['share_p1']:.2f}" for v in vs) + ", level balance "
                          + "/".join(f"{v['balance']:.2f}" for v in vs) + ", decrements sent "
                          "across " + "/".join(f"{v['cross_per_cell']:.2f}" for v in vs) +
-                         " per cell")
+                         " per cell, level tasks run by the other worker " +
+                         "/".join(f"{v.get('stolen_share', float('nan')):.2f}" for v in vs) +
+                         ", polls per level " +
+                         "/".join(f"{v.get('polls_per_level', float('nan')):.0f}" for v in vs))
     launch = [f"{_label(r)} {r['launch_us']:.0f} µs" for r in rows if "launch_us" in r]
     out = ("Owner-partitioned search on the renumbered cells (two views): " + "; ".join(parts)
            + "." if parts else "")

@@ -46,7 +46,8 @@
 #include "bfs_state.h"
 
 #if !defined(ST_PART) || !defined(ST_PART_STRIDE) || !defined(PO_CLAIM) || \
-    !defined(PO_DONE) || !defined(PO_QTAIL) || !defined(PO_OBTAIL) || !defined(PO_INREAD)
+    !defined(PO_DONE) || !defined(PO_QTAIL) || !defined(PO_OBTAIL) || !defined(PO_INREAD) || \
+    !defined(PO_STOLEN) || !defined(PO_POLLS)
 #error "build with tetsprite.sorter.constants.kernel_defines() as -D options"
 #endif
 #ifndef OWN_SHIFT
@@ -164,11 +165,12 @@ __kernel void bfs_owners(__global const int *nbr,
                          const int m, const int q1base, const int ob1base)
 {
     int me = get_group_id(0) & 1, other = 1 - me;
-    int polls = 0;
+    int polls = 0, waited = 0, stolen = 0;
     atomic_inc(&state[ST_WORKERS]);
     for (;;) {
         if (state[ST_STATUS] != STATUS_OK)
             break;
+        ++waited;
         int k = state[ST_NLEVELS];
         if (state[PS(0, PO_DONE)] == k && state[PS(1, PO_DONE)] == k) {
             mem_fence(CLK_GLOBAL_MEM_FENCE);
@@ -195,6 +197,8 @@ __kernel void bfs_owners(__global const int *nbr,
         }
         if (p < 0)
             continue;
+        --waited;
+        stolen += p != me;
         mem_fence(CLK_GLOBAL_MEM_FENCE);
         owners_task(k, p, nbr, xstart, xsucc, has_extra, cell, order, queue, outbox, rec,
                     state, m, q1base, ob1base);
@@ -202,4 +206,8 @@ __kernel void bfs_owners(__global const int *nbr,
         mem_fence(CLK_GLOBAL_MEM_FENCE);
         state[PS(p, PO_DONE)] = k;
     }
+    /* diagnostics, in this worker's own line: polls that found no task,
+     * and tasks of the other partition it ran */
+    state[PS(me, PO_POLLS)] += waited;
+    state[PS(other, PO_STOLEN)] += stolen;
 }

@@ -16,7 +16,7 @@ __all__ = [
     "DEC_UNDECIDED", "GAMMA32", "GAMMA64", "LEVEL_MARGIN", "FACE_VERTS", "ST_HEAD", "ST_TAIL",
     "ST_DONE", "ST_LEVEL_END", "ST_NLEVELS", "ST_STATUS", "ST_LEVEL_CAP", "ST_WORKERS",
     "ST_SIZE", "STATUS_OK", "STATUS_LEVELS_FULL", "ST_PART", "ST_PART_STRIDE", "PO_CLAIM",
-    "PO_DONE", "PO_QTAIL", "PO_OBTAIL", "PO_INREAD", "BND_CELL_BITS", "BND_GEN_SHIFT",
+    "PO_DONE", "PO_QTAIL", "PO_OBTAIL", "PO_INREAD", "PO_STOLEN", "PO_POLLS", "BND_CELL_BITS", "BND_GEN_SHIFT",
     "BND_GENERATIONS", "BND_ST_EDGES", "BND_ST_FULL", "BND_ST_FRAGS", "BND_ST_SIZE", "BND_PREV_MAX",
     "kernel_defines",
 ]
@@ -66,6 +66,8 @@ PO_DONE = 1          # last level whose task of p is finished (-1 before level 0
 PO_QTAIL = 2         # cells appended to p's queue
 PO_OBTAIL = 3        # decrements p sent the other partition (its outbox fill)
 PO_INREAD = 4        # entries of the other partition's outbox p has applied
+PO_STOLEN = 5        # diagnostics: tasks of p run by the worker of the other partition
+PO_POLLS = 6         # diagnostics: polls of worker p waiting for a level or a task
 ST_SIZE = 144
 STATUS_OK, STATUS_LEVELS_FULL = 0, 1
 
@@ -107,6 +109,6 @@ def kernel_defines() -> Dict[str, str]:
     }
     for name in ("ST_HEAD", "ST_TAIL", "ST_DONE", "ST_LEVEL_END", "ST_NLEVELS", "ST_STATUS",
                  "ST_LEVEL_CAP", "ST_WORKERS", "ST_PART", "ST_PART_STRIDE", "PO_CLAIM", "PO_DONE",
-                 "PO_QTAIL", "PO_OBTAIL", "PO_INREAD"):
+                 "PO_QTAIL", "PO_OBTAIL", "PO_INREAD", "PO_STOLEN", "PO_POLLS"):
         out[name] = str(globals()[name])
     return out

@@ -16,8 +16,8 @@ import numpy as np
 
 from . import twin
 from .constants import (
-    PO_CLAIM, PO_DONE, PO_OBTAIL, PO_QTAIL, RELEASED_COUNT, ST_LEVEL_CAP, ST_NLEVELS,
-    ST_PART, ST_PART_STRIDE, ST_STATUS, ST_TAIL, ST_WORKERS, STATUS_LEVELS_FULL, STATUS_OK,
+    PO_CLAIM, PO_DONE, PO_OBTAIL, PO_POLLS, PO_QTAIL, PO_STOLEN, RELEASED_COUNT, ST_LEVEL_CAP,
+    ST_NLEVELS, ST_PART, ST_PART_STRIDE, ST_STATUS, ST_TAIL, ST_WORKERS, STATUS_LEVELS_FULL, STATUS_OK,
     SUCC_SHIFT,
 )
 
@@ -84,6 +84,9 @@ class OwnerSearch:
         self.outbox, self.ob_cap = None, np.zeros(2, np.int64)
         self.kernel = env.kernel("bfs_owners", "bfs_owners", {"OWN_SHIFT": self.own_shift})
         self.last_cross = 0      # decrements sent across partitions in the last search
+        # diagnostics of the last search: levels, launches, polls of each
+        # worker that found no task, tasks of each partition the other ran
+        self.last_stats = {}
 
     def _ensure_outbox(self, extra):
         need = self.face_cross + 1
@@ -117,8 +120,9 @@ class OwnerSearch:
         # the first launch runs on the state BfsBuffers.reset_state wrote
         # before kernel 2 (no host round trip); later ones on the state as
         # the last launch left it, amended here
-        released, seconds, st = 0, 0.0, None
+        released, seconds, st, launches = 0, 0.0, None, 0
         while True:
+            launches += 1
             if st is not None:
                 st[ST_WORKERS] = 0
                 st[ST_LEVEL_CAP] = self.cap
@@ -152,6 +156,9 @@ class OwnerSearch:
                 st[_part(r, PO_CLAIM)] = st[_part(r, PO_DONE)] = k - 1
             st[ST_TAIL] = 0                # the sources were taken at level 0
         self.last_cross = int(st[_part(0, PO_OBTAIL)]) + int(st[_part(1, PO_OBTAIL)])
+        self.last_stats = {"levels": int(st[ST_NLEVELS]), "launches": launches,
+                           "polls": [int(st[_part(p, PO_POLLS)]) for p in (0, 1)],
+                           "stolen": [int(st[_part(p, PO_STOLEN)]) for p in (0, 1)]}
         k = int(st[ST_NLEVELS])
         order = b.read_order(b.order)
         rec = np.empty(4 * (k + 1), dtype=np.int32)
