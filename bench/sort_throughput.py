@@ -1,22 +1,22 @@
 """Sort throughput: the paper's Table 1 on this machine, with peers side by side.
 
 For tetrahedrized grids (5 tets per hex) of 40^3 .. 70^3 hexes (0.32M-1.72M
-tets; add --large for 100^3 and 150^3, 5M and ~17M), two alternating view
-directions, this measures
+tets; add --large for 100^3 and 150^3, 5M and ~17M) and random Delaunay
+meshes (--meshes delaunay:N), two alternating view directions, this measures
 
-  t_topology (once), t_orient, t_successors, t_bfs, levels, per-view total,
-  sorted Mtets/s and memory per tet
+  t_topology (once: renumbering + topology), t_orient, t_successors, t_bfs,
+  levels, per-view total, sorted Mtets/s and memory per tet
 
-for the OpenCL backend with each CPU search strategy on the same kernels 1
-and 2 ("opencl_owners", two workers owning alternate blocks of cell ids;
-"opencl_single", one worker with plain loads and stores, the default on CPU
-devices; "opencl_persistent", workers claiming chunks with atomics),
-the numpy twin, a compiled single-thread Kahn sort on the same topology
-arrays (bench/kahn.c, built here with the system compiler) and VTK's
-approximate vtkCellCenterDepthSort when the vtk wheel is installed.  Each
-stage is also set against its memory roof: the bytes it must move at
-ROOF_BPS.  Each figure is the median of --repeat runs after one warm-up run
-per view, the engines interleaved run by run.
+for the OpenCL backend in several variants on the same device (the input
+numbering or cells renumbered along a space-filling curve, each with the
+one-worker and the owner-partitioned search; --engines chooses), the numpy
+twin, a compiled single-thread Kahn sort on the input numbering
+(bench/kahn.c, the yardstick), its 2-thread OpenMP twin (bench/kahn_omp.c, a
+diagnostic) and VTK's approximate vtkCellCenterDepthSort when the vtk wheel
+is installed.  Each stage is also set against its memory roof: the bytes it
+must move at ROOF_BPS.  Each figure is the median of --repeat runs after one
+warm-up run per view, the engines interleaved run by run.  A long run can be
+split into parts that add their rows to one results file (--append).
 
 Writes bench/results/sort_throughput.{json,md,png} (schema: bench/report.py).
 """
@@ -474,11 +474,12 @@ def plot(results, path):
     except ImportError:
         print("matplotlib not installed: no plot (pip install .[bench])")
         return
-    rows = results["rows"]
+    rows = [r for r in results["rows"] if _label(r).endswith("³")]      # the grids
     fig, ax = plt.subplots(figsize=(7, 4.2))
-    for name, style in [("opencl", "o-"), ("opencl_owners", "o-"), ("opencl_single", "o--"),
-                        ("opencl_persistent", "o:"), ("c_kahn_1thread", "s-"),
-                        ("numpy", "^-"),
+    for name, style in [("opencl_renum_single", "o-"), ("opencl_renum_owners", "o:"),
+                        ("opencl_single", "o--"), ("opencl_owners", "d:"),
+                        ("opencl_persistent", "d--"), ("c_kahn_1thread", "s-"),
+                        ("c_omp_2threads", "s:"), ("numpy", "^-"),
                         ("vtk_cell_center_depth_sort", "x--")]:
         xs = [r["tets"] / 1e6 for r in rows if name in r["results"]]
         ys = [r["results"][name]["Mtets_per_s"] for r in rows if name in r["results"]]
