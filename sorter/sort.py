@@ -10,8 +10,9 @@ CONTROL FLOW of one view (:meth:`Sorter.sort`), the same for both engines
 4. ``engine.successors(extra)``: in-degree and successor mask per cell;
 5. ``engine.search(depth_key)``: Kahn's search, level by level, releasing
    the cell nearest the eye whenever a cycle stops it;
-6. with locality renumbering (:mod:`tetsprite.sorter.renumber`), the order
-   is mapped from the internal cell ids back to the user's.
+6. with locality renumbering (:mod:`tetsprite.sorter.renumber`), the
+   engine's read-back maps the order from the internal cell ids to the
+   user's (``engine.set_user_ids``), and the stages are mapped here.
 """
 
 import logging
@@ -98,7 +99,6 @@ class Sorter:
         user's cell ids.  None (the default): on when ``topo`` is a TetMesh
         (the topology is then built on the renumbered mesh), off when it is
         a Topology (sorted in its own numbering; True rebuilds it).
-
     user_ids : None, or (m,) int, the user's id of each cell of a Topology
         ``topo`` already built on renumbered cells (another Sorter's ``topo``
         and ``user_ids``): sorts on it and answers in those ids.
