@@ -36,7 +36,7 @@
  *
  * reads  nbr (m, 4), xstart/xsucc (extra successors), cell (m,) words,
  *        order[0 .. state[TAIL]) the sources (level 0 only)
- * writes cell counts (and cell[m + 16 (p + 1)], p's scratch word), queue =
+ * writes cell counts, queue =
  *        [p0 queue | p1 queue at q1base], outbox = [p0 outbox | p1 outbox at
  *        ob1base], each with one spare entry at its end, rec[4 (k+1) + j]:
  *        j = p queue end of level k, j = 2 + p outbox end of level k
@@ -111,26 +111,26 @@ static void owners_task(int k, int p,
     }
     rec[4 * (k + 1) + p] = qt;             /* 3. end of p's level k */
     int lend = qt;
-    int dummy = m + 16 * (p + 1);          /* p's scratch word, a cache line of its own */
     for (int h = qstart; h < lend; ++h) {
         int u = q[h];
         uint mask = cell[u] >> SUCC_SHIFT;
-        /* branch-free over the four slots, so that the loads of successive
-         * cells overlap: every slot decrements a word (its successor's when
-         * p owns it, else p's scratch word) and writes one queue entry and
-         * one outbox entry, kept only when they count (both have a spare
-         * entry at the end) */
-        for (int j = 0; j < 4; ++j) {
+        /* a plain loop over the successor bits, as bfs_single's: a
+         * branch-free version (every slot decrementing a word, its
+         * successor's or a scratch word, and writing a queue and an outbox
+         * entry kept only when they count) measured 1.6x slower per cell
+         * on the PoCL CPU device */
+        for (int j = 0; mask; ++j, mask >>= 1) {
+            if (!(mask & 1u))
+                continue;
             int s = nbr[4 * u + j];
-            int edge = (mask >> j) & 1u;
-            int own = edge & (OWNER(s) == p);
-            int t = own ? s : dummy;
-            uint w = cell[t] - 1u;
-            cell[t] = w;
-            q[qt] = s;
-            qt += own & ((w & COUNT_MASK) == 0u);
-            ob[ot] = s;
-            ot += edge & !own;
+            if (OWNER(s) == p) {
+                uint w = cell[s] - 1u;
+                cell[s] = w;
+                if ((w & COUNT_MASK) == 0u)
+                    q[qt++] = s;
+            } else {
+                ob[ot++] = s;
+            }
         }
         if (has_extra) {
             for (int e = xstart[u]; e < xstart[u + 1]; ++e) {

@@ -67,9 +67,7 @@ class BfsBuffers:
         host = mf.USE_HOST_PTR if env.is_cpu else mf.COPY_HOST_PTR
         self.nbr = cl.Buffer(env.ctx, mf.READ_ONLY | host, hostbuf=self._nbr_host)
         m = max(self.m, 1)
-        # scratch words past the cells, one cache line each (the
-        # owner-partitioned search's, kernels/bfs_owners.cl)
-        self.cell = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * (m + 48))
+        self.cell = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
         self.order = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
         self.state = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * ST_SIZE)
         self.level_cap = int(level_capacity or min(self.m + 2, 4096) + LEVEL_MARGIN)
