@@ -203,10 +203,10 @@ VARIANTS = {
 def opencl_sorters(mesh, topo, names):
     """{name: Sorter} for the VARIANTS ``names``, sharing one plain and one
     renumbered topology, and the seconds the default construction
-    ``Sorter(mesh)`` took (renumbering and topology) with that Sorter."""
+    ``Sorter(mesh, renumber=True)`` took (renumbering and topology) with that Sorter."""
     from ..sorter.opencl import OpenCLEngine
     t0 = time.perf_counter()
-    default = sorter.Sorter(mesh, backend="opencl")
+    default = sorter.Sorter(mesh, backend="opencl", renumber=True)
     t_default = time.perf_counter() - t0
     out = {}
     for name in names:
@@ -430,9 +430,10 @@ def markdown(results):
            "loads and stores / two workers each owning the in-degrees of alternate blocks of cell "
            "ids, no atomics / workers claiming chunks with atomics (the state before "
            "renumbering); opencl_renum_*: cells renumbered once along a Morton curve of their "
-           "centroids (`Sorter(mesh)`), results in the user's ids. Default "
-           f"on this device: renumbered {r0.get('renumbered')}, search "
-           f"{r0.get('strategy', '?')!r}. t_topology: `Sorter(mesh)` construction (renumbering + "
+           "centroids (`Sorter(mesh, renumber=True)`), results in the user's ids. Defaults "
+           f"of the code measured: renumbered {r0.get('renumbered')}, search "
+           f"{r0.get('strategy', '?')!r}. t_topology: `Sorter(mesh, renumber=True)` construction "
+           "(renumbering + "
            "topology of the renumbered mesh); t_topology_input in the JSON: the topology of the "
            "input numbering alone.",
            "", launch_md(rows), "",

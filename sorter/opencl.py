@@ -27,10 +27,11 @@ STRATEGIES = ("single", "persistent", "levels", "owners")
 
 def default_strategy(env):
     """The search driver measured fastest on ``env``'s kind of device
-    (bench/results/sort_throughput.md): "single" on CPU devices (on the 2-CU
-    PoCL device the owner-partitioned and the persistent searches were
-    slower), "levels" on GPU devices."""
-    return "single" if env.is_cpu else "levels"
+    (bench/results/sort_throughput.md): "owners" on CPU devices (on the 2-CU
+    PoCL device 1.1-1.6x the one-worker search at 0.3M-5M tets; it needs
+    both cores: where another process holds one, "single" degrades less),
+    "levels" on GPU devices."""
+    return "owners" if env.is_cpu else "levels"
 
 
 def _roundup(n, k=WG):

@@ -80,9 +80,9 @@ class Sorter:
         one logged warning; "opencl" raises :class:`NoDeviceError` without a device.
     strategy : None | "owners" | "single" | "persistent" | "levels"
         OpenCL search driver: two workers each owning the in-degrees of
-        alternate blocks of cell ids, no atomics; one work-item running the
-        whole search with plain loads and stores (the default on CPU
-        devices, measured fastest there); one launch with a worker per
+        alternate blocks of cell ids, no atomics (the default on CPU
+        devices, measured fastest there); one work-item running the
+        whole search with plain loads and stores; one launch with a worker per
         compute unit claiming chunks with atomics; or one launch per level
         (the default on GPU devices).  All give the same levels.
     engine : optional, an engine object to use instead of ``backend``
@@ -92,13 +92,15 @@ class Sorter:
         Check the invariants of every result (a permutation; level
         boundaries increasing; no adjacency constraint violated when no cell
         was released) and raise AssertionError naming the one that failed.
-    renumber : None | bool
+    renumber : bool
         Sort on cells renumbered once along a space-filling curve of their
         centroids (:mod:`tetsprite.sorter.renumber`), which puts neighbours
         near each other in memory; orders and stages are still given in the
-        user's cell ids.  None (the default): on when ``topo`` is a TetMesh
-        (the topology is then built on the renumbered mesh), off when it is
-        a Topology (sorted in its own numbering; True rebuilds it).
+        user's cell ids.  The topology is built on the renumbered mesh
+        (rebuilt when ``topo`` is a Topology).  Off by default: on the 2-CU
+        PoCL device it sped the one-worker search up (1.25x at 5M tets) but
+        not the default owner-partitioned one, and it slowed the float64
+        face decisions (bench/results/sort_throughput.md).
     user_ids : None, or (m,) int, the user's id of each cell of a Topology
         ``topo`` already built on renumbered cells (another Sorter's ``topo``
         and ``user_ids``): sorts on it and answers in those ids.
@@ -112,13 +114,11 @@ class Sorter:
 
     def __init__(self, topo: Union[Topology, TetMesh], backend: str = "auto",
                  strategy: Optional[str] = None, debug: bool = False, engine=None,
-                 renumber: Optional[bool] = None, user_ids: Optional[ArrayLike] = None) -> None:
+                 renumber: bool = False, user_ids: Optional[ArrayLike] = None) -> None:
         if not isinstance(topo, (Topology, TetMesh)):
             raise TypeError(f"Sorter needs a tetsprite.sorter.Topology, got {type(topo).__name__}")
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-        if renumber is None:
-            renumber = isinstance(topo, TetMesh) and engine is None and user_ids is None
         if renumber and (engine is not None or user_ids is not None):
             raise ValueError("Sorter: an engine (or user_ids) comes with its topology's "
                              "numbering; pass renumber=False with engine= or user_ids=")

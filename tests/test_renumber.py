@@ -30,7 +30,7 @@ def pair(seed, n=150):
         mesh = sorter.TetMesh(pts, tets[rng.permutation(len(tets))], drop_degenerate=True)
         topo = sorter.Topology(mesh)
         _CACHE[seed] = topo, {b: (sorter.Sorter(topo, backend=b),
-                                  sorter.Sorter(mesh, backend=b)) for b in _backends()}
+                                  sorter.Sorter(mesh, backend=b, renumber=True)) for b in _backends()}
     return _CACHE[seed]
 
 
@@ -106,7 +106,7 @@ def test_stages_are_given_in_user_ids(backend):
 def test_exact_mode_in_user_ids(make, backend):
     mesh = make()
     topo = sorter.Topology(mesh)
-    renum = sorter.Sorter(mesh, backend=backend)
+    renum = sorter.Sorter(mesh, backend=backend, renumber=True)
     plain = sorter.Sorter(topo, backend=backend)
     for view in (dict(view_dir=(0.2, 0.1, 1.0)), dict(eye=(2.0, 1.8, 3.7))):
         grid = PixelGrid.covering(mesh, width=64, height=64, **view)
@@ -122,7 +122,8 @@ def test_cycles_are_released_the_same_way(backend):
     grid = PixelGrid.covering(mesh, view_dir=(0, 0, -1), width=64, height=64)
     a = sorter.Sorter(sorter.Topology(mesh), backend=backend).sort(
         view_dir=(0, 0, -1), mode="exact", grid=grid)
-    b = sorter.Sorter(mesh, backend=backend).sort(view_dir=(0, 0, -1), mode="exact", grid=grid)
+    b = sorter.Sorter(mesh, backend=backend, renumber=True).sort(view_dir=(0, 0, -1), mode="exact",
+                                                               grid=grid)
     assert b.released == a.released > 0
     assert levels_of(a) == levels_of(b)
 
@@ -130,7 +131,7 @@ def test_cycles_are_released_the_same_way(backend):
 def test_flat_cells_and_debug_invariants(backend):
     mesh = sliver_mesh(2)
     topo = sorter.Topology(mesh)
-    s = sorter.Sorter(mesh, backend=backend, debug=True)
+    s = sorter.Sorter(mesh, backend=backend, debug=True, renumber=True)
     plain = sorter.Sorter(topo, backend=backend)
     for v in [(0.3, 0.5, -0.8), (0, 0, 1), (1, 0, 0)]:     # (1, 0, 0): a cycle
         res, ref = s.sort(view_dir=v, mode="mpvo"), plain.sort(view_dir=v, mode="mpvo")
