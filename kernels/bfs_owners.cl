@@ -36,7 +36,7 @@
  *
  * reads  nbr (m, 4), xstart/xsucc (extra successors), cell (m,) words,
  *        order[0 .. state[TAIL]) the sources (level 0 only)
- * writes cell counts (and cell[m + 16 (p + 1)], p's scratch word), queue =
+ * writes cell counts, queue =
  *        [p0 queue | p1 queue at q1base], outbox = [p0 outbox | p1 outbox at
  *        ob1base], each with one spare entry at its end, rec[4 (k+1) + j]:
  *        j = p queue end of level k, j = 2 + p outbox end of level k
@@ -46,7 +46,8 @@
 #include "bfs_state.h"
 
 #if !defined(ST_PART) || !defined(ST_PART_STRIDE) || !defined(PO_CLAIM) || \
-    !defined(PO_DONE) || !defined(PO_QTAIL) || !defined(PO_OBTAIL) || !defined(PO_INREAD)
+    !defined(PO_DONE) || !defined(PO_QTAIL) || !defined(PO_OBTAIL) || !defined(PO_INREAD) || \
+    !defined(PO_STOLEN) || !defined(PO_POLLS)
 #error "build with tetsprite.sorter.constants.kernel_defines() as -D options"
 #endif
 #ifndef OWN_SHIFT
@@ -110,26 +111,26 @@ static void owners_task(int k, int p,
     }
     rec[4 * (k + 1) + p] = qt;             /* 3. end of p's level k */
     int lend = qt;
-    int dummy = m + 16 * (p + 1);          /* p's scratch word, a cache line of its own */
     for (int h = qstart; h < lend; ++h) {
         int u = q[h];
         uint mask = cell[u] >> SUCC_SHIFT;
-        /* branch-free over the four slots, so that the loads of successive
-         * cells overlap: every slot decrements a word (its successor's when
-         * p owns it, else p's scratch word) and writes one queue entry and
-         * one outbox entry, kept only when they count (both have a spare
-         * entry at the end) */
-        for (int j = 0; j < 4; ++j) {
+        /* a plain loop over the successor bits, as bfs_single's: a
+         * branch-free version (every slot decrementing a word, its
+         * successor's or a scratch word, and writing a queue and an outbox
+         * entry kept only when they count) measured 1.6x slower per cell
+         * on the PoCL CPU device */
+        for (int j = 0; mask; ++j, mask >>= 1) {
+            if (!(mask & 1u))
+                continue;
             int s = nbr[4 * u + j];
-            int edge = (mask >> j) & 1u;
-            int own = edge & (OWNER(s) == p);
-            int t = own ? s : dummy;
-            uint w = cell[t] - 1u;
-            cell[t] = w;
-            q[qt] = s;
-            qt += own & ((w & COUNT_MASK) == 0u);
-            ob[ot] = s;
-            ot += edge & !own;
+            if (OWNER(s) == p) {
+                uint w = cell[s] - 1u;
+                cell[s] = w;
+                if ((w & COUNT_MASK) == 0u)
+                    q[qt++] = s;
+            } else {
+                ob[ot++] = s;
+            }
         }
         if (has_extra) {
             for (int e = xstart[u]; e < xstart[u + 1]; ++e) {
@@ -164,11 +165,12 @@ __kernel void bfs_owners(__global const int *nbr,
                          const int m, const int q1base, const int ob1base)
 {
     int me = get_group_id(0) & 1, other = 1 - me;
-    int polls = 0;
+    int polls = 0, waited = 0, stolen = 0;
     atomic_inc(&state[ST_WORKERS]);
     for (;;) {
         if (state[ST_STATUS] != STATUS_OK)
             break;
+        ++waited;
         int k = state[ST_NLEVELS];
         if (state[PS(0, PO_DONE)] == k && state[PS(1, PO_DONE)] == k) {
             mem_fence(CLK_GLOBAL_MEM_FENCE);
@@ -195,6 +197,8 @@ __kernel void bfs_owners(__global const int *nbr,
         }
         if (p < 0)
             continue;
+        --waited;
+        stolen += p != me;
         mem_fence(CLK_GLOBAL_MEM_FENCE);
         owners_task(k, p, nbr, xstart, xsucc, has_extra, cell, order, queue, outbox, rec,
                     state, m, q1base, ob1base);
@@ -202,4 +206,8 @@ __kernel void bfs_owners(__global const int *nbr,
         mem_fence(CLK_GLOBAL_MEM_FENCE);
         state[PS(p, PO_DONE)] = k;
     }
+    /* diagnostics, in this worker's own line: polls that found no task,
+     * and tasks of the other partition it ran */
+    state[PS(me, PO_POLLS)] += waited;
+    state[PS(other, PO_STOLEN)] += stolen;
 }

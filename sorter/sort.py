@@ -9,7 +9,10 @@ CONTROL FLOW of one view (:meth:`Sorter.sort`), the same for both engines
 3. ``engine.orient(view)``: one decision per interior face;
 4. ``engine.successors(extra)``: in-degree and successor mask per cell;
 5. ``engine.search(depth_key)``: Kahn's search, level by level, releasing
-   the cell nearest the eye whenever a cycle stops it.
+   the cell nearest the eye whenever a cycle stops it;
+6. with locality renumbering (:mod:`tetsprite.sorter.renumber`), the
+   engine's read-back maps the order from the internal cell ids to the
+   user's (``engine.set_user_ids``), and the stages are mapped here.
 """
 
 import logging
@@ -77,9 +80,9 @@ class Sorter:
         one logged warning; "opencl" raises :class:`NoDeviceError` without a device.
     strategy : None | "owners" | "single" | "persistent" | "levels"
         OpenCL search driver: two workers each owning the in-degrees of
-        alternate blocks of cell ids, no atomics; one work-item running the
-        whole search with plain loads and stores (the default on CPU
-        devices, measured fastest there); one launch with a worker per
+        alternate blocks of cell ids, no atomics (the default on CPU
+        devices, measured fastest there); one work-item running the
+        whole search with plain loads and stores; one launch with a worker per
         compute unit claiming chunks with atomics; or one launch per level
         (the default on GPU devices).  All give the same levels.
     engine : optional, an engine object to use instead of ``backend``
@@ -89,22 +92,55 @@ class Sorter:
         Check the invariants of every result (a permutation; level
         boundaries increasing; no adjacency constraint violated when no cell
         was released) and raise AssertionError naming the one that failed.
+    renumber : bool
+        Sort on cells renumbered once along a space-filling curve of their
+        centroids (:mod:`tetsprite.sorter.renumber`), which puts neighbours
+        near each other in memory; orders and stages are still given in the
+        user's cell ids.  The topology is built on the renumbered mesh
+        (rebuilt when ``topo`` is a Topology).  Off by default: on the 2-CU
+        PoCL device it sped the one-worker search up (1.25x at 5M tets) but
+        not the default owner-partitioned one, and it slowed the float64
+        face decisions (bench/results/sort_throughput.md).
+    user_ids : None, or (m,) int, the user's id of each cell of a Topology
+        ``topo`` already built on renumbered cells (another Sorter's ``topo``
+        and ``user_ids``): sorts on it and answers in those ids.
+
+    Attributes
+    ----------
+    topo : the Topology the engine sorts (renumbered cells when ``user_ids``
+        is set: check orders against a Topology of the user's mesh)
+    user_ids : None, or (m,) int32, the user's id of each internal cell
     """
 
     def __init__(self, topo: Union[Topology, TetMesh], backend: str = "auto",
-                 strategy: Optional[str] = None, debug: bool = False, engine=None) -> None:
-        if isinstance(topo, TetMesh):
-            topo = Topology(topo)
-        if not isinstance(topo, Topology):
+                 strategy: Optional[str] = None, debug: bool = False, engine=None,
+                 renumber: bool = False, user_ids: Optional[ArrayLike] = None) -> None:
+        if not isinstance(topo, (Topology, TetMesh)):
             raise TypeError(f"Sorter needs a tetsprite.sorter.Topology, got {type(topo).__name__}")
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        if renumber and (engine is not None or user_ids is not None):
+            raise ValueError("Sorter: an engine (or user_ids) comes with its topology's "
+                             "numbering; pass renumber=False with engine= or user_ids=")
+        self.user_ids = None if user_ids is None else np.asarray(user_ids, dtype=np.int32)
+        if self.user_ids is not None and (not isinstance(topo, Topology)
+                                          or self.user_ids.shape != (topo.n_cells,)):
+            raise ValueError("Sorter: user_ids needs a Topology and one id per cell, "
+                             f"got {self.user_ids.shape} for {topo!r}")
+        if renumber:
+            from .renumber import renumbered_mesh
+            mesh, self.user_ids = renumbered_mesh(topo.mesh if isinstance(topo, Topology) else topo)
+            topo = Topology(mesh)
+        elif isinstance(topo, TetMesh):
+            topo = Topology(topo)
         self.topo = topo
         self.debug = debug
         if engine is None:
             engine = self._make_engine(topo, backend, strategy)
         self.engine = engine
         self.backend = "numpy" if isinstance(engine, NumpyEngine) else "opencl"
+        if self.user_ids is not None:
+            engine.set_user_ids(self.user_ids)    # orders mapped by the search's read-back
 
     @staticmethod
     def _make_engine(topo, backend, strategy):
@@ -127,6 +163,7 @@ class Sorter:
 
         def key(cells):
             return view.depth(pts[tets[cells]].mean(axis=1))
+        key.user_ids = self.user_ids     # ties of a release: the smallest user id
         return key
 
     def sort(self, view_dir: Optional[ArrayLike] = None, eye: Optional[ArrayLike] = None,
@@ -149,8 +186,9 @@ class Sorter:
     def stages(self, view_dir: Optional[ArrayLike] = None, eye: Optional[ArrayLike] = None,
                mode: str = "auto", grid: Optional[PixelGrid] = None) -> dict:
         """The sort with every intermediate array, for stage-by-stage checks:
-        a dict with dec (nf,) int8, indeg (m,) int32 (face edges only), succ
-        (m,) uint8, and result (a :class:`SortResult`)."""
+        a dict with dec (nf,) int8 (over the faces of ``self.topo``), indeg
+        (m,) int32 (face edges only) and succ (m,) uint8 (in the user's cell
+        ids), and result (a :class:`SortResult`)."""
         res, st = self._run(view_dir, eye, keep_stages=True, mode=mode, grid=grid)
         st["result"] = res
         return st
@@ -191,26 +229,42 @@ class Sorter:
             if extra is not None:
                 st["indeg"] = st["indeg"] - extra.indeg
         order, starts, released, times["bfs"] = e.search(self._depth_key(view))
-        times["total"] = time.perf_counter() - t0
         res = SortResult(order, starts, released, times, self.backend, mode,
                          0 if extra is None else len(extra.succ))
         if self.debug:
             self._check_invariants(res, view_dir, eye)
+        if self.user_ids is not None:
+            for k in ("indeg", "succ"):
+                if k in st:
+                    st[k] = _to_user(st[k], self.user_ids)
+        times["total"] = time.perf_counter() - t0
         return res, st
 
     def _check_invariants(self, res, view_dir, eye):
         from .check import check_order, order_positions
         m = self.topo.n_cells
+        order = res.order
         try:
-            order_positions(res.order, m)
+            order_positions(order, m)
+            if self.user_ids is not None:       # back to the cells of self.topo
+                inv = np.empty(m, dtype=np.int64)
+                inv[self.user_ids] = np.arange(m)
+                order = inv[order]
         except ValueError as exc:
             raise AssertionError(f"bfs ({self.backend}): {exc}") from None
         ls = res.level_starts
         assert ls[0] == 0 and ls[-1] == m and (np.diff(ls) > 0).all(), \
             f"bfs ({self.backend}): level boundaries {ls[:8].tolist()}... are not increasing to {m}"
         if res.released == 0:
-            bad = check_order(self.topo, res.order, view_dir=view_dir, eye=eye)
+            bad = check_order(self.topo, order, view_dir=view_dir, eye=eye)
             assert bad == 0, f"orient/successors ({self.backend}): {bad} constraints violated"
+
+
+def _to_user(values, user_ids):
+    """Per-cell ``values`` (m,) in the internal numbering -> the user's."""
+    out = np.empty_like(values)
+    out[user_ids] = values
+    return out
 
 
 def visibility_order(points: ArrayLike, tets: ArrayLike, view_dir: Optional[ArrayLike] = None,
@@ -233,6 +287,6 @@ def visibility_order(points: ArrayLike, tets: ArrayLike, view_dir: Optional[Arra
     (m,) int32 permutation of the cell indices.
     """
     mesh = TetMesh(points, tets)
-    res = Sorter(Topology(mesh), backend=backend).sort(view_dir=view_dir, eye=eye, mode=mode,
+    res = Sorter(mesh, backend=backend).sort(view_dir=view_dir, eye=eye, mode=mode,
                                                        grid=grid)
     return res.back_to_front() if back_to_front else res.order
