@@ -36,6 +36,15 @@
  *                  cleared between views: each view has its own generation
  *                  in the keys, and a slot of another generation is free.
  *
+ *   The banded path (B. bands) does steps 1 and 2 in one launch, with no
+ *   per-row words from the host: the host uploads the oracle's pixel box of
+ *   each triangle; each work-item takes a band of rows, lists the triangles
+ *   whose box meets its band, and per row the ones that span it, and treats
+ *   the row as step 2 does in its own scratch.  The host takes it when the
+ *   per-band lists (k triangles each at most) fit the budget; a row over
+ *   the scratch is reported with its size and the view runs again with a
+ *   scratch that holds it.
+ *
  * Coverage and depth use the oracle's expressions in its order of
  * operations, float64, with contraction into fused multiply-adds off, so
  * that every fragment is bit for bit the oracle's.
@@ -57,10 +66,18 @@
 #ifndef BLOCK
 #define BLOCK 1
 #endif
+/* ST_NEED (from the host): the state word of the banded path that holds the
+ * largest row's candidate pixels when they did not fit its scratch. */
+#ifndef ST_NEED
+#error "build with ST_NEED (tetsprite.sorter.boundary_cl)"
+#endif
 /* PERSP (0 or 1) is a build-time define: perspective depths are 1 / the
  * screen-linear 1/z, and fragments at depth <= 0 are left out. */
 
 #define FACE_ENTRY 0x80000000u
+/* Boxes narrower than this many columns are their own span (banded path). */
+#define NARROW_BOX 8
+#define COVER_CHUNK 8
 #define CELL_MASK 0x7FFFFFFFu
 
 /* One projected triangle in registers. */
@@ -230,34 +247,46 @@ inline int cover_span(const tri_t *T, uint kt, int j, int2 sp, __global int *res
     double w0 = T->z[0], w1 = T->z[1], w2 = T->z[2];
 #endif
     int n = 0;
-    for (int i = sp.x; i <= sp.y; ++i) {
-        double px = (double)i + 0.5;
-        double e0 = c0 - d0 * (px - X1);
-        double e1 = c1 - d1 * (px - X2);
-        double e2 = c2 - d2 * (px - X0);
-        double tot = e0 + e1 + e2;
-        if (!(tot != 0.0 && ((e0 >= 0.0 && e1 >= 0.0 && e2 >= 0.0) ||
-                             (e0 <= 0.0 && e1 <= 0.0 && e2 <= 0.0))))
-            continue;
-        double l0 = e0 / tot, l1 = e1 / tot, l2 = e2 / tot;
-        double d = l0 * w0 + l1 * w1 + l2 * w2;
+    /* COVER_CHUNK columns at a time: the tests and depths of the whole chunk
+     * first (straight-line code the compiler can vectorise; columns past
+     * the span and pixels left out get NaN), then the fragments placed */
+    for (int i0 = sp.x; i0 <= sp.y; i0 += COVER_CHUNK) {
+        double dd[COVER_CHUNK];
+        for (int u = 0; u < COVER_CHUNK; ++u) {
+            double px = (double)(i0 + u) + 0.5;
+            double e0 = c0 - d0 * (px - X1);
+            double e1 = c1 - d1 * (px - X2);
+            double e2 = c2 - d2 * (px - X0);
+            double tot = e0 + e1 + e2;
+            int in = tot != 0.0 && ((e0 >= 0.0 && e1 >= 0.0 && e2 >= 0.0) ||
+                                    (e0 <= 0.0 && e1 <= 0.0 && e2 <= 0.0));
+            double l0 = e0 / tot, l1 = e1 / tot, l2 = e2 / tot;
+            double d = l0 * w0 + l1 * w1 + l2 * w2;
 #if PERSP
-        d = 1.0 / d;
-        if (!(d > 0.0))
-            continue;
+            d = 1.0 / d;
+            in = in && d > 0.0;
 #endif
-        int p = end[i]++;
-        dep[p] = d;
-        key[p] = kt;
-        ++n;
+            dd[u] = in && i0 + u <= sp.y ? d : NAN;
+        }
+        int m = min(COVER_CHUNK, sp.y - i0 + 1);
+        for (int u = 0; u < m; ++u) {
+            if (isnan(dd[u]))
+                continue;
+            int p = end[i0 + u]++;
+            dep[p] = dd[u];
+            key[p] = kt;
+            ++n;
+        }
     }
     return n;
 }
 
-/* One image row j (see rows below): start and end (W + 1 ints each) are
- * the work-item's, dep and key the row's share of the scratch. */
+/* One image row j (see rows and bands below): its triangles are
+ * bins[b0 .. b1) with their spans span[b0 .. b1); start and end (W + 1 ints
+ * each) are the work-item's, dep and key the row's share of the scratch
+ * (room for every column of every span). */
 inline void one_row(__global const double *restrict tri, __global const uint *restrict cellf,
-                    __global const int *restrict nbr, __global const long *rowstart,
+                    __global const int *restrict nbr, const int b0, const int b1,
                     __global const int *restrict bins, __global const int2 *restrict span,
                     const int W, const int j, __global int *restrict start,
                     __global int *restrict end, __global double *restrict dep,
@@ -265,7 +294,6 @@ inline void one_row(__global const double *restrict tri, __global const uint *re
                     const uint mask, const ulong gen, __global ulong *edges, const long cap,
                     volatile __global long *state)
 {
-    int b0 = (int)rowstart[j], b1 = (int)rowstart[j + 1];
     /* the columns the spans occupy; how many spans cross each pixel */
     int lo = W, hi = -1;
     for (int q = b0; q < b1; ++q) {
@@ -373,7 +401,90 @@ __kernel void rows(__global const double *restrict tri, __global const uint *res
     for (int r = g; r < nrows; r += G) {
         int j = row0 + r;
         long off = candstart[j] - cand0;
-        one_row(tri, cellf, nbr, rowstart, bins, span, W, j, start, end, depth_all + off,
-                key_all + off, table, mask, gen, edges, cap, state);
+        one_row(tri, cellf, nbr, (int)rowstart[j], (int)rowstart[j + 1], bins, span, W, j,
+                start, end, depth_all + off, key_all + off, table, mask, gen, edges, cap, state);
+    }
+}
+
+/* Atomic maximum of a 64-bit word (from compare-and-swap). */
+inline void atom_max_long(volatile __global long *p, long v)
+{
+    long old = *p;
+    while (old < v) {
+        long seen = atom_cmpxchg(p, old, v);
+        if (seen == old)
+            return;
+        old = seen;
+    }
+}
+
+/* B. One launch for the whole view (the banded path, for boundaries whose
+ * per-band lists fit the budget): work-item g takes the band of rows
+ * g * band .. g * band + band.  Reads tri, cellf, nbr and box (the
+ * oracle's pixel box of each triangle: columns x..y, rows z..w); lists the
+ * triangles whose box meets the band (tlist, k ints per work-item), then
+ * per row the ones that span it with their spans (rt, rsp, k each) and
+ * hands the row to one_row with the work-item's pixel starts (hist, 2 (W +
+ * 1) ints) and fragment scratch (depth, key: scratch entries).  A row with
+ * more candidate pixels than that is skipped and its need raised in
+ * state[ST_NEED] (the host grows the scratch and runs the view again);
+ * writes the edge set, edges[] and the state words as rows does. */
+__kernel void bands(__global const double *restrict tri, __global const uint *restrict cellf,
+                    __global const int *restrict nbr, __global const int4 *restrict box,
+                    const int k, const int W, const int H, const int band,
+                    __global int *restrict tlist_all, __global int *restrict rt_all,
+                    __global int2 *restrict rsp_all, __global int *restrict hist_all,
+                    __global double *restrict depth_all, __global uint *restrict key_all,
+                    const long scratch, volatile __global ulong *table, const uint mask,
+                    const ulong gen, __global ulong *edges, const long cap,
+                    volatile __global long *state)
+{
+    int g = get_global_id(0);
+    int r0 = g * band, r1 = min(H, r0 + band);
+    if (r0 >= H)
+        return;
+    __global int *tlist = tlist_all + (size_t)g * k, *rt = rt_all + (size_t)g * k;
+    __global int2 *rsp = rsp_all + (size_t)g * k;
+    __global int *start = hist_all + (size_t)g * 2 * (W + 1), *end = start + W + 1;
+    __global double *dep = depth_all + (size_t)g * scratch;
+    __global uint *key = key_all + (size_t)g * scratch;
+    __global int2 *trows = (__global int2 *)(tlist_all + (size_t)k * get_global_size(0))
+                           + (size_t)g * k;
+    int n = 0;
+    for (int t = 0; t < k; ++t) {
+        int4 b = box[t];
+        if (b.z < r1 && b.w >= r0) {
+            tlist[n] = t;
+            trows[n++] = b.zw;
+        }
+    }
+    for (int j = r0; j < r1; ++j) {
+        int m = 0;
+        long need = 0;
+        for (int q = 0; q < n; ++q) {
+            int2 rows = trows[q];
+            if (rows.x > j || rows.y < j)
+                continue;
+            int t = tlist[q];
+            int4 b = box[t];
+            int2 sp = b.xy;
+            if (b.y - b.x >= NARROW_BOX) {     /* a wide box: the row's own span */
+                tri_t T = load_tri(tri, t);
+                sp = row_span(&T, j, b);
+            }
+            if (sp.x > sp.y)
+                continue;
+            rt[m] = t;
+            rsp[m] = sp;
+            ++m;
+            need += sp.y - sp.x + 1;
+        }
+        if (need > scratch) {
+            atom_max_long(&state[ST_NEED], need);
+            continue;
+        }
+        if (m)
+            one_row(tri, cellf, nbr, 0, m, rt, rsp, W, j, start, end, dep, key, table, mask,
+                    gen, edges, cap, state);
     }
 }

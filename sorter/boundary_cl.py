@@ -9,8 +9,19 @@ and emits the edges into a hash set.  Coverage and depths are the oracle's
 float64 expressions with contraction off, so the fragments, their order and
 the edges are the same bit for bit.
 
-Memory per view: 12 bytes per candidate (triangle, pixel) pair of the rows
-processed at once (the fragment scratch: a depth and a key for each column
+Two paths give the same edges.  The *banded* path (one launch per view,
+taken when its buffers fit ``budget_bytes``): the host uploads the
+triangles and the oracle's pixel box of each, and each work-item lists the
+triangles of its band of rows itself; memory 24 bytes per triangle per band
+(16 bands per compute unit on a CPU device, one row each on a GPU), 8 *
+(width + 1) and 12 per fragment-scratch entry per band (the scratch grows to
+the largest row's candidates, a view whose row did not fit is run again).
+The *binned* path (large boundaries, small budgets) counts rows on the host
+and bins on the device (two launches).  ``path`` picks one ("auto": banded
+up to :data:`BANDED_MAX_TRIANGLES` live triangles when it fits the budget).
+
+Memory per view of the binned path: 12 bytes per candidate (triangle, pixel)
+pair of the rows processed at once (the fragment scratch: a depth and a key for each column
 of each triangle's box in each row it spans), 12 per (triangle, row) pair
 (the row bins and spans), 8 * (width + 1) per work-item (pixel starts), 76
 per triangle and 24 per row of input, and the edge set (16 bytes per edge it
@@ -34,7 +45,8 @@ from .errors import NoDeviceError
 
 log = logging.getLogger(__name__)
 
-__all__ = ["BoundaryPass", "BoundaryBudgetError", "device_supports", "for_engine", "DEFAULT_BUDGET"]
+__all__ = ["BoundaryPass", "BoundaryBudgetError", "device_supports", "for_engine", "DEFAULT_BUDGET",
+           "PATHS"]
 
 #: Bytes of fragment scratch, row bins and pixel starts one view may use on the device.
 DEFAULT_BUDGET = 512 << 20
@@ -44,6 +56,13 @@ ROWS_ITEMS_PER_CU = 8    # work-items of rows per compute unit on CPU devices
 _CAND_BYTES = 12         # depth (float64) + key (uint32) per candidate pixel
 _MIN_EDGE_CAP = 1 << 12
 _FIRST_READ = 1 << 12    # edges read back with the state words (more in a second read)
+#: Paths of the pass (module doc) and the most live triangles "auto" sends banded.
+PATHS = ("auto", "banded", "binned")
+BANDED_MAX_TRIANGLES = 1 << 20
+BANDS_PER_CU = 16        # bands of rows per compute unit on CPU devices (banded path)
+_MIN_SCRATCH = 1 << 12   # fragment scratch entries per band to start with (banded path)
+_ST_NEED = BND_ST_SIZE   # state word of the banded path: the largest row's candidates
+_BAND_BYTES = 24         # per triangle and band: the band's list (index, rows), a row's list
 
 
 class BoundaryBudgetError(TetspriteError, MemoryError):
@@ -82,11 +101,15 @@ class BoundaryPass:
     ``edges(grid)`` -> ``(src (k,) int32, dst (k,) int32, n_fragments)``,
     sorted by (src, dst), exactly as
     :func:`~tetsprite.sorter.nonconvex.boundary_edges`.  ``last`` describes
-    the last view: triangles, candidates, slabs, bins (triangle-row pairs)
-    and the device seconds of the two kernels (fill_s, rows_s).
+    the last view: path ("banded" or "binned"), triangles, candidates,
+    slabs, bins (triangle-row pairs) and the device seconds of the kernels
+    (fill_s, rows_s; the banded path's one launch in rows_s).
     """
 
-    def __init__(self, env, topo, budget_bytes: int = DEFAULT_BUDGET) -> None:
+    def __init__(self, env, topo, budget_bytes: int = DEFAULT_BUDGET, path: str = "auto") -> None:
+        if path not in PATHS:
+            raise ValueError(f"path must be one of {PATHS}, got {path!r}")
+        self.path = path
         if not device_supports(env):
             raise NoDeviceError(f"{env.name} lacks float64 or 64-bit atomics (cl_khr_fp64, "
                                 "cl_khr_int64_base_atomics) for the boundary pass: use "
@@ -100,9 +123,17 @@ class BoundaryPass:
         self._host = mf.USE_HOST_PTR if env.is_cpu else mf.COPY_HOST_PTR
         self._nbr_host = np.ascontiguousarray(topo.nbr, dtype=np.int32)
         self.nbr = cl.Buffer(env.ctx, mf.READ_ONLY | self._host, hostbuf=self._nbr_host)
-        self.k_fill = env.kernel("boundary", "bin_fill", {"BLOCK": self.block, "PERSP": 0})
-        self.k_rows = [env.kernel("boundary", "rows", {"BLOCK": self.block, "PERSP": p})
-                       for p in (0, 1)]
+        defines = [{"BLOCK": self.block, "PERSP": p, "ST_NEED": _ST_NEED} for p in (0, 1)]
+        self.k_fill = env.kernel("boundary", "bin_fill", defines[0])
+        self.k_rows = [env.kernel("boundary", "rows", d) for d in defines]
+        self.k_bands = [env.kernel("boundary", "bands", d) for d in defines]
+        # the banded path: bands of rows, a few per compute unit on a CPU
+        # device (one row each on a GPU), and each band's fragment scratch
+        # (entries, grown to the largest row seen)
+        self.n_bands = BANDS_PER_CU * env.compute_units if env.is_cpu else None
+        self.scratch = _MIN_SCRATCH
+        self._state = np.zeros(_ST_NEED + 1, np.int64)
+        self._upload = None      # this view's host arrays, alive until its read-back
         self._bufs = {}
         # work-items of rows: on a CPU device a few per compute unit, each
         # taking every G-th row (work-groups of one cost a scheduling step each)
@@ -159,6 +190,9 @@ class BoundaryPass:
         live = np.flatnonzero((nw > 0) & (j1 >= j0))
         if not len(live):
             return empty, empty, 0
+        if self.path == "banded" or (self.path == "auto" and len(live) <= BANDED_MAX_TRIANGLES
+                                     and self._banded_fits(len(live), W, H)):
+            return self._banded(pb, live, (i0, i1, j0, j1), grid)
         j0, j1, nw = j0[live], j1[live], nw[live]
         # rowstart, candstart, cursor, state: differences along the rows (+1
         # where a box starts, -1 after it ends), summed twice
@@ -221,15 +255,106 @@ class BoundaryPass:
         else:
             keys = np.empty(n, np.uint64)
             cl.enqueue_copy(q, keys, edges)
+        self.last = {"triangles": k, "path": "binned", "candidates": int(candstart[-1]),
+                     "slabs": len(slabs), "bins": nbins, "fill_s": _elapsed(ev_fill),
+                     "rows_s": sum(_elapsed(e) for e in ev_rows)}
+        return self._keys_to_edges(keys, state)
+
+    # ------------------------------------------------------------ banded path
+    def _band_rows(self, H):
+        """Rows per band and the number of bands of an image H rows high."""
+        n = min(H, self.n_bands or H)
+        band = -(-H // n)
+        return band, -(-H // band)
+
+    def _banded_bytes(self, k, W, H, scratch):
+        band, n = self._band_rows(H)
+        return n * (_BAND_BYTES * k + 8 * (W + 1) + _CAND_BYTES * scratch)
+
+    def _banded_fits(self, k, W, H):
+        """True when the banded path's buffers for ``k`` triangles fit the budget."""
+        return self._banded_bytes(k, W, H, self.scratch) <= self.budget
+
+    def _banded(self, pb, live, boxes, grid):
+        """The view in one launch of ``bands`` (see kernels/boundary.cl)."""
+        cl, q = self.env.cl, self.env.queue
+        W, H = grid.width, grid.height
+        k = len(live)
+        i0, i1, j0, j1 = boxes
+        box = np.empty((k, 4), np.int32)
+        for c, v in enumerate((i0, i1, j0, j1)):
+            box[:, c] = v[live]
+        tri = np.concatenate([pb.x[live], pb.y[live], pb.z[live]], axis=1)
+        cellf = (pb.cells[live].astype(np.uint32)
+                 | np.where(pb.facing[live] == 1, 0, 1 << 31).astype(np.uint32))
+        self._upload = (tri, cellf, box)          # alive until the blocking read below
+        d_tri, d_cellf, d_box = (self._buf(n, a.nbytes) for n, a in
+                                 (("b_tri", tri), ("b_cellf", cellf), ("b_box", box)))
+        for dst, a in ((d_tri, tri), (d_cellf, cellf), (d_box, box)):
+            cl.enqueue_copy(q, dst, a, is_blocking=False)
+        band, n_bands = self._band_rows(H)
+        gs, ls = self._launch_1d(n_bands)
+        d_state = self._buf("b_state", self._state.nbytes)
+        tlist, rt, rsp = (self._buf(n, b * gs[0] * k) for n, b in
+                          (("b_tlist", 12), ("b_rt", 4), ("b_rsp", 8)))
+        hist = self._buf("hist", 8 * gs[0] * (W + 1))
+        kbands = self.k_bands[int(grid.persp)]
+        state = self._state
+        first = np.empty(min(self.edge_cap, _FIRST_READ), np.uint64)
+        while True:
+            if self._banded_bytes(k, W, H, self.scratch) > self.budget:
+                raise BoundaryBudgetError(
+                    f"the exact mode's boundary pass at {W}x{H} needs "
+                    f"{self._banded_bytes(k, W, H, self.scratch) / 2 ** 20:.1f} MiB of device "
+                    f"memory for rows of {self.scratch:,} candidate pixels, over its budget of "
+                    f"{self.budget / 2 ** 20:.1f} MiB: sort for a smaller image, or pass a "
+                    "larger budget_bytes to BoundaryPass")
+            cap, scratch = self.edge_cap, self.scratch
+            gen = self._next_generation()
+            edges = self._buf("edges", 8 * cap)
+            depth = self._buf("depth", 8 * gs[0] * scratch)
+            key = self._buf("key", 4 * gs[0] * scratch)
+            state[:] = 0
+            cl.enqueue_copy(q, d_state, state, is_blocking=False)
+            # reads tri, cellf, nbr, box; writes the edge set, edges[] and the state words
+            ev = kbands(q, gs, ls, d_tri, d_cellf, self.nbr, d_box, np.int32(k), np.int32(W),
+                        np.int32(H), np.int32(band), tlist, rt, rsp, hist, depth, key,
+                        np.int64(scratch), self._table, np.uint32(2 * cap - 1), np.uint64(gen),
+                        edges, np.int64(cap), d_state)
+            cl.enqueue_copy(q, first, edges, is_blocking=False)
+            cl.enqueue_copy(q, state, d_state)
+            if state[_ST_NEED] > scratch:
+                self.scratch = _pow2(int(state[_ST_NEED]))
+                log.debug("boundary pass: band scratch of %d short, growing to %d", scratch,
+                          self.scratch)
+                continue
+            if not state[BND_ST_FULL]:
+                break
+            self.edge_cap = 4 * cap
+            first = np.empty(min(self.edge_cap, _FIRST_READ), np.uint64)
+            log.debug("boundary pass: edge set of %d full, growing to %d", cap, self.edge_cap)
+        self._upload = None
+        n = int(state[BND_ST_EDGES])
+        if n <= len(first):
+            keys = first[:n].copy()
+        else:
+            keys = np.empty(n, np.uint64)
+            cl.enqueue_copy(q, keys, edges)
+        rows = np.maximum(j1[live] - j0[live] + 1, 0)
+        self.last = {"triangles": len(pb.cells), "path": "banded", "slabs": 1,
+                     "bins": int(rows.sum()),
+                     "candidates": int((rows * np.maximum(i1[live] - i0[live] + 1, 0)).sum()),
+                     "fill_s": 0.0, "rows_s": _elapsed(ev)}
+        return self._keys_to_edges(keys, state)
+
+    def _keys_to_edges(self, keys, state):
         keys &= np.uint64((1 << BND_GEN_SHIFT) - 1)
         keys.sort()
-        self.last = {"triangles": k, "candidates": int(candstart[-1]), "slabs": len(slabs),
-                     "bins": nbins, "fill_s": _elapsed(ev_fill),
-                     "rows_s": sum(_elapsed(e) for e in ev_rows)}
         cell_mask = np.uint64((1 << BND_CELL_BITS) - 1)
         return ((keys >> np.uint64(BND_CELL_BITS)).astype(np.int32),
                 (keys & cell_mask).astype(np.int32), int(state[BND_ST_FRAGS]))
 
+    # ------------------------------------------------------------ binned path
     def _slabs(self, candstart, row_max, W, H, nbins, items):
         """Row ranges [a, b) whose fragment scratch fits the budget next to
         the row bins and the work-items' pixel starts."""
