@@ -114,11 +114,12 @@ class Renderer:
         Default resident layout of scenes (see :mod:`tetsprite.renderer.buffers`).
     table_format : {"f4", "f2"}
         Texel type of the 3D table texture.
-    table_axis : {"pieces", "support", "uniform"}
+    table_axis : {"auto", "pieces", "support", "uniform"}
         The table's scalar axes (:mod:`tetsprite.renderer.preintegration`):
-        pieces (default) puts texels on the transfer function's control
-        points over the range where it has extinction, support spreads them
-        evenly over that range, uniform over the whole field range.
+        pieces puts texels on the transfer function's control points over
+        the range where it has extinction, support spreads them evenly over
+        that range, uniform over the whole field range; auto (default) takes
+        pieces only where an even support axis would smear the function.
     debug : bool
         Check the GL error state after every draw (raises :class:`GLError`).
     early_termination : bool
@@ -143,7 +144,7 @@ class Renderer:
     def __init__(self, width, height, framebuffer="rgba32f", fragment=None, vertex="full",
                  table_res=(128, 64), length_axis="log", layout="compact", table_format="f4",
                  debug=False, early_termination=True, opaque=DEFAULT_OPAQUE, footprint="auto",
-                 statistics=False, table_axis="pieces"):
+                 statistics=False, table_axis="auto"):
         for name, v in (("width", width), ("height", height)):
             if isinstance(v, bool) or int(v) != v or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")

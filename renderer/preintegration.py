@@ -22,6 +22,18 @@ Scalar axes (``axis``):
   texel interval straddles a bend of the function.  The fragment stage maps
   the TF coordinate to the texel coordinate through the axis' knots (a
   monotone piecewise-linear warp, one uniform array, binary search).
+* ``"auto"`` (the renderer's default): ``"pieces"`` only where an even axis
+  over the support would smear the function visibly, else ``"support"``
+  (:func:`auto_axis`): sampled at ``res_s`` even texels and interpolated
+  linearly, the function must stay within :data:`AUTO_SMEAR` (2/255, the
+  accuracy goal for an image's largest error) of its largest extinction
+  (:func:`table_smearing`; an opaque segment takes its colour from the
+  function near its front, so this departure is what such a pixel shows).
+  A piece with fewer than ~4 even texels and a real bend at its ends fails
+  this; a gentle bend does not need the knots, whose lookup costs a binary
+  search per fragment end.  On a log length axis "auto" also sets the
+  shortest tabulated length (:func:`auto_min_length`) from the largest
+  optical depth ``tau_max * max_length``.
 """
 
 import math
@@ -30,11 +42,18 @@ import numpy as np
 
 from ..sorter.arrays import readonly
 
-__all__ = ["preintegrate", "PreintegrationTable", "table_smearing", "piece_knots", "AXES",
-           "MAX_KNOTS", "PER_PIECE"]
+__all__ = ["preintegrate", "PreintegrationTable", "table_smearing", "piece_knots", "auto_axis",
+           "auto_min_length", "AXES", "MAX_KNOTS", "PER_PIECE", "AUTO_SMEAR", "LINEAR_DEPTH"]
 
 #: Scalar axes of a table (see the module doc).
-AXES = ("uniform", "support", "pieces")
+AXES = ("auto", "uniform", "support", "pieces")
+#: "auto": the largest departure of an even support axis from the transfer
+#: function (a fraction of its largest extinction) that keeps the even axis.
+AUTO_SMEAR = 2.0 / 255.0
+#: "auto" on a log length axis: the optical depth (at tau_max) of the
+#: shortest tabulated length, below which lookups scale linearly (within
+#: about LINEAR_DEPTH / 2 of the exact opacity there).
+LINEAR_DEPTH = 0.02
 #: Most knots of a ``"pieces"`` axis (the fragment stage's search array; a
 #: function with more pieces falls back to an even axis).
 MAX_KNOTS = 64
@@ -69,6 +88,36 @@ def piece_knots(tf, s_range, res_s, per_piece=PER_PIECE):
     if left > 0:
         n[np.argsort(np.floor(share) - share, kind="stable")[:left]] += 1
     return u, np.concatenate([[0], np.cumsum(n)]).astype(np.float64)
+
+
+def auto_axis(tf, s_range, res_s) -> str:
+    """The scalar axis ``"auto"`` takes for ``tf`` on a table of ``res_s``
+    texels over the TF-coordinate range ``s_range``: ``"pieces"`` where
+    linear interpolation between ``res_s`` even texels over the support
+    departs from the function by more than :data:`AUTO_SMEAR` of its largest
+    extinction (:func:`table_smearing`) and the knots fit the axis, else
+    ``"support"`` (module doc)."""
+    (lo, hi), clip = _support_range(tf, s_range)
+    if clip is None:
+        return "support"
+    dev, _ = table_smearing(tf, (lo, hi), int(res_s))
+    if dev > AUTO_SMEAR and piece_knots(tf, (lo, hi), int(res_s)) is not None:
+        return "pieces"
+    return "support"
+
+
+def auto_min_length(tf, max_length) -> float:
+    """The shortest length of a log length axis under ``"auto"``: where the
+    optical depth at ``tf.tau_max`` is :data:`LINEAR_DEPTH`, within
+    ``[max_length / 1000, max_length / 100]``.  Where ``tau_max *
+    max_length`` is small the whole table is nearly linear in the length,
+    and a shorter range spaces the layers finer (the error of their
+    interpolation falls with the square of the spacing); where it is large
+    the linear part below the shortest length must stay short."""
+    max_length = float(max_length)
+    tau = float(tf.tau_max)
+    want = LINEAR_DEPTH / tau if tau > 0 else math.inf
+    return float(min(max(want, max_length / 1000), max_length / 100))
 
 
 def _support_range(tf, s_range):
@@ -112,9 +161,11 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
     n_steps : int, optional
         Sub-steps per segment (default from the largest optical depth); the
         control points a segment crosses are added as sub-step ends.
-    axis : {"uniform", "support", "pieces"}
+    axis : {"uniform", "support", "pieces", "auto"}
         The scalar axes (module doc); "pieces" falls back to "support" when
-        the function has more pieces than the axis can hold.
+        the function has more pieces than the axis can hold; "auto" is
+        "pieces" or "support" (:func:`auto_axis`) and on a log length axis
+        without ``min_length`` also sets it (:func:`auto_min_length`).
 
     Returns
     -------
@@ -129,6 +180,15 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
         if int(r) != r or r < 2:
             raise ValueError(f"{name} must be an integer >= 2, got {r!r}")
     res_s, res_l = int(res_s), int(res_l)
+    lo, hi = tf.coordinate_range if s_range is None else (float(v) for v in s_range)
+    if not (np.isfinite(lo) and np.isfinite(hi)) or not lo < hi:
+        raise ValueError(f"s_range must be finite with lo < hi, got {(lo, hi)!r}")
+    if axis not in AXES:
+        raise ValueError(f"axis must be one of {AXES}, got {axis!r}")
+    if axis == "auto":
+        axis = auto_axis(tf, (lo, hi), res_s)
+        if length_axis == "log" and min_length is None:
+            min_length = auto_min_length(tf, max_length)
     if length_axis == "log":
         min_length = max_length / 1000 if min_length is None else float(min_length)
         if not 0 < min_length < max_length:
@@ -139,11 +199,6 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
         lengths = max_length * np.arange(res_l) / (res_l - 1)
     else:
         raise ValueError(f"length_axis must be 'log' or 'linear', got {length_axis!r}")
-    lo, hi = tf.coordinate_range if s_range is None else (float(v) for v in s_range)
-    if not (np.isfinite(lo) and np.isfinite(hi)) or not lo < hi:
-        raise ValueError(f"s_range must be finite with lo < hi, got {(lo, hi)!r}")
-    if axis not in AXES:
-        raise ValueError(f"axis must be one of {AXES}, got {axis!r}")
     clip = None
     if axis != "uniform":
         (lo, hi), clip = _support_range(tf, (lo, hi))
@@ -221,7 +276,7 @@ class PreintegrationTable:
         knot_i, knot_u)``, ``linspace(*s_range, res_s)`` on an even axis.
     knots : ((K,) float64 knot_u, (K,) float64 knot_i), the axis' knots
         (TF coordinates and their texel indices; K = 2 on an even axis).
-    axis : "uniform" | "support" | "pieces" (module doc).
+    axis : "uniform" | "support" | "pieces" (module doc; "auto" resolved).
     clip : (lo, hi) float field values, or None: segments are clipped to this
         interval before the lookup (ends may be infinite).
     lengths : (res_l,) float64, segment length of each layer.

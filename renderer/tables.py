@@ -5,7 +5,8 @@ covers, the longest segment and the table's resolution and format; the cache
 keeps the most recently used ones (each is ``res_s**2 * res_l`` texels of
 16 B) and releases the least recently used that no live scene holds.
 
-On the default ``"pieces"`` axis (:mod:`.preintegration`) the scalar
+On a ``"pieces"`` axis (:mod:`.preintegration`; the default ``"auto"``
+takes it where an even axis would smear the function) the scalar
 resolution grows with the number of the function's linear pieces inside the
 table's range, to :data:`PER_PIECE` texel intervals each, up to
 :data:`MAX_AUTO_RES` texels.
@@ -16,7 +17,7 @@ import warnings
 
 import numpy as np
 
-from .preintegration import AXES, PER_PIECE, table_smearing
+from .preintegration import AXES, PER_PIECE, auto_axis, auto_min_length, table_smearing
 from .table_probe import TableProbe, check_table_size
 
 __all__ = ["TableCache", "MAX_TABLES", "MAX_AUTO_RES", "scalar_resolution"]
@@ -47,10 +48,12 @@ class TableCache:
     ctx : moderngl context; moderngl : the module (for filter constants)
     table_res : (res_s, res_l); length_axis : "log" | "linear"
     table_format : "f4" | "f2"
-    table_axis : "pieces" | "support" | "uniform" (:mod:`.preintegration`)
+    table_axis : "auto" | "pieces" | "support" | "uniform" (:mod:`.preintegration`;
+    "auto" picks "pieces" or "support" per transfer function and range, and
+    the log length axis' shortest length)
     """
 
-    def __init__(self, ctx, moderngl, table_res, length_axis, table_format, table_axis="pieces"):
+    def __init__(self, ctx, moderngl, table_res, length_axis, table_format, table_axis="auto"):
         if table_axis not in AXES:
             raise ValueError(f"table_axis must be one of {AXES}, got {table_axis!r}")
         self.ctx, self._mgl = ctx, moderngl
@@ -68,10 +71,15 @@ class TableCache:
                self.table_format, self.table_axis)
         hit = self._tables.pop(key, None)
         if hit is None:
-            res_s = scalar_resolution(tf, s_range, self.res_s, self.table_axis)
+            axis, min_length = self.table_axis, None
+            if axis == "auto":     # decided once, at the resolution asked for
+                axis = auto_axis(tf, s_range, self.res_s)
+                if self.length_axis == "log":
+                    min_length = auto_min_length(tf, max_length)
+            res_s = scalar_resolution(tf, s_range, self.res_s, axis)
             table = tf.preintegrate(res_s=res_s, res_l=self.res_l, max_length=max_length,
                                     length_axis=self.length_axis, s_range=s_range,
-                                    axis=self.table_axis)
+                                    axis=axis, min_length=min_length)
             _warn_if_coarse(tf, table)
             data = table.rgba if self.table_format == "f4" else table.rgba.astype(np.float16)
             shape = (res_s, res_s, self.res_l)
