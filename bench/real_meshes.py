@@ -137,6 +137,22 @@ def one(path, size, check_size, renderer_obj, out, repeat=5):
     return row
 
 
+def merge_rows(rows, path, settings):
+    """``rows`` (some files of this run) with the rows of the other files from
+    the results file ``path``, in file order; the settings must match."""
+    try:
+        old = report.load(path)["results"]
+    except ValueError as exc:
+        log.warning("nothing to merge: %s", exc)
+        return rows
+    if old["settings"] != settings:
+        raise SystemExit(f"real-meshes: --merge: {path} was measured with {old['settings']}, "
+                         f"not {settings}; rerun every file instead")
+    new = {r["file"]: r for r in rows}
+    out = [new.pop(r["file"], r) for r in old["rows"]] + list(new.values())
+    return sorted(out, key=lambda r: r["file"])
+
+
 def markdown(doc):
     """The results table of a results document (:mod:`tetsprite.bench.report`)."""
     r = doc["results"]
@@ -149,7 +165,8 @@ def markdown(doc):
            "read with `drop_degenerate=True`. Boundary pass (non-convex meshes): the exact mode's "
            f"extra edges for the {st['size']} image alone, numpy pass and device pass, against the "
            f"MPVO sort of the same view; medians of {st.get('repeat', 1)} runs after a warm-up, "
-           "side by side in one run; *same* says whether both passes gave the same edges.", "",
+           "side by side in one run; *same* says whether both passes gave the same edges."
+           + _runs_note(rows), "",
            "| file | read by | file cells | repairs | tets | convex | sort ms mpvo / exact / mpvonc "
            "| ray-order violations mpvo / exact / mpvonc | released (exact) "
            "| boundary ms numpy / device | device / MPVO | same | render ms | picture |",
@@ -174,6 +191,19 @@ def markdown(doc):
                    f"{m['exact']['released']} | {bnd} | {ratio} | {same} | "
                    f"{row.get('render_ms', float('nan')):.0f} | {pic} |")
     return "\n".join(out) + "\n"
+
+
+def _runs_note(rows):
+    """A sentence naming the runs rows were measured in, when there were several."""
+    dates = sorted({r.get("run_date") for r in rows if r.get("run_date")})
+    if len(dates) < 2 and all(r.get("run_date") for r in rows):
+        return ""
+    runs = {}
+    for r in rows:
+        runs.setdefault(r.get("run_date") or "an earlier run", []).append(
+            pathlib.Path(r["file"]).parent.name + "/" + r["name"])
+    return (" Rows measured in separate runs: "
+            + "; ".join(f"{', '.join(v)} on {k}" for k, v in sorted(runs.items())) + ".")
 
 
 def boundary_block(doc):
@@ -228,7 +258,10 @@ def main(argv=None):
     p.add_argument("--out", default=str(results_dir()), help="output folder")
     p.add_argument("--repeat", type=int, default=5,
                    help="runs (after a warm-up) per median of the boundary-pass timings")
-    p.add_argument("--only", default="", help="only files whose path contains this text")
+    p.add_argument("--only", default="",
+                   help="only files whose path contains one of these comma-separated texts")
+    p.add_argument("--merge", action="store_true",
+                   help="keep the rows of the other files from the results already in --out")
     a = p.parse_args(argv)
     data = pathlib.Path(a.data)
     if not data.is_dir():
@@ -248,16 +281,22 @@ def main(argv=None):
         log.warning("rendering skipped: %s", exc)
         rs = None
     rows = []
+    only = [t for t in a.only.split(",") if t]
     for f in files(data):
-        if a.only and a.only not in str(f):
+        if only and not any(t in str(f) for t in only):
             continue
         t = time.perf_counter()
         rows.append(one(f, size, check, rs, out, repeat=a.repeat))
         log.info("%s: %.1f s %s", f.relative_to(data), time.perf_counter() - t,
                  rows[-1].get("error", ""))
     env = report.environment(gl=rs[0] if rs else None)
-    results = {"settings": {"size": a.size, "check": a.check_size, "repeat": a.repeat},
-               "rows": rows}
+    settings = {"size": a.size, "check": a.check_size, "repeat": a.repeat}
+    date = time.strftime("%Y-%m-%d %H:%M:%S")
+    for row in rows:
+        row["run_date"] = date
+    if a.merge:
+        rows = merge_rows(rows, out / "real_meshes.json", settings)
+    results = {"settings": settings, "rows": rows}
     doc = {"environment": env, "results": results}
     _, md = report.write(out, "real_meshes", results, markdown(doc), env)
     print(md.read_text())

@@ -70,7 +70,7 @@ from .speed_vs_error_reference import (
     reference_key,
     tiled_reference,
 )
-from .speed_vs_error_report import markdown, plot, readme_block, write_md  # noqa: F401
+from .speed_vs_error_report import markdown, merge_reports, plot, readme_block, write_md  # noqa: F401
 
 __all__ = ["SCENES", "Config", "BenchScene", "build_scene", "configurations", "reference_key",
            "cached_reference", "tiled_reference", "measure_sorts", "measure_configs",
@@ -175,7 +175,7 @@ class Config:
     fragment: str = "planes"
     table_res: tuple = (128, 64)
     length_axis: str = "log"
-    table_axis: str = "pieces"
+    table_axis: str = "auto"
     sort: str = "exact"
     primitive: str = "sprites"       # "sprites" or "quads" (every cell through the geometry shader)
 
@@ -203,8 +203,9 @@ def configurations(quick=False):
                 continue
             out.append(replace(d, name=f"table {res}x{res}x{res // 2} {axis}", axis="table",
                                table_res=(res, res // 2), length_axis=axis))
-    # The table's scalar axis: even over the support, even over the field's
-    # range (the previous default), also at 256 texels.
+    # The table's scalar axis: knots on the control points, even over the
+    # support, even over the field's range, also at 256 texels.
+    out.append(replace(d, name="pieces axis", axis="table axis", table_axis="pieces"))
     out.append(replace(d, name="support axis", axis="table axis", table_axis="support"))
     out.append(replace(d, name="uniform axis (previous default)", axis="table axis",
                        table_axis="uniform"))
@@ -350,7 +351,10 @@ def measure_configs(scene, configs, orders, frames, ref=None):
                 live[i][5].append(fr.timings["draw"])
         out = []
         for cfg, r, sc, fr, renders, draws, setup, said in live:
-            row = {"render_s": statistics.median(renders), "render_min_s": min(renders),
+            t = sc.table
+            row = {"table": f"{t.rgba.shape[1]}x{t.rgba.shape[1]}x{t.rgba.shape[0]} {t.axis} "
+                            f"axis, {t.length_axis} lengths {t.min_length:.3g}..{t.max_length:.3g}",
+                   "render_s": statistics.median(renders), "render_min_s": min(renders),
                    "draw_s": statistics.median(draws), "frames": len(renders), "setup_s": setup,
                    "table_s": sc.timings.get("table"), "n_drawn": int(fr.n_drawn),
                    "n_sprites": int(fr.n_sprites), "n_quads": int(fr.n_quads),
@@ -426,6 +430,7 @@ def run_scene(scene, configs, frames, peers, quick, peer_cap, cache_dir, workdir
             log.info("%s: %-28s frame %7.1f ms  rmse %7.3f  max %6.1f", scene.name, pr["name"],
                      1e3 * pr["frame_s"], pr["rmse_255"], pr["max_255"])
         peer_rows.append(pr)
+    default = next((r for r in rows if r["axis"] == "default"), None)
     everything = rows + [p for p in peer_rows if "skipped" not in p]
     front = pareto_front([x["frame_s"] for x in everything], [x["rmse_255"] for x in everything])
     for i, x in enumerate(everything):
@@ -444,6 +449,8 @@ def run_scene(scene, configs, frames, peers, quick, peer_cap, cache_dir, workdir
                       "mean_alpha": float(ref[..., 3].mean()),
                       "covered": float((ref[..., 3] > 1 / 255).mean())},
         "gl_renderer": gl, "rows": rows, "peers": peer_rows, "skipped": skipped,
+        "run_date": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "default_table": default.get("table") if default else None,
         "front": [everything[i]["name"] for i in front],
     }
 
@@ -468,8 +475,9 @@ def _json_default(o):
 
 
 def run(scenes=SCENES, quick=False, frames=None, out=RESULTS, cache_dir=CACHE, peers=PEERS,
-        peer_cap=60.0, save_images=False):
-    """The whole benchmark; writes ``out``/speed_vs_error.{json,md,png}; returns the report."""
+        peer_cap=60.0, save_images=False, merge=False):
+    """The whole benchmark; writes ``out``/speed_vs_error.{json,md,png}; returns the report.
+    ``merge``: keep the scenes of the results in ``out`` that this run does not measure."""
     t_start = time.perf_counter()
     frames = frames if frames is not None else (1 if quick else 3)
     configs = configurations(quick)
@@ -503,6 +511,8 @@ def run(scenes=SCENES, quick=False, frames=None, out=RESULTS, cache_dir=CACHE, p
     gl_version = sc0["rows"][0].get("gl_version") if sc0.get("rows") else None
     report["machine"] = _machine(sc0.get("sort_device"), sc0.get("gl_renderer"), gl_version)
     report["wall_s"] = time.perf_counter() - t_start
+    if merge:
+        report = merge_reports(report, os.path.join(out, "speed_vs_error.json"))
     env = bench_report.environment(gl=True)
     results = json.loads(json.dumps(report, default=_json_default))
     bench_report.write(out, "speed_vs_error", results, markdown(results), env)
@@ -532,11 +542,14 @@ def main(argv=None):
     p.add_argument("--peer-cap", type=float, default=60.0,
                    help="skip a peer whose frame takes longer than this (seconds)")
     p.add_argument("--save-images", action="store_true", help="PNGs of every image under the cache folder")
+    p.add_argument("--merge", action="store_true",
+                   help="keep the other scenes of the results already in --out (rerun a few)")
     a = p.parse_args(argv)
     if not logging.getLogger().handlers:
         logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s", datefmt="%H:%M:%S")
     report = run(a.scenes, quick=a.quick, frames=a.frames, out=a.out, cache_dir=a.cache,
-                 peers=[] if a.no_peers else a.peers, peer_cap=a.peer_cap, save_images=a.save_images)
+                 peers=[] if a.no_peers else a.peers, peer_cap=a.peer_cap, save_images=a.save_images,
+                 merge=a.merge)
     print(open(os.path.join(a.out, "speed_vs_error.md")).read())
     return 0 if report["scenes"] else 1
 

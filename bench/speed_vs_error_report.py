@@ -51,9 +51,13 @@ def markdown(report):
          "invisible are culled (`n drawn`).",
          "",
          "Default: planes fragment, RGBA32F, table 128x128x64 with a log length axis and the "
-         "*pieces* scalar axis (segments clipped to the range where the transfer function has "
-         "extinction, texels on its control points; *support axis*: even texels over that range; "
-         "*uniform axis*: even texels over the field's whole range, the previous default), exact sort "
+         "*auto* scalar axis (segments clipped to the range where the transfer function has "
+         "extinction; texels on its control points -- the *pieces* axis -- only where even texels "
+         "over that range would smear it by more than 2/255, else the *support* axis, even texels "
+         "over that range; on the log length axis the shortest length where the optical depth at "
+         "tau_max is 0.02, within 1/1000..1/100 of the longest; the axis each scene's default took "
+         "is named under its table; *uniform axis*: even texels over the field's whole range, the "
+         "default before the support clipping), exact sort "
          "(`Sorter.sort(mode=\"exact\", grid=PixelGrid.from_camera(cam, w, h))`), point sprites. "
          "Each other row changes one axis (column *varies*) unless it is a *combo*. Sorts: *mpvo* = "
          "adjacency graph only; *centroid* = argsort of the cell centroids' depth along the view "
@@ -63,7 +67,8 @@ def markdown(report):
          f"(`bench/vtk_peer.py`), each in its own process, skipped above {report['peer_cap']:.0f} s "
          "per frame. ★ = on the Pareto front (frame time and RMSE, ours and peers together).",
          "", f"Run: {report['date']}, {report['wall_s']:.0f} s in all"
-         + (" (quick mode: 128^2 images, smaller meshes, fewer tables)." if report["quick"] else "."),
+         + (" (quick mode: 128^2 images, smaller meshes, fewer tables)." if report["quick"] else ".")
+         + "".join(f" {line}" for line in report.get("merged", [])),
          "", "![speed vs error](speed_vs_error.png)", ""]
     L += summary_lines(report)
     for sc in report["scenes"]:
@@ -80,6 +85,8 @@ def markdown(report):
                           f"{v['extra_edges']} extra edges)" if "released" in v else "")
                           for k, v in si.items())
         L += [f"Sort per view ({sc['sort_device']}): {sorts}.", ""]
+        if sc.get("default_table"):
+            L += [f"Default table: {sc['default_table']}.", ""]
         L += ["| configuration | varies | frame ms | sort ms | render ms | draw ms | RMSE/255 | "
               "max/255 | n drawn | quads | table s | front |",
               "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|:-:|"]
@@ -247,3 +254,30 @@ def plot(report, path):
     return True
 
 
+
+
+def merge_reports(report, path):
+    """``report`` (a run of some scenes) with the other scenes of the results
+    file ``path`` kept in their order, as measured then; ``report["merged"]``
+    says which scenes were measured when.  A missing file merges nothing."""
+    from . import report as bench_report
+    try:
+        old = bench_report.load(path)["results"]
+    except ValueError as exc:
+        log.warning("nothing to merge: %s", exc)
+        return report
+    if old.get("quick") != report["quick"]:
+        raise SystemExit(f"speed_vs_error: --merge: {path} holds a "
+                         f"{'quick' if old.get('quick') else 'full'} run; rerun every scene instead")
+    new = {sc["name"]: sc for sc in report["scenes"]}
+    for sc in old["scenes"]:
+        sc.setdefault("run_date", old.get("date"))
+    scenes = [new.pop(sc["name"], sc) for sc in old["scenes"]] + list(new.values())
+    runs = {}
+    for sc in scenes:
+        runs.setdefault(sc.get("run_date") or report["date"], []).append(sc["name"])
+    merged = dict(report, scenes=scenes)
+    merged["merged"] = [] if len(runs) < 2 else [
+        "Scenes measured in separate runs (each with the configurations of its time): "
+        + "; ".join(f"{', '.join(names)} on {date}" for date, names in sorted(runs.items())) + "."]
+    return merged
