@@ -75,8 +75,20 @@ def boundary_times(topo, sorter_obj, grid, repeat):
     a = nonconvex.boundary_edges(topo, grid, geometry)
     b = sorter_obj.engine.boundary_edges(grid)
     same = bool(np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]) and a[2] == b[2])
-    return {"mpvo_ms": mpvo, "numpy_ms": host, "device_ms": dev, "same_edges": same,
-            "edges": int(len(a[0])), "fragments": int(a[2]), "engine": sorter_obj.backend}
+    out = {"mpvo_ms": mpvo, "numpy_ms": host, "device_ms": dev, "same_edges": same,
+           "edges": int(len(a[0])), "fragments": int(a[2]), "engine": sorter_obj.backend}
+    env = getattr(sorter_obj.engine, "env", None)
+    if env is not None:
+        from ..sorter.boundary_cl import BoundaryPass, device_supports
+        if device_supports(env):
+            # the device pass along each of its paths, in the same run
+            for path in ("banded", "binned"):
+                bp = BoundaryPass(env, topo, path=path)
+                out[f"{path}_ms"] = median_ms(lambda: bp.edges(grid), repeat)
+                c = bp.edges(grid)
+                out["same_edges"] &= bool(np.array_equal(a[0], c[0]) and
+                                          np.array_equal(a[1], c[1]) and a[2] == c[2])
+    return out
 
 
 def one(path, size, check_size, renderer_obj, out, repeat=5):
@@ -193,17 +205,22 @@ def markdown(doc):
     return "\n".join(out) + "\n"
 
 
+def _paths(b):
+    """'banded / binned' ms of a boundary row (— where not measured)."""
+    if "banded_ms" not in b:
+        return "—"
+    return f"{b['banded_ms']:.1f} / {b['binned_ms']:.1f}"
+
+
 def _runs_note(rows):
-    """A sentence naming the runs rows were measured in, when there were several."""
-    dates = sorted({r.get("run_date") for r in rows if r.get("run_date")})
-    if len(dates) < 2 and all(r.get("run_date") for r in rows):
-        return ""
-    runs = {}
-    for r in rows:
-        runs.setdefault(r.get("run_date") or "an earlier run", []).append(
-            pathlib.Path(r["file"]).parent.name + "/" + r["name"])
-    return (" Rows measured in separate runs: "
-            + "; ".join(f"{', '.join(v)} on {k}" for k, v in sorted(runs.items())) + ".")
+    """A sentence on the runs the rows come from, when there were several."""
+    dates = sorted({r["run_date"] for r in rows if r.get("run_date")})
+    old = [pathlib.Path(r["file"]).parent.name + "/" + r["name"] for r in rows
+           if not r.get("run_date")]
+    note = f" Rows measured in {len(dates)} runs ({', '.join(dates)})." if len(dates) > 1 else ""
+    if old and dates:
+        note += f" Kept from an earlier run: {', '.join(old)}."
+    return note
 
 
 def boundary_block(doc):
@@ -211,8 +228,9 @@ def boundary_block(doc):
     numpy and device, against the MPVO sort of the same view."""
     st = doc["results"]["settings"]
     out = ["| file | tets | boundary fragments | MPVO sort ms | boundary pass ms, "
-           "numpy | device | device / MPVO | numpy / device | same edges |",
-           "|---|---|---|---|---|---|---|---|---|"]
+           "numpy | device | device / MPVO | numpy / device | banded / binned path ms "
+           "| same edges |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for row in doc["results"]["rows"]:
         b = row.get("boundary")
         if b is None:
@@ -220,11 +238,13 @@ def boundary_block(doc):
         out.append(f"| {pathlib.Path(row['file']).parent.name}/{row['name']} | {row['tets']:,} | "
                    f"{b['fragments']:,} | {b['mpvo_ms']:.1f} | {b['numpy_ms']:.1f} | "
                    f"{b['device_ms']:.1f} | {b['device_ms'] / b['mpvo_ms']:.2f}× | "
-                   f"{b['numpy_ms'] / b['device_ms']:.0f}× | "
+                   f"{b['numpy_ms'] / b['device_ms']:.0f}× | {_paths(b)} | "
                    f"{'yes' if b['same_edges'] else '**no**'} |")
     out.append("")
     out.append(f"At {st['size']}, medians of {st.get('repeat', 1)} runs after a warm-up, side by "
-               "side in one run.")
+               "side in one run; *device* is the sorter's pass, *banded / binned* the device "
+               "pass forced along each of its two paths (the binned one is the two-launch pass "
+               "with the rows counted on the host)." + _runs_note(doc["results"]["rows"]))
     return "\n".join(out) + "\n"
 
 
