@@ -160,9 +160,11 @@ def merge_rows(rows, path, settings):
     if old["settings"] != settings:
         raise SystemExit(f"real-meshes: --merge: {path} was measured with {old['settings']}, "
                          f"not {settings}; rerun every file instead")
-    new = {r["file"]: r for r in rows}
-    out = [new.pop(r["file"], r) for r in old["rows"]] + list(new.values())
-    return sorted(out, key=lambda r: r["file"])
+    def rel(r):          # the file within the collection, wherever it was read from
+        return pathlib.Path(r["file"]).parent.name + "/" + r["name"]
+    new = {rel(r): r for r in rows}
+    out = [new.pop(rel(r), r) for r in old["rows"]] + list(new.values())
+    return sorted(out, key=rel)
 
 
 def markdown(doc):
