@@ -56,9 +56,12 @@ ROWS_ITEMS_PER_CU = 8    # work-items of rows per compute unit on CPU devices
 _CAND_BYTES = 12         # depth (float64) + key (uint32) per candidate pixel
 _MIN_EDGE_CAP = 1 << 12
 _FIRST_READ = 1 << 12    # edges read back with the state words (more in a second read)
-#: Paths of the pass (module doc) and the most live triangles "auto" sends banded.
+#: Paths of the pass (module doc) and the most live triangles "auto" sends banded
+#: (measured side by side at 512 x 512 on 2 PoCL threads: the two paths cost the
+#: same up to ~8k boundary triangles; above, the banded path's per-band scans of
+#: every triangle cost up to 1.7x the binned path).
 PATHS = ("auto", "banded", "binned")
-BANDED_MAX_TRIANGLES = 1 << 20
+BANDED_MAX_TRIANGLES = 1 << 13
 BANDS_PER_CU = 16        # bands of rows per compute unit on CPU devices (banded path)
 _MIN_SCRATCH = 1 << 12   # fragment scratch entries per band to start with (banded path)
 _ST_NEED = BND_ST_SIZE   # state word of the banded path: the largest row's candidates
