@@ -75,8 +75,20 @@ def boundary_times(topo, sorter_obj, grid, repeat):
     a = nonconvex.boundary_edges(topo, grid, geometry)
     b = sorter_obj.engine.boundary_edges(grid)
     same = bool(np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]) and a[2] == b[2])
-    return {"mpvo_ms": mpvo, "numpy_ms": host, "device_ms": dev, "same_edges": same,
-            "edges": int(len(a[0])), "fragments": int(a[2]), "engine": sorter_obj.backend}
+    out = {"mpvo_ms": mpvo, "numpy_ms": host, "device_ms": dev, "same_edges": same,
+           "edges": int(len(a[0])), "fragments": int(a[2]), "engine": sorter_obj.backend}
+    env = getattr(sorter_obj.engine, "env", None)
+    if env is not None:
+        from ..sorter.boundary_cl import BoundaryPass, device_supports
+        if device_supports(env):
+            # the device pass along each of its paths, in the same run
+            for path in ("banded", "binned"):
+                bp = BoundaryPass(env, topo, path=path)
+                out[f"{path}_ms"] = median_ms(lambda: bp.edges(grid), repeat)
+                c = bp.edges(grid)
+                out["same_edges"] &= bool(np.array_equal(a[0], c[0]) and
+                                          np.array_equal(a[1], c[1]) and a[2] == c[2])
+    return out
 
 
 def one(path, size, check_size, renderer_obj, out, repeat=5):
@@ -137,6 +149,24 @@ def one(path, size, check_size, renderer_obj, out, repeat=5):
     return row
 
 
+def merge_rows(rows, path, settings):
+    """``rows`` (some files of this run) with the rows of the other files from
+    the results file ``path``, in file order; the settings must match."""
+    try:
+        old = report.load(path)["results"]
+    except ValueError as exc:
+        log.warning("nothing to merge: %s", exc)
+        return rows
+    if old["settings"] != settings:
+        raise SystemExit(f"real-meshes: --merge: {path} was measured with {old['settings']}, "
+                         f"not {settings}; rerun every file instead")
+    def rel(r):          # the file within the collection, wherever it was read from
+        return pathlib.Path(r["file"]).parent.name + "/" + r["name"]
+    new = {rel(r): r for r in rows}
+    out = [new.pop(rel(r), r) for r in old["rows"]] + list(new.values())
+    return sorted(out, key=rel)
+
+
 def markdown(doc):
     """The results table of a results document (:mod:`tetsprite.bench.report`)."""
     r = doc["results"]
@@ -149,7 +179,8 @@ def markdown(doc):
            "read with `drop_degenerate=True`. Boundary pass (non-convex meshes): the exact mode's "
            f"extra edges for the {st['size']} image alone, numpy pass and device pass, against the "
            f"MPVO sort of the same view; medians of {st.get('repeat', 1)} runs after a warm-up, "
-           "side by side in one run; *same* says whether both passes gave the same edges.", "",
+           "side by side in one run; *same* says whether both passes gave the same edges."
+           + _runs_note(rows), "",
            "| file | read by | file cells | repairs | tets | convex | sort ms mpvo / exact / mpvonc "
            "| ray-order violations mpvo / exact / mpvonc | released (exact) "
            "| boundary ms numpy / device | device / MPVO | same | render ms | picture |",
@@ -176,13 +207,32 @@ def markdown(doc):
     return "\n".join(out) + "\n"
 
 
+def _paths(b):
+    """'banded / binned' ms of a boundary row (— where not measured)."""
+    if "banded_ms" not in b:
+        return "—"
+    return f"{b['banded_ms']:.1f} / {b['binned_ms']:.1f}"
+
+
+def _runs_note(rows):
+    """A sentence on the runs the rows come from, when there were several."""
+    dates = sorted({r["run_date"] for r in rows if r.get("run_date")})
+    old = [pathlib.Path(r["file"]).parent.name + "/" + r["name"] for r in rows
+           if not r.get("run_date")]
+    note = f" Rows measured in {len(dates)} runs ({', '.join(dates)})." if len(dates) > 1 else ""
+    if old and dates:
+        note += f" Kept from an earlier run: {', '.join(old)}."
+    return note
+
+
 def boundary_block(doc):
     """The README block ``boundary``: per non-convex mesh the boundary pass,
     numpy and device, against the MPVO sort of the same view."""
     st = doc["results"]["settings"]
     out = ["| file | tets | boundary fragments | MPVO sort ms | boundary pass ms, "
-           "numpy | device | device / MPVO | numpy / device | same edges |",
-           "|---|---|---|---|---|---|---|---|---|"]
+           "numpy | device | device / MPVO | numpy / device | banded / binned path ms "
+           "| same edges |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for row in doc["results"]["rows"]:
         b = row.get("boundary")
         if b is None:
@@ -190,11 +240,13 @@ def boundary_block(doc):
         out.append(f"| {pathlib.Path(row['file']).parent.name}/{row['name']} | {row['tets']:,} | "
                    f"{b['fragments']:,} | {b['mpvo_ms']:.1f} | {b['numpy_ms']:.1f} | "
                    f"{b['device_ms']:.1f} | {b['device_ms'] / b['mpvo_ms']:.2f}× | "
-                   f"{b['numpy_ms'] / b['device_ms']:.0f}× | "
+                   f"{b['numpy_ms'] / b['device_ms']:.0f}× | {_paths(b)} | "
                    f"{'yes' if b['same_edges'] else '**no**'} |")
     out.append("")
     out.append(f"At {st['size']}, medians of {st.get('repeat', 1)} runs after a warm-up, side by "
-               "side in one run.")
+               "side in one run; *device* is the sorter's pass, *banded / binned* the device "
+               "pass forced along each of its two paths (the binned one is the two-launch pass "
+               "with the rows counted on the host)." + _runs_note(doc["results"]["rows"]))
     return "\n".join(out) + "\n"
 
 
@@ -228,7 +280,10 @@ def main(argv=None):
     p.add_argument("--out", default=str(results_dir()), help="output folder")
     p.add_argument("--repeat", type=int, default=5,
                    help="runs (after a warm-up) per median of the boundary-pass timings")
-    p.add_argument("--only", default="", help="only files whose path contains this text")
+    p.add_argument("--only", default="",
+                   help="only files whose path contains one of these comma-separated texts")
+    p.add_argument("--merge", action="store_true",
+                   help="keep the rows of the other files from the results already in --out")
     a = p.parse_args(argv)
     data = pathlib.Path(a.data)
     if not data.is_dir():
@@ -248,16 +303,22 @@ def main(argv=None):
         log.warning("rendering skipped: %s", exc)
         rs = None
     rows = []
+    only = [t for t in a.only.split(",") if t]
     for f in files(data):
-        if a.only and a.only not in str(f):
+        if only and not any(t in str(f) for t in only):
             continue
         t = time.perf_counter()
         rows.append(one(f, size, check, rs, out, repeat=a.repeat))
         log.info("%s: %.1f s %s", f.relative_to(data), time.perf_counter() - t,
                  rows[-1].get("error", ""))
     env = report.environment(gl=rs[0] if rs else None)
-    results = {"settings": {"size": a.size, "check": a.check_size, "repeat": a.repeat},
-               "rows": rows}
+    settings = {"size": a.size, "check": a.check_size, "repeat": a.repeat}
+    date = time.strftime("%Y-%m-%d %H:%M:%S")
+    for row in rows:
+        row["run_date"] = date
+    if a.merge:
+        rows = merge_rows(rows, out / "real_meshes.json", settings)
+    results = {"settings": settings, "rows": rows}
     doc = {"environment": env, "results": results}
     _, md = report.write(out, "real_meshes", results, markdown(doc), env)
     print(md.read_text())
