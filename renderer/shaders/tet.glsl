@@ -35,6 +35,31 @@
 
 #define BIG 1e30
 
+#if WARP_SIZE && !defined ALG_NULL && !defined VERTEX_NULL
+// The table's non-uniform scalar axis: knot k = (TF coordinate, texture
+// coordinate, slope to knot k + 1, 0), padded past the last knot with
+// increasing coordinates and slope 0.
+uniform vec4 u_knots[WARP_SIZE];
+// Per cell (vertex stage): the knot at or below the cell's lowest TF
+// coordinate (warp = its x, y, slope) and the indices of the knots at or
+// below its lowest and highest (wrange): the fragment stage searches only
+// those, none for a cell inside one piece of the axis.
+#define WARP_VARYINGS flat vec3 warp; flat ivec2 wrange;
+#define COPY_WARP(o, i) o.warp = i.warp; o.wrange = i.wrange;
+
+// The last knot at or below u (the first when u lies below it): binary search.
+int knot_index(float u)
+{
+    int i = 0;
+    for (int step = WARP_SIZE / 2; step > 0; step /= 2)
+        if (u_knots[i + step].x <= u) i += step;
+    return i;
+}
+#else
+#define WARP_VARYINGS
+#define COPY_WARP(o, i)
+#endif
+
 #if defined ALG_PAPER
 #if PERSPECTIVE
 #define PAPER_W flat vec4 vw;
@@ -47,8 +72,8 @@
 // lx X + ly Y + lc; l4, l5: edges 13 and 23; r0..r3: reciprocals of the
 // opposite line at each vertex of faces 0..3; vz, vs: per-vertex depth and
 // scalar (times vw = 1/Z in perspective); facing: +1 front, -1 back, 0 edge-on.
-#define TET_VARYINGS flat vec4 box; flat vec4 lx; flat vec4 ly; flat vec4 lc; flat vec3 l4; flat vec3 l5; flat vec3 r0; flat vec3 r1; flat vec3 r2; flat vec3 r3; flat vec4 vz; flat vec4 vs; PAPER_W flat vec4 facing;
-#define COPY_VARYINGS(o, i) o.box = i.box; o.lx = i.lx; o.ly = i.ly; o.lc = i.lc; o.l4 = i.l4; o.l5 = i.l5; o.r0 = i.r0; o.r1 = i.r1; o.r2 = i.r2; o.r3 = i.r3; o.vz = i.vz; o.vs = i.vs; COPY_PAPER_W(o, i) o.facing = i.facing;
+#define TET_VARYINGS flat vec4 box; flat vec4 lx; flat vec4 ly; flat vec4 lc; flat vec3 l4; flat vec3 l5; flat vec3 r0; flat vec3 r1; flat vec3 r2; flat vec3 r3; flat vec4 vz; flat vec4 vs; PAPER_W flat vec4 facing; WARP_VARYINGS
+#define COPY_VARYINGS(o, i) o.box = i.box; o.lx = i.lx; o.ly = i.ly; o.lc = i.lc; o.l4 = i.l4; o.l5 = i.l5; o.r0 = i.r0; o.r1 = i.r1; o.r2 = i.r2; o.r3 = i.r3; o.vz = i.vz; o.vs = i.vs; COPY_PAPER_W(o, i) o.facing = i.facing; COPY_WARP(o, i)
 #define SUM_VARYINGS(i) (i.box + i.lx + i.ly + i.lc + i.l4.xyzz + i.l5.xyzz + i.r0.xyzz + i.r1.xyzz + i.r2.xyzz + i.r3.xyzz + i.vz + i.vs + i.facing)
 #elif defined VERTEX_NULL
 #define TET_VARYINGS flat vec4 box;
@@ -57,8 +82,8 @@
 #else
 // The four face planes n.x = d (outward n), transposed: nx = (n0.x, n1.x,
 // n2.x, n3.x), ...; grad = (G, g0) with s(x) = G.x + g0.
-#define TET_VARYINGS flat vec4 box; flat vec4 nx; flat vec4 ny; flat vec4 nz; flat vec4 nd; flat vec4 grad;
-#define COPY_VARYINGS(o, i) o.box = i.box; o.nx = i.nx; o.ny = i.ny; o.nz = i.nz; o.nd = i.nd; o.grad = i.grad;
+#define TET_VARYINGS flat vec4 box; flat vec4 nx; flat vec4 ny; flat vec4 nz; flat vec4 nd; flat vec4 grad; WARP_VARYINGS
+#define COPY_VARYINGS(o, i) o.box = i.box; o.nx = i.nx; o.ny = i.ny; o.nz = i.nz; o.nd = i.nd; o.grad = i.grad; COPY_WARP(o, i)
 #define SUM_VARYINGS(i) (i.box + i.nx + i.ny + i.nz + i.nd + i.grad)
 #endif
 
@@ -71,6 +96,9 @@ uniform vec3 u_up;
 uniform vec3 u_fwd;
 uniform vec2 u_viewport;    // width, height in pixels
 uniform vec2 u_to_window;   // window = P * u_to_window + 0.5 * u_viewport
+#if LOG_SCALE
+uniform float u_smin;       // log scale: the field value of the table's first texel
+#endif
 
 #if LAYOUT_COMPACT
 in ivec4 a_tet;
@@ -155,6 +183,19 @@ void main()
     vec3 q2 = to_camera(a_p2);
     vec3 q3 = to_camera(a_p3);
     vec4 s = a_s;
+#endif
+
+#if WARP_SIZE && !defined ALG_NULL && !defined VERTEX_NULL
+    // The knots the cell's scalars span (the field is linear in the cell, so
+    // every fragment's entry and exit value lies between its extremes).
+#if LOG_SCALE
+    vec4 u4 = log2(max(s, vec4(u_smin))) * 0.30102999566398120;
+#else
+    vec4 u4 = s;
+#endif
+    int k_lo = knot_index(min(min(u4.x, u4.y), min(u4.z, u4.w)));
+    tet.warp = u_knots[k_lo].xyz;
+    tet.wrange = ivec2(k_lo, knot_index(max(max(u4.x, u4.y), max(u4.z, u4.w))));
 #endif
 
     // Screen points and their bounding box.
@@ -413,12 +454,6 @@ uniform float u_smin;       // log scale: the field value of the table's first t
 #if TABLE_CLIP
 uniform vec2 u_clip;        // field values outside which the extinction is 0 (+-BIG: open)
 #endif
-#if WARP_SIZE
-// The table's non-uniform scalar axis: knot k = (TF coordinate, texture
-// coordinate, slope to knot k + 1, 0), padded past the last knot with
-// increasing coordinates and slope 0.
-uniform vec4 u_knots[WARP_SIZE];
-#endif
 
 float table_s(float s)
 {
@@ -426,12 +461,14 @@ float table_s(float s)
     s = log2(max(s, u_smin)) * 0.30102999566398120;  // log10, clamped at the table's start
 #endif
 #if WARP_SIZE
-    // Binary search for the last knot at or below s (clamped at the first).
+    // The last knot at or below s among the cell's (see WARP_VARYINGS); below
+    // the cell's first knot only by rounding, where its piece extends
+    // continuously.  Clamped at the axis' first knot.
     s = max(s, u_knots[0].x);
-    int i = 0;
-    for (int step = WARP_SIZE / 2; step > 0; step /= 2)
-        if (u_knots[i + step].x <= s) i += step;
-    return u_knots[i].y + (s - u_knots[i].x) * u_knots[i].z;
+    vec3 k = tet.warp;
+    for (int i = tet.wrange.x + 1; i <= tet.wrange.y; i++)
+        if (u_knots[i].x <= s) k = u_knots[i].xyz;
+    return k.y + (s - k.x) * k.z;
 #else
     return s * u_smap.x + u_smap.y;
 #endif
