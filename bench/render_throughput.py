@@ -252,8 +252,14 @@ def main(argv=None):
                    help="views of the three transfer-function scenes (default 4; --quick: 2)")
     p.add_argument("--scene-size", type=int, default=SCENE_SIZE, help="resolution of those scenes")
     p.add_argument("--no-scenes", action="store_true", help="leave out the three scenes")
+    p.add_argument("--scenes-only", action="store_true",
+                   help="run only the three scenes and put them into the results already in "
+                        "--out (the tables of an earlier run with --no-scenes): a long run in "
+                        "two parts")
     p.add_argument("--out", default=str(results_dir()))
     a = p.parse_args(argv)
+    if a.scenes_only:
+        return scenes_only(a)
     n_views = a.views or (3 if a.quick else 8)
     sizes = a.sizes or ([256, 512] if a.quick else list(SIZES))
     err_size = a.error_size or (128 if a.quick else 256)
@@ -298,11 +304,38 @@ def main(argv=None):
     load.append(("end", os.getloadavg()[0]))
     report["load"] = load
     report["elapsed_s"] = time.perf_counter() - t_start
+    _write(a.out, report)
+    return 0
+
+
+def _write(out, report):
     summarize(report)
     env = bench_report.environment(gl=True)
-    _, md_path = bench_report.write(a.out, "render_throughput", report, markdown(report), env)
-    plot(report, os.path.join(a.out, "render_throughput.png"))
+    _, md_path = bench_report.write(out, "render_throughput", report, markdown(report), env)
+    plot(report, os.path.join(out, "render_throughput.png"))
     log(md_path.read_text())
+
+
+def scenes_only(a):
+    """``--scenes-only``: the three scenes of this run merged into the results
+    of ``a.out`` (whose tables an earlier ``--no-scenes`` run measured)."""
+    path = os.path.join(a.out, "render_throughput.json")
+    report = bench_report.load(path)["results"]
+    if report["mesh"]["name"] != f"seismic_grid({a.grid})":
+        raise SystemExit(f"{path} holds {report['mesh']['name']}, not seismic_grid({a.grid}); "
+                         "rerun it with the same --grid")
+    vtk_ok, vtk_why = (False, "disabled (--no-vtk)") if a.no_vtk else vtk_peer.vtk_available()
+    mesh = sorter.seismic_grid(a.grid)
+    t_start = time.perf_counter()
+    scene_cams = orbit(mesh, a.scene_views or (2 if a.quick else 4))
+    load = [(k, v) for k, v in report.get("load", []) if k not in ("scenes", "end")]
+    load.append(("scenes", os.getloadavg()[0]))
+    report["scene_size"], report["scene_views"] = a.scene_size, len(scene_cams)
+    report["scenes"] = measure_scenes(mesh, scene_cams, a.scene_size, vtk_ok, a.vtk_cap)
+    load.append(("end", os.getloadavg()[0]))
+    report["load"] = load
+    report["elapsed_s"] = report.get("elapsed_s", 0.0) + time.perf_counter() - t_start
+    _write(a.out, report)
     return 0
 
 

@@ -36,6 +36,7 @@
 #define BIG 1e30
 
 #if WARP_SIZE && !defined ALG_NULL && !defined VERTEX_NULL
+#define CELL_WARP 1
 // The table's non-uniform scalar axis: knot k = (TF coordinate, texture
 // coordinate, slope to knot k + 1, 0), padded past the last knot with
 // increasing coordinates and slope 0.
@@ -185,7 +186,7 @@ void main()
     vec4 s = a_s;
 #endif
 
-#if WARP_SIZE && !defined ALG_NULL && !defined VERTEX_NULL
+#if defined CELL_WARP
     // The knots the cell's scalars span (the field is linear in the cell, so
     // every fragment's entry and exit value lies between its extremes).
 #if LOG_SCALE
@@ -460,7 +461,7 @@ float table_s(float s)
 #if LOG_SCALE
     s = log2(max(s, u_smin)) * 0.30102999566398120;  // log10, clamped at the table's start
 #endif
-#if WARP_SIZE
+#if defined CELL_WARP
     // The last knot at or below s among the cell's (see WARP_VARYINGS); below
     // the cell's first knot only by rounding, where its piece extends
     // continuously.  Clamped at the axis' first knot.
