@@ -69,3 +69,22 @@ def test_render_throughput_runs(tmp_path):
     assert rep["scenes"]["band"]["stats"]["hull"]["culled_tf_share"] > 0
     for key in ("table", "scenes"):
         assert render_throughput.readme_block(doc, key).startswith("| ")
+
+
+@pytest.mark.slow
+def test_render_throughput_in_two_parts(tmp_path):
+    # --no-scenes, then --scenes-only: one results file holding both.
+    from tetsprite.bench import render_throughput
+    from tetsprite.bench import report
+    common = ["--quick", "--grid", "3", "--views", "2", "--no-vtk", "--out", str(tmp_path)]
+    render_throughput.main(common + ["--sizes", "24", "--error-size", "12", "--no-scenes"])
+    first = report.load(tmp_path / "render_throughput.json")["results"]
+    assert "scenes" not in first
+    render_throughput.main(common + ["--scene-size", "24", "--scenes-only"])
+    rep = report.load(tmp_path / "render_throughput.json")["results"]
+    assert set(rep["scenes"]) == {"visible", "band", "opaque"}
+    assert rep["tables"]["table2"] == first["tables"]["table2"]       # the first part kept
+    assert [k for k, _ in rep["load"]][-2:] == ["scenes", "end"]
+    assert "## Three scenes" in (tmp_path / "render_throughput.md").read_text()
+    with pytest.raises(SystemExit, match="seismic_grid"):
+        render_throughput.main(["--grid", "4", "--scenes-only", "--no-vtk", "--out", str(tmp_path)])
