@@ -29,6 +29,11 @@ Decisions worth knowing:
   that contain rays (seen edge-on: axis-aligned views of grids) get canonical
   planes and a tie rule in ``planes``, so such a ray counts once; ``paper``
   may count it twice (a limitation of edge-based coverage).
+* **Table lookup.** On a non-uniform scalar axis (texels on the transfer
+  function's control points) the vertex stage finds, once per cell, the knots
+  its four field values span; the fragment stage then walks only those (none
+  for a cell inside one piece, most cells of a fine mesh) instead of a binary
+  search over every knot for both ends of every segment.
 * **Sprite limit.** Per view, each cell's bounding sphere decides (numpy,
   conservative) whether its projection fits a point sprite of at most
   :attr:`Renderer.max_point_size` pixels; cells that do not, and cells
