@@ -42,11 +42,13 @@
 // increasing coordinates and slope 0.
 uniform vec4 u_knots[WARP_SIZE];
 // Per cell (vertex stage): the knot at or below the cell's lowest TF
-// coordinate (warp = its x, y, slope) and the indices of the knots at or
-// below its lowest and highest (wrange): the fragment stage searches only
-// those, none for a cell inside one piece of the axis.
-#define WARP_VARYINGS flat vec3 warp; flat ivec2 wrange;
-#define COPY_WARP(o, i) o.warp = i.warp; o.wrange = i.wrange;
+// coordinate and the next one (warp, warp2: x, y, slope of each) and the
+// indices of the knots at or below its lowest and highest (wrange).  A cell
+// inside one piece of the axis or across one knot (nearly every cell of a
+// fine mesh) then picks its piece with one comparison; only cells across
+// more knots search the whole axis.
+#define WARP_VARYINGS flat vec3 warp; flat vec3 warp2; flat ivec2 wrange;
+#define COPY_WARP(o, i) o.warp = i.warp; o.warp2 = i.warp2; o.wrange = i.wrange;
 
 // The last knot at or below u (the first when u lies below it): binary search.
 int knot_index(float u)
@@ -196,6 +198,7 @@ void main()
 #endif
     int k_lo = knot_index(min(min(u4.x, u4.y), min(u4.z, u4.w)));
     tet.warp = u_knots[k_lo].xyz;
+    tet.warp2 = u_knots[min(k_lo + 1, WARP_SIZE - 1)].xyz;
     tet.wrange = ivec2(k_lo, knot_index(max(max(u4.x, u4.y), max(u4.z, u4.w))));
 #endif
 
@@ -456,19 +459,36 @@ uniform float u_smin;       // log scale: the field value of the table's first t
 uniform vec2 u_clip;        // field values outside which the extinction is 0 (+-BIG: open)
 #endif
 
+// Natural logarithm of a positive normal float (the table's length axis):
+// exponent and mantissa m in [sqrt(1/2), sqrt(2)), log m = 2 atanh(t) with
+// t = (m - 1) / (m + 1), |t| < 0.172, to t^9 (truncation < 1e-9): a few
+// multiply-adds where the driver's log handles every special case.
+float log_positive(float x)
+{
+    int b = floatBitsToInt(x);
+    int e = (b >> 23) - 127;
+    float m = intBitsToFloat((b & 0x007fffff) | 0x3f800000);
+    if (m > 1.41421356) { m *= 0.5; e += 1; }
+    float t = (m - 1.0) / (m + 1.0), t2 = t * t;
+    float p = t * (2.0 + t2 * (0.66666667 + t2 * (0.4 + t2 * (0.28571429 + t2 * 0.22222222))));
+    return float(e) * 0.69314718 + p;
+}
+
 float table_s(float s)
 {
 #if LOG_SCALE
     s = log2(max(s, u_smin)) * 0.30102999566398120;  // log10, clamped at the table's start
 #endif
 #if defined CELL_WARP
-    // The last knot at or below s among the cell's (see WARP_VARYINGS); below
-    // the cell's first knot only by rounding, where its piece extends
-    // continuously.  Clamped at the axis' first knot.
+    // The last knot at or below s (see WARP_VARYINGS); below the cell's first
+    // knot only by rounding, where its piece extends continuously.  Clamped
+    // at the axis' first knot.
     s = max(s, u_knots[0].x);
-    vec3 k = tet.warp;
-    for (int i = tet.wrange.x + 1; i <= tet.wrange.y; i++)
-        if (u_knots[i].x <= s) k = u_knots[i].xyz;
+    vec3 k = s >= tet.warp2.x ? tet.warp2 : tet.warp;
+    if (tet.wrange.y > tet.wrange.x + 1) {
+        int i = knot_index(s);
+        k = u_knots[i].xyz;
+    }
     return k.y + (s - k.x) * k.z;
 #else
     return s * u_smap.x + u_smap.y;
@@ -490,7 +510,7 @@ vec4 segment(float s_front, float s_back, float len)
     len *= f1 - f0;
 #endif
 #if LOG_LENGTH
-    float z = log(max(len, u_min_length)) * u_lmap.x + u_lmap.y;
+    float z = log_positive(max(len, u_min_length)) * u_lmap.x + u_lmap.y;
 #else
     float z = len * u_lmap.x + u_lmap.y;
 #endif
