@@ -1,9 +1,10 @@
 """The per-cell work the vertex stage does for the fragment stage: the knots
 of the table's scalar axis a cell's field values span (the fragment stage
-then searches only those), judged by the exact reference.
+then picks its piece with one comparison, or searches the axis for a cell
+across several knots), judged by the exact reference.
 
-Cells inside one piece of the axis (the fragment stage searches nothing),
-cells spanning many knots (huge cells of a coarse grid), slivers, and cells
+Cells inside one piece of the axis or across one knot (fine grids), cells
+spanning many knots (huge cells of a coarse grid), slivers, and cells
 reaching behind the eye, orthographic and perspective, both fragment
 algorithms.  Tolerance as tests/test_gl_render.py (RMSE <= 0.5/255, max <=
 4/255) with a small table (48 x 48 x 32 texels, quick to build; measured
