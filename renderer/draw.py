@@ -31,9 +31,11 @@ Decisions worth knowing:
   may count it twice (a limitation of edge-based coverage).
 * **Table lookup.** On a non-uniform scalar axis (texels on the transfer
   function's control points) the vertex stage finds, once per cell, the knots
-  its four field values span; the fragment stage then walks only those (none
-  for a cell inside one piece, most cells of a fine mesh) instead of a binary
-  search over every knot for both ends of every segment.
+  its four field values span and hands the fragment stage the first two: a
+  cell inside one piece or across one knot (nearly every cell of a fine mesh)
+  picks its piece with one comparison; only cells across more knots search
+  the whole axis.  The length axis' logarithm is a short series on the
+  float's mantissa (error < 1e-9), not the driver's general ``log``.
 * **Sprite limit.** Per view, each cell's bounding sphere decides (numpy,
   conservative) whether its projection fits a point sprite of at most
   :attr:`Renderer.max_point_size` pixels; cells that do not, and cells
