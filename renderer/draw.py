@@ -29,6 +29,13 @@ Decisions worth knowing:
   that contain rays (seen edge-on: axis-aligned views of grids) get canonical
   planes and a tie rule in ``planes``, so such a ray counts once; ``paper``
   may count it twice (a limitation of edge-based coverage).
+* **Table lookup.** On a non-uniform scalar axis (texels on the transfer
+  function's control points) the vertex stage finds, once per cell, the knots
+  its four field values span and hands the fragment stage the first two: a
+  cell inside one piece or across one knot (nearly every cell of a fine mesh)
+  picks its piece with one comparison; only cells across more knots search
+  the whole axis.  The length axis' logarithm is a short series on the
+  float's mantissa (error < 1e-9), not the driver's general ``log``.
 * **Sprite limit.** Per view, each cell's bounding sphere decides (numpy,
   conservative) whether its projection fits a point sprite of at most
   :attr:`Renderer.max_point_size` pixels; cells that do not, and cells

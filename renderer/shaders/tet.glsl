@@ -35,6 +35,34 @@
 
 #define BIG 1e30
 
+#if WARP_SIZE && !defined ALG_NULL && !defined VERTEX_NULL
+#define CELL_WARP 1
+// The table's non-uniform scalar axis: knot k = (TF coordinate, texture
+// coordinate, slope to knot k + 1, 0), padded past the last knot with
+// increasing coordinates and slope 0.
+uniform vec4 u_knots[WARP_SIZE];
+// Per cell (vertex stage): the knot at or below the cell's lowest TF
+// coordinate and the next one (warp, warp2: x, y, slope of each) and the
+// indices of the knots at or below its lowest and highest (wrange).  A cell
+// inside one piece of the axis or across one knot (nearly every cell of a
+// fine mesh) then picks its piece with one comparison; only cells across
+// more knots search the whole axis.
+#define WARP_VARYINGS flat vec3 warp; flat vec3 warp2; flat ivec2 wrange;
+#define COPY_WARP(o, i) o.warp = i.warp; o.warp2 = i.warp2; o.wrange = i.wrange;
+
+// The last knot at or below u (the first when u lies below it): binary search.
+int knot_index(float u)
+{
+    int i = 0;
+    for (int step = WARP_SIZE / 2; step > 0; step /= 2)
+        if (u_knots[i + step].x <= u) i += step;
+    return i;
+}
+#else
+#define WARP_VARYINGS
+#define COPY_WARP(o, i)
+#endif
+
 #if defined ALG_PAPER
 #if PERSPECTIVE
 #define PAPER_W flat vec4 vw;
@@ -47,8 +75,8 @@
 // lx X + ly Y + lc; l4, l5: edges 13 and 23; r0..r3: reciprocals of the
 // opposite line at each vertex of faces 0..3; vz, vs: per-vertex depth and
 // scalar (times vw = 1/Z in perspective); facing: +1 front, -1 back, 0 edge-on.
-#define TET_VARYINGS flat vec4 box; flat vec4 lx; flat vec4 ly; flat vec4 lc; flat vec3 l4; flat vec3 l5; flat vec3 r0; flat vec3 r1; flat vec3 r2; flat vec3 r3; flat vec4 vz; flat vec4 vs; PAPER_W flat vec4 facing;
-#define COPY_VARYINGS(o, i) o.box = i.box; o.lx = i.lx; o.ly = i.ly; o.lc = i.lc; o.l4 = i.l4; o.l5 = i.l5; o.r0 = i.r0; o.r1 = i.r1; o.r2 = i.r2; o.r3 = i.r3; o.vz = i.vz; o.vs = i.vs; COPY_PAPER_W(o, i) o.facing = i.facing;
+#define TET_VARYINGS flat vec4 box; flat vec4 lx; flat vec4 ly; flat vec4 lc; flat vec3 l4; flat vec3 l5; flat vec3 r0; flat vec3 r1; flat vec3 r2; flat vec3 r3; flat vec4 vz; flat vec4 vs; PAPER_W flat vec4 facing; WARP_VARYINGS
+#define COPY_VARYINGS(o, i) o.box = i.box; o.lx = i.lx; o.ly = i.ly; o.lc = i.lc; o.l4 = i.l4; o.l5 = i.l5; o.r0 = i.r0; o.r1 = i.r1; o.r2 = i.r2; o.r3 = i.r3; o.vz = i.vz; o.vs = i.vs; COPY_PAPER_W(o, i) o.facing = i.facing; COPY_WARP(o, i)
 #define SUM_VARYINGS(i) (i.box + i.lx + i.ly + i.lc + i.l4.xyzz + i.l5.xyzz + i.r0.xyzz + i.r1.xyzz + i.r2.xyzz + i.r3.xyzz + i.vz + i.vs + i.facing)
 #elif defined VERTEX_NULL
 #define TET_VARYINGS flat vec4 box;
@@ -57,8 +85,8 @@
 #else
 // The four face planes n.x = d (outward n), transposed: nx = (n0.x, n1.x,
 // n2.x, n3.x), ...; grad = (G, g0) with s(x) = G.x + g0.
-#define TET_VARYINGS flat vec4 box; flat vec4 nx; flat vec4 ny; flat vec4 nz; flat vec4 nd; flat vec4 grad;
-#define COPY_VARYINGS(o, i) o.box = i.box; o.nx = i.nx; o.ny = i.ny; o.nz = i.nz; o.nd = i.nd; o.grad = i.grad;
+#define TET_VARYINGS flat vec4 box; flat vec4 nx; flat vec4 ny; flat vec4 nz; flat vec4 nd; flat vec4 grad; WARP_VARYINGS
+#define COPY_VARYINGS(o, i) o.box = i.box; o.nx = i.nx; o.ny = i.ny; o.nz = i.nz; o.nd = i.nd; o.grad = i.grad; COPY_WARP(o, i)
 #define SUM_VARYINGS(i) (i.box + i.nx + i.ny + i.nz + i.nd + i.grad)
 #endif
 
@@ -71,6 +99,9 @@ uniform vec3 u_up;
 uniform vec3 u_fwd;
 uniform vec2 u_viewport;    // width, height in pixels
 uniform vec2 u_to_window;   // window = P * u_to_window + 0.5 * u_viewport
+#if LOG_SCALE
+uniform float u_smin;       // log scale: the field value of the table's first texel
+#endif
 
 #if LAYOUT_COMPACT
 in ivec4 a_tet;
@@ -155,6 +186,20 @@ void main()
     vec3 q2 = to_camera(a_p2);
     vec3 q3 = to_camera(a_p3);
     vec4 s = a_s;
+#endif
+
+#if defined CELL_WARP
+    // The knots the cell's scalars span (the field is linear in the cell, so
+    // every fragment's entry and exit value lies between its extremes).
+#if LOG_SCALE
+    vec4 u4 = log2(max(s, vec4(u_smin))) * 0.30102999566398120;
+#else
+    vec4 u4 = s;
+#endif
+    int k_lo = knot_index(min(min(u4.x, u4.y), min(u4.z, u4.w)));
+    tet.warp = u_knots[k_lo].xyz;
+    tet.warp2 = u_knots[min(k_lo + 1, WARP_SIZE - 1)].xyz;
+    tet.wrange = ivec2(k_lo, knot_index(max(max(u4.x, u4.y), max(u4.z, u4.w))));
 #endif
 
     // Screen points and their bounding box.
@@ -413,25 +458,38 @@ uniform float u_smin;       // log scale: the field value of the table's first t
 #if TABLE_CLIP
 uniform vec2 u_clip;        // field values outside which the extinction is 0 (+-BIG: open)
 #endif
-#if WARP_SIZE
-// The table's non-uniform scalar axis: knot k = (TF coordinate, texture
-// coordinate, slope to knot k + 1, 0), padded past the last knot with
-// increasing coordinates and slope 0.
-uniform vec4 u_knots[WARP_SIZE];
-#endif
+
+// Natural logarithm of a positive normal float (the table's length axis):
+// exponent and mantissa m in [sqrt(1/2), sqrt(2)), log m = 2 atanh(t) with
+// t = (m - 1) / (m + 1), |t| < 0.172, to t^9 (truncation < 1e-9): a few
+// multiply-adds where the driver's log handles every special case.
+float log_positive(float x)
+{
+    int b = floatBitsToInt(x);
+    int e = (b >> 23) - 127;
+    float m = intBitsToFloat((b & 0x007fffff) | 0x3f800000);
+    if (m > 1.41421356) { m *= 0.5; e += 1; }
+    float t = (m - 1.0) / (m + 1.0), t2 = t * t;
+    float p = t * (2.0 + t2 * (0.66666667 + t2 * (0.4 + t2 * (0.28571429 + t2 * 0.22222222))));
+    return float(e) * 0.69314718 + p;
+}
 
 float table_s(float s)
 {
 #if LOG_SCALE
     s = log2(max(s, u_smin)) * 0.30102999566398120;  // log10, clamped at the table's start
 #endif
-#if WARP_SIZE
-    // Binary search for the last knot at or below s (clamped at the first).
+#if defined CELL_WARP
+    // The last knot at or below s (see WARP_VARYINGS); below the cell's first
+    // knot only by rounding, where its piece extends continuously.  Clamped
+    // at the axis' first knot.
     s = max(s, u_knots[0].x);
-    int i = 0;
-    for (int step = WARP_SIZE / 2; step > 0; step /= 2)
-        if (u_knots[i + step].x <= s) i += step;
-    return u_knots[i].y + (s - u_knots[i].x) * u_knots[i].z;
+    vec3 k = s >= tet.warp2.x ? tet.warp2 : tet.warp;
+    if (tet.wrange.y > tet.wrange.x + 1) {
+        int i = knot_index(s);
+        k = u_knots[i].xyz;
+    }
+    return k.y + (s - k.x) * k.z;
 #else
     return s * u_smap.x + u_smap.y;
 #endif
@@ -452,7 +510,7 @@ vec4 segment(float s_front, float s_back, float len)
     len *= f1 - f0;
 #endif
 #if LOG_LENGTH
-    float z = log(max(len, u_min_length)) * u_lmap.x + u_lmap.y;
+    float z = log_positive(max(len, u_min_length)) * u_lmap.x + u_lmap.y;
 #else
     float z = len * u_lmap.x + u_lmap.y;
 #endif
