@@ -252,16 +252,10 @@ class BoundaryPass:
             log.debug("boundary pass: edge set of %d full, growing to %d", cap, self.edge_cap)
             cl.enqueue_copy(q, dev["info"], np.zeros(BND_ST_SIZE, np.int64),
                             dst_offset=8 * (3 * H + 2))
-        n = int(state[BND_ST_EDGES])
-        if n <= len(first):
-            keys = first[:n].copy()
-        else:
-            keys = np.empty(n, np.uint64)
-            cl.enqueue_copy(q, keys, edges)
         self.last = {"triangles": k, "path": "binned", "candidates": int(candstart[-1]),
                      "slabs": len(slabs), "bins": nbins, "fill_s": _elapsed(ev_fill),
                      "rows_s": sum(_elapsed(e) for e in ev_rows)}
-        return self._keys_to_edges(keys, state)
+        return self._read_edges(first, edges, state)
 
     # ------------------------------------------------------------ banded path
     def _band_rows(self, H):
@@ -337,20 +331,22 @@ class BoundaryPass:
             first = np.empty(min(self.edge_cap, _FIRST_READ), np.uint64)
             log.debug("boundary pass: edge set of %d full, growing to %d", cap, self.edge_cap)
         self._upload = None
-        n = int(state[BND_ST_EDGES])
-        if n <= len(first):
-            keys = first[:n].copy()
-        else:
-            keys = np.empty(n, np.uint64)
-            cl.enqueue_copy(q, keys, edges)
         rows = np.maximum(j1[live] - j0[live] + 1, 0)
         self.last = {"triangles": len(pb.cells), "path": "banded", "slabs": 1,
                      "bins": int(rows.sum()),
                      "candidates": int((rows * np.maximum(i1[live] - i0[live] + 1, 0)).sum()),
                      "fill_s": 0.0, "rows_s": _elapsed(ev)}
-        return self._keys_to_edges(keys, state)
+        return self._read_edges(first, edges, state)
 
-    def _keys_to_edges(self, keys, state):
+    def _read_edges(self, first, edges, state):
+        """(src, dst, fragments) from the edge set: ``first`` holds its first
+        edges (read with the state words), the rest is read here if any."""
+        n = int(state[BND_ST_EDGES])
+        if n <= len(first):
+            keys = first[:n].copy()
+        else:
+            keys = np.empty(n, np.uint64)
+            self.env.cl.enqueue_copy(self.env.queue, keys, edges)
         keys &= np.uint64((1 << BND_GEN_SHIFT) - 1)
         keys.sort()
         cell_mask = np.uint64((1 << BND_CELL_BITS) - 1)

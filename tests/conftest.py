@@ -61,3 +61,18 @@ def renderer(_renderers):
 def gl_context(renderer):
     """The raw moderngl context of a small shared renderer (same checks)."""
     return renderer(8, 8).ctx
+
+
+@pytest.fixture(scope="session")
+def boundary_env():
+    """The OpenCL environment of the device boundary pass; skips where there
+    is no device, or one without float64 or 64-bit atomics."""
+    from tetsprite.testing import opencl_ok
+    if not opencl_ok():
+        pytest.skip("no OpenCL device")
+    from tetsprite.sorter.boundary_cl import device_supports
+    from tetsprite.sorter.device import get_env
+    e = get_env()
+    if not device_supports(e):
+        pytest.skip(f"{e.name} has no float64 or 64-bit atomics (the numpy pass is used)")
+    return e

@@ -13,7 +13,7 @@ from tetsprite import sorter
 from tetsprite.sorter import PixelGrid, nonconvex
 from tetsprite.sorter.check import ray_order_violations
 from tetsprite.sorter.hard_cases import pinwheel, ring, spherical_hole, two_blocks
-from tetsprite.testing import data_file, opencl_ok
+from tetsprite.testing import data_file
 
 pytestmark = pytest.mark.opencl
 
@@ -24,27 +24,15 @@ VIEWS = [dict(view_dir=(0.2, 0.1, 1.0)), dict(view_dir=(1, 0.3, 0.2)), dict(view
          dict(eye=(0.5, 0.5, 1.02))]
 
 
-@pytest.fixture(scope="module")
-def env():
-    if not opencl_ok():
-        pytest.skip("no OpenCL device")
-    from tetsprite.sorter.boundary_cl import device_supports
-    from tetsprite.sorter.device import get_env
-    e = get_env()
-    if not device_supports(e):
-        pytest.skip(f"{e.name} has no float64 or 64-bit atomics (the numpy pass is used)")
-    return e
-
-
 _PASSES = {}
 
 
-def _pass(env, name, mesh_fn):
+def _pass(boundary_env, name, mesh_fn):
     """One Topology and BoundaryPass per hard-case mesh for the module."""
     from tetsprite.sorter.boundary_cl import BoundaryPass
     if name not in _PASSES:
         topo = sorter.Topology(mesh_fn())
-        _PASSES[name] = (topo, BoundaryPass(env, topo))
+        _PASSES[name] = (topo, BoundaryPass(boundary_env, topo))
     return _PASSES[name]
 
 
@@ -59,8 +47,8 @@ def assert_same_edges(topo, bp, grid):
 
 
 @pytest.mark.parametrize("name", MESHES)
-def test_same_edges_as_numpy_on_the_hard_cases(env, name):
-    topo, bp = _pass(env, name, MESHES[name])
+def test_same_edges_as_numpy_on_the_hard_cases(boundary_env, name):
+    topo, bp = _pass(boundary_env, name, MESHES[name])
     total = 0
     for view in VIEWS:
         for w, h in ((96, 96), (61, 37)):
@@ -81,8 +69,8 @@ _view = st.one_of(
        size=st.tuples(st.integers(1, 70), st.integers(1, 70)))
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow,
                                                                   HealthCheck.function_scoped_fixture])
-def test_same_edges_as_numpy_on_random_views(env, name, view, size):
-    topo, bp = _pass(env, name, MESHES[name])
+def test_same_edges_as_numpy_on_random_views(boundary_env, name, view, size):
+    topo, bp = _pass(boundary_env, name, MESHES[name])
     try:
         grid = PixelGrid.covering(topo.mesh, width=size[0], height=size[1], **view)
     except ValueError:            # an eye on the mesh's centre has no framing direction
@@ -95,12 +83,12 @@ def test_same_edges_as_numpy_on_random_views(env, name, view, size):
 @pytest.mark.parametrize("rel, rays_ok", [("spx/spx.inp", True), ("sfepy/elbow.mesh", True),
                                           ("sfepy/wheelset.vtk", True),
                                           ("post_vtk/post.vtk", False)])
-def test_same_edges_on_real_meshes_and_no_ray_order_violations(env, rel, rays_ok):
+def test_same_edges_on_real_meshes_and_no_ray_order_violations(boundary_env, rel, rays_ok):
     from tetsprite.sorter.boundary_cl import BoundaryPass
     from tetsprite.sorter.view import Camera
     mesh = sorter.read_mesh(data_file(rel), drop_degenerate=True)
     topo = sorter.Topology(mesh)
-    bp = BoundaryPass(env, topo)
+    bp = BoundaryPass(boundary_env, topo)
     s = sorter.Sorter(topo, backend="opencl")
     eye = tuple(mesh.bounds[1] * 1.5 - mesh.bounds[0] * 0.5)
     for cam in (Camera.orbit(mesh, 30, 20), Camera.framing(mesh, eye=eye)):
@@ -111,37 +99,37 @@ def test_same_edges_on_real_meshes_and_no_ray_order_violations(env, rel, rays_ok
             assert ray_order_violations(topo, res.order, grid)["violations"] == 0, rel
 
 
-def test_slabs_and_a_growing_edge_set_give_the_same_edges(env):
+def test_slabs_and_a_growing_edge_set_give_the_same_edges(boundary_env):
     from tetsprite.sorter.boundary_cl import BoundaryPass
     topo = sorter.Topology(ring())
     grid = PixelGrid.covering(topo.mesh, width=120, height=90, view_dir=(0.2, 0.1, 1.0))
-    whole = BoundaryPass(env, topo)
+    whole = BoundaryPass(boundary_env, topo)
     assert_same_edges(topo, whole, grid)
     assert whole.last["slabs"] == 1
     # a budget of a few rows' scratch: many slabs
     row = 12 * int(whole.last["candidates"] / grid.height) + 8 * (grid.width + 1)
-    small = BoundaryPass(env, topo, budget_bytes=12 * whole.last["bins"] + 6 * row)
+    small = BoundaryPass(boundary_env, topo, budget_bytes=12 * whole.last["bins"] + 6 * row)
     assert_same_edges(topo, small, grid)
     assert small.last["slabs"] > 3
     # an edge set that fills up: grown and run again
-    tiny = BoundaryPass(env, topo)
+    tiny = BoundaryPass(boundary_env, topo)
     tiny.edge_cap = 2
     n = assert_same_edges(topo, tiny, grid)
     assert n > 2 and tiny.edge_cap > 2
 
 
-def test_a_row_over_the_budget_is_refused_with_the_reason(env):
+def test_a_row_over_the_budget_is_refused_with_the_reason(boundary_env):
     from tetsprite import TetspriteError
     from tetsprite.sorter.boundary_cl import BoundaryBudgetError, BoundaryPass
     topo = sorter.Topology(two_blocks())
-    bp = BoundaryPass(env, topo, budget_bytes=4096)
+    bp = BoundaryPass(boundary_env, topo, budget_bytes=4096)
     grid = PixelGrid.covering(topo.mesh, width=400, height=400, view_dir=(0.2, 0.1, 1.0))
     with pytest.raises(BoundaryBudgetError, match=r"at 400x400 needs .* over its budget") as exc:
         bp.edges(grid)
     assert isinstance(exc.value, TetspriteError) and isinstance(exc.value, MemoryError)
 
 
-def test_the_sorter_takes_the_device_pass_and_orders_every_ray(env):
+def test_the_sorter_takes_the_device_pass_and_orders_every_ray(boundary_env):
     from tetsprite.sorter.boundary_cl import BoundaryPass
     mesh = ring()
     topo = sorter.Topology(mesh)
@@ -155,7 +143,7 @@ def test_the_sorter_takes_the_device_pass_and_orders_every_ray(env):
     assert isinstance(s.engine._boundary.__self__, BoundaryPass)
 
 
-def test_a_device_without_64_bit_atomics_falls_back_to_numpy(env, caplog):
+def test_a_device_without_64_bit_atomics_falls_back_to_numpy(boundary_env, caplog):
     from tetsprite.sorter import boundary_cl
     from tetsprite.sorter.errors import NoDeviceError
 
@@ -166,7 +154,7 @@ def test_a_device_without_64_bit_atomics_falls_back_to_numpy(env, caplog):
         class device:
             extensions = "cl_khr_fp64 cl_khr_global_int32_base_atomics"
 
-    assert boundary_cl.device_supports(env) and not boundary_cl.device_supports(NoAtomics)
+    assert boundary_cl.device_supports(boundary_env) and not boundary_cl.device_supports(NoAtomics)
     topo = sorter.Topology(two_blocks())
     grid = PixelGrid.covering(topo.mesh, width=48, height=48, view_dir=(0.2, 0.1, 1.0))
     with pytest.raises(NoDeviceError, match="lacks float64 or 64-bit atomics .*for_engine"):

@@ -9,24 +9,11 @@ import pytest
 from tetsprite import sorter
 from tetsprite.sorter import PixelGrid, nonconvex
 from tetsprite.sorter.hard_cases import pinwheel, ring, spherical_hole, two_blocks
-from tetsprite.testing import opencl_ok
 
 pytestmark = pytest.mark.opencl
 
 VIEWS = [dict(view_dir=(0.2, 0.1, 1.0)), dict(view_dir=(1, 0.3, 0.2)), dict(view_dir=(0, 0, -1)),
          dict(eye=(2.0, 1.8, 3.7)), dict(eye=(0.5, 0.5, 1.02))]
-
-
-@pytest.fixture(scope="module")
-def env():
-    if not opencl_ok():
-        pytest.skip("no OpenCL device")
-    from tetsprite.sorter.boundary_cl import device_supports
-    from tetsprite.sorter.device import get_env
-    e = get_env()
-    if not device_supports(e):
-        pytest.skip(f"{e.name} has no float64 or 64-bit atomics (the numpy pass is used)")
-    return e
 
 
 def same_as_numpy(topo, bp, grid):
@@ -39,10 +26,10 @@ def same_as_numpy(topo, bp, grid):
 
 @pytest.mark.parametrize("path", ["banded", "binned"])
 @pytest.mark.parametrize("mesh_fn", [two_blocks, ring, spherical_hole, pinwheel])
-def test_each_path_gives_the_numpy_edges(env, path, mesh_fn):
+def test_each_path_gives_the_numpy_edges(boundary_env, path, mesh_fn):
     from tetsprite.sorter.boundary_cl import BoundaryPass
     topo = sorter.Topology(mesh_fn())
-    bp = BoundaryPass(env, topo, path=path)
+    bp = BoundaryPass(boundary_env, topo, path=path)
     total = 0
     for view in VIEWS:
         for w, h in ((96, 96), (61, 37), (5, 130)):
@@ -53,22 +40,22 @@ def test_each_path_gives_the_numpy_edges(env, path, mesh_fn):
 
 
 @pytest.mark.parametrize("n_bands", [1, 3, 7, None])
-def test_any_number_of_bands_gives_the_same_edges(env, n_bands):
+def test_any_number_of_bands_gives_the_same_edges(boundary_env, n_bands):
     # None: one row per band (what a GPU device gets)
     from tetsprite.sorter.boundary_cl import BoundaryPass
     topo = sorter.Topology(ring())
-    bp = BoundaryPass(env, topo, path="banded")
+    bp = BoundaryPass(boundary_env, topo, path="banded")
     bp.n_bands = n_bands
     for view in VIEWS[:4]:
         assert same_as_numpy(topo, bp, PixelGrid.covering(topo.mesh, width=80, height=70,
                                                           **view)) > 0
 
 
-def test_a_short_band_scratch_or_edge_set_grows_and_the_view_runs_again(env):
+def test_a_short_band_scratch_or_edge_set_grows_and_the_view_runs_again(boundary_env):
     from tetsprite.sorter.boundary_cl import BoundaryPass
     topo = sorter.Topology(spherical_hole())
     grid = PixelGrid.covering(topo.mesh, width=120, height=90, view_dir=(0.2, 0.1, 1.0))
-    bp = BoundaryPass(env, topo, path="banded")
+    bp = BoundaryPass(boundary_env, topo, path="banded")
     bp.scratch, bp.edge_cap = 4, 2
     n = same_as_numpy(topo, bp, grid)
     assert n > 2 and bp.edge_cap > 2
@@ -80,21 +67,21 @@ def test_a_short_band_scratch_or_edge_set_grows_and_the_view_runs_again(env):
     assert bp.scratch >= scratch and bp.edge_cap >= cap
 
 
-def test_auto_takes_the_banded_path_unless_the_budget_is_short(env):
+def test_auto_takes_the_banded_path_unless_the_budget_is_short(boundary_env):
     from tetsprite.sorter.boundary_cl import BoundaryPass
     topo = sorter.Topology(ring())
     grid = PixelGrid.covering(topo.mesh, width=120, height=90, view_dir=(0.2, 0.1, 1.0))
-    bp = BoundaryPass(env, topo)
+    bp = BoundaryPass(boundary_env, topo)
     same_as_numpy(topo, bp, grid)
     assert bp.last["path"] == "banded" and bp.last["slabs"] == 1
     # a budget below the banded path's lists: the binned path, in slabs
     row = 12 * int(bp.last["candidates"] / grid.height) + 8 * (grid.width + 1)
-    small = BoundaryPass(env, topo, budget_bytes=12 * bp.last["bins"] + 6 * row)
+    small = BoundaryPass(boundary_env, topo, budget_bytes=12 * bp.last["bins"] + 6 * row)
     same_as_numpy(topo, small, grid)
     assert small.last["path"] == "binned" and small.last["slabs"] > 1
 
 
-def test_an_unknown_path_is_refused(env):
+def test_an_unknown_path_is_refused(boundary_env):
     from tetsprite.sorter.boundary_cl import BoundaryPass
     with pytest.raises(ValueError, match="path must be one of"):
-        BoundaryPass(env, sorter.Topology(two_blocks()), path="tiled")
+        BoundaryPass(boundary_env, sorter.Topology(two_blocks()), path="tiled")
