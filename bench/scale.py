@@ -181,10 +181,17 @@ def table_md(results):
                     f"{g('sorter')} | {g('sort_first')} | {g('sort')} | {g('c_kahn')} | "
                     f"{g('frame_first')} | {g('frame')} | {_ratio(r, 'topology')} | "
                     f"{_ratio(r, 'mesh', 'topology')} | {r['peak_rss_GiB']:.1f} GiB |")
-    earlier = {(r["run"]["commit"], r["run"]["date"]) for r in results["sizes"] if "run" in r}
-    for commit, date in sorted(earlier):
+    earlier = {}
+    for r in results["sizes"]:
+        if "run" in r:
+            traced = "s_traced" not in r.get("stages", {}).get("topology", {"s_traced": 0})
+            key = (r["run"]["commit"], r["run"]["date"])
+            earlier[key] = earlier.get(key, False) or traced
+    for (commit, date), traced in sorted(earlier.items()):
+        how = ("with allocation tracing on" if traced else
+               "in a second run of the stage with allocation tracing off")
         rows.append(f"\n† measured in an earlier run (commit {commit}, {date}), with the code "
-                    "of that commit; its mesh and topology were timed with allocation tracing on.")
+                    f"of that commit; its mesh and topology were timed {how}.")
     return "\n".join(rows) + "\n"
 
 

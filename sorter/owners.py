@@ -51,6 +51,25 @@ def cross_counts(src, dst, own_shift: int = OWN_SHIFT) -> np.ndarray:
     return np.bincount(po[cross], minlength=2).astype(np.int64)
 
 
+def _face_cross(nbr, own_shift: int, block: int = 1 << 18):
+    """((2,) int64, int): for each partition, the interior faces from its
+    cells to the other partition's (``nbr`` (m, 4) int, -1 on the boundary),
+    and the number of cells partition 0 owns; in blocks of cells, so the
+    temporaries stay small whatever the mesh size."""
+    counts = np.zeros(2, np.int64)
+    owned0 = 0
+    ids = np.arange(block, dtype=np.int64)
+    for a in range(0, len(nbr), block):
+        nb = nbr[a:a + block]
+        own = owners_of(ids[:len(nb)] + a, own_shift)
+        per = np.count_nonzero((nb >= 0) & (owners_of(nb, own_shift) != own[:, None]), axis=1)
+        one = own == 1
+        c1 = int(per[one].sum())
+        counts += (int(per.sum()) - c1, c1)
+        owned0 += len(nb) - int(np.count_nonzero(one))
+    return counts, owned0
+
+
 def _part(p, field):
     return ST_PART + p * ST_PART_STRIDE + field
 
@@ -69,14 +88,10 @@ class OwnerSearch:
         cl, mf = env.cl, env.cl.mem_flags
         self.bfs, self.m = bfs, bfs.m
         own_shift = self.own_shift = int(default_own_shift(bfs.m) if own_shift is None else own_shift)
-        nbr = bfs.nbr_host
-        own = owners_of(np.arange(self.m), own_shift)
-        cross = (nbr >= 0) & ((((nbr >> own_shift) & 1).astype(np.int8)) != own[:, None])
-        self.face_cross = np.array([np.count_nonzero(cross[own == p]) for p in (0, 1)], np.int64)
-        del cross
+        self.face_cross, owned0 = _face_cross(bfs.nbr_host, own_shift)
         # one spare entry at the end of each queue and outbox (the kernel
         # writes one entry past the last it keeps)
-        self.q1base = int(np.count_nonzero(own == 0)) + 1
+        self.q1base = owned0 + 1
         self.queue = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * (self.m + 2))
         self.cap = int(bfs.level_cap)
         self.rec = cl.Buffer(env.ctx, mf.READ_WRITE | mf.COPY_HOST_PTR,

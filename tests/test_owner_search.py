@@ -133,3 +133,18 @@ def test_grid_axis_views_and_default_shift():
     for v in [(0, 0, -1), (1, 0, 0), (0, 1, 0), (0.3, 0.5, -0.8)]:
         res = s.sort(view_dir=v)
         assert res.released == 0 and sorter.check_order(topo, res.order, view_dir=v) == 0
+
+
+@pytest.mark.parametrize("block", [1, 7, 64, 1 << 18])
+def test_cross_faces_counted_in_blocks_match_the_pairs(block):
+    """The outbox sizes come from per-block counts: the same as counting every
+    (cell, neighbour) pair at once, whatever the block."""
+    from tetsprite.sorter.owners import _face_cross, cross_counts
+    rng = np.random.default_rng(5)
+    m, shift = 1000, 3
+    nbr = rng.integers(-1, m, size=(m, 4)).astype(np.int32)
+    counts, owned0 = _face_cross(nbr, shift, block)
+    src = np.repeat(np.arange(m), 4)
+    assert np.array_equal(counts, cross_counts(src, nbr.ravel(), shift))
+    assert owned0 == int(np.count_nonzero(((np.arange(m) >> shift) & 1) == 0))
+    assert counts.min() > 0
