@@ -9,6 +9,7 @@ The number of threads is ``TETSPRITE_THREADS`` when set, else the CPUs this
 process may run on (at most :data:`MAX_THREADS`).
 """
 
+import logging
 import os
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable, List, Sequence, TypeVar
@@ -21,6 +22,8 @@ __all__ = ["threads", "map_blocks", "filled", "MAX_THREADS"]
 MAX_THREADS = 8
 
 T = TypeVar("T")
+log = logging.getLogger(__name__)
+_warned = set()
 
 
 def threads() -> int:
@@ -28,6 +31,10 @@ def threads() -> int:
     text = os.environ.get("TETSPRITE_THREADS", "").strip()
     if text.isdigit() and int(text) > 0:
         return int(text)
+    if text and text not in _warned:
+        _warned.add(text)
+        log.warning("TETSPRITE_THREADS=%r is not a positive integer: using the CPUs available",
+                    text)
     try:
         have = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):

@@ -114,11 +114,16 @@ def test_map_blocks_keeps_order_and_raises(monkeypatch):
         workers.map_blocks(fail, range(10))
 
 
-def test_thread_count_comes_from_the_environment(monkeypatch):
+def test_thread_count_comes_from_the_environment(monkeypatch, caplog):
     monkeypatch.setenv("TETSPRITE_THREADS", "5")
     assert workers.threads() == 5
-    monkeypatch.setenv("TETSPRITE_THREADS", "zero")
-    assert 1 <= workers.threads() <= workers.MAX_THREADS
+    with caplog.at_level("WARNING", logger="tetsprite.sorter.workers"):
+        for bad in ("zero", "0"):
+            monkeypatch.setenv("TETSPRITE_THREADS", bad)
+            assert 1 <= workers.threads() <= workers.MAX_THREADS
+            workers.threads()
+    said = [r.getMessage() for r in caplog.records]
+    assert len(said) == 2 and "TETSPRITE_THREADS='zero' is not a positive integer" in said[0]
 
 
 @pytest.mark.parametrize("n", [0, 5, 3 * (1 << 20) + 7])
