@@ -22,16 +22,16 @@ __all__ = ["OpenCLEngine", "BfsBuffers", "pack_cells", "default_strategy"]
 
 WG = 256                     # work-group size on GPU devices
 BLOCK_CPU = 4096             # faces or cells per work-item of kernels 1 and 2 on CPU devices
-STRATEGIES = ("single", "persistent", "levels", "owners")
+STRATEGIES = ("single", "persistent", "levels", "owners", "auto")
 
 
 def default_strategy(env):
-    """The search driver measured fastest on ``env``'s kind of device
-    (bench/results/sort_throughput.md): "owners" on CPU devices (on the 2-CU
-    PoCL device 1.1-1.6x the one-worker search at 0.3M-5M tets; it needs
-    both cores: where another process holds one, "single" degrades less),
-    "levels" on GPU devices."""
-    return "owners" if env.is_cpu else "levels"
+    """The search driver for ``env``'s kind of device: "auto" on CPU devices
+    (the owner-partitioned search, on the 2-CU PoCL device 1.1-1.6x the
+    one-worker search at 0.3M-5M tets, while it keeps winning; the one-worker
+    search while another process holds a core, see
+    :mod:`tetsprite.sorter.auto_strategy`), "levels" on GPU devices."""
+    return "auto" if env.is_cpu else "levels"
 
 
 def _roundup(n, k=WG):
@@ -71,7 +71,11 @@ class BfsBuffers:
         self.cell = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
         self.order = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
         self.state = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * ST_SIZE)
+        # level_cap: what reset_state writes as the search's level capacity;
+        # _levels_cap: the entries of levels (the two differ only while the
+        # owner search alone has grown its own level record)
         self.level_cap = int(level_capacity or min(self.m + 2, 4096) + LEVEL_MARGIN)
+        self._levels_cap = self.level_cap
         self.levels = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * self.level_cap)
         self.set_extra(None)
         self.k_persistent = env.kernel("bfs", "bfs_persistent", {"WG": WG})
@@ -80,9 +84,15 @@ class BfsBuffers:
         self.workers = max(1, env.compute_units)
         self.ids = None           # user ids of the cells (a renumbered sort), see set_user_ids
         self.owners = None
-        if self.strategy == "owners":
+        if self.strategy in ("owners", "auto"):
             from .owners import OwnerSearch
             self.owners = OwnerSearch(self, own_shift)
+        # strategy "auto": the driver of each search chosen from measurement
+        self.chooser = None
+        if self.strategy == "auto":
+            from .auto_strategy import StrategyChooser
+            self.chooser = StrategyChooser(("owners", "single"))
+        self.last_strategy = None     # the driver of the last search
 
     @property
     def nbr_host(self):
@@ -188,11 +198,36 @@ class BfsBuffers:
     def run(self, depth_key):
         """Kernel 3 and its host loop. Reads nbr and the cell words (consuming
         their counts); writes order.  Returns ``(order (m,) int32, level_starts (k+1,) int64,
-        released, seconds of device time)``."""
-        if self.owners is not None:
-            return self.owners.run(depth_key, self._extra_host)
+        released, seconds of device time)``.  Strategy "auto" runs the driver
+        its chooser names and gives it the search's seconds."""
+        if self.chooser is None:
+            strategy = self.strategy
+        else:
+            strategy = self.chooser.choose()
+        self.last_strategy = strategy
+        if strategy == "owners":
+            out = self.owners.run(depth_key, self._extra_host)
+        else:
+            out = self._run(strategy, depth_key)
+        if self.chooser is not None:
+            self.chooser.record(strategy, out[3],
+                                self.owners.last_stats if strategy == "owners" else None)
+            self._match_level_caps()
+        return out
+
+    def _match_level_caps(self):
+        """Strategy "auto": grow the levels buffer and the owner search's level
+        record to one capacity, the one reset_state writes for both."""
+        cap = max(self._levels_cap, self.owners.cap)
+        if self._levels_cap < cap:
+            self._ensure_levels(cap - LEVEL_MARGIN, cap)
+        if self.owners.cap < cap:
+            self.owners.grow_rec(cap)
+        self.level_cap = cap
+
+    def _run(self, strategy, depth_key):
         cl, q = self.env.cl, self.env.queue
-        if self.strategy != "single":    # bfs_single sets level 0 up itself
+        if strategy != "single":    # bfs_single sets level 0 up itself
             st = self.read_state()
             lend = st[ST_TAIL]
             st[ST_LEVEL_END] = lend
@@ -203,8 +238,8 @@ class BfsBuffers:
                 self._write_int(self.levels, 1, lend)
         released, seconds = 0, 0.0
         while True:
-            if self.strategy != "levels":
-                st, dt = self._run_persistent()
+            if strategy != "levels":
+                st, dt = self._run_persistent(strategy)
             else:
                 st, dt = self._run_levels()
             seconds += dt
@@ -233,10 +268,10 @@ class BfsBuffers:
         lv[1:].sort()
         return order, lv.astype(np.int64), released, seconds
 
-    def _run_persistent(self):
+    def _run_persistent(self, strategy):
         seconds = 0.0
         while True:
-            k, n = ((self.k_single, 1) if self.strategy == "single"
+            k, n = ((self.k_single, 1) if strategy == "single"
                     else (self.k_persistent, self.workers))
             ev = k(self.env.queue, (n,), (1,), self.nbr, self.xstart, self.xsucc,
                    self.has_extra, self.cell, self.order, self.levels, self.state)
@@ -274,14 +309,15 @@ class BfsBuffers:
         self.write_state(st)
         return st, seconds
 
-    def _ensure_levels(self, need):
-        if need + LEVEL_MARGIN <= self.level_cap:
+    def _ensure_levels(self, need, cap=None):
+        if need + LEVEL_MARGIN <= self._levels_cap:
             return
         cl = self.env.cl
-        cap = max(2 * self.level_cap, need + 128)
+        cap = cap or max(2 * self._levels_cap, need + 128)
         new = cl.Buffer(self.env.ctx, cl.mem_flags.READ_WRITE, 4 * cap)
-        cl.enqueue_copy(self.env.queue, new, self.levels, byte_count=4 * self.level_cap)
+        cl.enqueue_copy(self.env.queue, new, self.levels, byte_count=4 * self._levels_cap)
         self.levels, self.level_cap = new, cap
+        self._levels_cap = cap
 
 
 class OpenCLEngine:
@@ -395,6 +431,16 @@ class OpenCLEngine:
         """Orders from :meth:`search` in the user's ids: ``ids`` (m,) int,
         the user id of each cell (a renumbered sort), mapped on the device."""
         self.bfs.set_user_ids(ids)
+
+    @property
+    def last_strategy(self):
+        """The search driver of the last :meth:`search` (what strategy "auto" chose)."""
+        return self.bfs.last_strategy
+
+    @property
+    def chooser(self):
+        """Strategy "auto": its :class:`~tetsprite.sorter.auto_strategy.StrategyChooser`, else None."""
+        return self.bfs.chooser
 
     # ------------------------------------------------ reads (tests, debugging)
     def read_decisions(self):

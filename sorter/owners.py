@@ -115,9 +115,10 @@ class OwnerSearch:
                                              4 * int(max(cap.sum(), 1)))
             self.ob_cap = cap
 
-    def _grow_rec(self):
+    def grow_rec(self, cap=None):
+        """Grow the level record to ``cap`` levels (default: twice its size)."""
         cl = self.env.cl
-        cap = 2 * self.cap
+        cap = int(cap or 2 * self.cap)
         new = cl.Buffer(self.env.ctx, cl.mem_flags.READ_WRITE, 16 * cap)
         cl.enqueue_copy(self.env.queue, new, self.rec, byte_count=16 * self.cap)
         self.rec, self.cap = new, cap
@@ -149,7 +150,7 @@ class OwnerSearch:
             seconds += (ev.profile.end - ev.profile.start) * 1e-9
             st = b.read_state()
             if st[ST_STATUS] == STATUS_LEVELS_FULL:
-                self._grow_rec()
+                self.grow_rec()
                 st[ST_STATUS] = STATUS_OK
                 continue
             tails = [int(st[_part(p, PO_QTAIL)]) for p in (0, 1)]

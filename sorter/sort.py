@@ -51,6 +51,9 @@ class SortResult:
     backend : str, "opencl" or "numpy"
     mode : str, "mpvo", "exact" or "mpvonc"
     extra_edges : int, boundary edges added (exact and mpvonc modes)
+    strategy : str, the OpenCL search driver that ran ("owners", "single",
+        "persistent" or "levels"; with strategy "auto", the one it chose for
+        this view), "" for the numpy engine
     """
     order: np.ndarray
     level_starts: np.ndarray
@@ -59,6 +62,7 @@ class SortResult:
     backend: str = ""
     mode: str = "mpvo"
     extra_edges: int = 0
+    strategy: str = ""
 
     @property
     def n_levels(self) -> int:
@@ -78,13 +82,18 @@ class Sorter:
     backend : "auto" | "opencl" | "numpy"
         "auto" uses OpenCL when a device exists and falls back to numpy with
         one logged warning; "opencl" raises :class:`NoDeviceError` without a device.
-    strategy : None | "owners" | "single" | "persistent" | "levels"
+    strategy : None | "auto" | "owners" | "single" | "persistent" | "levels"
         OpenCL search driver: two workers each owning the in-degrees of
-        alternate blocks of cell ids, no atomics (the default on CPU
-        devices, measured fastest there); one work-item running the
-        whole search with plain loads and stores; one launch with a worker per
-        compute unit claiming chunks with atomics; or one launch per level
-        (the default on GPU devices).  All give the same levels.
+        alternate blocks of cell ids, no atomics (measured fastest on idle
+        CPU devices); one work-item running the whole search with plain
+        loads and stores; one launch with a worker per compute unit claiming
+        chunks with atomics; one launch per level (the default on GPU
+        devices); or "auto" (the default on CPU devices): "owners" or
+        "single", whichever the last views measured faster, probing the
+        other now and then (:mod:`tetsprite.sorter.auto_strategy`; the
+        owner search slows down 3-5x while another process holds a core).
+        A strategy named here is always the one that runs.  All give the
+        same levels; ``SortResult.strategy`` names the driver of each view.
     engine : optional, an engine object to use instead of ``backend``
         (:class:`~tetsprite.sorter.twin.NumpyEngine` or
         :class:`~tetsprite.sorter.opencl.OpenCLEngine` of the same topology).
@@ -230,7 +239,8 @@ class Sorter:
                 st["indeg"] = st["indeg"] - extra.indeg
         order, starts, released, times["bfs"] = e.search(self._depth_key(view))
         res = SortResult(order, starts, released, times, self.backend, mode,
-                         0 if extra is None else len(extra.succ))
+                         0 if extra is None else len(extra.succ),
+                         getattr(e, "last_strategy", None) or "")
         if self.debug:
             self._check_invariants(res, view_dir, eye)
         if self.user_ids is not None:
