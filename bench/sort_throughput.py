@@ -36,16 +36,11 @@ from .. import sorter
 from ..sorter.device import opencl_available
 from ..sorter.samples import grid_tets, seismic_field
 from . import HERE, cache_dir, report, results_dir
-
-ROOF_BPS = 24e9     # memory bandwidth the roofs assume (bytes/s)
+from .sort_throughput_report import (  # noqa: F401  (readme_block: tetsprite.bench.readme)
+    DEFAULT_ENGINES, ROOF_BPS, markdown, plot, readme_block, row_label,
+)
 
 VIEWS = [(0.3, 0.5, -0.8), (-0.6, 0.2, -0.7)]
-PAPER = {  # Table 1 of Carrard & Juliachs 2006 (sorted nodes/s)
-    40: {"nodes": 0.32e6, "cpu_gpu": 2.6e6, "software": 5.1e6},
-    50: {"nodes": 0.63e6, "cpu_gpu": 2.8e6, "software": 4.6e6},
-    59: {"nodes": 1.03e6, "cpu_gpu": 3.4e6, "software": 4.1e6},
-    70: {"nodes": 1.72e6, "cpu_gpu": 1.3e6, "software": 3.7e6},
-}
 
 
 def build_kahn():
@@ -185,13 +180,18 @@ def sorter_fn(s):
         r = s.sort(view_dir=v, mode="mpvo")
         out = dict(r.timings)
         out["levels"] = r.n_levels
+        run.ran.append(r.strategy)
         return out
     run.sorter = s
+    run.ran = []          # the search driver of every view (what strategy auto chose)
     return run
 
 
-# The OpenCL columns: (locality renumbering, search strategy).
+# The OpenCL columns: (locality renumbering, search strategy); opencl_auto is
+# the default construction Sorter(mesh) (input numbering, strategy "auto" on
+# CPU devices).
 VARIANTS = {
+    "opencl_auto": (False, None),
     "opencl_single": (False, "single"),
     "opencl_owners": (False, "owners"),
     "opencl_persistent": (False, "persistent"),
@@ -202,20 +202,25 @@ VARIANTS = {
 
 def opencl_sorters(mesh, topo, names):
     """{name: Sorter} for the VARIANTS ``names``, sharing one plain and one
-    renumbered topology, and the seconds the default construction
-    ``Sorter(mesh, renumber=True)`` took (renumbering and topology) with that Sorter."""
+    renumbered topology; the default ``Sorter(topo)`` on the OpenCL device
+    (what opencl_auto measures); the seconds ``Sorter(mesh, renumber=True)``
+    took (renumbering and topology of the renumbered mesh)."""
     from ..sorter.opencl import OpenCLEngine
     t0 = time.perf_counter()
-    default = sorter.Sorter(mesh, backend="opencl", renumber=True)
-    t_default = time.perf_counter() - t0
+    renumbered = sorter.Sorter(mesh, backend="opencl", renumber=True)
+    t_renum = time.perf_counter() - t0
+    default = sorter.Sorter(topo, backend="opencl")
     out = {}
     for name in names:
         renum, strategy = VARIANTS[name]
-        base = default.topo if renum else topo
-        # renumbered: answers in the user's ids, as the default does
+        if strategy is None:
+            out[name] = default
+            continue
+        base = renumbered.topo if renum else topo
+        # renumbered: answers in the user's ids
         out[name] = sorter.Sorter(base, engine=OpenCLEngine(base, strategy=strategy),
-                                  user_ids=default.user_ids if renum else None)
-    return out, default, t_default
+                                  user_ids=renumbered.user_ids if renum else None)
+    return out, default, t_renum
 
 
 def launch_overhead_us(env, repeat=200):
@@ -294,10 +299,11 @@ def measure(label, mesh, repeat, numpy_max, lib, names, omp=None):
     if opencl_available():
         sorters, default, row["t_topology"] = opencl_sorters(mesh, topo, names)
         row["device"] = default.device_name
-        row["strategy"] = default.engine.bfs.strategy      # the defaults on this device
+        row["strategy"] = default.engine.bfs.strategy      # Sorter(mesh) on this device
         row["renumbered"] = default.user_ids is not None
         for name, s in sorters.items():
             engines.append((name, sorter_fn(s)))
+        ran = {name: fn.ran for name, fn in engines}
         if "opencl_renum_owners" in sorters:
             row["owners"] = owner_stats(sorters["opencl_renum_owners"])
     if m <= numpy_max:
@@ -318,7 +324,10 @@ def measure(label, mesh, repeat, numpy_max, lib, names, omp=None):
             r = s.sort(view_dir=VIEWS[0], mode="mpvo")
             row.setdefault("violations", {})[name] = (
                 sorter.check_order(topo, r.order, view_dir=VIEWS[0]) if r.released == 0 else None)
-    for name, r in interleaved_medians(engines, repeat).items():
+    medians = interleaved_medians(engines, repeat)
+    if opencl_available() and "opencl_auto" in ran:    # the driver auto chose, per view
+        row["auto_strategies"] = {k: ran["opencl_auto"].count(k) for k in set(ran["opencl_auto"])}
+    for name, r in medians.items():
         r["Mtets_per_s"] = m / r["total"] / 1e6
         row["results"][name] = r
         print(f"  {label} {name:<28} total {r['total'] * 1e3:8.2f} ms  {r['Mtets_per_s']:6.1f} M tets/s",
@@ -329,174 +338,6 @@ def measure(label, mesh, repeat, numpy_max, lib, names, omp=None):
         row["interior_faces"] = topo.n_interior
     row["peak_rss_B"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     return row
-
-
-NAMES = ("opencl_single", "opencl_owners", "opencl_persistent", "opencl_renum_single",
-         "opencl_renum_owners", "c_kahn_1thread",
-         "c_omp_2threads", "numpy", "vtk_cell_center_depth_sort")
-OPENCL = [n for n in NAMES if n.startswith("opencl")]
-DEFAULT_ENGINES = [n for n in OPENCL if n != "opencl_persistent"]
-
-
-def _ratio(res, a, b="c_kahn_1thread"):
-    return res[b]["total"] / res[a]["total"] if a in res and b in res else float("nan")
-
-
-def _levels(res):
-    for n in NAMES:
-        if n in res and "levels" in res[n]:
-            return int(res[n]["levels"])
-    return 0
-
-
-def table_md(results):
-    """The per-view table: ms/view (M tets/s) per engine and the ratios to C."""
-    rows = results["rows"]
-    names = [k for k in NAMES if any(k in r["results"] for r in rows)]
-    ratios = [n for n in OPENCL + ["c_omp_2threads"] if n in names]
-    out = ["| mesh | tets | t_topology (s, once) | levels | " +
-           " | ".join(f"{n} ms/view (M tets/s)" for n in names) + " | " +
-           " | ".join(f"{n} / C Kahn" for n in ratios) + " |",
-           "|---" * (4 + len(names) + len(ratios)) + "|"]
-    for r in rows:
-        res = r["results"]
-        cells = [f"{res[n]['total'] * 1e3:.1f} ({res[n]['Mtets_per_s']:.1f})" if n in res else "—"
-                 for n in names]
-        out.append(f"| {_label(r)} | {r['tets'] / 1e6:.2f}M | {r['t_topology']:.2f} | "
-                   f"{_levels(res)} | " + " | ".join(cells) + " | " +
-                   " | ".join(f"{_ratio(res, n):.2f}×" for n in ratios) + " |")
-    return "\n".join(out) + "\n"
-
-
-def _label(r):
-    return f"{r['grid']}³" if isinstance(r["grid"], int) else str(r["grid"])
-
-
-def launch_md(rows):
-    """One line: the launch overhead and the owner search's balance per grid."""
-    parts = []
-    for r in rows:
-        o = r.get("owners")
-        if o:
-            vs = o["views"]
-            parts.append(f"{_label(r)}: blocks of 2^{o['own_shift']} ids, cells in partition 1 "
-                         + "/".join(f"{v['share_p1']:.2f}" for v in vs) + ", level balance "
-                         + "/".join(f"{v['balance']:.2f}" for v in vs) + ", decrements sent "
-                         "across " + "/".join(f"{v['cross_per_cell']:.2f}" for v in vs) +
-                         " per cell, level tasks run by the other worker " +
-                         "/".join(f"{v.get('stolen_share', float('nan')):.2f}" for v in vs) +
-                         ", polls per level " +
-                         "/".join(f"{v.get('polls_per_level', float('nan')):.0f}" for v in vs))
-    launch = [f"{_label(r)} {r['launch_us']:.0f} µs" for r in rows if "launch_us" in r]
-    out = ("Owner-partitioned search on the renumbered cells (two views): " + "; ".join(parts)
-           + "." if parts else "")
-    if launch:
-        out += (" " if out else "") + ("Empty-kernel launch + wait on this device: "
-                                        + ", ".join(launch) + ".")
-    return out
-
-
-def stages_md(results):
-    """Per-stage times against their memory roofs (bytes moved / ROOF_BPS)."""
-    out = ["| mesh | engine | orient | successors | BFS | total | roof orient | "
-           "roof successors | roof BFS |", "|---|---|---|---|---|---|---|---|---|"]
-    for r in results["rows"]:
-        roof = r["roof_s"]
-        for name in OPENCL + ["c_kahn_1thread", "c_omp_2threads"]:
-            o = r["results"].get(name)
-            if not o:
-                continue
-            out.append(f"| {_label(r)} | {name} | {o['orient'] * 1e3:.2f} | "
-                       f"{o['successors'] * 1e3:.2f} | {o['bfs'] * 1e3:.2f} | "
-                       f"{o['total'] * 1e3:.2f} | {roof['orient'] * 1e3:.2f} | "
-                       f"{roof['successors'] * 1e3:.2f} | {roof['bfs'] * 1e3:.2f} |")
-    return "\n".join(out) + "\n"
-
-
-def markdown(results):
-    rows = results["rows"]
-    r0 = rows[0]
-    out = ["# Sort throughput", "",
-           f"C baseline: {results['cc']} -O3, one thread, on the input numbering (the "
-           "yardstick). c_omp_2threads: a diagnostic, not a yardstick: the same algorithm as a "
-           "2-thread OpenMP loop (orient and successors as parallel loops; each level split in "
-           "two static halves, relaxed atomic decrements, a private append buffer per thread, "
-           "concatenated at the level barrier), also on the input numbering: what these two cores "
-           f"do with plain compiled code. Median of {results['repeat']} runs after warm-up, two "
-           "alternating view directions, the engines taking turns run by run. Per-view time = "
-           "orient + successors + search + mapping the order to the user's ids + read-back. "
-           "OpenCL columns, on the same device: opencl_single / opencl_owners / "
-           "opencl_persistent: the input numbering, kernels 1 and 2 apart, one worker with plain "
-           "loads and stores / two workers each owning the in-degrees of alternate blocks of cell "
-           "ids, no atomics / workers claiming chunks with atomics (the state before "
-           "renumbering); opencl_renum_*: cells renumbered once along a Morton curve of their "
-           "centroids (`Sorter(mesh, renumber=True)`), results in the user's ids. Defaults "
-           f"of the code measured: renumbered {r0.get('renumbered')}, search "
-           f"{r0.get('strategy', '?')!r}. t_topology: `Sorter(mesh, renumber=True)` construction "
-           "(renumbering + "
-           "topology of the renumbered mesh); t_topology_input in the JSON: the topology of the "
-           "input numbering alone.",
-           "", launch_md(rows), "",
-           table_md(results), "",
-           f"Stages (ms, median) against their memory roofs (bytes moved at "
-           f"{ROOF_BPS / 1e9:.0f} GB/s):", "",
-           stages_md(results), "",
-           "| mesh | topology B/tet | per-view B/tet | process peak RSS |", "|---|---|---|---|"]
-    for r in rows:
-        out.append(f"| {_label(r)} | {r['topology_B_per_tet']:.1f} | "
-                   f"{r['per_view_B_per_tet']:.1f} | {r['peak_rss_B'] / 2**30:.2f} GiB |")
-    viol = [r for r in rows if "vtk_violations" in r]
-    if viol:
-        out += ["", "VTK's centroid depth sort is approximate: interior-face constraints it "
-                "violates on these grids (first view): " +
-                ", ".join(f"{_label(r)}: {r['vtk_violations']} of {r['interior_faces']}" for r in viol)
-                + ". Ours: 0 (checked by `check_order`)."]
-    out += ["", "The paper (Xeon 3 GHz + GeForce 6800 GT, 2006), sorted nodes/s: software BFS "
-            "3.7–5.1 M, CPU-GPU 1.3–3.4 M (Table 1)."]
-    return "\n".join(out) + "\n"
-
-
-def readme_block(doc, key):
-    """README Markdown from a results document: key "table" (per view) or
-    "stages" (per stage, with the roofs)."""
-    results = doc["results"]
-    if key == "table":
-        return table_md(results)
-    if key == "stages":
-        return stages_md(results)
-    raise KeyError(f"sort_throughput has README blocks 'table' and 'stages', not {key!r}")
-
-
-def plot(results, path):
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print("matplotlib not installed: no plot (pip install .[bench])")
-        return
-    rows = [r for r in results["rows"] if _label(r).endswith("³")]      # the grids
-    fig, ax = plt.subplots(figsize=(7, 4.2))
-    for name, style in [("opencl_renum_single", "o-"), ("opencl_renum_owners", "o:"),
-                        ("opencl_single", "o--"), ("opencl_owners", "d:"),
-                        ("opencl_persistent", "d--"), ("c_kahn_1thread", "s-"),
-                        ("c_omp_2threads", "s:"), ("numpy", "^-"),
-                        ("vtk_cell_center_depth_sort", "x--")]:
-        xs = [r["tets"] / 1e6 for r in rows if name in r["results"]]
-        ys = [r["results"][name]["Mtets_per_s"] for r in rows if name in r["results"]]
-        if xs:
-            ax.plot(xs, ys, style, label=name)
-    ax.plot([PAPER[k]["nodes"] / 1e6 for k in PAPER], [PAPER[k]["software"] / 1e6 for k in PAPER],
-            "k:", label="paper, software BFS (2006)")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("tetrahedra (millions)")
-    ax.set_ylabel("sorted M tets/s per view")
-    ax.set_title("Visibility sort throughput, " + results["machine"])
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
 
 
 def main(argv=None):
@@ -528,8 +369,8 @@ def main(argv=None):
         label, mesh = make()
         row = measure(label, mesh, a.repeat, a.numpy_max, lib, a.engines, omp)
         row["t_mesh"] = time.perf_counter() - t0
-        results["rows"] = [r for r in results["rows"] if _label(r) != label] + [row]
-    results["rows"].sort(key=lambda r: (not str(_label(r))[0].isdigit(), r["tets"]))
+        results["rows"] = [r for r in results["rows"] if row_label(r) != label] + [row]
+    results["rows"].sort(key=lambda r: (not str(row_label(r))[0].isdigit(), r["tets"]))
     env = report.environment(gl=None)
     _, md = report.write(a.out, "sort_throughput", results, markdown(results), env)
     plot(results, os.path.join(a.out, "sort_throughput.png"))

@@ -4,11 +4,17 @@
 __constant int FACE_VERTS[4][3] = FACE_VERTS_INIT;
 
 #ifdef HAVE_FP64
-/* Float64 decision for face f owned by slot (owner & 3) of cell owner >> 2. */
+/* Float64 decision for face f owned by slot (owner & 3) of cell owner >> 2:
+ * edge-on (DEC_NONE) when |s| <= GAMMA64 |a| |b| W, tested squared (no square
+ * root: the float64 path ran 1.6x faster without its two), with no
+ * contraction into fused multiply-adds, so that every operation rounds as
+ * in the numpy twin (tetsprite.sorter.twin.decide64, the same expressions
+ * in the same order). */
 char decide64(__global const int *owner, __global const int *tets,
               __global const double *pts, int f, int persp,
               double wx, double wy, double wz)
 {
+#pragma OPENCL FP_CONTRACT OFF
     int o = owner[f];
     int c = o >> 2, j = o & 3;
     int i0 = tets[4 * c + FACE_VERTS[j][0]];
@@ -18,18 +24,18 @@ char decide64(__global const int *owner, __global const int *tets,
     double ax = pts[3 * i1] - p0x, ay = pts[3 * i1 + 1] - p0y, az = pts[3 * i1 + 2] - p0z;
     double bx = pts[3 * i2] - p0x, by = pts[3 * i2 + 1] - p0y, bz = pts[3 * i2 + 2] - p0z;
     double nx = ay * bz - az * by, ny = az * bx - ax * bz, nz = ax * by - ay * bx;
-    double s, scale;
-    double ea = sqrt(ax * ax + ay * ay + az * az), eb = sqrt(bx * bx + by * by + bz * bz);
+    double s, g;
     if (persp) {
         /* eye on a's side: n . (e - p0) < 0 */
         double qx = wx - p0x, qy = wy - p0y, qz = wz - p0z;
         s = -(nx * qx + ny * qy + nz * qz);
-        scale = ea * eb * (fabs(wx) + fabs(wy) + fabs(wz) + fabs(p0x) + fabs(p0y) + fabs(p0z));
+        g = GAMMA64 * (fabs(wx) + fabs(wy) + fabs(wz) + fabs(p0x) + fabs(p0y) + fabs(p0z));
     } else {
         s = nx * wx + ny * wy + nz * wz;
-        scale = ea * eb * (fabs(wx) + fabs(wy) + fabs(wz));
+        g = GAMMA64 * (fabs(wx) + fabs(wy) + fabs(wz));
     }
-    if (fabs(s) <= GAMMA64 * scale)
+    double aa = ax * ax + ay * ay + az * az, bb = bx * bx + by * by + bz * bz;
+    if (s * s <= aa * bb * (g * g))
         return DEC_NONE;
     return s > 0.0 ? DEC_AB : DEC_BA;
 }

@@ -36,8 +36,12 @@ __kernel void orient(__global const float4 *plane,
 {
     int f0 = get_global_id(0) * BLOCK;
     int f1 = min(nf, f0 + BLOCK);
-    /* two passes: a branch-free float32 loop the compiler can vectorise,
-     * then (rarely) the float64 path over the faces it left undecided */
+    /* a branch-free float32 loop the compiler can vectorise; then, in blocks
+     * where it left faces undecided, a branch-free scan listing them and the
+     * float64 path over the list.  Testing dec[f] in the scan instead (a
+     * branch per face, mispredicted at each undecided one) made the whole
+     * kernel 1.2x slower on the 5-tet grid seen along (0.3, 0.5, -0.8), where
+     * 10 % of the faces are edge-on. */
     int unsure = 0;
     for (int f = f0; f < f1; ++f) {
         char d = decide32(plane[f], vx, vy, vz);
@@ -45,9 +49,17 @@ __kernel void orient(__global const float4 *plane,
         dec[f] = d;
     }
 #ifdef HAVE_FP64
-    if (unsure)
-        for (int f = f0; f < f1; ++f)
-            if (dec[f] == DEC_UNDECIDED)
-                dec[f] = decide64(owner, tets, pts, f, PERSP, wx, wy, wz);
+    if (unsure) {
+        int todo[BLOCK];
+        int n64 = 0;
+        for (int f = f0; f < f1; ++f) {
+            todo[n64] = f;
+            n64 += dec[f] == DEC_UNDECIDED;
+        }
+        for (int i = 0; i < n64; ++i) {
+            int f = todo[i];
+            dec[f] = decide64(owner, tets, pts, f, PERSP, wx, wy, wz);
+        }
+    }
 #endif
 }

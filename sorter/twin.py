@@ -33,21 +33,27 @@ def decide64(topo, faces, view):
     in ``view`` (a :class:`Projection` in the recentred frame).
 
     Returns (k,) int8 in {DEC_AB, DEC_BA, DEC_NONE}; DEC_NONE when the value
-    is within the float64 rounding bound (the face is edge-on to the view or
-    its plane contains the eye).
+    s = n . w (perspective: n . (p0 - e)) is within the float64 rounding bound,
+    |s| <= GAMMA64 |e1| |e2| W (the face is edge-on to the view or its plane
+    contains the eye), tested squared as the kernel does.
     """
     persp, w = _check_view(view)
-    p0, e1, e2 = topo.face_geometry(faces)
-    n = np.cross(e1, e2)
-    scale = np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1)
+    p0, a, b = topo.face_geometry(faces)
+    # the kernel's expressions, operation by operation (kernels/decide.h)
+    n = [a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+         a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]]
     if persp:
-        s = -np.einsum("ij,ij->i", n, w[None, :] - p0)
-        scale = scale * (np.abs(w).sum() + np.abs(p0).sum(axis=1))
+        q = [w[k] - p0[:, k] for k in range(3)]
+        s = -(n[0] * q[0] + n[1] * q[1] + n[2] * q[2])
+        g = GAMMA64 * (abs(w[0]) + abs(w[1]) + abs(w[2]) + np.abs(p0[:, 0]) + np.abs(p0[:, 1])
+                       + np.abs(p0[:, 2]))
     else:
-        s = n @ w
-        scale = scale * np.abs(w).sum()
+        s = n[0] * w[0] + n[1] * w[1] + n[2] * w[2]
+        g = GAMMA64 * (abs(w[0]) + abs(w[1]) + abs(w[2]))
+    aa = a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1] + a[:, 2] * a[:, 2]
+    bb = b[:, 0] * b[:, 0] + b[:, 1] * b[:, 1] + b[:, 2] * b[:, 2]
     d = np.where(s > 0, DEC_AB, DEC_BA).astype(np.int8)
-    d[np.abs(s) <= GAMMA64 * scale] = DEC_NONE
+    d[s * s <= aa * bb * (g * g)] = DEC_NONE
     return d
 
 
