@@ -17,6 +17,8 @@ Writes bench/results/sort_load.{json,md} (schema: bench/report.py).
 """
 
 import argparse
+import os
+import signal
 import statistics
 import subprocess
 import sys
@@ -148,13 +150,23 @@ def main(argv=None):
     p.add_argument("--views", type=int, default=30, help="views per phase")
     p.add_argument("--load", type=int, default=1, help="busy processes in the loaded phase")
     p.add_argument("--warmup", type=int, default=4)
+    p.add_argument("--append", action="store_true",
+                   help="keep the rows of the results already in --out (a run split in parts)")
     p.add_argument("--out", default=str(results_dir()))
     a = p.parse_args(argv)
     if not opencl_available():
         raise SystemExit("sort_load needs an OpenCL device")
-    doc = {"rows": [measure(g, a.views, a.load, a.warmup) for g in a.grids]}
-    env = report.environment(gl=None)
-    _, md = report.write(a.out, "sort_load", doc, markdown(doc), env)
+    # a termination still kills the busy processes (the finally of run_phase)
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(1))
+    doc = {"rows": []}
+    old = os.path.join(a.out, "sort_load.json")
+    if a.append and os.path.exists(old):
+        doc["rows"] = report.load(old)["results"]["rows"]
+    for g in a.grids:           # the file is rewritten after each grid
+        row = measure(g, a.views, a.load, a.warmup)
+        doc["rows"] = [r for r in doc["rows"] if r["grid"] != row["grid"]] + [row]
+        doc["rows"].sort(key=lambda r: r["tets"])
+        _, md = report.write(a.out, "sort_load", doc, markdown(doc), report.environment(gl=None))
     print(open(md).read())
 
 

@@ -36,30 +36,27 @@ __kernel void orient(__global const float4 *plane,
 {
     int f0 = get_global_id(0) * BLOCK;
     int f1 = min(nf, f0 + BLOCK);
-    /* a branch-free float32 loop the compiler can vectorise; then, in blocks
-     * where it left faces undecided, a branch-free scan listing them and the
-     * float64 path over the list.  Testing dec[f] in the scan instead (a
-     * branch per face, mispredicted at each undecided one) made the whole
-     * kernel 1.2x slower on the 5-tet grid seen along (0.3, 0.5, -0.8), where
-     * 10 % of the faces are edge-on. */
-    int unsure = 0;
+    /* two passes: a branch-free float32 loop that also lists the faces it
+     * leaves undecided (an unconditional store, the count advanced by the
+     * test), then the float64 path over that list.  On the 5-tet grid seen
+     * along (0.3, 0.5, -0.8), where 10 % of the faces are edge-on, the kernel
+     * took 12-17 % less time than with a second scan of the block testing
+     * dec[f] (59^3 and 100^3 hexes, bench/results/sort_throughput.md). */
+#ifdef HAVE_FP64
+    int todo[BLOCK];
+    int n64 = 0;
     for (int f = f0; f < f1; ++f) {
         char d = decide32(plane[f], vx, vy, vz);
-        unsure |= d == DEC_UNDECIDED;
         dec[f] = d;
+        todo[n64] = f;
+        n64 += d == DEC_UNDECIDED;
     }
-#ifdef HAVE_FP64
-    if (unsure) {
-        int todo[BLOCK];
-        int n64 = 0;
-        for (int f = f0; f < f1; ++f) {
-            todo[n64] = f;
-            n64 += dec[f] == DEC_UNDECIDED;
-        }
-        for (int i = 0; i < n64; ++i) {
-            int f = todo[i];
-            dec[f] = decide64(owner, tets, pts, f, PERSP, wx, wy, wz);
-        }
+    for (int i = 0; i < n64; ++i) {
+        int f = todo[i];
+        dec[f] = decide64(owner, tets, pts, f, PERSP, wx, wy, wz);
     }
+#else
+    for (int f = f0; f < f1; ++f)
+        dec[f] = decide32(plane[f], vx, vy, vz);
 #endif
 }

@@ -108,8 +108,8 @@ class Sorter:
         user's cell ids.  The topology is built on the renumbered mesh
         (rebuilt when ``topo`` is a Topology).  Off by default: on the 2-CU
         PoCL device it sped the one-worker search up (1.25x at 5M tets) but
-        not the default owner-partitioned one, and it slowed the float64
-        face decisions (bench/results/sort_throughput.md).
+        not the owner-partitioned one (what "auto" runs on an idle CPU), and
+        it slowed the float64 face decisions (bench/results/sort_throughput.md).
     user_ids : None, or (m,) int, the user's id of each cell of a Topology
         ``topo`` already built on renumbered cells (another Sorter's ``topo``
         and ``user_ids``): sorts on it and answers in those ids.

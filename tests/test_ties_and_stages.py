@@ -44,7 +44,7 @@ def _level_sizes(res):
 @pytest.mark.parametrize("view", [dict(view_dir=(0.3, -0.2, 0.9)), dict(view_dir=(0, 0, 1)),
                                   dict(view_dir=(1, 1, 1)), dict(eye=(0.5, 3.0, 3.5)),
                                   dict(eye=(0.4, 2.7, 3.3))])
-@pytest.mark.parametrize("strategy", ["single", "persistent", "levels", "owners"])
+@pytest.mark.parametrize("strategy", ["single", "persistent", "levels", "owners", "auto"])
 def test_opencl_matches_numpy_stage_by_stage(grid, view, strategy):
     from tetsprite.sorter.device import opencl_available
     if not opencl_available():
