@@ -48,12 +48,17 @@ def run_phase(engines, views, offset):
     return out
 
 
-def opencl_fn(s, topo):
+def opencl_fn(s, topo, check_every=1):
+    count = [0]
+
     def run(v):
         t0 = time.perf_counter()
         r = s.sort(view_dir=v, mode="mpvo")
         total = time.perf_counter() - t0
-        bad = sorter.check_order(topo, r.order, view_dir=v) if r.released == 0 else 0
+        count[0] += 1
+        bad = 0
+        if r.released == 0 and count[0] % check_every == 0:
+            bad = sorter.check_order(topo, r.order, view_dir=v)
         return {"total": total, "bfs": r.timings["bfs"], "strategy": r.strategy,
                 "violations": int(bad)}
     return run
@@ -70,14 +75,14 @@ def summary(runs):
     return out
 
 
-def measure(grid, views, load, warmup):
+def measure(grid, views, load, warmup, check_every=1):
     label, mesh = grid_mesh(grid)
     topo = sorter.Topology(mesh)
     from ..sorter.opencl import OpenCLEngine
     engines = {}
     for st in ("single", "owners", "auto"):
         s = sorter.Sorter(topo, engine=OpenCLEngine(topo, strategy=st))
-        engines[f"opencl_{st}"] = opencl_fn(s, topo)
+        engines[f"opencl_{st}"] = opencl_fn(s, topo, check_every)
     default = sorter.Sorter(topo, backend="opencl").engine.bfs.strategy
     lib, cc = build_kahn()
     if lib is not None:
@@ -102,6 +107,7 @@ def measure(grid, views, load, warmup):
     back = next((i for i, s in enumerate(again) if s == "owners"
                  and all(t == "owners" for t in again[i:i + 3])), None)
     return {"grid": label, "tets": mesh.n_cells, "views": views, "load_processes": load,
+            "checked_every": check_every,
             "default_strategy": default, "cc": cc, "phases": phases, "views_to_return": back}
 
 
@@ -137,7 +143,9 @@ def _table(res, names):
             f"{c / p[n]['median_s']:.2f}×" for n in names if n.startswith("opencl")) + " |")
     viol = sum(p[n].get("violations", 0) for p in res["phases"].values() for n in names)
     back = res["views_to_return"]
-    out += ["", f"Violated constraints over every OpenCL view: {viol}. After the load, "
+    every = res.get("checked_every", 1)
+    which = "every OpenCL view" if every == 1 else f"every {every}th view of each OpenCL engine"
+    out += ["", f"Violated constraints over {which}: {viol}. After the load, "
             "strategy auto was back on the owner search "
             + (f"from view {back} of the last phase on." if back is not None
                else "not within the phase."), ""]
@@ -150,6 +158,8 @@ def main(argv=None):
     p.add_argument("--views", type=int, default=30, help="views per phase")
     p.add_argument("--load", type=int, default=1, help="busy processes in the loaded phase")
     p.add_argument("--warmup", type=int, default=4)
+    p.add_argument("--check-every", type=int, default=1,
+                   help="check the order of every N-th view of each OpenCL engine")
     p.add_argument("--append", action="store_true",
                    help="keep the rows of the results already in --out (a run split in parts)")
     p.add_argument("--out", default=str(results_dir()))
@@ -163,7 +173,7 @@ def main(argv=None):
     if a.append and os.path.exists(old):
         doc["rows"] = report.load(old)["results"]["rows"]
     for g in a.grids:           # the file is rewritten after each grid
-        row = measure(g, a.views, a.load, a.warmup)
+        row = measure(g, a.views, a.load, a.warmup, a.check_every)
         doc["rows"] = [r for r in doc["rows"] if r["grid"] != row["grid"]] + [row]
         doc["rows"].sort(key=lambda r: r["tets"])
         _, md = report.write(a.out, "sort_load", doc, markdown(doc), report.environment(gl=None))
