@@ -144,7 +144,7 @@ def _table(res, names):
     viol = sum(p[n].get("violations", 0) for p in res["phases"].values() for n in names)
     back = res["views_to_return"]
     every = res.get("checked_every", 1)
-    which = "every OpenCL view" if every == 1 else f"every {every}th view of each OpenCL engine"
+    which = "every OpenCL view" if every == 1 else f"one view in {every} of each OpenCL engine"
     out += ["", f"Violated constraints over {which}: {viol}. After the load, "
             "strategy auto was back on the owner search "
             + (f"from view {back} of the last phase on." if back is not None
