@@ -41,7 +41,10 @@ class StrategyChooser:
     ----------
     strategies : the two drivers, the first one the initial choice
     probe_every, probe_max : views between probes of the other driver, at
-        first and at most (the interval doubles after each probe lost)
+        first and at most (the interval doubles after each probe lost).  At
+        1M tets a lost probe under load cost 1.4x a view, and with probes at
+        most 32 views apart the owner search came back 21 views after the
+        load was gone (bench/results/sort_load.md): hence 16.
     slower : probe when a view costs more than ``slower`` x the current
         driver's best since its last confirmation
     stolen_max, stolen_slower : probe when the owner search's share of level
@@ -60,7 +63,7 @@ class StrategyChooser:
     """
 
     def __init__(self, strategies: Sequence[str] = ("owners", "single"), probe_every: int = 8,
-                 probe_max: int = 32, slower: float = 1.5, stolen_max: float = 0.25,
+                 probe_max: int = 16, slower: float = 1.5, stolen_max: float = 0.25,
                  stolen_slower: float = 1.15, margin: float = 0.05,
                  cost: Optional[Callable] = None) -> None:
         if len(strategies) != 2 or strategies[0] == strategies[1]:
