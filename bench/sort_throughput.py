@@ -150,13 +150,18 @@ class VtkDepthSort:
 
 
 def interleaved_medians(engines, repeat):
-    """{name: {key: median}} over ``repeat`` runs, the engines taking turns."""
+    """{name: {key: median}} over ``repeat`` runs, the engines taking turns;
+    the turn starts one engine later each run, so that no engine always runs
+    right after the slowest one (with a fixed turn, the default Sorter, first
+    after VTK's sort, measured 1.12x slower at 5M tets than the owner search
+    it was running, measured later in the turn)."""
     for _, fn in engines:
         for v in VIEWS:      # warm-up, both views
             fn(v)
     runs = {name: [] for name, _ in engines}
     for i in range(repeat):
-        for name, fn in engines:
+        k = i % len(engines)
+        for name, fn in engines[k:] + engines[:k]:
             runs[name].append(fn(VIEWS[i % 2]))
     out = {}
     for name, rs in runs.items():
