@@ -8,16 +8,18 @@ the other one, and it ran 3-5x slower than the one-worker search
 measurements favour:
 
 * it runs ``current`` (at first the first of ``strategies``, "owners");
-* it probes the other driver on the next view when ``current`` gets markedly
-  slower than its own best (``slower``), when the owner search reports that
-  the other worker ran many of its level tasks (``stolen_max``: the share of
-  level tasks taken over, from :attr:`OwnerSearch.last_stats`), and in any
-  case every ``interval`` views (``probe_every``, doubled after each probe the
-  current driver wins, up to ``probe_max``), so that it returns to the owner
-  search when the machine frees up;
-* after a probe it keeps whichever of the two was faster on its last view
-  (the probe has to win by ``margin``), and takes the winner's time as its
-  new reference.
+* it probes the other driver on the next view when ``current`` was markedly
+  slower than its own best (``slower``) on two views in a row (one slow view
+  is often just a costlier view direction), or when the owner search
+  reported on two views in a row that the other worker ran many of its level
+  tasks (``stolen_max``: the share of level tasks taken over, from
+  :attr:`OwnerSearch.last_stats`), and in any case every ``interval`` views
+  (``probe_every``, doubled after each probe the current driver wins, up to
+  ``probe_max``), so that it returns to the owner search when the machine
+  frees up;
+* after a probe it keeps whichever was faster: the probe against the
+  cheaper of the current driver's last two views (it has to win by
+  ``margin``), and takes the winner's time as its new reference.
 
 All drivers give the same levels, so the choice changes the time of a view,
 never its result.  The cost of a view is its search's device seconds, or
@@ -78,6 +80,8 @@ class StrategyChooser:
         self.countdown = self.interval
         self.switches = 0
         self.last_cost = {}
+        self._recent = {}          # strategy -> its last two costs
+        self._streak = 0           # views in a row the current driver was slow
         self._best = math.inf
         self._probe = None
         self.last_reason = "initial choice"
@@ -94,6 +98,7 @@ class StrategyChooser:
         ``stats``: the owner search's last_stats (levels, stolen) or None."""
         c = float(seconds if self.cost is None else self.cost(strategy, seconds, stats))
         self.last_cost[strategy] = c
+        self._recent[strategy] = (self._recent.get(strategy, ())[-1:]) + (c,)
         if strategy == self._probe:
             self._finish_probe(strategy, c)
             return
@@ -102,24 +107,26 @@ class StrategyChooser:
         self._best = min(self._best, c)
         self.countdown -= 1
         stolen = _stolen_share(stats)
-        if c > self.slower * self._best:
-            self._start_probe(f"{strategy} {c * 1e3:.1f} ms > {self.slower:g} x its best "
-                              f"{self._best * 1e3:.1f} ms")
-        elif stolen > self.stolen_max and c > self.stolen_slower * self._best:
-            self._start_probe(f"{strategy}: {stolen:.0%} of the level tasks run by the other "
-                              "worker")
+        slow = c > self.slower * self._best or (stolen > self.stolen_max
+                                                 and c > self.stolen_slower * self._best)
+        self._streak = self._streak + 1 if slow else 0
+        if self._streak >= 2:
+            self._start_probe(f"{strategy} {c * 1e3:.1f} ms against its best "
+                              f"{self._best * 1e3:.1f} ms, the other worker running "
+                              f"{stolen:.0%} of the level tasks")
         elif self.countdown <= 0:
             self._start_probe(f"every {self.interval} views")
 
     def _start_probe(self, reason):
         self._probe = self.other(self.current)
+        self._streak = 0
         log.debug("search strategy auto: probing %s (%s)", self._probe, reason)
         self._why = reason
 
     def _finish_probe(self, probe, c):
         self._probe = None
         cur = self.current
-        ref = self.last_cost.get(cur, math.inf)
+        ref = min(self._recent.get(cur, (math.inf,)))
         if c < (1.0 - self.margin) * ref:
             self.current = probe
             self.switches += 1

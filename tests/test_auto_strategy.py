@@ -39,10 +39,13 @@ def test_falls_back_to_single_when_owners_slows_down_and_returns():
     ran = drive(ch, cost, 60)
     # idle: owners, with a probe of single now and then that it loses
     assert ran[:10].count("owners") >= 8
-    assert ran[10] == "owners" and ran[11] == "single"    # the slow view triggers a probe
+    # two slow views in a row trigger a probe, which single wins
+    assert ran[10:12] == ["owners", "owners"] and ran[12:14] == ["single", "single"]
     assert ch.switches >= 2
     assert ran[12:40].count("single") >= 24               # loaded: single, owners probed rarely
-    assert ran[40:].count("owners") >= 12                 # back once the machine frees up
+    back = ran.index("owners", 40) - 40                    # back once the machine frees up,
+    assert back <= ch.probe_max + 1                        # at the next probe
+    assert set(ran[40 + back:]) == {"owners"} or ran[40 + back:].count("single") <= 2
     assert ch.current == "owners"
     assert ch.info()["strategy"] == "owners"
 
@@ -63,9 +66,19 @@ def test_stolen_level_tasks_trigger_a_probe():
         return {"levels": 100, "stolen": [40, 30]} if i >= 5 and s == "owners" else \
             {"levels": 100, "stolen": [0, 0]}
     # owners 1.2x its best from view 5 on (below `slower`), the other worker
-    # running 35 % of its level tasks: probed, single wins
-    ran = drive(ch, lambda i, s: (0.12 if i >= 5 else 0.10) if s == "owners" else 0.11, 8, stats)
-    assert ran[:6] == ["owners"] * 6 and ran[6] == "single" and ch.current == "single"
+    # running 35 % of its level tasks: probed after two such views, single wins
+    ran = drive(ch, lambda i, s: (0.12 if i >= 5 else 0.10) if s == "owners" else 0.11, 9, stats)
+    assert ran[:7] == ["owners"] * 7 and ran[7] == "single" and ch.current == "single"
+
+
+def test_alternating_view_costs_do_not_trigger_probes():
+    """Two view directions, one twice as costly as the other (as in the
+    benchmarks): no probe but the periodic ones, no switch."""
+    ch = StrategyChooser(("owners", "single"), probe_every=8, probe_max=16)
+    ran = drive(ch, lambda i, s: (0.10 if i % 2 else 0.20) * (1.0 if s == "owners" else 1.3), 60)
+    probes = [i for i, s in enumerate(ran) if s == "single"]
+    assert len(probes) <= 4 and probes[0] == 8
+    assert ch.current == "owners" and ch.switches == 0
 
 
 def test_a_probe_must_win_by_the_margin():
