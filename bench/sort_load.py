@@ -152,6 +152,15 @@ def _table(res, names):
     return out
 
 
+def readme_block(doc, key):
+    """README Markdown from a results document: key "table" (every grid's phases)."""
+    if key != "table":
+        raise KeyError(f"sort_load has the README block 'table', not {key!r}")
+    rows = doc["results"]["rows"]
+    names = [n for n in ENGINES if n in rows[0]["phases"]["idle"]]
+    return "\n".join(line for r in rows for line in _table(r, names)) + "\n"
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--grids", type=int, nargs="+", default=[59, 100])

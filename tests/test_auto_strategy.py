@@ -197,3 +197,18 @@ def test_auto_alternating_drivers_on_cycles_and_growing_level_buffers():
                 assert np.array_equal(np.sort(order[a:e]), np.sort(want[0][a:e]))
         assert ran == {"owners", "single"}
         assert b.level_cap == b.owners.cap
+
+
+@needs_cl
+def test_load_benchmark_results_and_readme_block(tmp_path):
+    from tetsprite.bench import report, sort_load
+    sort_load.main(["--grids", "3", "--views", "2", "--warmup", "1", "--out", str(tmp_path)])
+    doc = report.load(tmp_path / "sort_load.json")
+    row = doc["results"]["rows"][0]
+    assert set(row["phases"]) == set(sort_load.PHASES)
+    for phase in row["phases"].values():
+        assert phase["opencl_auto"]["violations"] == 0
+        assert sum(phase["opencl_auto"]["views_by_strategy"].values()) == 2
+    assert "| loaded |" in sort_load.readme_block(doc, "table")
+    with pytest.raises(KeyError, match="table"):
+        sort_load.readme_block(doc, "nope")
