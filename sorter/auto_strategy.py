@@ -24,7 +24,11 @@ measurements favour:
 All drivers give the same levels, so the choice changes the time of a view,
 never its result.  The cost of a view is its search's device seconds, or
 what ``cost(strategy, seconds, stats)`` returns: the seam through which tests
-inject timings without a loaded machine.
+inject timings without a loaded machine (``engine.bfs.chooser =
+StrategyChooser(cost=...)`` on an :class:`~tetsprite.sorter.opencl.OpenCLEngine`
+built with strategy "auto").  The driver of each view is
+``SortResult.strategy``; each switch is logged at INFO level with the two
+costs and the reason of the probe; :meth:`StrategyChooser.info` gives the state.
 """
 
 import logging
