@@ -1,7 +1,8 @@
 """tetsprite's benchmarks, importable as :mod:`tetsprite.bench`.
 
 Each module has ``main(argv)`` and runs as ``tetsprite bench NAME`` or
-``python -m tetsprite.bench.MODULE``: ``sort_throughput``,
+``python -m tetsprite.bench.MODULE``: ``sort_throughput``, ``sort_load`` (the sort
+while another process holds a core),
 ``render_throughput``, ``speed_vs_error``, ``real_meshes``, ``termination``
 (early ray termination), ``scale`` (end to end up to 10^8 tets); ``vtk_peer``
 runs VTK's mappers in a child process; ``kahn.c`` is the compiled
