@@ -132,7 +132,7 @@ def _table(res, names):
            "| phase | " + " | ".join(f"{n} ms/view" for n in names) +
            " | opencl_auto: views run by owners / single | " +
            " | ".join(f"{n} / C Kahn (median)" for n in names if n.startswith("opencl")) + " |",
-           "|---" * (3 + len(names) + len([n for n in names if n.startswith('opencl')])) + "|"]
+           "|---" * (2 + len(names) + len([n for n in names if n.startswith('opencl')])) + "|"]
     for phase in PHASES:
         p = res["phases"][phase]
         vb = p["opencl_auto"]["views_by_strategy"]
@@ -146,9 +146,9 @@ def _table(res, names):
     every = res.get("checked_every", 1)
     which = "every OpenCL view" if every == 1 else f"one view in {every} of each OpenCL engine"
     out += ["", f"Violated constraints over {which}: {viol}. After the load, "
-            "strategy auto was back on the owner search "
-            + (f"from view {back} of the last phase on." if back is not None
-               else "not within the phase."), ""]
+            + (f"strategy auto was back on the owner search from view {back} of the last "
+               "phase on." if back is not None
+               else "strategy auto did not return to the owner search within the phase."), ""]
     return out
 
 
