@@ -84,7 +84,7 @@ def measure_scene(mesh, tf, size, cam, order, repeat, with_vtk, chunks=(DEFAULT_
 def table_md(results):
     rows = ["| scene | saturated pixels | ours, early termination (ms) | ours, without (ms) | "
             "VTK projected tetrahedra (ms) | speed-up from termination | ours / VTK frame rate | "
-            "max |Δ| (/255) |", "|---|---|---|---|---|---|---|---|"]
+            "max \\|Δ\\| (/255) |", "|---|---|---|---|---|---|---|---|"]
     key = f"ert_{results['default_chunk']}"
     for name, r in results["scenes"].items():
         e, n = r[key]["draw_s"], r["no_ert"]["draw_s"]
