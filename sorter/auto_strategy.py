@@ -21,8 +21,9 @@ measurements favour:
   cheaper of the current driver's last two views (it has to win by
   ``margin``), and takes the winner's time as its new reference.
 
-All drivers give the same levels, so the choice changes the time of a view,
-never its result.  The cost of a view is its search's device seconds, or
+All drivers give the same levels (the same cells in each level; only the
+order within a level, among cells no constraint relates, may differ), so the
+choice changes the time of a view, never what the order guarantees.  The cost of a view is its search's device seconds, or
 what ``cost(strategy, seconds, stats)`` returns: the seam through which tests
 inject timings without a loaded machine (``engine.bfs.chooser =
 StrategyChooser(cost=...)`` on an :class:`~tetsprite.sorter.opencl.OpenCLEngine`
