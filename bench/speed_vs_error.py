@@ -19,7 +19,7 @@ and measures, for each one,
   RMSE and maximum over all pixels and the four channels, in 1/255.
 
 Configurations vary one axis at a time around the default (planes fragment,
-RGBA32F, a 128 x 128 x 64 table with a log length axis, the exact sort,
+RGBA32F, a 128 x 128 x 64 table with the automatic length and scalar axes, the exact sort,
 point sprites), plus a few combinations: table resolution x length axis,
 framebuffer format, fragment algorithm, sort (exact, plain MPVO, VTK's
 centroid depth sort, none), point sprites vs. geometry-shader quads.  VTK's
@@ -74,7 +74,7 @@ from .speed_vs_error_report import markdown, merge_reports, plot, readme_block, 
 
 __all__ = ["SCENES", "Config", "BenchScene", "build_scene", "configurations", "reference_key",
            "cached_reference", "tiled_reference", "measure_sorts", "measure_configs",
-           "pareto_front", "run", "main"]
+           "pareto_front", "default_twins", "run", "main"]
 
 log = logging.getLogger("tetsprite.bench.speed_vs_error")
 
@@ -174,7 +174,7 @@ class Config:
     framebuffer: str = "rgba32f"
     fragment: str = "planes"
     table_res: tuple = (128, 64)
-    length_axis: str = "log"
+    length_axis: str = "auto"
     table_axis: str = "auto"
     sort: str = "exact"
     primitive: str = "sprites"       # "sprites" or "quads" (every cell through the geometry shader)
@@ -389,6 +389,26 @@ def pareto_front(times, errors):
     return sorted(front, key=lambda i: (t[i], e[i], i))
 
 
+#: Config fields that only name how a table is asked for; what was built is
+#: compared instead (the row's ``table``).
+_TABLE_REQUEST = ("name", "axis", "table_axis", "length_axis")
+
+
+def default_twins(rows):
+    """Names of the rows that are the default's twins: the same table built
+    (resolution, scalar axis, length axis and lengths: the row's ``table``),
+    every other setting the same, and so the same image (same error).  Their
+    frame times differ from the default's by measurement noise only, so they
+    are shown but neither dominate the default nor count as faster."""
+    d = next((r for r in rows if r["axis"] == "default"), None)
+    if d is None:
+        return set()
+    same = {k: v for k, v in d["options"].items() if k not in _TABLE_REQUEST}
+    return {r["name"] for r in rows if r is not d and r.get("table") == d.get("table")
+            and {k: v for k, v in r["options"].items() if k not in _TABLE_REQUEST} == same
+            and r.get("rmse_255") == d.get("rmse_255") and r.get("max_255") == d.get("max_255")}
+
+
 # ---------------------------------------------------------------------- one scene
 def run_scene(scene, configs, frames, peers, quick, peer_cap, cache_dir, workdir, images_dir=None):
     """Every measurement of one scene -> a dict (see the JSON report)."""
@@ -431,10 +451,16 @@ def run_scene(scene, configs, frames, peers, quick, peer_cap, cache_dir, workdir
                      1e3 * pr["frame_s"], pr["rmse_255"], pr["max_255"])
         peer_rows.append(pr)
     default = next((r for r in rows if r["axis"] == "default"), None)
-    everything = rows + [p for p in peer_rows if "skipped" not in p]
+    twins = default_twins(rows)
+    for r in rows:
+        r["twin"] = r["name"] in twins
+    everything = [r for r in rows if not r["twin"]] + [p for p in peer_rows if "skipped" not in p]
     front = pareto_front([x["frame_s"] for x in everything], [x["rmse_255"] for x in everything])
     for i, x in enumerate(everything):
         x["pareto"] = i in front
+    for r in rows:
+        if r["twin"]:
+            r["pareto"] = False
     gl = rows[0]["gl_renderer"] if rows else None
     return {
         "name": scene.name, "description": scene.description, "n_tets": int(mesh.n_cells),
@@ -452,6 +478,7 @@ def run_scene(scene, configs, frames, peers, quick, peer_cap, cache_dir, workdir
         "run_date": time.strftime("%Y-%m-%d %H:%M:%S"),
         "default_table": default.get("table") if default else None,
         "front": [everything[i]["name"] for i in front],
+        "twins": sorted(twins),
     }
 
 

@@ -50,8 +50,10 @@ def markdown(report):
          "1 %-wide opaque band holding a 0.1 %-wide colour step instead. Cells the band makes "
          "invisible are culled (`n drawn`).",
          "",
-         "Default: planes fragment, RGBA32F, table 128x128x64 with a log length axis and the "
-         "*auto* scalar axis (segments clipped to the range where the transfer function has "
+         "Default: planes fragment, RGBA32F, table 128x128x64 with the *auto* length axis "
+         "(linear or log, whichever interpolates the opacity 1 - exp(-d L) more closely for "
+         "extinctions d up to the transfer function's tau_max over the lengths up to the mesh's "
+         "longest edge; linear on a tie) and the *auto* scalar axis (segments clipped to the range where the transfer function has "
          "extinction; texels on its control points -- the *pieces* axis -- only where even texels "
          "over that range would smear it by more than 2/255, else the *support* axis, even texels "
          "over that range; on the log length axis the shortest length where the optical depth at "
@@ -65,7 +67,13 @@ def markdown(report):
          "*quads* = every cell through the geometry-shader quad path (`max_point_size = 0`). "
          "Peers: VTK's unstructured-grid volume mappers on the same scene, camera and size "
          f"(`bench/vtk_peer.py`), each in its own process, skipped above {report['peer_cap']:.0f} s "
-         "per frame. ★ = on the Pareto front (frame time and RMSE, ours and peers together).",
+         "per frame. ★ = on the Pareto front (frame time and RMSE, ours and peers together). "
+         "*= default* in the front column marks the default's twins: configurations that build "
+         "exactly the default's table (same resolution, scalar axis, length axis and lengths) with "
+         "every other setting the same, and so render the same image; they differ from the "
+         "default in frame time by measurement noise only, so they are shown but are not counted "
+         "as dominating the default, not placed on the front and not listed as the fastest within "
+         "1.1x.",
          "", f"Run: {report['date']}, {report['wall_s']:.0f} s in all"
          + (" (quick mode: 128^2 images, smaller meshes, fewer tables)." if report["quick"] else ".")
          + "".join(f" {line}" for line in report.get("merged", [])),
@@ -94,7 +102,8 @@ def markdown(report):
             L.append(f"| {r['name']} | {r['axis']} | {_ms(r['frame_s'])} | {_ms(r['sort_s'])} | "
                      f"{_ms(r['render_s'])} | {_ms(r['draw_s'])} | {_fmt_err(r['rmse_255'])} | "
                      f"{_fmt_err(r['max_255'])} | {r['n_drawn']:,} | {r['n_quads']:,} | "
-                     f"{r['table_s']:.2f} | {'★' if r['pareto'] else ''} |")
+                     f"{r['table_s']:.2f} | "
+                     f"{'= default' if r.get('twin') else '★' if r['pareto'] else ''} |")
         for p in sc["peers"]:
             if "skipped" in p:
                 L.append(f"| {p['name']} | peer | skipped: {p['skipped']} | | | | | | | | | |")
@@ -108,6 +117,7 @@ def markdown(report):
             L += ["Against the default (frame-time ratio, RMSE ratio): " + "; ".join(
                 f"{r['name']} {r['frame_s'] / d['frame_s']:.2f}x, "
                 f"{(r['rmse_255'] / d['rmse_255']) if d['rmse_255'] > 0 else float('nan'):.2f}x"
+                + (" (twin)" if r.get("twin") else "")
                 for r in sc["rows"] if r is not d) + ".", ""]
         said = {}
         for r in sc["rows"]:
@@ -142,7 +152,8 @@ def readme_block(doc, key):
 
 def summary_lines(report):
     """The summary table of the report: per scene, the default, the fastest of
-    ours within 10 % of the default's RMSE, the most accurate of ours, each peer."""
+    ours within 10 % of the default's RMSE, the most accurate of ours (the
+    default's twins left out of both), each peer."""
     if not report["scenes"]:
         return []
     peers = [m for m in PEERS if any(p.get("peer") == m for sc in report["scenes"]
@@ -155,9 +166,10 @@ def summary_lines(report):
         d = next((r for r in sc["rows"] if r["axis"] == "default"), None)
         if d is None:
             continue
-        ok = [r for r in sc["rows"] if r["rmse_255"] <= 1.1 * d["rmse_255"]]
+        own = [r for r in sc["rows"] if not r.get("twin")]      # the default's twins left out
+        ok = [r for r in own if r["rmse_255"] <= 1.1 * d["rmse_255"]]
         fast = min(ok, key=lambda r: r["frame_s"])
-        best = min(sc["rows"], key=lambda r: (r["rmse_255"], r["frame_s"]))
+        best = min(own, key=lambda r: (r["rmse_255"], r["frame_s"]))
         cells = [sc["name"], f"{_ms(d['frame_s'])}, {_fmt_err(d['rmse_255'])}",
                  f"{fast['name']}: {_ms(fast['frame_s'])}, {_fmt_err(fast['rmse_255'])}",
                  f"{best['name']}: {_ms(best['frame_s'])}, {_fmt_err(best['rmse_255'])}"]

@@ -77,6 +77,7 @@ from .context import GLError, check_error, context_info, create_context, current
 from .frame import Frame
 from .programs import ProgramCache, program_key, uniforms
 from .scene import Scene
+from .length_axis import LENGTH_AXES
 from .preintegration import AXES
 from .statistics import FragmentCounter
 from .tables import TableCache
@@ -115,8 +116,12 @@ class Renderer:
         computes no per-tet constants, so it needs ``fragment="null"``.
     table_res : (res_s, res_l)
         Pre-integration texels per scalar axis and along the length axis.
-    length_axis : {"log", "linear"}
-        The table's length axis (logarithmic by default, Kraus et al. 2004).
+    length_axis : {"auto", "log", "linear"}
+        The table's length axis: logarithmic (Kraus et al. 2004), linear, or
+        auto (default): per table the one that interpolates the opacity along
+        the length more closely for the transfer function's largest
+        extinction (:mod:`tetsprite.renderer.length_axis`); the scene's
+        ``table.length_axis`` names the one taken.
     layout : {"compact", "paper"}
         Default resident layout of scenes (see :mod:`tetsprite.renderer.buffers`).
     table_format : {"f4", "f2"}
@@ -149,7 +154,7 @@ class Renderer:
     """
 
     def __init__(self, width, height, framebuffer="rgba32f", fragment=None, vertex="full",
-                 table_res=(128, 64), length_axis="log", layout="compact", table_format="f4",
+                 table_res=(128, 64), length_axis="auto", layout="compact", table_format="f4",
                  debug=False, early_termination=True, opaque=DEFAULT_OPAQUE, footprint="auto",
                  statistics=False, table_axis="auto"):
         for name, v in (("width", width), ("height", height)):
@@ -168,8 +173,8 @@ class Renderer:
                              f"stage; use fragment='null' with it, not {fragment!r}")
         if layout not in buffers.LAYOUTS:
             raise ValueError(f"layout must be one of {buffers.LAYOUTS}, got {layout!r}")
-        if length_axis not in ("log", "linear"):
-            raise ValueError(f"length_axis must be 'log' or 'linear', got {length_axis!r}")
+        if length_axis not in LENGTH_AXES:
+            raise ValueError(f"length_axis must be one of {LENGTH_AXES}, got {length_axis!r}")
         if footprint not in FOOTPRINTS:
             raise ValueError(f"footprint must be one of {FOOTPRINTS}, got {footprint!r}")
         if table_format not in ("f4", "f2"):

@@ -34,6 +34,11 @@ Scalar axes (``axis``):
   search per fragment end.  On a log length axis "auto" also sets the
   shortest tabulated length (:func:`auto_min_length`) from the largest
   optical depth ``tau_max * max_length``.
+
+Length axis ``"auto"`` (the renderer's default): ``"linear"`` or ``"log"``,
+whichever interpolates ``1 - exp(-d L)`` more closely for extinctions up to
+``tau_max`` (:func:`tetsprite.renderer.length_axis.auto_length_axis`; the
+log axis with the shortest length of :func:`auto_min_length`).
 """
 
 import math
@@ -42,6 +47,7 @@ import numpy as np
 
 from ..sorter.arrays import readonly
 from ..sorter.workers import map_blocks, threads
+from .length_axis import LENGTH_AXES, auto_length_axis
 
 __all__ = ["preintegrate", "PreintegrationTable", "table_smearing", "piece_knots", "auto_axis",
            "auto_min_length", "AXES", "MAX_KNOTS", "PER_PIECE", "AUTO_SMEAR", "LINEAR_DEPTH"]
@@ -137,7 +143,6 @@ def _support_range(tf, s_range):
     return (nlo, nhi), sup
 
 
-
 def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
                  min_length=None, s_range=None, n_steps=None, axis="uniform"):
     """The 3D pre-integration table ``(s_front, s_back, length) -> RGBA`` of
@@ -150,10 +155,12 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
     max_length : float > 0
         Longest segment the table covers (e.g. the mesh's longest edge);
         longer segments are clamped to it.
-    length_axis : {"log", "linear"}
+    length_axis : {"log", "linear", "auto"}
         log: layer ``l`` holds length ``min_length * (max_length /
         min_length) ** (l / (res_l - 1))``; linear: ``max_length * l / (res_l - 1)``
-        (layer 0 is length 0).
+        (layer 0 is length 0); auto: the one of the two that interpolates
+        the opacity more closely (module doc), its log axis with the shortest
+        length of :func:`auto_min_length` unless ``min_length`` is given.
     min_length : float, optional
         Shortest tabulated length of the log axis (default ``max_length / 1000``).
     s_range : (lo, hi), optional
@@ -186,6 +193,13 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
         raise ValueError(f"s_range must be finite with lo < hi, got {(lo, hi)!r}")
     if axis not in AXES:
         raise ValueError(f"axis must be one of {AXES}, got {axis!r}")
+    if length_axis not in LENGTH_AXES:
+        raise ValueError(f"length_axis must be one of {LENGTH_AXES}, got {length_axis!r}")
+    if length_axis == "auto":
+        lmin = auto_min_length(tf, max_length) if min_length is None else float(min_length)
+        length_axis = auto_length_axis(tf.tau_max, max_length, res_l, lmin)
+        if length_axis == "log":
+            min_length = lmin
     if axis == "auto":
         axis = auto_axis(tf, (lo, hi), res_s)
         if length_axis == "log" and min_length is None:
@@ -195,11 +209,9 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
         if not 0 < min_length < max_length:
             raise ValueError(f"need 0 < min_length < max_length, got {min_length!r}, {max_length!r}")
         lengths = min_length * (max_length / min_length) ** (np.arange(res_l) / (res_l - 1))
-    elif length_axis == "linear":
+    else:
         min_length = 0.0
         lengths = max_length * np.arange(res_l) / (res_l - 1)
-    else:
-        raise ValueError(f"length_axis must be 'log' or 'linear', got {length_axis!r}")
     clip = None
     if axis != "uniform":
         (lo, hi), clip = _support_range(tf, (lo, hi))

@@ -17,6 +17,7 @@ import warnings
 
 import numpy as np
 
+from .length_axis import LENGTH_AXES, auto_length_axis, length_axis_errors
 from .preintegration import AXES, PER_PIECE, auto_axis, auto_min_length, table_smearing
 from .table_probe import TableProbe, check_table_size
 
@@ -46,7 +47,10 @@ class TableCache:
     """Tables of one GL context.
 
     ctx : moderngl context; moderngl : the module (for filter constants)
-    table_res : (res_s, res_l); length_axis : "log" | "linear"
+    table_res : (res_s, res_l); length_axis : "auto" | "log" | "linear"
+    ("auto" picks per transfer function and longest segment,
+    :mod:`.length_axis`; the choice is logged and is the table's
+    ``length_axis``)
     table_format : "f4" | "f2"
     table_axis : "auto" | "pieces" | "support" | "uniform" (:mod:`.preintegration`;
     "auto" picks "pieces" or "support" per transfer function and range, and
@@ -56,6 +60,8 @@ class TableCache:
     def __init__(self, ctx, moderngl, table_res, length_axis, table_format, table_axis="auto"):
         if table_axis not in AXES:
             raise ValueError(f"table_axis must be one of {AXES}, got {table_axis!r}")
+        if length_axis not in LENGTH_AXES:
+            raise ValueError(f"length_axis must be one of {LENGTH_AXES}, got {length_axis!r}")
         self.ctx, self._mgl = ctx, moderngl
         self.res_s, self.res_l = int(table_res[0]), int(table_res[1])
         self.length_axis, self.table_format = length_axis, table_format
@@ -71,14 +77,17 @@ class TableCache:
                self.table_format, self.table_axis)
         hit = self._tables.pop(key, None)
         if hit is None:
-            axis, min_length = self.table_axis, None
+            axis, min_length, length_axis = self.table_axis, None, self.length_axis
+            if length_axis == "auto":
+                length_axis = _auto_length_axis(tf, max_length, self.res_l)
+                min_length = auto_min_length(tf, max_length) if length_axis == "log" else None
             if axis == "auto":     # decided once, at the resolution asked for
                 axis = auto_axis(tf, s_range, self.res_s)
-                if self.length_axis == "log":
+                if length_axis == "log":
                     min_length = auto_min_length(tf, max_length)
             res_s = scalar_resolution(tf, s_range, self.res_s, axis)
             table = tf.preintegrate(res_s=res_s, res_l=self.res_l, max_length=max_length,
-                                    length_axis=self.length_axis, s_range=s_range,
+                                    length_axis=length_axis, s_range=s_range,
                                     axis=axis, min_length=min_length)
             _warn_if_coarse(tf, table)
             data = table.rgba if self.table_format == "f4" else table.rgba.astype(np.float16)
@@ -121,6 +130,18 @@ class TableCache:
         if self._probe is not None:
             self._probe.release()
             self._probe = None
+
+
+def _auto_length_axis(tf, max_length, res_l):
+    """The length axis "auto" takes for ``tf`` and segments up to ``max_length``
+    (:func:`~.length_axis.auto_length_axis`), logged with both errors."""
+    lmin = auto_min_length(tf, max_length)
+    err = length_axis_errors(tf.tau_max, max_length, res_l, lmin)
+    choice = auto_length_axis(tf.tau_max, max_length, res_l, lmin)
+    log.info("table length axis auto -> %s (tau_max * max_length = %.3g; largest opacity "
+             "error along %d layers: linear %.3g/255, log %.3g/255)", choice,
+             float(tf.tau_max) * float(max_length), res_l, 255 * err["linear"], 255 * err["log"])
+    return choice
 
 
 def _warn_if_coarse(tf, table):

@@ -10,6 +10,7 @@ import pytest
 
 from tetsprite import Camera
 from tetsprite.bench import speed_vs_error as sve
+from tetsprite.bench.speed_vs_error_report import summary_lines
 from tetsprite.renderer import exact as refmod
 from tetsprite.renderer.image import image_error
 from tetsprite.sorter.mesh import TetMesh
@@ -105,6 +106,35 @@ def test_pareto_front_with_ties_and_dominated_points():
         sve.pareto_front([1, 2], [1])
 
 
+def _row(name, axis, table, rmse, frame_s, **changes):
+    cfg = sve.Config(name=name, axis=axis, **changes)
+    return {"name": name, "axis": axis, "options": cfg.options(), "table": table,
+            "rmse_255": rmse, "max_255": 10 * rmse, "frame_s": frame_s}
+
+
+def test_default_twins_build_the_same_table_with_the_same_settings():
+    t = "128x128x64 support axis, linear lengths 0..0.02"
+    rows = [_row("default", "default", t, 0.01, 1.0),
+            # asked differently, built the same: twins
+            _row("table 128x128x64 linear", "table", t, 0.01, 0.8, length_axis="linear"),
+            _row("support axis", "table axis", t, 0.01, 0.9, table_axis="support"),
+            # another table, another setting, or another image: not twins
+            _row("table 128x128x64 log", "table", "128x128x64 support axis, log lengths "
+                 "0.0002..0.02", 0.02, 0.7, length_axis="log"),
+            _row("mpvo sort", "sort", t, 0.01, 0.7, sort="mpvo"),
+            _row("odd", "table axis", t, 0.03, 0.7, table_axis="pieces")]
+    assert sve.default_twins(rows) == {"table 128x128x64 linear", "support axis"}
+    assert sve.default_twins(rows[1:]) == set()
+    # the summary neither lists a twin as the fastest nor as the most accurate
+    for r in rows:
+        r["twin"] = r["name"] in sve.default_twins(rows)
+    rows[-1]["rmse_255"] = 0.5
+    sc = {"name": "s", "rows": rows, "peers": [], "front": ["mpvo sort"]}
+    line = summary_lines({"scenes": [sc]})[-2]
+    assert line.count("mpvo sort: 700.0, 0.010") == 2, line
+    assert "linear" not in line and "support axis" not in line, line
+
+
 def test_centroid_order_is_front_to_back_by_centroid_depth():
     scene = tiny_scene()
     mesh = scene.mesh
@@ -148,14 +178,19 @@ def test_tiny_scene_end_to_end(tmp_path):
         pytest.skip(f"no OpenGL: {exc}")
     scene = tiny_scene()
     configs = [sve.DEFAULT,
+               sve.Config(name="auto again", axis="table axis", table_axis="auto"),
                sve.Config(name="none sort", axis="sort", sort="none"),
                sve.Config(name="quads", axis="primitive", primitive="quads")]
     res = sve.run_scene(scene, configs, frames=1, peers=[], quick=True, peer_cap=10.0,
                         cache_dir=str(tmp_path), workdir=str(tmp_path))
-    assert [r["name"] for r in res["rows"]] == ["default", "none sort", "quads"]
+    assert [r["name"] for r in res["rows"]] == ["default", "auto again", "none sort", "quads"]
     d = res["rows"][0]
     assert d["rmse_255"] < 1.0 and d["frame_s"] > 0 and d["n_quads"] == 0
-    assert res["rows"][2]["n_quads"] == res["rows"][2]["n_drawn"] > 0
+    assert res["rows"][3]["n_quads"] == res["rows"][3]["n_drawn"] > 0
+    # the same configuration again is the default's twin: shown, never on the front
+    assert res["twins"] == ["auto again"] and res["rows"][1]["twin"]
+    assert not res["rows"][1]["pareto"] and "auto again" not in res["front"]
+    assert [r["twin"] for r in res["rows"]] == [False, True, False, False]
     assert any(r["pareto"] for r in res["rows"]) and res["front"]
     # The report writers accept it.
     report = {"date": "-", "quick": True, "frames": 1, "peer_cap": 10.0, "configs": [],
@@ -163,4 +198,5 @@ def test_tiny_scene_end_to_end(tmp_path):
               "peer_note": "", "wall_s": 1.0,
               "machine": sve._machine("cpu", d["gl_renderer"], d["gl_version"])}
     sve.write_md(report, str(tmp_path / "r.md"))
-    assert "| default |" in (tmp_path / "r.md").read_text()
+    text = (tmp_path / "r.md").read_text()
+    assert "| default |" in text and "| auto again |" in text and "| = default |" in text

@@ -1,0 +1,97 @@
+"""The pre-integration table's length axis chosen from the scene
+(``length_axis="auto"``, the renderer's default).
+
+Along the length axis a table entry is, for a segment whose mean extinction
+per unit length is ``d`` (0 .. the transfer function's ``tau_max``), the
+opacity ``1 - exp(-d L)`` (the premultiplied colour is the same curve scaled
+by a colour <= 1).  The texture interpolates it linearly between layers: in
+``L`` on a linear axis (layers at ``max_length * l / (res_l - 1)``), in
+``log L`` on a log axis (layers from ``min_length`` to ``max_length``, and
+below ``min_length`` the first layer scaled by ``L / min_length``).  Where
+``tau_max * max_length`` is small the curve is nearly straight and the
+linear axis' even steps are finer where most of the length range is; where
+it is large the curve bends within the first linear step and only the log
+axis resolves it.
+
+:func:`length_axis_errors` measures both: the largest departure of the
+interpolated curve from the exact one over a fine grid of lengths and a
+spread of extinctions up to ``tau_max``; :func:`auto_length_axis` takes the
+axis with the smaller one (the linear axis on a tie: its lookup has no
+logarithm and no scaling).
+"""
+
+import math
+
+import numpy as np
+
+__all__ = ["LENGTH_AXES", "length_axis_errors", "auto_length_axis"]
+
+#: Length axes of a table; "auto" is resolved to one of the others.
+LENGTH_AXES = ("auto", "log", "linear")
+
+# Extinctions probed (as optical depths d * max_length, up to tau_max * max_length)
+# and lengths per layer interval of the finer axis.
+_N_DEPTHS = 48
+_PER_STEP = 8
+
+
+def _layers(axis, res_l, max_length, min_length):
+    if axis == "linear":
+        return max_length * np.arange(res_l) / (res_l - 1)
+    return min_length * (max_length / min_length) ** (np.arange(res_l) / (res_l - 1))
+
+
+def _interpolated(axis, res_l, max_length, min_length, lengths, d):
+    """What the texture returns along the length axis: (n_d, n_L) float64
+    interpolated opacity for extinctions ``d`` (n_d,) at ``lengths`` (n_L,)."""
+    layers = _layers(axis, res_l, max_length, min_length)
+    exact_layers = 1.0 - np.exp(-np.outer(d, layers))              # (n_d, res_l)
+    if axis == "linear":
+        a = np.clip(lengths / max_length, 0.0, 1.0)
+        scale = np.ones_like(lengths)
+    else:
+        with np.errstate(divide="ignore"):
+            a = np.log(np.maximum(lengths, 0.0) / min_length) / math.log(max_length / min_length)
+        a = np.clip(a, 0.0, 1.0)
+        scale = np.clip(lengths / min_length, 0.0, 1.0)
+    p = a * (res_l - 1)
+    i0 = np.minimum(np.floor(p).astype(np.int64), res_l - 2)
+    f = p - i0
+    v = exact_layers[:, i0] * (1 - f) + exact_layers[:, i0 + 1] * f
+    return v * scale
+
+
+def length_axis_errors(tau_max: float, max_length: float, res_l: int,
+                       log_min_length: float) -> dict:
+    """Largest interpolation error of the opacity along each length axis.
+
+    tau_max : the transfer function's largest extinction (per unit length);
+    max_length : the table's longest segment; res_l : its layers;
+    log_min_length : the log axis' shortest tabulated length.  Returns
+    ``{"linear": float, "log": float}``, errors in opacity (0..1): the largest
+    ``|interpolated - (1 - exp(-d L))|`` over ``L`` in ``[0, max_length]``
+    (a grid of :data:`_PER_STEP` points per layer interval of either axis,
+    plus every layer) and ``d`` in ``(0, tau_max]`` (geometric, with
+    ``tau_max`` itself).  Both are 0 where ``tau_max`` is 0.
+    """
+    tau, Lmax, res_l = float(tau_max), float(max_length), int(res_l)
+    if not tau > 0 or not math.isfinite(tau):
+        return {"linear": 0.0, "log": 0.0}
+    Lmin = float(log_min_length)
+    depth = tau * Lmax
+    d = np.geomspace(min(1e-3, depth), depth, _N_DEPTHS) / Lmax
+    fine = np.linspace(0.0, 1.0, _PER_STEP * (res_l - 1) + 1)
+    lin = Lmax * fine
+    log = Lmin * (Lmax / Lmin) ** fine
+    lengths = np.unique(np.concatenate([lin, log, Lmin * fine]))
+    exact = 1.0 - np.exp(-np.outer(d, lengths))
+    return {axis: float(np.abs(_interpolated(axis, res_l, Lmax, Lmin, lengths, d) - exact).max())
+            for axis in ("linear", "log")}
+
+
+def auto_length_axis(tau_max: float, max_length: float, res_l: int,
+                     log_min_length: float) -> str:
+    """``"linear"`` or ``"log"``: the axis with the smaller
+    :func:`length_axis_errors` (linear on a tie)."""
+    err = length_axis_errors(tau_max, max_length, res_l, log_min_length)
+    return "log" if err["log"] < err["linear"] else "linear"
