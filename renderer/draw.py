@@ -115,7 +115,8 @@ class Renderer:
         null: projection and sprite size only (the paper's Table 4); it
         computes no per-tet constants, so it needs ``fragment="null"``.
     table_res : (res_s, res_l)
-        Pre-integration texels per scalar axis and along the length axis.
+        Pre-integration texels per scalar axis and along the length axis
+        (``table_axis="auto"`` may build up to twice ``res_s``, see below).
     length_axis : {"auto", "log", "linear"}
         The table's length axis: logarithmic (Kraus et al. 2004), linear, or
         auto (default): per table the one that interpolates the opacity along
@@ -131,7 +132,10 @@ class Renderer:
         pieces puts texels on the transfer function's control points over
         the range where it has extinction, support spreads them evenly over
         that range, uniform over the whole field range; auto (default) takes
-        pieces only where an even support axis would smear the function.
+        an even support axis of ``res_s`` up to ``2 * res_s`` texels (the
+        fewest that smear the function by at most 2/255; the scene's
+        ``table`` has the shape built) and pieces only where even that
+        smears.  An explicit axis keeps ``table_res``.
     debug : bool
         Check the GL error state after every draw (raises :class:`GLError`).
     early_termination : bool

@@ -33,7 +33,10 @@ Scalar axes (``axis``):
   this; a gentle bend does not need the knots, whose lookup costs a binary
   search per fragment end.  On a log length axis "auto" also sets the
   shortest tabulated length (:func:`auto_min_length`) from the largest
-  optical depth ``tau_max * max_length``.
+  optical depth ``tau_max * max_length``.  :func:`preintegrate` keeps the
+  ``res_s`` it is given; a renderer's ``table_axis="auto"``
+  (:func:`auto_resolution`) first tries an even support axis of up to twice
+  the texels asked for, and takes the knots only where that still smears.
 
 Length axis ``"auto"`` (the renderer's default): ``"linear"`` or ``"log"``,
 whichever interpolates ``1 - exp(-d L)`` more closely for extinctions up to
@@ -50,7 +53,7 @@ from ..sorter.workers import map_blocks, threads
 from .length_axis import LENGTH_AXES, auto_length_axis
 
 __all__ = ["preintegrate", "PreintegrationTable", "table_smearing", "piece_knots", "auto_axis",
-           "auto_min_length", "AXES", "MAX_KNOTS", "PER_PIECE", "AUTO_SMEAR", "LINEAR_DEPTH"]
+           "auto_resolution", "auto_min_length", "AXES", "MAX_KNOTS", "PER_PIECE", "AUTO_SMEAR", "LINEAR_DEPTH"]
 
 #: Scalar axes of a table (see the module doc).
 AXES = ("auto", "uniform", "support", "pieces")
@@ -111,6 +114,28 @@ def auto_axis(tf, s_range, res_s) -> str:
     if dev > AUTO_SMEAR and piece_knots(tf, (lo, hi), int(res_s)) is not None:
         return "pieces"
     return "support"
+
+
+def auto_resolution(tf, s_range, res_s, max_res=None) -> tuple:
+    """The scalar axis and resolution a renderer's ``table_axis="auto"`` takes
+    for ``tf`` over the TF-coordinate range ``s_range`` when ``res_s`` texels
+    are asked for: ``("support", n)`` with the smallest ``n`` of ``res_s,
+    res_s + res_s // 4, ..., 2 * res_s`` (at most ``max_res``) at which an even
+    axis over the support smears the function by at most :data:`AUTO_SMEAR`
+    (:func:`table_smearing`), else :func:`auto_axis` at ``res_s`` (knots,
+    ``"pieces"``, where they fit).  An even axis is looked up with one
+    multiply-add per fragment end, the knots with a binary search: a finer
+    even table costs build time and memory once, not draw time."""
+    res_s = int(res_s)
+    top = 2 * res_s if max_res is None else max(res_s, min(2 * res_s, int(max_res)))
+    (lo, hi), clip = _support_range(tf, s_range)
+    if clip is None:
+        return "support", res_s
+    step = max(1, res_s // 4)
+    for n in range(res_s, top + 1, step):
+        if table_smearing(tf, (lo, hi), n)[0] <= AUTO_SMEAR:
+            return "support", n
+    return auto_axis(tf, s_range, res_s), res_s
 
 
 def auto_min_length(tf, max_length) -> float:

@@ -5,9 +5,13 @@ covers, the longest segment and the table's resolution and format; the cache
 keeps the most recently used ones (each is ``res_s**2 * res_l`` texels of
 16 B) and releases the least recently used that no live scene holds.
 
-On a ``"pieces"`` axis (:mod:`.preintegration`; the default ``"auto"``
-takes it where an even axis would smear the function) the scalar
-resolution grows with the number of the function's linear pieces inside the
+The default scalar axis ``"auto"`` may build more scalar texels than
+asked for: an even axis over the transfer function's support of up to twice
+``res_s`` (at most :data:`MAX_AUTO_RES` and the driver's 3D-texture limit)
+where that smears the function by at most 2/255 of its largest extinction
+(:func:`~.preintegration.auto_resolution`; the table's shape and the log
+say what was built), else the knots of a ``"pieces"`` axis.  On a
+``"pieces"`` axis the scalar resolution grows with the number of the function's linear pieces inside the
 table's range, to :data:`PER_PIECE` texel intervals each, up to
 :data:`MAX_AUTO_RES` texels.
 """
@@ -18,7 +22,7 @@ import warnings
 import numpy as np
 
 from .length_axis import LENGTH_AXES, auto_length_axis, length_axis_errors
-from .preintegration import AXES, PER_PIECE, auto_axis, auto_min_length, table_smearing
+from .preintegration import AUTO_SMEAR, AXES, PER_PIECE, auto_min_length, auto_resolution, table_smearing
 from .table_probe import TableProbe, check_table_size
 
 __all__ = ["TableCache", "MAX_TABLES", "MAX_AUTO_RES", "scalar_resolution"]
@@ -27,8 +31,9 @@ log = logging.getLogger(__name__)
 
 #: Tables kept per context (least recently used released first).
 MAX_TABLES = 8
-#: Largest scalar resolution the "pieces" axis chooses by itself (a 256 x 256
-#: x 64 RGBA32F table is 64 MiB).
+#: Largest scalar resolution the "pieces" and "auto" axes choose by themselves
+#: (a 256 x 256 x 64 RGBA32F table is 64 MiB; llvmpipe samples a 512 x 512 x 64
+#: one wrongly, :mod:`.table_probe`).
 MAX_AUTO_RES = 256
 
 
@@ -53,8 +58,10 @@ class TableCache:
     ``length_axis``)
     table_format : "f4" | "f2"
     table_axis : "auto" | "pieces" | "support" | "uniform" (:mod:`.preintegration`;
-    "auto" picks "pieces" or "support" per transfer function and range, and
-    the log length axis' shortest length)
+    "auto" picks per transfer function and range an even "support" axis of
+    ``res_s`` to ``2 * res_s`` texels or, where even that smears, "pieces",
+    and the log length axis' shortest length; an explicit axis keeps
+    ``res_s``)
     """
 
     def __init__(self, ctx, moderngl, table_res, length_axis, table_format, table_axis="auto"):
@@ -81,20 +88,21 @@ class TableCache:
             if length_axis == "auto":
                 length_axis = _auto_length_axis(tf, max_length, self.res_l)
                 min_length = auto_min_length(tf, max_length) if length_axis == "log" else None
-            if axis == "auto":     # decided once, at the resolution asked for
-                axis = auto_axis(tf, s_range, self.res_s)
+            if self._probe is None:
+                from .context import context_info
+                self._probe = TableProbe(self.ctx, self._mgl, context_info(self.ctx))
+            res_s = self.res_s
+            if axis == "auto":
+                axis, res_s = _auto_scalar_axis(tf, s_range, self.res_s, self._probe.info)
                 if length_axis == "log":
                     min_length = auto_min_length(tf, max_length)
-            res_s = scalar_resolution(tf, s_range, self.res_s, axis)
+            res_s = scalar_resolution(tf, s_range, res_s, axis)
             table = tf.preintegrate(res_s=res_s, res_l=self.res_l, max_length=max_length,
                                     length_axis=length_axis, s_range=s_range,
                                     axis=axis, min_length=min_length)
             _warn_if_coarse(tf, table)
             data = table.rgba if self.table_format == "f4" else table.rgba.astype(np.float16)
             shape = (res_s, res_s, self.res_l)
-            if self._probe is None:
-                from .context import context_info
-                self._probe = TableProbe(self.ctx, self._mgl, context_info(self.ctx))
             check_table_size(shape, data.nbytes, self._probe.info)
             tex = self.ctx.texture3d(shape, 4, np.ascontiguousarray(data), dtype=self.table_format)
             tex.filter = (self._mgl.LINEAR, self._mgl.LINEAR)
@@ -142,6 +150,22 @@ def _auto_length_axis(tf, max_length, res_l):
              "error along %d layers: linear %.3g/255, log %.3g/255)", choice,
              float(tf.tau_max) * float(max_length), res_l, 255 * err["linear"], 255 * err["log"])
     return choice
+
+
+def _auto_scalar_axis(tf, s_range, res_s, info):
+    """(axis, res_s) "auto" takes (:func:`~.preintegration.auto_resolution`):
+    an even support axis of up to twice ``res_s`` texels (at most
+    :data:`MAX_AUTO_RES` and the driver's GL_MAX_3D_TEXTURE_SIZE in ``info``)
+    where that resolves the function, else the knots; logged."""
+    cap = max(int(res_s), MAX_AUTO_RES)
+    limit = int(info.get("max_3d_texture_size") or 0)
+    if limit:
+        cap = min(cap, limit)
+    axis, res = auto_resolution(tf, s_range, res_s, max_res=cap)
+    log.info("table scalar axis auto -> %s, %d texels (%d asked for; an even axis of up to %d "
+             "texels tried first, kept where it smears the function by at most %.3g/255)",
+             axis, res, int(res_s), min(2 * int(res_s), cap), 255 * AUTO_SMEAR)
+    return axis, res
 
 
 def _warn_if_coarse(tf, table):
