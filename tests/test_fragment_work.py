@@ -53,7 +53,7 @@ TABLE = (48, 32)
 def check(renderer, mesh, tf, cam, size=40, rmse=0.5, mx=4.0, **opts):
     ref = render_reference(mesh, "f", tf, cam, size, size)
     assert ref[..., 3].max() > 0.2                        # something to judge
-    r = renderer(size, size, table_res=TABLE, **opts)
+    r = renderer(size, size, table_res=TABLE, table_axis="pieces", **opts)
     sc = r.scene(mesh, field="f", tf=tf)
     assert sc.table.axis == "pieces" and sc.table.warp_size == 16
     frame = r.render(sc, cam, sort_backend="numpy")
@@ -90,7 +90,7 @@ def test_quad_path_and_hull_footprint(renderer):
     pts = pts ** 2                                     # cells from small to large
     mesh = TetMesh(pts, tets, fields={"f": seismic_field(pts)})
     cam = Camera.orbit(mesh, 50, 15)
-    r = renderer(64, 64, footprint="hull", table_res=TABLE)
+    r = renderer(64, 64, footprint="hull", table_res=TABLE, table_axis="pieces")
     tf = many_pieces_tf(mesh, tau=4.0)
     sc = r.scene(mesh, field="f", tf=tf)
     ref = render_reference(mesh, "f", tf, cam, 64, 64)

@@ -1,6 +1,7 @@
 """The table's automatic scalar axis (``table_axis="auto"``, the default):
-knots on the control points only where an even axis over the support would
-smear the transfer function by more than 2/255, and the log length axis'
+an even axis over the support of up to twice the texels asked for where
+that smears the transfer function by at most 2/255, knots on the control
+points only where even that smears, and the log length axis'
 shortest length from the largest optical depth; judged against the exact
 segment integrator and the exact reference renderer."""
 
@@ -13,7 +14,7 @@ from tetsprite import Camera
 from tetsprite.renderer.exact import render_reference
 from tetsprite.renderer.image import image_error
 from tetsprite.renderer.preintegration import (AUTO_SMEAR, LINEAR_DEPTH, auto_axis,
-                                               auto_min_length, table_smearing)
+                                               auto_min_length, auto_resolution, table_smearing)
 from tetsprite.renderer.transfer import TransferFunction
 from tetsprite.sorter.mesh import TetMesh
 from tetsprite.sorter.samples import grid_tets, seismic_field
@@ -46,6 +47,25 @@ def test_auto_keeps_the_even_axis_for_gentle_bends_and_knots_for_a_sharp_step():
     # no extinction anywhere: nothing to place knots on
     clear = TransferFunction([0, 1], [[1, 0, 0]] * 2, [0, 0])
     assert auto_axis(clear, (0.0, 1.0), 128) == "support"
+
+
+def test_auto_resolution_takes_the_fewest_even_texels_that_resolve_the_function():
+    tf = narrow()
+    sup = tf.support()
+    axis, n = auto_resolution(tf, (0.0, 1.0), 128)
+    assert axis == "support" and 128 < n <= 256
+    assert table_smearing(tf, sup, n)[0] <= AUTO_SMEAR
+    for fewer in range(128, n, 32):              # every coarser candidate smears
+        assert table_smearing(tf, sup, fewer)[0] > AUTO_SMEAR
+    # gentle bends: the resolution asked for
+    assert auto_resolution(wide(), (0.0, 1.0), 128) == ("support", 128)
+    # even twice the texels smear the step: knots at the resolution asked for
+    assert all(table_smearing(tf, sup, m)[0] > AUTO_SMEAR for m in range(48, 97, 12))
+    assert auto_resolution(tf, (0.0, 1.0), 48) == ("pieces", 48)
+    # the finer even axis must fit the limit it is given
+    assert auto_resolution(tf, (0.0, 1.0), 128, max_res=n - 1) == ("pieces", 128)
+    clear = TransferFunction([0, 1], [[1, 0, 0]] * 2, [0, 0])
+    assert auto_resolution(clear, (0.0, 1.0), 128) == ("support", 128)
 
 
 def test_auto_tables_report_the_axis_they_took():
@@ -126,3 +146,36 @@ def test_default_renderer_takes_auto_and_renders_a_wide_band_exactly(renderer, p
     assert sc.table.axis == "support" and sc.table.warp_size == 0
     err = image_error(r.render(sc, cam).image, ref)
     assert err["rmse_255"] <= 0.1 and err["max_255"] <= 2.0, err
+
+
+def _narrow_grid():
+    pts, tets = grid_tets(8)
+    mesh = TetMesh(pts, tets, fields={"f": seismic_field(pts)})
+    v = mesh.field("f")
+    lo, hi = float(v.min()), float(v.max())
+    c, w, h = 0.5, 0.02, 0.002
+    x = np.array([0.0, c - w / 2, c - w / 4, c - h / 2, c + h / 2, c + w / 4, c + w / 2, 1.0])
+    warm, cold = (1.0, 0.45, 0.05), (0.1, 0.45, 1.0)
+    rgb = [(0.3, 0.0, 0.3), warm, warm, warm, cold, cold, cold, (1.0, 1.0, 0.0)]
+    tf = TransferFunction(lo + x * (hi - lo), rgb, 60.0 * np.array([0, 0, 1, 1, 1, 1, 0, 0.0]))
+    return mesh, tf
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("perspective", [False, True])
+def test_default_renderer_takes_a_finer_even_axis_for_a_sharp_step(renderer, perspective):
+    mesh, tf = _narrow_grid()
+    cam = Camera.orbit(mesh, 30, 20, perspective=perspective)
+    ref = render_reference(mesh, "f", tf, cam, 48, 48)
+    assert ref[..., 3].max() > 0.3
+    r = renderer(48, 48)
+    sc = r.scene(mesh, field="f", tf=tf)
+    n = sc.table.rgba.shape[1]
+    assert sc.table.axis == "support" and sc.table.warp_size == 0 and 128 < n <= 256
+    assert sc.table.rgba.shape[0] == 64                   # the length axis as asked
+    assert table_smearing(tf, sc.table.s_range, n)[0] <= AUTO_SMEAR
+    err = image_error(r.render(sc, cam).image, ref)
+    assert err["rmse_255"] <= 0.1 and err["max_255"] <= 2.0, err
+    # an explicit axis keeps the resolution asked for
+    even = renderer(48, 48, table_axis="support")
+    assert even.scene(mesh, field="f", tf=tf).table.rgba.shape[1] == 128
