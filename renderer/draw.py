@@ -77,6 +77,7 @@ from .context import GLError, check_error, context_info, create_context, current
 from .frame import Frame
 from .programs import ProgramCache, program_key, uniforms
 from .scene import Scene
+from .length_axis import LENGTH_AXES
 from .preintegration import AXES
 from .statistics import FragmentCounter
 from .tables import TableCache
@@ -114,9 +115,14 @@ class Renderer:
         null: projection and sprite size only (the paper's Table 4); it
         computes no per-tet constants, so it needs ``fragment="null"``.
     table_res : (res_s, res_l)
-        Pre-integration texels per scalar axis and along the length axis.
-    length_axis : {"log", "linear"}
-        The table's length axis (logarithmic by default, Kraus et al. 2004).
+        Pre-integration texels per scalar axis and along the length axis
+        (``table_axis="auto"`` may build up to twice ``res_s``, see below).
+    length_axis : {"auto", "log", "linear"}
+        The table's length axis: logarithmic (Kraus et al. 2004), linear, or
+        auto (default): per table the one that interpolates the opacity along
+        the length more closely for the transfer function's largest
+        extinction (:mod:`tetsprite.renderer.length_axis`); the scene's
+        ``table.length_axis`` names the one taken.
     layout : {"compact", "paper"}
         Default resident layout of scenes (see :mod:`tetsprite.renderer.buffers`).
     table_format : {"f4", "f2"}
@@ -126,7 +132,10 @@ class Renderer:
         pieces puts texels on the transfer function's control points over
         the range where it has extinction, support spreads them evenly over
         that range, uniform over the whole field range; auto (default) takes
-        pieces only where an even support axis would smear the function.
+        an even support axis of ``res_s`` up to ``2 * res_s`` texels (the
+        fewest that smear the function by at most 2/255; the scene's
+        ``table`` has the shape built) and pieces only where even that
+        smears.  An explicit axis keeps ``table_res``.
     debug : bool
         Check the GL error state after every draw (raises :class:`GLError`).
     early_termination : bool
@@ -149,7 +158,7 @@ class Renderer:
     """
 
     def __init__(self, width, height, framebuffer="rgba32f", fragment=None, vertex="full",
-                 table_res=(128, 64), length_axis="log", layout="compact", table_format="f4",
+                 table_res=(128, 64), length_axis="auto", layout="compact", table_format="f4",
                  debug=False, early_termination=True, opaque=DEFAULT_OPAQUE, footprint="auto",
                  statistics=False, table_axis="auto"):
         for name, v in (("width", width), ("height", height)):
@@ -168,8 +177,8 @@ class Renderer:
                              f"stage; use fragment='null' with it, not {fragment!r}")
         if layout not in buffers.LAYOUTS:
             raise ValueError(f"layout must be one of {buffers.LAYOUTS}, got {layout!r}")
-        if length_axis not in ("log", "linear"):
-            raise ValueError(f"length_axis must be 'log' or 'linear', got {length_axis!r}")
+        if length_axis not in LENGTH_AXES:
+            raise ValueError(f"length_axis must be one of {LENGTH_AXES}, got {length_axis!r}")
         if footprint not in FOOTPRINTS:
             raise ValueError(f"footprint must be one of {FOOTPRINTS}, got {footprint!r}")
         if table_format not in ("f4", "f2"):

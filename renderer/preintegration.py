@@ -33,7 +33,15 @@ Scalar axes (``axis``):
   this; a gentle bend does not need the knots, whose lookup costs a binary
   search per fragment end.  On a log length axis "auto" also sets the
   shortest tabulated length (:func:`auto_min_length`) from the largest
-  optical depth ``tau_max * max_length``.
+  optical depth ``tau_max * max_length``.  :func:`preintegrate` keeps the
+  ``res_s`` it is given; a renderer's ``table_axis="auto"``
+  (:func:`auto_resolution`) first tries an even support axis of up to twice
+  the texels asked for, and takes the knots only where that still smears.
+
+Length axis ``"auto"`` (the renderer's default): ``"linear"`` or ``"log"``,
+whichever interpolates ``1 - exp(-d L)`` more closely for extinctions up to
+``tau_max`` (:func:`tetsprite.renderer.length_axis.auto_length_axis`; the
+log axis with the shortest length of :func:`auto_min_length`).
 """
 
 import math
@@ -42,9 +50,10 @@ import numpy as np
 
 from ..sorter.arrays import readonly
 from ..sorter.workers import map_blocks, threads
+from .length_axis import LENGTH_AXES, auto_length_axis
 
 __all__ = ["preintegrate", "PreintegrationTable", "table_smearing", "piece_knots", "auto_axis",
-           "auto_min_length", "AXES", "MAX_KNOTS", "PER_PIECE", "AUTO_SMEAR", "LINEAR_DEPTH"]
+           "auto_resolution", "auto_min_length", "AXES", "MAX_KNOTS", "PER_PIECE", "AUTO_SMEAR", "LINEAR_DEPTH"]
 
 #: Scalar axes of a table (see the module doc).
 AXES = ("auto", "uniform", "support", "pieces")
@@ -107,6 +116,28 @@ def auto_axis(tf, s_range, res_s) -> str:
     return "support"
 
 
+def auto_resolution(tf, s_range, res_s, max_res=None) -> tuple:
+    """The scalar axis and resolution a renderer's ``table_axis="auto"`` takes
+    for ``tf`` over the TF-coordinate range ``s_range`` when ``res_s`` texels
+    are asked for: ``("support", n)`` with the smallest ``n`` of ``res_s,
+    res_s + res_s // 4, ..., 2 * res_s`` (at most ``max_res``) at which an even
+    axis over the support smears the function by at most :data:`AUTO_SMEAR`
+    (:func:`table_smearing`), else :func:`auto_axis` at ``res_s`` (knots,
+    ``"pieces"``, where they fit).  An even axis is looked up with one
+    multiply-add per fragment end, the knots with a binary search: a finer
+    even table costs build time and memory once, not draw time."""
+    res_s = int(res_s)
+    top = 2 * res_s if max_res is None else max(res_s, min(2 * res_s, int(max_res)))
+    (lo, hi), clip = _support_range(tf, s_range)
+    if clip is None:
+        return "support", res_s
+    step = max(1, res_s // 4)
+    for n in range(res_s, top + 1, step):
+        if table_smearing(tf, (lo, hi), n)[0] <= AUTO_SMEAR:
+            return "support", n
+    return auto_axis(tf, s_range, res_s), res_s
+
+
 def auto_min_length(tf, max_length) -> float:
     """The shortest length of a log length axis under ``"auto"``: where the
     optical depth at ``tf.tau_max`` is :data:`LINEAR_DEPTH`, within
@@ -137,7 +168,6 @@ def _support_range(tf, s_range):
     return (nlo, nhi), sup
 
 
-
 def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
                  min_length=None, s_range=None, n_steps=None, axis="uniform"):
     """The 3D pre-integration table ``(s_front, s_back, length) -> RGBA`` of
@@ -150,10 +180,12 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
     max_length : float > 0
         Longest segment the table covers (e.g. the mesh's longest edge);
         longer segments are clamped to it.
-    length_axis : {"log", "linear"}
+    length_axis : {"log", "linear", "auto"}
         log: layer ``l`` holds length ``min_length * (max_length /
         min_length) ** (l / (res_l - 1))``; linear: ``max_length * l / (res_l - 1)``
-        (layer 0 is length 0).
+        (layer 0 is length 0); auto: the one of the two that interpolates
+        the opacity more closely (module doc), its log axis with the shortest
+        length of :func:`auto_min_length` unless ``min_length`` is given.
     min_length : float, optional
         Shortest tabulated length of the log axis (default ``max_length / 1000``).
     s_range : (lo, hi), optional
@@ -186,6 +218,13 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
         raise ValueError(f"s_range must be finite with lo < hi, got {(lo, hi)!r}")
     if axis not in AXES:
         raise ValueError(f"axis must be one of {AXES}, got {axis!r}")
+    if length_axis not in LENGTH_AXES:
+        raise ValueError(f"length_axis must be one of {LENGTH_AXES}, got {length_axis!r}")
+    if length_axis == "auto":
+        lmin = auto_min_length(tf, max_length) if min_length is None else float(min_length)
+        length_axis = auto_length_axis(tf.tau_max, max_length, res_l, lmin)
+        if length_axis == "log":
+            min_length = lmin
     if axis == "auto":
         axis = auto_axis(tf, (lo, hi), res_s)
         if length_axis == "log" and min_length is None:
@@ -195,11 +234,9 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
         if not 0 < min_length < max_length:
             raise ValueError(f"need 0 < min_length < max_length, got {min_length!r}, {max_length!r}")
         lengths = min_length * (max_length / min_length) ** (np.arange(res_l) / (res_l - 1))
-    elif length_axis == "linear":
+    else:
         min_length = 0.0
         lengths = max_length * np.arange(res_l) / (res_l - 1)
-    else:
-        raise ValueError(f"length_axis must be 'log' or 'linear', got {length_axis!r}")
     clip = None
     if axis != "uniform":
         (lo, hi), clip = _support_range(tf, (lo, hi))
