@@ -66,10 +66,13 @@
 #ifndef BLOCK
 #define BLOCK 1
 #endif
-/* ST_NEED (from the host): the state word of the banded path that holds the
- * largest row's candidate pixels when they did not fit its scratch. */
-#ifndef ST_NEED
-#error "build with ST_NEED (tetsprite.sorter.boundary_cl)"
+/* From the host (tetsprite.sorter.boundary_cl): the banded path's out[]
+ * holds its state words, then its edges from word OUT_HEAD on; ST_NEED is the
+ * word that holds the largest row's candidate pixels when they did not fit
+ * its scratch, ST_CLIP the word project raises when a triangle reaches the
+ * near plane (the host then projects the view itself). */
+#if !defined(ST_NEED) || !defined(ST_CLIP) || !defined(OUT_HEAD)
+#error "build with ST_NEED, ST_CLIP and OUT_HEAD (tetsprite.sorter.boundary_cl)"
 #endif
 /* PERSP (0 or 1) is a build-time define: perspective depths are 1 / the
  * screen-linear 1/z, and fragments at depth <= 0 are left out. */
@@ -77,7 +80,6 @@
 #define FACE_ENTRY 0x80000000u
 /* Boxes narrower than this many columns are their own span (banded path). */
 #define NARROW_BOX 8
-#define COVER_CHUNK 8
 #define CELL_MASK 0x7FFFFFFFu
 
 /* One projected triangle in registers. */
@@ -247,36 +249,25 @@ inline int cover_span(const tri_t *T, uint kt, int j, int2 sp, __global int *res
     double w0 = T->z[0], w1 = T->z[1], w2 = T->z[2];
 #endif
     int n = 0;
-    /* COVER_CHUNK columns at a time: the tests and depths of the whole chunk
-     * first (straight-line code the compiler can vectorise; columns past
-     * the span and pixels left out get NaN), then the fragments placed */
-    for (int i0 = sp.x; i0 <= sp.y; i0 += COVER_CHUNK) {
-        double dd[COVER_CHUNK];
-        for (int u = 0; u < COVER_CHUNK; ++u) {
-            double px = (double)(i0 + u) + 0.5;
-            double e0 = c0 - d0 * (px - X1);
-            double e1 = c1 - d1 * (px - X2);
-            double e2 = c2 - d2 * (px - X0);
-            double tot = e0 + e1 + e2;
-            int in = tot != 0.0 && ((e0 >= 0.0 && e1 >= 0.0 && e2 >= 0.0) ||
-                                    (e0 <= 0.0 && e1 <= 0.0 && e2 <= 0.0));
-            double l0 = e0 / tot, l1 = e1 / tot, l2 = e2 / tot;
-            double d = l0 * w0 + l1 * w1 + l2 * w2;
+    for (int i = sp.x; i <= sp.y; ++i) {
+        double px = (double)i + 0.5;
+        double e0 = c0 - d0 * (px - X1);
+        double e1 = c1 - d1 * (px - X2);
+        double e2 = c2 - d2 * (px - X0);
+        double tot = e0 + e1 + e2;
+        if (!(tot != 0.0 && ((e0 >= 0.0 && e1 >= 0.0 && e2 >= 0.0) ||
+                             (e0 <= 0.0 && e1 <= 0.0 && e2 <= 0.0))))
+            continue;
+        double d = e0 / tot * w0 + e1 / tot * w1 + e2 / tot * w2;
 #if PERSP
-            d = 1.0 / d;
-            in = in && d > 0.0;
+        d = 1.0 / d;
+        if (!(d > 0.0))
+            continue;
 #endif
-            dd[u] = in && i0 + u <= sp.y ? d : NAN;
-        }
-        int m = min(COVER_CHUNK, sp.y - i0 + 1);
-        for (int u = 0; u < m; ++u) {
-            if (isnan(dd[u]))
-                continue;
-            int p = end[i0 + u]++;
-            dep[p] = dd[u];
-            key[p] = kt;
-            ++n;
-        }
+        int p = end[i]++;
+        dep[p] = d;
+        key[p] = kt;
+        ++n;
     }
     return n;
 }
@@ -428,7 +419,7 @@ inline void atom_max_long(volatile __global long *p, long v)
  * 1) ints) and fragment scratch (depth, key: scratch entries).  A row with
  * more candidate pixels than that is skipped and its need raised in
  * state[ST_NEED] (the host grows the scratch and runs the view again);
- * writes the edge set, edges[] and the state words as rows does. */
+ * writes the edge set, and the state words and the edges in out[]. */
 __kernel void bands(__global const double *restrict tri, __global const uint *restrict cellf,
                     __global const int *restrict nbr, __global const int4 *restrict box,
                     const int k, const int W, const int H, const int band,
@@ -436,9 +427,10 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
                     __global int2 *restrict rsp_all, __global int *restrict hist_all,
                     __global double *restrict depth_all, __global uint *restrict key_all,
                     const long scratch, volatile __global ulong *table, const uint mask,
-                    const ulong gen, __global ulong *edges, const long cap,
-                    volatile __global long *state)
+                    const ulong gen, __global long *out, const long cap)
 {
+    volatile __global long *state = out;
+    __global ulong *edges = (__global ulong *)(out + OUT_HEAD);
     int g = get_global_id(0);
     int r0 = g * band, r1 = min(H, r0 + band);
     if (r0 >= H)
@@ -486,5 +478,80 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
         if (m)
             one_row(tri, cellf, nbr, 0, m, rt, rsp, W, j, start, end, dep, key, table, mask,
                     gen, edges, cap, state);
+    }
+}
+
+/* P. The banded path's projection on the device (before B, for views that
+ * clip nothing): per boundary triangle t of the mesh (k of them, its corners
+ * corner[3t..3t+3) among the boundary vertices pts[3v..3v+3), its outward
+ * normal[3t..], rounding bound[t] and cell[t]), the oracle's facing test and
+ * projection (tetsprite.sorter.nonconvex.project_boundary: the same
+ * expressions, in the same order) into tri[9t..], its pixel box into box[t]
+ * (empty for an edge-on triangle) and cellf[t].  view[] = origin (the image
+ * centre, or the eye), right, up, forward (3 each), sx, sy, near.  Work-item
+ * 0 zeroes the state words of out[] but ST_CLIP; a used triangle with a
+ * corner at depth <= near (perspective) sets state[ST_CLIP] to this view's
+ * stamp (a count of the views that never repeats) and gets an empty box. */
+__kernel void project(__global const double *restrict pts, __global const int *restrict corner,
+                      __global const double *restrict normal, __global const double *restrict bound,
+                      __global const int *restrict cell, const int k, const int W, const int H,
+                      const double o0, const double o1, const double o2, const double r0,
+                      const double r1, const double r2, const double u0, const double u1,
+                      const double u2, const double f0, const double f1, const double f2,
+                      const double sx, const double sy, const double near, const long stamp,
+                      __global double *restrict tri, __global int4 *restrict box,
+                      __global uint *restrict cellf, volatile __global long *out)
+{
+    int g = get_global_id(0);
+    if (g == 0)
+        for (int w = 0; w < OUT_HEAD; ++w)
+            if (w != ST_CLIP)
+                out[w] = 0;
+    int t0 = g * BLOCK, t1 = min(k, t0 + BLOCK);
+    for (int t = t0; t < t1; ++t) {
+        double n0 = normal[3 * t], n1 = normal[3 * t + 1], n2 = normal[3 * t + 2];
+        int c[3] = {corner[3 * t], corner[3 * t + 1], corner[3 * t + 2]};
+#if PERSP
+        __global const double *p = pts + 3 * (size_t)c[0];
+        double s = n0 * (p[0] - o0) + n1 * (p[1] - o1) + n2 * (p[2] - o2);
+#else
+        double s = n0 * f0 + n1 * f1 + n2 * f2;
+#endif
+        double bd = bound[t];
+        int facing = s > bd ? 1 : (s < -bd ? -1 : 0);
+        cellf[t] = (uint)cell[t] | (facing == 1 ? 0u : FACE_ENTRY);
+        if (facing == 0) {
+            box[t] = (int4)(0, -1, 0, -1);
+            continue;
+        }
+        tri_t T;
+        int behind = 0;
+        for (int v = 0; v < 3; ++v) {
+            __global const double *p = pts + 3 * (size_t)c[v];
+            double q0 = p[0] - o0, q1 = p[1] - o1, q2 = p[2] - o2;
+            double a = q0 * r0 + q1 * r1 + q2 * r2;
+            double b = q0 * u0 + q1 * u1 + q2 * u2;
+            double z = q0 * f0 + q1 * f1 + q2 * f2;
+#if PERSP
+            behind |= !(z > near);
+            a = a / z;
+            b = b / z;
+#endif
+            T.x[v] = (a / sx + 1.0) * 0.5 * (double)W;
+            T.y[v] = (1.0 - b / sy) * 0.5 * (double)H;
+            T.z[v] = z;
+        }
+        if (behind) {
+            out[ST_CLIP] = stamp;
+            box[t] = (int4)(0, -1, 0, -1);
+            continue;
+        }
+        __global double *d = tri + 9 * (size_t)t;
+        for (int v = 0; v < 3; ++v) {
+            d[v] = T.x[v];
+            d[3 + v] = T.y[v];
+            d[6 + v] = T.z[v];
+        }
+        box[t] = pixel_box(&T, W, H);
     }
 }

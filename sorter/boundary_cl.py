@@ -65,6 +65,8 @@ BANDED_MAX_TRIANGLES = 1 << 13
 BANDS_PER_CU = 16        # bands of rows per compute unit on CPU devices (banded path)
 _MIN_SCRATCH = 1 << 12   # fragment scratch entries per band to start with (banded path)
 _ST_NEED = BND_ST_SIZE   # state word of the banded path: the largest row's candidates
+_ST_CLIP = BND_ST_SIZE + 1   # ... and the stamp of a view whose projection reached the near plane
+_OUT_HEAD = 8            # the banded path's out[]: its state words, then its edges
 _BAND_BYTES = 24         # per triangle and band: the band's list (index, rows), a row's list
 
 
@@ -88,6 +90,28 @@ def for_engine(env, topo):
              env.name)
     geometry = nonconvex.boundary_geometry(topo)
     return lambda grid: nonconvex.boundary_edges(topo, grid, geometry)
+
+
+class _LastView(dict):
+    """``BoundaryPass.last`` of a banded view: its triangles (live ones),
+    bins (triangle-row pairs) and candidates (pixels of their boxes) are
+    counted from the host projection of the view when first asked for (the
+    device projected it)."""
+
+    def __init__(self, geometry, grid, **items):
+        super().__init__(**items)
+        self._view = (geometry, grid)
+
+    def __missing__(self, key):
+        if key not in ("triangles", "bins", "candidates"):
+            raise KeyError(key)
+        pb = nonconvex.project_boundary(*self._view)
+        i0, i1, j0, j1 = nonconvex.pixel_boxes(pb.x, pb.y, self._view[1].width,
+                                               self._view[1].height)
+        rows, cols = np.maximum(j1 - j0 + 1, 0), np.maximum(i1 - i0 + 1, 0)
+        self.update(triangles=len(pb.cells), bins=int((rows * (cols > 0)).sum()),
+                    candidates=int((rows * cols).sum()))
+        return self[key]
 
 
 def _elapsed(ev):
@@ -126,16 +150,21 @@ class BoundaryPass:
         self._host = mf.USE_HOST_PTR if env.is_cpu else mf.COPY_HOST_PTR
         self._nbr_host = np.ascontiguousarray(topo.nbr, dtype=np.int32)
         self.nbr = cl.Buffer(env.ctx, mf.READ_ONLY | self._host, hostbuf=self._nbr_host)
-        defines = [{"BLOCK": self.block, "PERSP": p, "ST_NEED": _ST_NEED} for p in (0, 1)]
+        defines = [{"BLOCK": self.block, "PERSP": p, "ST_NEED": _ST_NEED, "ST_CLIP": _ST_CLIP,
+                    "OUT_HEAD": _OUT_HEAD} for p in (0, 1)]
         self.k_fill = env.kernel("boundary", "bin_fill", defines[0])
         self.k_rows = [env.kernel("boundary", "rows", d) for d in defines]
         self.k_bands = [env.kernel("boundary", "bands", d) for d in defines]
+        self.k_project = [env.kernel("boundary", "project", d) for d in defines]
+        self._args = {}          # kernel -> the arguments it holds (set again only if changed)
+        self._static = None      # the boundary's geometry on the device (device projection)
+        self._stamp = 0          # views run (the device projection's stamp)
+        self._zero_head = np.zeros(_OUT_HEAD, np.int64)
         # the banded path: bands of rows, a few per compute unit on a CPU
         # device (one row each on a GPU), and each band's fragment scratch
         # (entries, grown to the largest row seen)
         self.n_bands = BANDS_PER_CU * env.compute_units if env.is_cpu else None
         self.scratch = _MIN_SCRATCH
-        self._state = np.zeros(_ST_NEED + 1, np.int64)
         self._upload = None      # this view's host arrays, alive until its read-back
         self._bufs = {}
         # work-items of rows: on a CPU device a few per compute unit, each
@@ -180,6 +209,13 @@ class BoundaryPass:
     # ------------------------------------------------------------ one view
     def edges(self, grid) -> Tuple[np.ndarray, np.ndarray, int]:
         """The boundary edges for the pixel rays of ``grid`` (a :class:`PixelGrid`)."""
+        nb = len(self.geometry.cells)
+        if nb and (self.path == "banded" or (self.path == "auto" and nb <= BANDED_MAX_TRIANGLES)) \
+                and self._banded_fits(nb, grid.width, grid.height):
+            out = self._banded(None, None, None, grid)
+            if out is not None:
+                return out
+            # a triangle reaches the near plane: clipped on the host
         pb = nonconvex.project_boundary(self.geometry, grid)
         k = len(pb.cells)
         empty = np.zeros(0, np.int32)
@@ -272,32 +308,78 @@ class BoundaryPass:
         """True when the banded path's buffers for ``k`` triangles fit the budget."""
         return self._banded_bytes(k, W, H, self.scratch) <= self.budget
 
+    def _call(self, kernel, gs, ls, *args):
+        """Enqueues ``kernel``, setting only the arguments that changed since
+        its last launch."""
+        held = self._args.setdefault(kernel, [None] * len(args))
+        for i, a in enumerate(args):
+            h = held[i]
+            if h is not a and (type(h) is not type(a) or h != a):
+                kernel.set_arg(i, a)
+                held[i] = a
+        return self.env.cl.enqueue_nd_range_kernel(self.env.queue, kernel, gs, ls)
+
+    def _static_buffers(self):
+        """The boundary's view-independent arrays on the device (once per mesh)."""
+        if self._static is None:
+            g, cl = self.geometry, self.env.cl
+            mf = cl.mem_flags
+            arrays = (np.ascontiguousarray(g.points, np.float64),
+                      np.ascontiguousarray(g.corner, np.int32),
+                      np.ascontiguousarray(g.normal, np.float64),
+                      np.ascontiguousarray(g.bound, np.float64),
+                      np.ascontiguousarray(g.cells, np.int32))
+            self._static = tuple(cl.Buffer(self.env.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
+                                           hostbuf=a) for a in arrays)
+        return self._static
+
+    def _project(self, grid, k, d_tri, d_box, d_cellf, d_out):
+        """Enqueues the device projection of the view (kernel ``project``);
+        returns its stamp."""
+        vc = nonconvex.view_constants(grid)
+        self._stamp += 1
+        gs, ls = self._launch_1d((k + self.block - 1) // self.block)
+        f64 = np.float64
+        self._call(self.k_project[int(vc.persp)], gs, ls, *self._static_buffers(), np.int32(k),
+                   np.int32(vc.width), np.int32(vc.height),
+                   *(f64(c) for v in (vc.origin, vc.right, vc.up, vc.forward) for c in v),
+                   f64(vc.sx), f64(vc.sy), f64(1e-9 * self.geometry.size), np.int64(self._stamp),
+                   d_tri, d_box, d_cellf, d_out)
+        return self._stamp
+
     def _banded(self, pb, live, boxes, grid):
-        """The view in one launch of ``bands`` (see kernels/boundary.cl)."""
+        """The view in one launch of ``bands`` (see kernels/boundary.cl), its
+        triangles projected on the device (``pb`` None: kernel ``project``
+        first; None returned when a triangle reaches the near plane) or by
+        the host (``pb``, ``live``, ``boxes``: the live triangles and the
+        oracle's pixel boxes)."""
         cl, q = self.env.cl, self.env.queue
         W, H = grid.width, grid.height
-        k = len(live)
-        i0, i1, j0, j1 = boxes
-        box = np.empty((k, 4), np.int32)
-        for c, v in enumerate((i0, i1, j0, j1)):
-            box[:, c] = v[live]
-        tri = np.concatenate([pb.x[live], pb.y[live], pb.z[live]], axis=1)
-        cellf = (pb.cells[live].astype(np.uint32)
-                 | np.where(pb.facing[live] == 1, 0, 1 << 31).astype(np.uint32))
-        self._upload = (tri, cellf, box)          # alive until the blocking read below
-        d_tri, d_cellf, d_box = (self._buf(n, a.nbytes) for n, a in
-                                 (("b_tri", tri), ("b_cellf", cellf), ("b_box", box)))
-        for dst, a in ((d_tri, tri), (d_cellf, cellf), (d_box, box)):
-            cl.enqueue_copy(q, dst, a, is_blocking=False)
+        device = pb is None
+        if device:
+            k = len(self.geometry.cells)
+            d_tri, d_cellf, d_box = (self._buf(n, b * k) for n, b in
+                                     (("b_tri", 72), ("b_cellf", 4), ("b_box", 16)))
+        else:
+            k = len(live)
+            i0, i1, j0, j1 = boxes
+            box = np.empty((k, 4), np.int32)
+            for c, v in enumerate((i0, i1, j0, j1)):
+                box[:, c] = v[live]
+            tri = np.concatenate([pb.x[live], pb.y[live], pb.z[live]], axis=1)
+            cellf = (pb.cells[live].astype(np.uint32)
+                     | np.where(pb.facing[live] == 1, 0, 1 << 31).astype(np.uint32))
+            self._upload = (tri, cellf, box)          # alive until the blocking read below
+            d_tri, d_cellf, d_box = (self._buf(n, a.nbytes) for n, a in
+                                     (("b_tri", tri), ("b_cellf", cellf), ("b_box", box)))
+            for dst, a in ((d_tri, tri), (d_cellf, cellf), (d_box, box)):
+                cl.enqueue_copy(q, dst, a, is_blocking=False)
         band, n_bands = self._band_rows(H)
         gs, ls = self._launch_1d(n_bands)
-        d_state = self._buf("b_state", self._state.nbytes)
         tlist, rt, rsp = (self._buf(n, b * gs[0] * k) for n, b in
                           (("b_tlist", 12), ("b_rt", 4), ("b_rsp", 8)))
         hist = self._buf("hist", 8 * gs[0] * (W + 1))
         kbands = self.k_bands[int(grid.persp)]
-        state = self._state
-        first = np.empty(min(self.edge_cap, _FIRST_READ), np.uint64)
         while True:
             if self._banded_bytes(k, W, H, self.scratch) > self.budget:
                 raise BoundaryBudgetError(
@@ -308,45 +390,48 @@ class BoundaryPass:
                     "larger budget_bytes to BoundaryPass")
             cap, scratch = self.edge_cap, self.scratch
             gen = self._next_generation()
-            edges = self._buf("edges", 8 * cap)
+            out = self._buf("b_out", 8 * (_OUT_HEAD + cap))
             depth = self._buf("depth", 8 * gs[0] * scratch)
             key = self._buf("key", 4 * gs[0] * scratch)
-            state[:] = 0
-            cl.enqueue_copy(q, d_state, state, is_blocking=False)
-            # reads tri, cellf, nbr, box; writes the edge set, edges[] and the state words
-            ev = kbands(q, gs, ls, d_tri, d_cellf, self.nbr, d_box, np.int32(k), np.int32(W),
-                        np.int32(H), np.int32(band), tlist, rt, rsp, hist, depth, key,
-                        np.int64(scratch), self._table, np.uint32(2 * cap - 1), np.uint64(gen),
-                        edges, np.int64(cap), d_state)
-            cl.enqueue_copy(q, first, edges, is_blocking=False)
-            cl.enqueue_copy(q, state, d_state)
-            if state[_ST_NEED] > scratch:
-                self.scratch = _pow2(int(state[_ST_NEED]))
+            if device:
+                stamp = self._project(grid, k, d_tri, d_box, d_cellf, out)
+            else:
+                cl.enqueue_copy(q, out, self._zero_head, is_blocking=False)
+            # reads tri, cellf, nbr, box; writes the edge set, and the state
+            # words and the edges in out[]
+            ev = self._call(kbands, gs, ls, d_tri, d_cellf, self.nbr, d_box, np.int32(k),
+                            np.int32(W), np.int32(H), np.int32(band), tlist, rt, rsp, hist,
+                            depth, key, np.int64(scratch), self._table, np.uint32(2 * cap - 1),
+                            np.uint64(gen), out, np.int64(cap))
+            # the state words and the first edges in one read
+            head = np.empty(_OUT_HEAD + min(cap, _FIRST_READ), np.int64)
+            cl.enqueue_copy(q, head, out)
+            if device and head[_ST_CLIP] == stamp:
+                return None
+            if head[_ST_NEED] > scratch:
+                self.scratch = _pow2(int(head[_ST_NEED]))
                 log.debug("boundary pass: band scratch of %d short, growing to %d", scratch,
                           self.scratch)
                 continue
-            if not state[BND_ST_FULL]:
+            if not head[BND_ST_FULL]:
                 break
             self.edge_cap = 4 * cap
-            first = np.empty(min(self.edge_cap, _FIRST_READ), np.uint64)
             log.debug("boundary pass: edge set of %d full, growing to %d", cap, self.edge_cap)
         self._upload = None
-        rows = np.maximum(j1[live] - j0[live] + 1, 0)
-        self.last = {"triangles": len(pb.cells), "path": "banded", "slabs": 1,
-                     "bins": int(rows.sum()),
-                     "candidates": int((rows * np.maximum(i1[live] - i0[live] + 1, 0)).sum()),
-                     "fill_s": 0.0, "rows_s": _elapsed(ev)}
-        return self._read_edges(first, edges, state)
+        self.last = _LastView(self.geometry, grid, path="banded", slabs=1, fill_s=0.0,
+                              projected="device" if device else "host", rows_s=_elapsed(ev))
+        return self._read_edges(head[_OUT_HEAD:].view(np.uint64), out, head, 8 * _OUT_HEAD)
 
-    def _read_edges(self, first, edges, state):
+    def _read_edges(self, first, edges, state, offset=0):
         """(src, dst, fragments) from the edge set: ``first`` holds its first
-        edges (read with the state words), the rest is read here if any."""
+        edges (read with the state words), the rest is read here if any
+        (from byte ``offset`` of the buffer ``edges``)."""
         n = int(state[BND_ST_EDGES])
         if n <= len(first):
             keys = first[:n].copy()
         else:
             keys = np.empty(n, np.uint64)
-            self.env.cl.enqueue_copy(self.env.queue, keys, edges)
+            self.env.cl.enqueue_copy(self.env.queue, keys, edges, src_offset=offset)
         keys &= np.uint64((1 << BND_GEN_SHIFT) - 1)
         keys.sort()
         cell_mask = np.uint64((1 << BND_CELL_BITS) - 1)

@@ -37,8 +37,9 @@ import numpy as np
 from . import twin
 from .view import Perspective, local_projection
 
-__all__ = ["boundary_edges", "boundary_geometry", "project_boundary", "depth_order_edges",
-           "extra_csr", "ExtraEdges", "BoundaryGeometry", "ProjectedBoundary"]
+__all__ = ["boundary_edges", "boundary_geometry", "project_boundary", "project_points",
+           "view_constants", "depth_order_edges", "extra_csr", "ExtraEdges", "BoundaryGeometry",
+           "ProjectedBoundary", "ViewConstants"]
 
 
 class ExtraEdges(NamedTuple):
@@ -103,15 +104,66 @@ def boundary_geometry(topo) -> BoundaryGeometry:
                             corner.reshape(ids.shape).astype(np.int64))
 
 
-def _facing(geom, grid):
+class ViewConstants(NamedTuple):
+    """What the boundary pass needs of a :class:`PixelGrid`: origin (the image
+    centre, or the eye), right, up, forward ((3,) tuples of floats, the
+    camera's basis), sx, sy (:attr:`PixelGrid.half_extent`), width, height,
+    persp.  The numpy pass and the device pass project with these numbers."""
+    origin: tuple
+    right: tuple
+    up: tuple
+    forward: tuple
+    sx: float
+    sy: float
+    width: int
+    height: int
+    persp: bool
+
+
+_last_view = [None, None]     # the last grid and its constants (views repeat)
+
+
+def view_constants(grid) -> ViewConstants:
+    """The :class:`ViewConstants` of ``grid`` (the last one memoised)."""
+    if _last_view[0] == grid:
+        return _last_view[1]
+    right, up, f = grid.camera.basis()
+    sx, sy = grid.half_extent
+    vc = ViewConstants(*(tuple(float(c) for c in v) for v in (grid.origin, right, up, f)),
+                       float(sx), float(sy), int(grid.width), int(grid.height), bool(grid.persp))
+    _last_view[:] = [grid, vc]
+    return vc
+
+
+def _dot(a0, a1, a2, v):
+    """a0 * v[0] + a1 * v[1] + a2 * v[2], elementwise in this order (the device
+    pass evaluates the same expression, operation for operation)."""
+    return a0 * v[0] + a1 * v[1] + a2 * v[2]
+
+
+def _facing(geom, vc):
     """+1 where the ray leaves the mesh through the boundary face (back-facing),
     -1 where it enters (front-facing), 0 edge-on; (nb,) int8."""
     n, p0 = geom.normal, geom.tri[:, 0]
-    if grid.persp:
-        s = np.einsum("ij,ij->i", n, p0 - np.asarray(grid.origin))
+    if vc.persp:
+        o = vc.origin
+        s = n[:, 0] * (p0[:, 0] - o[0]) + n[:, 1] * (p0[:, 1] - o[1]) + n[:, 2] * (p0[:, 2] - o[2])
     else:
-        s = n @ np.asarray(grid.forward)
+        s = _dot(n[:, 0], n[:, 1], n[:, 2], vc.forward)
     return np.where(s > geom.bound, 1, np.where(s < -geom.bound, -1, 0)).astype(np.int8)
+
+
+def project_points(p, vc: ViewConstants):
+    """Points (k, 3) float64 (user coordinates) -> pixel coordinates x, y and
+    depth z, (k,) float64 each, as :meth:`PixelGrid.project` defines them,
+    evaluated elementwise in a fixed order (the device pass's order)."""
+    o = vc.origin
+    q0, q1, q2 = p[:, 0] - o[0], p[:, 1] - o[1], p[:, 2] - o[2]
+    a, b, z = _dot(q0, q1, q2, vc.right), _dot(q0, q1, q2, vc.up), _dot(q0, q1, q2, vc.forward)
+    if vc.persp:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a, b = a / z, b / z
+    return (a / vc.sx + 1.0) * 0.5 * vc.width, (1.0 - b / vc.sy) * 0.5 * vc.height, z
 
 
 def _clip_near(tri, z, front, near):
@@ -149,11 +201,12 @@ def project_boundary(geom: BoundaryGeometry, grid) -> ProjectedBoundary:
     boundary vertex is projected once; in perspective, triangles wholly
     behind the near plane (depth 1e-9 of the mesh's size) are dropped and
     straddling ones clipped to it, placed after the others."""
-    facing = _facing(geom, grid)
+    vc = view_constants(grid)
+    facing = _facing(geom, vc)
     use = np.flatnonzero(facing != 0)
     cells, facing = geom.cells[use], facing[use]
     corner = geom.corner[use]
-    X, Y, Z = grid.project(geom.points)
+    X, Y, Z = project_points(geom.points, vc)
     x, y, z = X[corner], Y[corner], Z[corner]
     if grid.persp:
         near = 1e-9 * geom.size
@@ -162,7 +215,7 @@ def project_boundary(geom: BoundaryGeometry, grid) -> ProjectedBoundary:
         if not keep.all():
             part = np.flatnonzero(front.any(axis=1) & ~keep)
             tri, reps = _clip_near(geom.tri[use[part]], z[part], front[part], near)
-            cx, cy, cz = (v.reshape(-1, 3) for v in grid.project(tri.reshape(-1, 3)))
+            cx, cy, cz = (v.reshape(-1, 3) for v in project_points(tri.reshape(-1, 3), vc))
             x, y, z = (np.concatenate([v[keep], c]) for v, c in ((x, cx), (y, cy), (z, cz)))
             cells = np.concatenate([cells[keep], np.repeat(cells[part], reps)])
             facing = np.concatenate([facing[keep], np.repeat(facing[part], reps)])
