@@ -37,8 +37,10 @@
  *                  in the keys, and a slot of another generation is free.
  *
  *   The banded path (B. bands) does steps 1 and 2 in one launch, with no
- *   per-row words from the host: the host uploads the oracle's pixel box of
- *   each triangle; each work-item takes a band of rows, lists the triangles
+ *   per-row words from the host: P. project (the oracle's facing test,
+ *   projection and pixel box per boundary triangle, on the device, from the
+ *   mesh's boundary uploaded once) or the host (views that reach the near
+ *   plane: it clips) gives the triangles and their pixel boxes; each work-item takes a band of rows, lists the triangles
  *   whose box meets its band, and per row the ones that span it, and treats
  *   the row as step 2 does in its own scratch.  The host takes it when the
  *   per-band lists (k triangles each at most) fit the budget; a row over

@@ -1,24 +1,31 @@
 """The exact mode's boundary pass on the OpenCL device (kernels/boundary.cl).
 
 The same extra edges as the numpy pass
-(:func:`tetsprite.sorter.nonconvex.boundary_edges`, the oracle): the host
-projects the boundary with the oracle's own code
-(:func:`~tetsprite.sorter.nonconvex.project_boundary`), the device bins the
-triangles by image row, lists each pixel's fragments, sorts them by depth
-and emits the edges into a hash set.  Coverage and depths are the oracle's
-float64 expressions with contraction off, so the fragments, their order and
-the edges are the same bit for bit.
+(:func:`tetsprite.sorter.nonconvex.boundary_edges`, the oracle): the
+boundary is projected with the oracle's expressions
+(:func:`~tetsprite.sorter.nonconvex.project_boundary`, written elementwise
+in a fixed order so that the device evaluates them operation for
+operation), the device bins the triangles by image row, lists each pixel's
+fragments, sorts them by depth and emits the edges into a hash set.
+Coverage and depths are the oracle's float64 expressions with contraction
+off, so the fragments, their order and the edges are the same bit for bit.
 
-Two paths give the same edges.  The *banded* path (one launch per view,
-taken when its buffers fit ``budget_bytes``): the host uploads the
-triangles and the oracle's pixel box of each, and each work-item lists the
-triangles of its band of rows itself; memory 24 bytes per triangle per band
+Two paths give the same edges.  The *banded* path (taken when its buffers
+fit ``budget_bytes``): kernel ``project`` projects every boundary triangle
+of the mesh on the device from its geometry, uploaded once per mesh (a view
+with a triangle at the near plane is projected, and clipped, by the host
+instead, and its triangles uploaded), then one launch of ``bands``, in
+which each work-item lists the triangles of its band of rows itself; one
+read-back brings the state words and the first edges; kernel arguments are
+set again only when they change.  Memory 24 bytes per triangle per band
 (16 bands per compute unit on a CPU device, one row each on a GPU), 8 *
 (width + 1) and 12 per fragment-scratch entry per band (the scratch grows to
 the largest row's candidates, a view whose row did not fit is run again).
 The *binned* path (large boundaries, small budgets) counts rows on the host
-and bins on the device (two launches).  ``path`` picks one ("auto": banded
-up to :data:`BANDED_MAX_TRIANGLES` live triangles when it fits the budget).
+and bins on the device (two launches).  ``path`` picks one ("auto": banded,
+projected on the device, up to :data:`BANDED_MAX_TRIANGLES` boundary
+triangles; above, banded up to that many live triangles of the host's
+projection; when it fits the budget).
 
 Memory per view of the binned path: 12 bytes per candidate (triangle, pixel)
 pair of the rows processed at once (the fragment scratch: a depth and a key for each column
