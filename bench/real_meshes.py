@@ -6,8 +6,8 @@ at the rendering resolution, the MPVONC-style heuristic), ray-order
 violations per mode (pixel rays of a --check-size image), render time at
 --size, and a thumbnail.  For non-convex meshes also the exact mode's
 boundary pass alone, the numpy pass and the device pass side by side with
-the MPVO sort it corrects (medians of --repeat runs after a warm-up, in
-the same run), and whether the two passes gave the same edges.  Writes
+the MPVO sort it corrects (medians of --repeat runs after a warm-up,
+interleaved in the same run), and whether the two passes gave the same edges.  Writes
 bench/results/real_meshes.{json,md} and bench/results/real_meshes/<name>.png.
 """
 
@@ -62,32 +62,56 @@ def median_ms(fn, repeat):
     return float(np.median(times)) * 1e3
 
 
+def interleaved_ms(fns, repeat):
+    """Median wall times (ms) of the callables ``fns`` (name -> fn), each run
+    once as a warm-up, then ``repeat`` rounds of one run of each in turn (so
+    that a slow spell of the machine hits all of them alike)."""
+    for fn in fns.values():
+        fn()
+    times = {k: [] for k in fns}
+    for _ in range(repeat):
+        for k, fn in fns.items():
+            t = time.perf_counter()
+            fn()
+            times[k].append(time.perf_counter() - t)
+    return {k: float(np.median(v)) * 1e3 for k, v in times.items()}
+
+
 def boundary_times(topo, sorter_obj, grid, repeat):
     """The exact mode's boundary pass against the MPVO sort it corrects, for
-    one view: a dict of medians (ms) of the MPVO sort, the numpy pass and the
-    sorter engine's pass (the device pass on an OpenCL engine), and whether
-    the two passes gave the same edges."""
+    one view: a dict of medians (ms) of the numpy pass, then, interleaved
+    (:func:`interleaved_ms`), of the MPVO sort, the sorter engine's pass (the
+    device pass on an OpenCL engine) and the device pass along each of its
+    paths with the device time of its kernels; and whether the passes gave
+    the same edges."""
     from ..sorter import nonconvex
     geometry = nonconvex.boundary_geometry(topo)
-    mpvo = median_ms(lambda: sorter_obj.sort(mode="mpvo", **grid.view), repeat)
-    host = median_ms(lambda: nonconvex.boundary_edges(topo, grid, geometry), repeat)
-    dev = median_ms(lambda: sorter_obj.engine.boundary_edges(grid), repeat)
-    a = nonconvex.boundary_edges(topo, grid, geometry)
-    b = sorter_obj.engine.boundary_edges(grid)
-    same = bool(np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1]) and a[2] == b[2])
-    out = {"mpvo_ms": mpvo, "numpy_ms": host, "device_ms": dev, "same_edges": same,
-           "edges": int(len(a[0])), "fragments": int(a[2]), "engine": sorter_obj.backend}
+    # the numpy pass on its own (its tens of MB would leave the caches cold
+    # for whatever ran after it in a round)
+    numpy_ms = median_ms(lambda: nonconvex.boundary_edges(topo, grid, geometry), repeat)
+    fns = {"mpvo_ms": lambda: sorter_obj.sort(mode="mpvo", **grid.view),
+           "device_ms": lambda: sorter_obj.engine.boundary_edges(grid)}
+    passes, kern = {}, {}
     env = getattr(sorter_obj.engine, "env", None)
     if env is not None:
         from ..sorter.boundary_cl import BoundaryPass, device_supports
         if device_supports(env):
-            # the device pass along each of its paths, in the same run
             for path in ("banded", "binned"):
-                bp = BoundaryPass(env, topo, path=path)
-                out[f"{path}_ms"] = median_ms(lambda: bp.edges(grid), repeat)
-                c = bp.edges(grid)
-                out["same_edges"] &= bool(np.array_equal(a[0], c[0]) and
-                                          np.array_equal(a[1], c[1]) and a[2] == c[2])
+                passes[path], kern[path] = BoundaryPass(env, topo, path=path), []
+                def run(bp=passes[path], k=kern[path]):
+                    bp.edges(grid)
+                    k.append(bp.last["rows_s"] + bp.last["fill_s"])
+                fns[f"{path}_ms"] = run
+    out = interleaved_ms(fns, repeat)
+    out["numpy_ms"] = numpy_ms
+    for path, k in kern.items():     # the device time of its kernels (the rest: host, launches)
+        out[f"{path}_kernel_ms"] = float(np.median(k[1:])) * 1e3
+    a = nonconvex.boundary_edges(topo, grid, geometry)
+    same = True
+    for c in [sorter_obj.engine.boundary_edges(grid)] + [bp.edges(grid) for bp in passes.values()]:
+        same &= bool(np.array_equal(a[0], c[0]) and np.array_equal(a[1], c[1]) and a[2] == c[2])
+    out.update(same_edges=same, edges=int(len(a[0])), fragments=int(a[2]),
+               engine=sorter_obj.backend)
     return out
 
 
@@ -179,7 +203,8 @@ def markdown(doc):
            "read with `drop_degenerate=True`. Boundary pass (non-convex meshes): the exact mode's "
            f"extra edges for the {st['size']} image alone, numpy pass and device pass, against the "
            f"MPVO sort of the same view; medians of {st.get('repeat', 1)} runs after a warm-up, "
-           "side by side in one run; *same* says whether both passes gave the same edges."
+           "side by side (interleaved; the numpy pass on its own) in one run; *same* says "
+           "whether both passes gave the same edges."
            + _runs_note(rows), "",
            "| file | read by | file cells | repairs | tets | convex | sort ms mpvo / exact / mpvonc "
            "| ray-order violations mpvo / exact / mpvonc | released (exact) "
@@ -214,6 +239,11 @@ def _paths(b):
     return f"{b['banded_ms']:.1f} / {b['binned_ms']:.1f}"
 
 
+def _kernel(b):
+    """The banded path's kernel ms (the rest of its time is the host's)."""
+    return f"{b['banded_kernel_ms']:.2f}" if "banded_kernel_ms" in b else "—"
+
+
 def _runs_note(rows):
     """A sentence on the runs the rows come from, when there were several."""
     dates = sorted({r["run_date"] for r in rows if r.get("run_date")})
@@ -231,8 +261,8 @@ def boundary_block(doc):
     st = doc["results"]["settings"]
     out = ["| file | tets | boundary fragments | MPVO sort ms | boundary pass ms, "
            "numpy | device | device / MPVO | numpy / device | banded / binned path ms "
-           "| same edges |",
-           "|---|---|---|---|---|---|---|---|---|---|"]
+           "| banded kernels ms | same edges |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in doc["results"]["rows"]:
         b = row.get("boundary")
         if b is None:
@@ -240,13 +270,15 @@ def boundary_block(doc):
         out.append(f"| {pathlib.Path(row['file']).parent.name}/{row['name']} | {row['tets']:,} | "
                    f"{b['fragments']:,} | {b['mpvo_ms']:.1f} | {b['numpy_ms']:.1f} | "
                    f"{b['device_ms']:.1f} | {b['device_ms'] / b['mpvo_ms']:.2f}× | "
-                   f"{b['numpy_ms'] / b['device_ms']:.0f}× | {_paths(b)} | "
+                   f"{b['numpy_ms'] / b['device_ms']:.0f}× | {_paths(b)} | {_kernel(b)} | "
                    f"{'yes' if b['same_edges'] else '**no**'} |")
     out.append("")
     out.append(f"At {st['size']}, medians of {st.get('repeat', 1)} runs after a warm-up, side by "
-               "side in one run; *device* is the sorter's pass, *banded / binned* the device "
-               "pass forced along each of its two paths (the binned one is the two-launch pass "
-               "with the rows counted on the host)." + _runs_note(doc["results"]["rows"]))
+               "side (interleaved; the numpy pass on its own) in one run; *device* is the "
+               "sorter's pass, *banded / binned* the device pass forced along each of its two paths (the binned one is the two-launch pass "
+               "with the rows counted on the host); *banded kernels* the device time of the banded "
+               "path's kernels (event profiling), the rest of its time is the host's and the "
+               "launches'." + _runs_note(doc["results"]["rows"]))
     return "\n".join(out) + "\n"
 
 
