@@ -23,9 +23,9 @@ set again only when they change.  Memory 24 bytes per triangle per band
 the largest row's candidates, a view whose row did not fit is run again).
 The *binned* path (large boundaries, small budgets) counts rows on the host
 and bins on the device (two launches).  ``path`` picks one ("auto": banded,
-projected on the device, up to :data:`BANDED_MAX_TRIANGLES` boundary
-triangles; above, banded up to that many live triangles of the host's
-projection; when it fits the budget).
+projected on the device, up to :data:`BANDED_DEVICE_MAX` boundary
+triangles; above, banded up to :data:`BANDED_MAX_TRIANGLES` live triangles
+of the host's projection; when it fits the budget).
 
 Memory per view of the binned path: 12 bytes per candidate (triangle, pixel)
 pair of the rows processed at once (the fragment scratch: a depth and a key for each column
@@ -69,6 +69,10 @@ _FIRST_READ = 1 << 12    # edges read back with the state words (more in a secon
 #: every triangle cost up to 1.7x the binned path).
 PATHS = ("auto", "banded", "binned")
 BANDED_MAX_TRIANGLES = 1 << 13
+#: The most boundary triangles "auto" sends banded with the device projection
+#: (measured the same way: 0.6-0.7x the binned path's time at 13-16k boundary
+#: triangles, the largest boundaries of the real-mesh collection).
+BANDED_DEVICE_MAX = 1 << 14
 BANDS_PER_CU = 16        # bands of rows per compute unit on CPU devices (banded path)
 _MIN_SCRATCH = 1 << 12   # fragment scratch entries per band to start with (banded path)
 _ST_NEED = BND_ST_SIZE   # state word of the banded path: the largest row's candidates
@@ -217,7 +221,7 @@ class BoundaryPass:
     def edges(self, grid) -> Tuple[np.ndarray, np.ndarray, int]:
         """The boundary edges for the pixel rays of ``grid`` (a :class:`PixelGrid`)."""
         nb = len(self.geometry.cells)
-        if nb and (self.path == "banded" or (self.path == "auto" and nb <= BANDED_MAX_TRIANGLES)) \
+        if nb and (self.path == "banded" or (self.path == "auto" and nb <= BANDED_DEVICE_MAX)) \
                 and self._banded_fits(nb, grid.width, grid.height):
             out = self._banded(None, None, None, grid)
             if out is not None:
