@@ -171,6 +171,7 @@ class BoundaryPass:
         self._static = None      # the boundary's geometry on the device (device projection)
         self._stamp = 0          # views run (the device projection's stamp)
         self._zero_head = np.zeros(_OUT_HEAD, np.int64)
+        self._out_cleared = None     # the out[] buffer whose head was zeroed once
         # the banded path: bands of rows, a few per compute unit on a CPU
         # device (one row each on a GPU), and each band's fragment scratch
         # (entries, grown to the largest row seen)
@@ -402,6 +403,9 @@ class BoundaryPass:
             cap, scratch = self.edge_cap, self.scratch
             gen = self._next_generation()
             out = self._buf("b_out", 8 * (_OUT_HEAD + cap))
+            if out is not self._out_cleared:      # a new buffer: no stale stamp in its head
+                cl.enqueue_copy(q, out, self._zero_head, is_blocking=False)
+                self._out_cleared = out
             depth = self._buf("depth", 8 * gs[0] * scratch)
             key = self._buf("key", 4 * gs[0] * scratch)
             if device:
