@@ -68,13 +68,13 @@
 #ifndef BLOCK
 #define BLOCK 1
 #endif
-/* From the host (tetsprite.sorter.boundary_cl): the banded path's out[]
- * holds its state words, then its edges from word OUT_HEAD on; ST_NEED is the
+/* From the table (tetsprite.sorter.constants): the banded path's out[]
+ * holds its state words, then its edges from word BND_OUT_HEAD on; BND_ST_NEED is the
  * word that holds the largest row's candidate pixels when they did not fit
- * its scratch, ST_CLIP the word project raises when a triangle reaches the
+ * its scratch, BND_ST_CLIP the word project raises when a triangle reaches the
  * near plane (the host then projects the view itself). */
-#if !defined(ST_NEED) || !defined(ST_CLIP) || !defined(OUT_HEAD)
-#error "build with ST_NEED, ST_CLIP and OUT_HEAD (tetsprite.sorter.boundary_cl)"
+#if !defined(BND_ST_NEED) || !defined(BND_ST_CLIP) || !defined(BND_OUT_HEAD)
+#error "build with tetsprite.sorter.constants.kernel_defines() as -D options"
 #endif
 /* PERSP (0 or 1) is a build-time define: perspective depths are 1 / the
  * screen-linear 1/z, and fragments at depth <= 0 are left out. */
@@ -420,7 +420,7 @@ inline void atom_max_long(volatile __global long *p, long v)
  * hands the row to one_row with the work-item's pixel starts (hist, 2 (W +
  * 1) ints) and fragment scratch (depth, key: scratch entries).  A row with
  * more candidate pixels than that is skipped and its need raised in
- * state[ST_NEED] (the host grows the scratch and runs the view again);
+ * state[BND_ST_NEED] (the host grows the scratch and runs the view again);
  * writes the edge set, and the state words and the edges in out[]. */
 __kernel void bands(__global const double *restrict tri, __global const uint *restrict cellf,
                     __global const int *restrict nbr, __global const int4 *restrict box,
@@ -432,7 +432,7 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
                     const ulong gen, __global long *out, const long cap)
 {
     volatile __global long *state = out;
-    __global ulong *edges = (__global ulong *)(out + OUT_HEAD);
+    __global ulong *edges = (__global ulong *)(out + BND_OUT_HEAD);
     int g = get_global_id(0);
     int r0 = g * band, r1 = min(H, r0 + band);
     if (r0 >= H)
@@ -474,7 +474,7 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
             need += sp.y - sp.x + 1;
         }
         if (need > scratch) {
-            atom_max_long(&state[ST_NEED], need);
+            atom_max_long(&state[BND_ST_NEED], need);
             continue;
         }
         if (m)
@@ -491,8 +491,8 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
  * expressions, in the same order) into tri[9t..], its pixel box into box[t]
  * (empty for an edge-on triangle) and cellf[t].  view[] = origin (the image
  * centre, or the eye), right, up, forward (3 each), sx, sy, near.  Work-item
- * 0 zeroes the state words of out[] but ST_CLIP; a used triangle with a
- * corner at depth <= near (perspective) sets state[ST_CLIP] to this view's
+ * 0 zeroes the state words of out[] but BND_ST_CLIP; a used triangle with a
+ * corner at depth <= near (perspective) sets state[BND_ST_CLIP] to this view's
  * stamp (a count of the views that never repeats) and gets an empty box. */
 __kernel void project(__global const double *restrict pts, __global const int *restrict corner,
                       __global const double *restrict normal, __global const double *restrict bound,
@@ -506,8 +506,8 @@ __kernel void project(__global const double *restrict pts, __global const int *r
 {
     int g = get_global_id(0);
     if (g == 0)
-        for (int w = 0; w < OUT_HEAD; ++w)
-            if (w != ST_CLIP)
+        for (int w = 0; w < BND_OUT_HEAD; ++w)
+            if (w != BND_ST_CLIP)
                 out[w] = 0;
     int t0 = g * BLOCK, t1 = min(k, t0 + BLOCK);
     for (int t = t0; t < t1; ++t) {
@@ -544,7 +544,7 @@ __kernel void project(__global const double *restrict pts, __global const int *r
             T.z[v] = z;
         }
         if (behind) {
-            out[ST_CLIP] = stamp;
+            out[BND_ST_CLIP] = stamp;
             box[t] = (int4)(0, -1, 0, -1);
             continue;
         }

@@ -45,8 +45,8 @@ import numpy as np
 from ..errors import TetspriteError
 from . import nonconvex
 from .constants import (
-    BND_CELL_BITS, BND_GEN_SHIFT, BND_GENERATIONS, BND_ST_EDGES, BND_ST_FRAGS, BND_ST_FULL,
-    BND_ST_SIZE,
+    BND_CELL_BITS, BND_GEN_SHIFT, BND_GENERATIONS, BND_OUT_HEAD, BND_ST_CLIP, BND_ST_EDGES,
+    BND_ST_FRAGS, BND_ST_FULL, BND_ST_NEED, BND_ST_SIZE,
 )
 from .errors import NoDeviceError
 
@@ -75,9 +75,6 @@ BANDED_MAX_TRIANGLES = 1 << 13
 BANDED_DEVICE_MAX = 1 << 14
 BANDS_PER_CU = 16        # bands of rows per compute unit on CPU devices (banded path)
 _MIN_SCRATCH = 1 << 12   # fragment scratch entries per band to start with (banded path)
-_ST_NEED = BND_ST_SIZE   # state word of the banded path: the largest row's candidates
-_ST_CLIP = BND_ST_SIZE + 1   # ... and the stamp of a view whose projection reached the near plane
-_OUT_HEAD = 8            # the banded path's out[]: its state words, then its edges
 _BAND_BYTES = 24         # per triangle and band: the band's list (index, rows), a row's list
 
 
@@ -161,8 +158,7 @@ class BoundaryPass:
         self._host = mf.USE_HOST_PTR if env.is_cpu else mf.COPY_HOST_PTR
         self._nbr_host = np.ascontiguousarray(topo.nbr, dtype=np.int32)
         self.nbr = cl.Buffer(env.ctx, mf.READ_ONLY | self._host, hostbuf=self._nbr_host)
-        defines = [{"BLOCK": self.block, "PERSP": p, "ST_NEED": _ST_NEED, "ST_CLIP": _ST_CLIP,
-                    "OUT_HEAD": _OUT_HEAD} for p in (0, 1)]
+        defines = [{"BLOCK": self.block, "PERSP": p} for p in (0, 1)]
         self.k_fill = env.kernel("boundary", "bin_fill", defines[0])
         self.k_rows = [env.kernel("boundary", "rows", d) for d in defines]
         self.k_bands = [env.kernel("boundary", "bands", d) for d in defines]
@@ -170,7 +166,7 @@ class BoundaryPass:
         self._args = {}          # kernel -> the arguments it holds (set again only if changed)
         self._static = None      # the boundary's geometry on the device (device projection)
         self._stamp = 0          # views run (the device projection's stamp)
-        self._zero_head = np.zeros(_OUT_HEAD, np.int64)
+        self._zero_head = np.zeros(BND_OUT_HEAD, np.int64)
         self._out_cleared = None     # the out[] buffer whose head was zeroed once
         # the banded path: bands of rows, a few per compute unit on a CPU
         # device (one row each on a GPU), and each band's fragment scratch
@@ -402,7 +398,7 @@ class BoundaryPass:
                     "larger budget_bytes to BoundaryPass")
             cap, scratch = self.edge_cap, self.scratch
             gen = self._next_generation()
-            out = self._buf("b_out", 8 * (_OUT_HEAD + cap))
+            out = self._buf("b_out", 8 * (BND_OUT_HEAD + cap))
             if out is not self._out_cleared:      # a new buffer: no stale stamp in its head
                 cl.enqueue_copy(q, out, self._zero_head, is_blocking=False)
                 self._out_cleared = out
@@ -419,12 +415,12 @@ class BoundaryPass:
                             depth, key, np.int64(scratch), self._table, np.uint32(2 * cap - 1),
                             np.uint64(gen), out, np.int64(cap))
             # the state words and the first edges in one read
-            head = np.empty(_OUT_HEAD + min(cap, _FIRST_READ), np.int64)
+            head = np.empty(BND_OUT_HEAD + min(cap, _FIRST_READ), np.int64)
             cl.enqueue_copy(q, head, out)
-            if device and head[_ST_CLIP] == stamp:
+            if device and head[BND_ST_CLIP] == stamp:
                 return None
-            if head[_ST_NEED] > scratch:
-                self.scratch = _pow2(int(head[_ST_NEED]))
+            if head[BND_ST_NEED] > scratch:
+                self.scratch = _pow2(int(head[BND_ST_NEED]))
                 log.debug("boundary pass: band scratch of %d short, growing to %d", scratch,
                           self.scratch)
                 continue
@@ -435,7 +431,7 @@ class BoundaryPass:
         self._upload = None
         self.last = _LastView(self.geometry, grid, path="banded", slabs=1, fill_s=0.0,
                               projected="device" if device else "host", rows_s=_elapsed(ev))
-        return self._read_edges(head[_OUT_HEAD:].view(np.uint64), out, head, 8 * _OUT_HEAD)
+        return self._read_edges(head[BND_OUT_HEAD:].view(np.uint64), out, head, 8 * BND_OUT_HEAD)
 
     def _read_edges(self, first, edges, state, offset=0):
         """(src, dst, fragments) from the edge set: ``first`` holds its first

@@ -18,7 +18,7 @@ __all__ = [
     "ST_SIZE", "STATUS_OK", "STATUS_LEVELS_FULL", "ST_PART", "ST_PART_STRIDE", "PO_CLAIM",
     "PO_DONE", "PO_QTAIL", "PO_OBTAIL", "PO_INREAD", "PO_STOLEN", "PO_POLLS", "BND_CELL_BITS", "BND_GEN_SHIFT",
     "BND_GENERATIONS", "BND_ST_EDGES", "BND_ST_FULL", "BND_ST_FRAGS", "BND_ST_SIZE", "BND_PREV_MAX",
-    "kernel_defines",
+    "BND_ST_NEED", "BND_ST_CLIP", "BND_OUT_HEAD", "kernel_defines",
 ]
 
 # Per-cell search word: the in-degree still to come in the low 28 bits, the
@@ -82,6 +82,11 @@ STATUS_OK, STATUS_LEVELS_FULL = 0, 1
 BND_CELL_BITS, BND_GEN_SHIFT, BND_GENERATIONS = 29, 58, 63
 BND_ST_EDGES, BND_ST_FULL, BND_ST_FRAGS, BND_ST_SIZE = 0, 1, 2, 3
 BND_PREV_MAX = 8
+# The banded path's out[] holds its state words, then its edges from word
+# BND_OUT_HEAD on: BND_ST_NEED the largest row's candidates (the host grows
+# the scratch and runs the view again), BND_ST_CLIP the stamp of a view whose
+# projection reached the near plane (the host projects that view itself).
+BND_ST_NEED, BND_ST_CLIP, BND_OUT_HEAD = BND_ST_SIZE, BND_ST_SIZE + 1, 8
 
 
 def kernel_defines() -> Dict[str, str]:
@@ -106,6 +111,8 @@ def kernel_defines() -> Dict[str, str]:
         "BND_CELL_BITS": str(BND_CELL_BITS), "BND_GEN_SHIFT": str(BND_GEN_SHIFT),
         "BND_ST_EDGES": str(BND_ST_EDGES), "BND_ST_FULL": str(BND_ST_FULL),
         "BND_ST_FRAGS": str(BND_ST_FRAGS), "BND_PREV_MAX": str(BND_PREV_MAX),
+        "BND_ST_NEED": str(BND_ST_NEED), "BND_ST_CLIP": str(BND_ST_CLIP),
+        "BND_OUT_HEAD": str(BND_OUT_HEAD),
     }
     for name in ("ST_HEAD", "ST_TAIL", "ST_DONE", "ST_LEVEL_END", "ST_NLEVELS", "ST_STATUS",
                  "ST_LEVEL_CAP", "ST_WORKERS", "ST_PART", "ST_PART_STRIDE", "PO_CLAIM", "PO_DONE",

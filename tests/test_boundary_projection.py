@@ -85,14 +85,15 @@ def test_the_pass_projects_as_the_grid_does():
 def test_a_new_out_buffer_holds_no_stale_clip_stamp(boundary_env):
     # device memory comes uninitialised: a head holding the stamp of the
     # next view must not send it to the host projection
-    from tetsprite.sorter.boundary_cl import _OUT_HEAD, _ST_CLIP, BoundaryPass
+    from tetsprite.sorter.boundary_cl import BoundaryPass
+    from tetsprite.sorter.constants import BND_OUT_HEAD, BND_ST_CLIP
     topo = sorter.Topology(two_blocks())
     grid = PixelGrid.covering(topo.mesh, width=60, height=50, **OUTSIDE[0])
     bp = BoundaryPass(boundary_env, topo)
     cl = boundary_env.cl
-    out = bp._buf("b_out", 8 * (_OUT_HEAD + bp.edge_cap))
-    stale = np.zeros(_OUT_HEAD, np.int64)
-    stale[_ST_CLIP] = bp._stamp + 1
+    out = bp._buf("b_out", 8 * (BND_OUT_HEAD + bp.edge_cap))
+    stale = np.zeros(BND_OUT_HEAD, np.int64)
+    stale[BND_ST_CLIP] = bp._stamp + 1
     cl.enqueue_copy(boundary_env.queue, out, stale)
     same_as_numpy(topo, bp, grid)
     assert bp.last["projected"] == "device"
