@@ -43,18 +43,15 @@ import sys
 import tempfile
 import time
 import warnings
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
 from .. import sorter
 from ..renderer.image import image_error
-from ..renderer.transfer import TransferFunction
-from ..sorter.view import Camera
 from . import report as bench_report
 from .speed_vs_error_common import (
     CACHE,
-    DATA,
     MAX_FRAMES,
     MIN_TIMED_S,
     PEERS,
@@ -63,7 +60,7 @@ from .speed_vs_error_common import (
     SORTS,
     TILE_ROWS,
 )
-from .speed_vs_error_narrow import NARROW_SCENES, narrow_scene
+from .speed_vs_error_front import default_twins, pareto_front
 from .speed_vs_error_peers import _peer_module, _peer_worker, run_peer
 from .speed_vs_error_reference import (
     cached_reference,
@@ -71,99 +68,13 @@ from .speed_vs_error_reference import (
     tiled_reference,
 )
 from .speed_vs_error_report import markdown, merge_reports, plot, readme_block, write_md  # noqa: F401
+from .speed_vs_error_scenes import BenchScene, SceneUnavailable, band_tf, build_scene  # noqa: F401
 
 __all__ = ["SCENES", "Config", "BenchScene", "build_scene", "configurations", "reference_key",
            "cached_reference", "tiled_reference", "measure_sorts", "measure_configs",
            "pareto_front", "default_twins", "run", "main"]
 
 log = logging.getLogger("tetsprite.bench.speed_vs_error")
-
-class SceneUnavailable(RuntimeError):
-    """A scene's data is missing (the message says which file)."""
-
-
-# ---------------------------------------------------------------------- scenes
-@dataclass
-class BenchScene:
-    """One benchmark scene: what is rendered, from where, at which size."""
-    name: str
-    mesh: object
-    field: str
-    tf: TransferFunction
-    cam: Camera
-    width: int
-    height: int
-    description: str = ""
-    notes: list = field(default_factory=list)
-
-
-def band_tf(values, center, width, tau_max, name="viridis"):
-    """viridis over the field's range with one narrow opaque band (fractions of the range)."""
-    lo, hi = float(np.min(values)), float(np.max(values))
-    return TransferFunction.from_colormap(name, field_range=(lo, hi), tau_max=tau_max,
-                                          opacity="band", band_center=center, band_width=width)
-
-
-def _delaunay_mesh(n_points, seed=7):
-    from scipy.spatial import Delaunay
-    rng = np.random.default_rng(seed)
-    p = rng.random((n_points, 3))
-    tets = Delaunay(p).simplices
-    x, y, z = p.T
-    f = (0.5 + 0.25 * np.sin(3 * np.pi * x) * np.sin(2 * np.pi * y)
-         + 0.25 * np.cos(2.4 * np.pi * z + 1.0) * np.cos(np.pi * x))
-    return sorter.TetMesh(p, tets, fields={"wave": f}, drop_degenerate=True)
-
-
-def build_scene(name, quick=False, size=None):
-    """The benchmark scene ``name`` (one of :data:`SCENES`).
-
-    quick : smaller images (128^2) and a 31^3 seismic grid instead of 63^3.
-    size : (width, height), overrides the scene's size.
-    Raises :class:`SceneUnavailable` when its data file is absent.
-    """
-    side = 128 if quick else 512
-    if name == "seismic":
-        n = 31 if quick else 63
-        mesh = sorter.seismic_grid(n)
-        fld = "seismic"
-        tf = band_tf(mesh.field(fld), center=0.14, width=0.06, tau_max=20.0)
-        cam = Camera.orbit(mesh, 30, 20)
-        desc = f"seismic grid {n}^3 hexes x 5 tets (generated), orthographic orbit (30, 20)"
-    elif name == "comb":
-        path = os.path.join(DATA, "comb", "comb_tets.vtu")
-        if not os.path.exists(path):
-            raise SceneUnavailable(f"data file {path} is absent (set TETSPRITE_DATA)")
-        mesh = sorter.read_mesh(path)
-        fld = "density"
-        tf = band_tf(mesh.field(fld), center=0.4, width=0.08, tau_max=2.0)
-        cam = Camera.orbit(mesh, 30, 20, perspective=True)
-        desc = "Combustion Chamber (comb_tets.vtu; real, non-convex), perspective orbit (30, 20)"
-    elif name == "delaunay":
-        npts = 5000 if quick else 20000
-        mesh = _delaunay_mesh(npts)
-        fld = "wave"
-        tf = band_tf(mesh.field(fld), center=0.55, width=0.06, tau_max=30.0)
-        cam = Camera.orbit(mesh, 40, 25, perspective=True)
-        desc = (f"Delaunay of {npts} random points in the unit cube (scipy, seed 7; convex), "
-                "perspective orbit (40, 25)")
-    elif name == "spx":
-        path = os.path.join(DATA, "spx", "spx.inp")
-        if not os.path.exists(path):
-            raise SceneUnavailable(f"data file {path} is absent (set TETSPRITE_DATA)")
-        mesh = sorter.read_mesh(path, drop_degenerate=True)
-        fld = "density"
-        tf = band_tf(mesh.field(fld), center=0.12, width=0.08, tau_max=4.0)
-        cam = Camera.orbit(mesh, 20, 30)
-        desc = "SPX (spx.inp, degenerate cells dropped; strongly non-convex), orthographic orbit (20, 30)"
-    elif name in NARROW_SCENES:
-        mesh, fld, tf, cam, w, h, desc = narrow_scene(name)
-        side = w
-    else:
-        raise ValueError(f"unknown scene {name!r}; choose from {', '.join(SCENES)}")
-    w, h = size if size is not None else (side, side)
-    return BenchScene(name, mesh, fld, tf, cam, int(w), int(h), desc)
-
 
 # ---------------------------------------------------------------------- configurations
 @dataclass(frozen=True)
@@ -367,46 +278,6 @@ def measure_configs(scene, configs, orders, frames, ref=None):
     finally:
         for item in live:
             item[1].release()
-
-
-def pareto_front(times, errors):
-    """Indices of the points not dominated in (time, error), both minimised, by
-    increasing time (then error, then index).  A point is dominated when another
-    is no worse in both and better in one; equal points do not dominate each
-    other, so ties are all on the front.  Non-finite points are never on it."""
-    t = np.asarray(times, dtype=np.float64)
-    e = np.asarray(errors, dtype=np.float64)
-    if t.shape != e.shape or t.ndim != 1:
-        raise ValueError(f"times and errors must be 1-D of one length, got {t.shape}, {e.shape}")
-    ok = np.isfinite(t) & np.isfinite(e)
-    front = []
-    for i in np.flatnonzero(ok):
-        others = ok.copy()
-        others[i] = False
-        dom = others & (t <= t[i]) & (e <= e[i]) & ((t < t[i]) | (e < e[i]))
-        if not dom.any():
-            front.append(int(i))
-    return sorted(front, key=lambda i: (t[i], e[i], i))
-
-
-#: Config fields that only name how a table is asked for; what was built is
-#: compared instead (the row's ``table``).
-_TABLE_REQUEST = ("name", "axis", "table_axis", "length_axis")
-
-
-def default_twins(rows):
-    """Names of the rows that are the default's twins: the same table built
-    (resolution, scalar axis, length axis and lengths: the row's ``table``),
-    every other setting the same, and so the same image (same error).  Their
-    frame times differ from the default's by measurement noise only, so they
-    are shown but neither dominate the default nor count as faster."""
-    d = next((r for r in rows if r["axis"] == "default"), None)
-    if d is None:
-        return set()
-    same = {k: v for k, v in d["options"].items() if k not in _TABLE_REQUEST}
-    return {r["name"] for r in rows if r is not d and r.get("table") == d.get("table")
-            and {k: v for k, v in r["options"].items() if k not in _TABLE_REQUEST} == same
-            and r.get("rmse_255") == d.get("rmse_255") and r.get("max_255") == d.get("max_255")}
 
 
 # ---------------------------------------------------------------------- one scene
