@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-__all__ = ["LENGTH_AXES", "length_axis_errors", "auto_length_axis"]
+__all__ = ["LENGTH_AXES", "length_axis_errors", "smaller_error_axis", "auto_length_axis"]
 
 #: Length axes of a table; "auto" is resolved to one of the others.
 LENGTH_AXES = ("auto", "log", "linear")
@@ -89,9 +89,15 @@ def length_axis_errors(tau_max: float, max_length: float, res_l: int,
             for axis in ("linear", "log")}
 
 
+def smaller_error_axis(errors: dict) -> str:
+    """``"linear"`` or ``"log"``: the axis with the smaller error of
+    ``errors`` (as :func:`length_axis_errors` returns them; linear, the
+    cheaper lookup, on a tie)."""
+    return "log" if errors["log"] < errors["linear"] else "linear"
+
+
 def auto_length_axis(tau_max: float, max_length: float, res_l: int,
                      log_min_length: float) -> str:
     """``"linear"`` or ``"log"``: the axis with the smaller
     :func:`length_axis_errors` (linear on a tie)."""
-    err = length_axis_errors(tau_max, max_length, res_l, log_min_length)
-    return "log" if err["log"] < err["linear"] else "linear"
+    return smaller_error_axis(length_axis_errors(tau_max, max_length, res_l, log_min_length))

@@ -21,7 +21,7 @@ import warnings
 
 import numpy as np
 
-from .length_axis import LENGTH_AXES, auto_length_axis, length_axis_errors
+from .length_axis import LENGTH_AXES, length_axis_errors, smaller_error_axis
 from .preintegration import AUTO_SMEAR, AXES, PER_PIECE, auto_min_length, auto_resolution, table_smearing
 from .table_probe import TableProbe, check_table_size
 
@@ -145,7 +145,7 @@ def _auto_length_axis(tf, max_length, res_l):
     (:func:`~.length_axis.auto_length_axis`), logged with both errors."""
     lmin = auto_min_length(tf, max_length)
     err = length_axis_errors(tf.tau_max, max_length, res_l, lmin)
-    choice = auto_length_axis(tf.tau_max, max_length, res_l, lmin)
+    choice = smaller_error_axis(err)
     log.info("table length axis auto -> %s (tau_max * max_length = %.3g; largest opacity "
              "error along %d layers: linear %.3g/255, log %.3g/255)", choice,
              float(tf.tau_max) * float(max_length), res_l, 255 * err["linear"], 255 * err["log"])

@@ -212,3 +212,9 @@ def test_load_benchmark_results_and_readme_block(tmp_path):
     assert "| loaded |" in sort_load.readme_block(doc, "table")
     with pytest.raises(KeyError, match="table"):
         sort_load.readme_block(doc, "nope")
+
+
+def test_a_chooser_needs_two_different_strategies():
+    for bad in (("owners",), ("owners", "owners"), ("owners", "single", "persistent")):
+        with pytest.raises(ValueError, match="two different strategies"):
+            StrategyChooser(bad)

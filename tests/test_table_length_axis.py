@@ -145,3 +145,9 @@ def test_default_renderer_picks_from_the_scene_and_matches_the_reference(rendere
     auto, other = errs["auto"], errs["log" if want == "linear" else "linear"]
     assert auto["rmse_255"] <= 0.1 and auto["max_255"] <= 2.0, errs
     assert auto["rmse_255"] <= other["rmse_255"] * 1.05 + 1e-4, errs
+
+
+def test_unknown_length_axis_is_refused_before_any_context():
+    from tetsprite.renderer.draw import Renderer
+    with pytest.raises(ValueError, match=r"length_axis must be one of \('auto', 'log', 'linear'\)"):
+        Renderer(8, 8, length_axis="sqrt")
