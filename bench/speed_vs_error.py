@@ -13,8 +13,9 @@ and measures, for each one,
   short) after one warm-up run; the sort is timed per sort method, the
   render per configuration, and the frame time is their sum.  All
   configurations of a scene stay alive together and are timed in
-  interleaved rounds, so that load from elsewhere on a shared machine falls
-  alike on all of them;
+  interleaved rounds, each in its own shuffled order, so that load from
+  elsewhere on a shared machine, and what one configuration leaves behind
+  for the next, fall alike on all of them;
 * the error of the image against the reference: ``renderer.image_error``,
   RMSE and maximum over all pixels and the four channels, in 1/255.
 
@@ -150,8 +151,8 @@ def centroid_order(centroids, view_dir):
     return np.argsort(depth, kind="stable").astype(np.int32)
 
 
-# Short measurements are repeated until they add up to this many seconds (at most
-# MAX_FRAMES runs): a median of 3 runs of a 5 ms frame is mostly noise.
+# Short measurements are repeated until they add up to MIN_TIMED_S seconds (at
+# most MAX_FRAMES runs): a median of 3 runs of a 5 ms frame is mostly noise.
 
 
 def _repeats(frames, first_s):
@@ -162,10 +163,14 @@ def _repeats(frames, first_s):
     return want
 
 
-def _rotation(n, k):
-    """Indices 0..n-1 starting at k mod n (the order of round k)."""
-    k %= max(n, 1)
-    return list(range(k, n)) + list(range(k))
+def _round_order(n, k):
+    """The order of round ``k`` over ``n`` measurements: a permutation of
+    0..n-1 drawn from a generator seeded with ``k`` (the same for every run).
+    Each measurement meets different neighbours from round to round: with a
+    rotation, every one but the first of a round follows the same one each
+    time, and a fixed predecessor that leaves the caches cold, or a sort
+    strategy's periodic probe that lands on the same slot, biases it alone."""
+    return [int(i) for i in np.random.default_rng(k).permutation(max(n, 0))]
 
 
 def measure_sorts(scene, frames, sorts=SORTS, backend="auto"):
@@ -196,14 +201,14 @@ def measure_sorts(scene, frames, sorts=SORTS, backend="auto"):
         else:
             raise ValueError(f"unknown sort {s!r}")
     names = list(calls)
-    last, first = {}, 0.0
+    last, first = {}, []
     for n in names:
         t0 = time.perf_counter()
         last[n] = calls[n]()
-        first += time.perf_counter() - t0
+        first.append(time.perf_counter() - t0)
     samples = {n: [] for n in names}
-    for k in range(_repeats(frames, first)):
-        for i in _rotation(len(names), k):
+    for k in range(_repeats(frames, statistics.median(first) if first else 0.0)):
+        for i in _round_order(len(names), k):
             n = names[i]
             t0 = time.perf_counter()
             last[n] = calls[n]()
@@ -245,16 +250,17 @@ def measure_configs(scene, configs, orders, frames, ref=None):
                 live[-1][2] = r.scene(scene.mesh, field=scene.field, tf=scene.tf)
             live[-1].append(time.perf_counter() - t0)
             live[-1].append(sorted({str(w.message) for w in caught}))
-        first = 0.0
+        first = []
         for item in live:
             cfg, r, sc = item[:3]
             item[3] = r.render(sc, scene.cam, order=orders[cfg.sort])
-            first += item[3].timings["total"]
-        rounds = _repeats(frames, first)
+            first.append(item[3].timings["total"])
+        # as many rounds as the median configuration's frame needs
+        rounds = _repeats(frames, statistics.median(first))
         log.info("%s: %d configurations, %d rounds after a warm-up round of %.1f s", scene.name,
-                 len(live), rounds, first)
+                 len(live), rounds, sum(first))
         for k in range(rounds):
-            for i in _rotation(len(live), k):
+            for i in _round_order(len(live), k):
                 cfg, r, sc = live[i][:3]
                 fr = r.render(sc, scene.cam, order=orders[cfg.sort])
                 live[i][3] = fr
@@ -322,7 +328,7 @@ def run_scene(scene, configs, frames, peers, quick, peer_cap, cache_dir, workdir
                      1e3 * pr["frame_s"], pr["rmse_255"], pr["max_255"])
         peer_rows.append(pr)
     default = next((r for r in rows if r["axis"] == "default"), None)
-    twins = default_twins(rows)
+    twins = default_twins(rows, convex=bool(sorts.get("_convex")))
     for r in rows:
         r["twin"] = r["name"] in twins
     everything = [r for r in rows if not r["twin"]] + [p for p in peer_rows if "skipped" not in p]
@@ -377,7 +383,7 @@ def run(scenes=SCENES, quick=False, frames=None, out=RESULTS, cache_dir=CACHE, p
     """The whole benchmark; writes ``out``/speed_vs_error.{json,md,png}; returns the report.
     ``merge``: keep the scenes of the results in ``out`` that this run does not measure."""
     t_start = time.perf_counter()
-    frames = frames if frames is not None else (1 if quick else 3)
+    frames = frames if frames is not None else (1 if quick else 5)
     configs = configurations(quick)
     os.makedirs(out, exist_ok=True)
     peer_list, peer_note = list(peers), ""
@@ -433,7 +439,7 @@ def main(argv=None):
                    help=f"scenes to run (default: all of {', '.join(SCENES)})")
     p.add_argument("--out", default=RESULTS, help="folder of speed_vs_error.{json,md,png}")
     p.add_argument("--cache", default=CACHE, help="folder of the cached reference images")
-    p.add_argument("--frames", type=int, help="timed rounds per measurement (default 3; quick 1)")
+    p.add_argument("--frames", type=int, help="timed rounds per measurement (default 5; quick 1)")
     p.add_argument("--peers", nargs="*", choices=PEERS, default=list(PEERS), metavar="MAPPER",
                    help="VTK mappers to run as peers (default: all; none with --no-peers)")
     p.add_argument("--no-peers", action="store_true")

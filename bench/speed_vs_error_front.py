@@ -31,16 +31,29 @@ def pareto_front(times, errors):
 _TABLE_REQUEST = ("name", "axis", "table_axis", "length_axis")
 
 
-def default_twins(rows):
+def _settings(row, convex):
+    """The settings that decide what a row computes, the table request left out.
+    On a convex mesh the exact sort runs the MPVO sort and nothing else
+    (``Sorter.sort``: a convex piece needs no boundary edges), so both sorts
+    count as one there."""
+    out = {k: v for k, v in row["options"].items() if k not in _TABLE_REQUEST}
+    if convex and out.get("sort") == "exact":
+        out["sort"] = "mpvo"
+    return out
+
+
+def default_twins(rows, convex=False):
     """Names of the rows that are the default's twins: the same table built
     (resolution, scalar axis, length axis and lengths: the row's ``table``),
-    every other setting the same, and so the same image (same error).  Their
-    frame times differ from the default's by measurement noise only, so they
-    are shown but neither dominate the default nor count as faster."""
+    every other setting the same or running the same code on this mesh (the
+    MPVO sort for the exact one on a ``convex`` mesh), and so the same image
+    (same error).  Their frame times differ from the default's by measurement
+    noise only, so they are shown but neither dominate the default nor count
+    as faster."""
     d = next((r for r in rows if r["axis"] == "default"), None)
     if d is None:
         return set()
-    same = {k: v for k, v in d["options"].items() if k not in _TABLE_REQUEST}
+    same = _settings(d, convex)
     return {r["name"] for r in rows if r is not d and r.get("table") == d.get("table")
-            and {k: v for k, v in r["options"].items() if k not in _TABLE_REQUEST} == same
+            and _settings(r, convex) == same
             and r.get("rmse_255") == d.get("rmse_255") and r.get("max_255") == d.get("max_255")}

@@ -135,6 +135,33 @@ def test_default_twins_build_the_same_table_with_the_same_settings():
     assert "linear" not in line and "support axis" not in line, line
 
 
+def test_on_a_convex_mesh_the_mpvo_sort_is_a_twin_of_the_exact_default():
+    t = "128x128x64 support axis, linear lengths 0..0.02"
+    rows = [_row("default", "default", t, 0.01, 1.0),
+            _row("mpvo sort", "sort", t, 0.01, 0.7, sort="mpvo"),
+            _row("centroid sort", "sort", t, 0.01, 0.7, sort="centroid"),
+            _row("fine: table 256 + mpvo", "combo", "256x256x128 support axis, linear lengths "
+                 "0..0.02", 0.005, 1.2, sort="mpvo", table_res=(256, 128))]
+    # exact = mpvo only where the mesh is convex; another sort or table never
+    assert sve.default_twins(rows, convex=True) == {"mpvo sort"}
+    assert sve.default_twins(rows, convex=False) == set()
+    # a different image is not a twin, whatever the settings
+    rows[1]["max_255"] *= 2
+    assert sve.default_twins(rows, convex=True) == set()
+
+
+def test_rounds_are_shuffled_permutations_that_change_each_ones_neighbours():
+    from tetsprite.bench.speed_vs_error import _round_order
+    orders = [_round_order(25, k) for k in range(5)]
+    for o in orders:
+        assert sorted(o) == list(range(25))
+    assert orders == [_round_order(25, k) for k in range(5)]     # the same for every run
+    # the default (0) does not follow one configuration every round
+    before = {o[o.index(0) - 1] for o in orders if o.index(0) > 0}
+    assert len(before) >= 2, orders
+    assert _round_order(0, 3) == [] and _round_order(1, 7) == [0]
+
+
 def test_centroid_order_is_front_to_back_by_centroid_depth():
     scene = tiny_scene()
     mesh = scene.mesh
