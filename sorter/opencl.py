@@ -17,6 +17,7 @@ from .constants import (
     STATUS_LEVELS_FULL, SUCC_SHIFT,
 )
 from .device import get_env
+from .release_cl import ReleaseFinder
 
 __all__ = ["OpenCLEngine", "BfsBuffers", "pack_cells", "default_strategy"]
 
@@ -82,6 +83,7 @@ class BfsBuffers:
         self.k_single = env.kernel("bfs", "bfs_single", {"WG": WG})
         self.k_level = env.kernel("bfs", "bfs_level", {"WG": WG})
         self.workers = max(1, env.compute_units)
+        self.releases = ReleaseFinder(env, self.m)     # cycle releases (kernels/release.cl)
         self.ids = None           # user ids of the cells (a renumbered sort), see set_user_ids
         self.owners = None
         if self.strategy in ("owners", "auto"):
@@ -247,19 +249,21 @@ class BfsBuffers:
             if tail >= self.m:
                 break
             # frontier empty with cells left: release one (deterministic rule)
-            indeg, succ = self.read_cells()
-            placed = (indeg == 0) | (indeg >= RELEASED_COUNT)
-            c = twin.release_candidate(indeg, placed, depth_key)
+            c, bits = self.releases.choose(self.cell, depth_key)
             released += 1
-            self._write_int(self.order, tail, c)
-            word = np.array([RELEASED_COUNT | (int(succ[c]) << SUCC_SHIFT)], dtype=np.uint32)
-            cl.enqueue_copy(q, self.cell, word, dst_offset=4 * c)
             k = int(st[ST_NLEVELS])
             self._ensure_levels(k + 2)
-            self._write_int(self.levels, k + 1, tail + 1)
             st[ST_TAIL] = st[ST_LEVEL_END] = tail + 1
             st[ST_NLEVELS] = k + 1
-            self.write_state(st)
+            # queued without waiting: the next launch and its blocking state
+            # read follow them on the in-order queue; `pending` keeps their
+            # host arrays alive until then
+            pending = (np.array([c], np.int32),
+                       np.array([RELEASED_COUNT | (bits << SUCC_SHIFT)], np.uint32),
+                       np.array([tail + 1], np.int32), st.copy())
+            for buf, host, at in ((self.order, pending[0], tail), (self.cell, pending[1], c),
+                                  (self.levels, pending[2], k + 1), (self.state, pending[3], 0)):
+                cl.enqueue_copy(q, buf, host, dst_offset=4 * at, is_blocking=False)
         order = self.read_order(self.order)
         n = int(st[ST_NLEVELS])
         lv = np.empty(n + 1, dtype=np.int32)

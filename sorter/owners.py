@@ -14,7 +14,6 @@ from typing import Optional
 
 import numpy as np
 
-from . import twin
 from .constants import (
     PO_CLAIM, PO_DONE, PO_OBTAIL, PO_POLLS, PO_QTAIL, PO_STOLEN, RELEASED_COUNT, ST_LEVEL_CAP,
     ST_NLEVELS, ST_PART, ST_PART_STRIDE, ST_STATUS, ST_TAIL, ST_WORKERS, STATUS_LEVELS_FULL, STATUS_OK,
@@ -157,14 +156,15 @@ class OwnerSearch:
             if sum(tails) >= self.m:
                 break
             # the level is empty with cells left: release one, redo the level
-            indeg, succ = b.read_cells()
-            placed = (indeg == 0) | (indeg >= RELEASED_COUNT)
-            c = twin.release_candidate(indeg, placed, depth_key)
+            c, bits = b.releases.choose(b.cell, depth_key)
             released += 1
             p = int(owners_of([c], self.own_shift)[0])
-            word = np.array([RELEASED_COUNT | (int(succ[c]) << SUCC_SHIFT)], dtype=np.uint32)
-            cl.enqueue_copy(q, b.cell, word, dst_offset=4 * c)
-            cl.enqueue_copy(q, self.queue, np.array([c], np.int32),
+            # queued without waiting (the state write and the launch follow
+            # on the in-order queue); `pending` keeps the host arrays alive
+            pending = (np.array([RELEASED_COUNT | (bits << SUCC_SHIFT)], np.uint32),
+                       np.array([c], np.int32))
+            cl.enqueue_copy(q, b.cell, pending[0], dst_offset=4 * c, is_blocking=False)
+            cl.enqueue_copy(q, self.queue, pending[1], is_blocking=False,
                             dst_offset=4 * ((self.q1base if p else 0) + tails[p]))
             st[_part(p, PO_QTAIL)] = tails[p] + 1
             k = int(st[ST_NLEVELS])

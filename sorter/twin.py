@@ -122,7 +122,14 @@ def release_candidate(indeg, placed, depth_key):
     """
     cand = np.flatnonzero(~placed)
     deg = indeg[cand]
-    cand = cand[deg == deg.min()]
+    return release_among(cand[deg == deg.min()], depth_key)
+
+
+def release_among(cand, depth_key):
+    """The rest of :func:`release_candidate`'s rule, over ``cand`` (k,) int,
+    the unplaced cells of the smallest in-degree (k >= 1, any order): the
+    smallest depth key, then the smallest (user) id."""
+    cand = np.asarray(cand, dtype=np.int64)
     if len(cand) > 1:
         key = depth_key(cand)
         cand = cand[key == key.min()]
