@@ -116,13 +116,17 @@ class Renderer:
         computes no per-tet constants, so it needs ``fragment="null"``.
     table_res : (res_s, res_l)
         Pre-integration texels per scalar axis and along the length axis
-        (``table_axis="auto"`` may build up to twice ``res_s``, see below).
+        (``table_axis="auto"`` may build up to twice ``res_s``, and
+        ``length_axis="auto"`` up to twice ``res_l``, see below).
     length_axis : {"auto", "log", "linear"}
         The table's length axis: logarithmic (Kraus et al. 2004), linear, or
         auto (default): per table the one that interpolates the opacity along
         the length more closely for the transfer function's largest
-        extinction (:mod:`tetsprite.renderer.length_axis`); the scene's
-        ``table.length_axis`` names the one taken.
+        extinction (:mod:`tetsprite.renderer.length_axis`), with the fewest
+        of ``res_l`` to ``2 * res_l`` layers that interpolate it within
+        0.03/255 (the most where none does); the scene's
+        ``table.length_axis`` names the one taken and ``table`` has the
+        shape built.  An explicit axis keeps ``res_l``.
     layout : {"compact", "paper"}
         Default resident layout of scenes (see :mod:`tetsprite.renderer.buffers`).
     table_format : {"f4", "f2"}

@@ -18,16 +18,32 @@ interpolated curve from the exact one over a fine grid of lengths and a
 spread of extinctions up to ``tau_max``; :func:`auto_length_axis` takes the
 axis with the smaller one (the linear axis on a tie: its lookup has no
 logarithm and no scaling).
+
+"auto" also takes its number of layers (:func:`auto_layers`): the fewest of
+``res_l, res_l + res_l // 4, ..., 2 res_l`` at which the interpolation
+error between the layers (:func:`length_axis_errors` with
+``part="layers"``: on the log axis without the lengths below
+``min_length``, whose error is set by ``min_length``, not by the layers) is
+at most :data:`LAYER_TOLERANCE`, else the most of them.  Measured on the
+speed-vs-error scenes, the image RMSE this error causes is about 1/8 of
+the estimate (a 1000:1 log axis: 0.12/255 at 64 layers, RMSE 0.015/255 on
+the narrow-band ball; 0.029/255 at 128 layers, 0.005/255), so the tolerance
+keeps the length axis' share of the RMSE near 0.004/255, below what the
+scalar axes leave.
 """
 
 import math
 
 import numpy as np
 
-__all__ = ["LENGTH_AXES", "length_axis_errors", "smaller_error_axis", "auto_length_axis"]
+__all__ = ["LENGTH_AXES", "LAYER_TOLERANCE", "length_axis_errors", "smaller_error_axis",
+           "auto_length_axis", "layer_candidates", "auto_layers"]
 
 #: Length axes of a table; "auto" is resolved to one of the others.
 LENGTH_AXES = ("auto", "log", "linear")
+#: "auto": the largest interpolation error of the opacity between layers
+#: (0..1; 0.03/255) at which a number of layers is enough (module doc).
+LAYER_TOLERANCE = 0.03 / 255.0
 
 # Extinctions probed (as optical depths d * max_length, up to tau_max * max_length)
 # and lengths per layer interval of the finer axis.
@@ -62,7 +78,7 @@ def _interpolated(axis, res_l, max_length, min_length, lengths, d):
 
 
 def length_axis_errors(tau_max: float, max_length: float, res_l: int,
-                       log_min_length: float) -> dict:
+                       log_min_length: float, part: str = "all") -> dict:
     """Largest interpolation error of the opacity along each length axis.
 
     tau_max : the transfer function's largest extinction (per unit length);
@@ -72,11 +88,24 @@ def length_axis_errors(tau_max: float, max_length: float, res_l: int,
     ``|interpolated - (1 - exp(-d L))|`` over ``L`` in ``[0, max_length]``
     (a grid of :data:`_PER_STEP` points per layer interval of either axis,
     plus every layer) and ``d`` in ``(0, tau_max]`` (geometric, with
-    ``tau_max`` itself).  Both are 0 where ``tau_max`` is 0.
+    ``tau_max`` itself).  Both are 0 where ``tau_max`` is 0.  ``part="layers"``:
+    the log axis' error over ``[log_min_length, max_length]`` only (between
+    its layers; below them the first layer is scaled, an error that more
+    layers do not change); the linear axis' is the same for both parts.
     """
+    if part not in ("all", "layers"):
+        raise ValueError(f"part must be 'all' or 'layers', got {part!r}")
+    both = _both_parts(tau_max, max_length, res_l, log_min_length)
+    k = 0 if part == "all" else 1
+    return {axis: v[k] for axis, v in both.items()}
+
+
+def _both_parts(tau_max, max_length, res_l, log_min_length):
+    """``{axis: (error over all lengths, error between layers)}`` of
+    :func:`length_axis_errors`, from one evaluation."""
     tau, Lmax, res_l = float(tau_max), float(max_length), int(res_l)
     if not tau > 0 or not math.isfinite(tau):
-        return {"linear": 0.0, "log": 0.0}
+        return {"linear": (0.0, 0.0), "log": (0.0, 0.0)}
     Lmin = float(log_min_length)
     depth = tau * Lmax
     d = np.geomspace(min(1e-3, depth), depth, _N_DEPTHS) / Lmax
@@ -85,8 +114,12 @@ def length_axis_errors(tau_max: float, max_length: float, res_l: int,
     log = Lmin * (Lmax / Lmin) ** fine
     lengths = np.unique(np.concatenate([lin, log, Lmin * fine]))
     exact = 1.0 - np.exp(-np.outer(d, lengths))
-    return {axis: float(np.abs(_interpolated(axis, res_l, Lmax, Lmin, lengths, d) - exact).max())
-            for axis in ("linear", "log")}
+    out = {}
+    for axis in ("linear", "log"):
+        dev = np.abs(_interpolated(axis, res_l, Lmax, Lmin, lengths, d) - exact).max(axis=0)
+        every = float(dev.max())
+        out[axis] = (every, float(dev[lengths >= Lmin].max()) if axis == "log" else every)
+    return out
 
 
 def smaller_error_axis(errors: dict) -> str:
@@ -101,3 +134,31 @@ def auto_length_axis(tau_max: float, max_length: float, res_l: int,
     """``"linear"`` or ``"log"``: the axis with the smaller
     :func:`length_axis_errors` (linear on a tie)."""
     return smaller_error_axis(length_axis_errors(tau_max, max_length, res_l, log_min_length))
+
+
+def layer_candidates(res_l: int, max_layers: int = 0) -> list:
+    """The layer counts "auto" tries, fewest first: ``res_l, res_l + res_l //
+    4, ..., 2 res_l`` (steps of at least 1), none above ``max_layers`` (0: no
+    limit) but always ``res_l`` itself."""
+    res_l, cap = int(res_l), int(max_layers)
+    top = 2 * res_l if cap <= 0 else max(res_l, min(2 * res_l, cap))
+    return list(range(res_l, top + 1, max(1, res_l // 4)))
+
+
+def auto_layers(tau_max: float, max_length: float, res_l: int, log_min_length: float,
+                max_layers: int = 0, tolerance: float = LAYER_TOLERANCE) -> tuple:
+    """The length axis and number of layers ``length_axis="auto"`` takes:
+    ``(axis, n, errors, layer_error)``.  For each of :func:`layer_candidates`
+    (``max_layers``: e.g. GL_MAX_3D_TEXTURE_SIZE) the axis with the smaller
+    :func:`length_axis_errors` (``errors``, that dict) is taken, and the
+    first count whose error between layers (``part="layers"``, of that axis:
+    ``layer_error``) is at most ``tolerance`` is kept, else the last one
+    tried (the most accurate)."""
+    for n in layer_candidates(res_l, max_layers):
+        both = _both_parts(tau_max, max_length, n, log_min_length)
+        err = {a: v[0] for a, v in both.items()}
+        axis = smaller_error_axis(err)
+        between = both[axis][1]
+        if between <= tolerance:
+            break
+    return axis, n, err, between

@@ -42,6 +42,10 @@ Length axis ``"auto"`` (the renderer's default): ``"linear"`` or ``"log"``,
 whichever interpolates ``1 - exp(-d L)`` more closely for extinctions up to
 ``tau_max`` (:func:`tetsprite.renderer.length_axis.auto_length_axis`; the
 log axis with the shortest length of :func:`auto_min_length`).
+:func:`preintegrate` keeps the ``res_l`` it is given; a renderer's
+``length_axis="auto"`` (:func:`tetsprite.renderer.length_axis.auto_layers`)
+also takes up to twice the layers asked for where those interpolate the
+opacity between them by more than 0.03/255.
 
 The choice of the scalar axis lives in :mod:`tetsprite.renderer.table_axes`
 (its names are re-exported here).

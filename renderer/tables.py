@@ -13,7 +13,11 @@ where that smears the function by at most 2/255 of its largest extinction
 say what was built), else the knots of a ``"pieces"`` axis.  On a
 ``"pieces"`` axis the scalar resolution grows with the number of the function's linear pieces inside the
 table's range, to :data:`PER_PIECE` texel intervals each, up to
-:data:`MAX_AUTO_RES` texels.
+:data:`MAX_AUTO_RES` texels.  The default length axis ``"auto"`` may build
+more layers than asked for, up to twice ``res_l`` (and the 3D-texture
+limit), where the layers asked for interpolate the opacity along the
+length by more than :data:`~.length_axis.LAYER_TOLERANCE`
+(:func:`~.length_axis.auto_layers`).
 """
 
 import logging
@@ -21,7 +25,7 @@ import warnings
 
 import numpy as np
 
-from .length_axis import LENGTH_AXES, length_axis_errors, smaller_error_axis
+from .length_axis import LAYER_TOLERANCE, LENGTH_AXES, auto_layers, layer_candidates
 from .preintegration import AUTO_SMEAR, AXES, PER_PIECE, auto_min_length, auto_resolution, table_smearing
 from .table_probe import TableProbe, check_table_size
 
@@ -53,9 +57,10 @@ class TableCache:
 
     ctx : moderngl context; moderngl : the module (for filter constants)
     table_res : (res_s, res_l); length_axis : "auto" | "log" | "linear"
-    ("auto" picks per transfer function and longest segment,
-    :mod:`.length_axis`; the choice is logged and is the table's
-    ``length_axis``)
+    ("auto" picks per transfer function and longest segment the axis and
+    ``res_l`` to ``2 * res_l`` layers, :func:`~.length_axis.auto_layers`; the
+    choice is logged and is the table's ``length_axis`` and shape; an
+    explicit axis keeps ``res_l``)
     table_format : "f4" | "f2"
     table_axis : "auto" | "pieces" | "support" | "uniform" (:mod:`.preintegration`;
     "auto" picks per transfer function and range an even "support" axis of
@@ -84,25 +89,26 @@ class TableCache:
                self.table_format, self.table_axis)
         hit = self._tables.pop(key, None)
         if hit is None:
-            axis, min_length, length_axis = self.table_axis, None, self.length_axis
-            if length_axis == "auto":
-                length_axis = _auto_length_axis(tf, max_length, self.res_l)
-                min_length = auto_min_length(tf, max_length) if length_axis == "log" else None
             if self._probe is None:
                 from .context import context_info
                 self._probe = TableProbe(self.ctx, self._mgl, context_info(self.ctx))
+            axis, min_length, length_axis = self.table_axis, None, self.length_axis
+            res_l = self.res_l
+            if length_axis == "auto":
+                length_axis, res_l = _auto_length_axis(tf, max_length, self.res_l, self._probe.info)
+                min_length = auto_min_length(tf, max_length) if length_axis == "log" else None
             res_s = self.res_s
             if axis == "auto":
                 axis, res_s = _auto_scalar_axis(tf, s_range, self.res_s, self._probe.info)
                 if length_axis == "log":
                     min_length = auto_min_length(tf, max_length)
             res_s = scalar_resolution(tf, s_range, res_s, axis)
-            table = tf.preintegrate(res_s=res_s, res_l=self.res_l, max_length=max_length,
+            table = tf.preintegrate(res_s=res_s, res_l=res_l, max_length=max_length,
                                     length_axis=length_axis, s_range=s_range,
                                     axis=axis, min_length=min_length)
             _warn_if_coarse(tf, table)
             data = table.rgba if self.table_format == "f4" else table.rgba.astype(np.float16)
-            shape = (res_s, res_s, self.res_l)
+            shape = (res_s, res_s, res_l)
             check_table_size(shape, data.nbytes, self._probe.info)
             tex = self.ctx.texture3d(shape, 4, np.ascontiguousarray(data), dtype=self.table_format)
             tex.filter = (self._mgl.LINEAR, self._mgl.LINEAR)
@@ -140,16 +146,20 @@ class TableCache:
             self._probe = None
 
 
-def _auto_length_axis(tf, max_length, res_l):
-    """The length axis "auto" takes for ``tf`` and segments up to ``max_length``
-    (:func:`~.length_axis.auto_length_axis`), logged with both errors."""
+def _auto_length_axis(tf, max_length, res_l, info):
+    """(axis, layers) the length axis "auto" takes for ``tf`` and segments up to
+    ``max_length`` (:func:`~.length_axis.auto_layers`: ``res_l`` to ``2 * res_l``
+    layers, at most the driver's GL_MAX_3D_TEXTURE_SIZE in ``info``), logged
+    with the errors."""
     lmin = auto_min_length(tf, max_length)
-    err = length_axis_errors(tf.tau_max, max_length, res_l, lmin)
-    choice = smaller_error_axis(err)
-    log.info("table length axis auto -> %s (tau_max * max_length = %.3g; largest opacity "
-             "error along %d layers: linear %.3g/255, log %.3g/255)", choice,
-             float(tf.tau_max) * float(max_length), res_l, 255 * err["linear"], 255 * err["log"])
-    return choice
+    limit = int(info.get("max_3d_texture_size") or 0)
+    choice, n, err, between = auto_layers(tf.tau_max, max_length, res_l, lmin, max_layers=limit)
+    log.info("table length axis auto -> %s, %d layers (%d asked for; tau_max * max_length = %.3g; "
+             "largest opacity error along %d layers: linear %.3g/255, log %.3g/255; between "
+             "layers %.3g/255, kept at most %.3g/255 with up to %d layers)", choice, n, int(res_l),
+             float(tf.tau_max) * float(max_length), n, 255 * err["linear"], 255 * err["log"],
+             255 * between, 255 * LAYER_TOLERANCE, layer_candidates(res_l, limit)[-1])
+    return choice, n
 
 
 def _auto_scalar_axis(tf, s_range, res_s, info):
