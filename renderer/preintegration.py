@@ -197,22 +197,28 @@ def _fill_layers(out, depth, cavg, lengths):
     optical depth per unit length at the end of each sub-step (cumulative);
     cavg : (3, N, n_sub) float64, each sub-step's mean colour; lengths :
     (res_l,) float64.  Sub-step n emits cavg[:, n] with weight T(before n) -
-    T(after n).  The layers are independent: they are shared out over
-    threads (:func:`tetsprite.sorter.workers.threads`; numpy releases the GIL in
-    these loops), each filling every ``workers``-th layer: the same bytes whatever
-    their number.
+    T(after n).  The per-layer arithmetic (one exponential per sub-step, the
+    weights, their sum) is in float32, the table's own type: about 4x faster
+    than float64, within about 1e-6 of it (1/4000 of 1/255), far below the
+    table's interpolation errors.  The layers are independent: they are
+    shared out over threads (:func:`tetsprite.sorter.workers.threads`; numpy
+    releases the GIL in these loops), each filling every ``workers``-th
+    layer: the same bytes whatever their number.
     """
+    depth32 = depth.astype(np.float32)
+    cavg32 = cavg.astype(np.float32)
+
     def layers(ls):
-        trans = np.empty_like(depth)
-        wgt = np.empty_like(depth)
+        trans = np.empty_like(depth32)
+        wgt = np.empty_like(depth32)
         for l0 in ls:
-            np.multiply(depth, -lengths[l0], out=trans)
+            np.multiply(depth32, np.float32(-lengths[l0]), out=trans)
             np.exp(trans, out=trans)
-            np.subtract(1.0, trans[:, 0], out=wgt[:, 0])
+            np.subtract(np.float32(1.0), trans[:, 0], out=wgt[:, 0])
             np.subtract(trans[:, :-1], trans[:, 1:], out=wgt[:, 1:])
             dst = out[l0]
-            dst[:, :3] = np.einsum("ij,cij->ic", wgt, cavg)
-            np.subtract(1.0, trans[:, -1], out=dst[:, 3], casting="same_kind")
+            dst[:, :3] = np.einsum("ij,cij->ic", wgt, cavg32)
+            np.subtract(np.float32(1.0), trans[:, -1], out=dst[:, 3])
 
     n = len(lengths)
     workers = 1 if depth.size < 1 << 16 else min(threads(), n)
