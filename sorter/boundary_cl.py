@@ -1,4 +1,5 @@
-"""The exact mode's boundary pass on the OpenCL device (kernels/boundary.cl).
+"""The exact mode's boundary pass on the OpenCL device (kernels/boundary.cl, its
+row work in kernels/boundary_row.h).
 
 The same extra edges as the numpy pass
 (:func:`tetsprite.sorter.nonconvex.boundary_edges`, the oracle): the

@@ -164,3 +164,15 @@ def test_a_device_without_64_bit_atomics_falls_back_to_numpy(boundary_env, caplo
     assert "runs in numpy" in caplog.text
     got, want = edges(grid), nonconvex.boundary_edges(topo, grid)
     assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1]) and len(got[0])
+
+
+def test_boundary_source_inlines_its_row_header_and_ships_it():
+    from importlib import resources
+
+    from tetsprite import kernels
+    src = kernels.source("boundary")
+    assert '#include "' not in src
+    # the row work (boundary_row.h) comes before the kernels that call it
+    assert src.index("inline void one_row(") < src.index("__kernel void bands(")
+    assert src.index("inline int2 row_span(") < src.index("__kernel void bin_fill(")
+    assert resources.files("tetsprite.kernels").joinpath("boundary_row.h").is_file()
