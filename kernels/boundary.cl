@@ -82,8 +82,12 @@
 /* PERSP (0 or 1) is a build-time define: perspective depths are 1 / the
  * screen-linear 1/z, and fragments at depth <= 0 are left out. */
 
-/* Boxes narrower than this many columns are their own span (banded path). */
-#define NARROW_BOX 8
+/* Boxes narrower than this many columns are their own span (banded path);
+ * wider ones get the row's span (row_span).  Measured at 512 x 512 on 2 PoCL
+ * threads: 3 is 0-8 % faster than 8 on the real meshes of 1.7-8k boundary
+ * triangles (fewer candidates to test), the same on the smaller ones; 12 and
+ * more are slower. */
+#define NARROW_BOX 3
 
 #include "boundary_row.h"
 
