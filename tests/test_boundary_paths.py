@@ -85,3 +85,22 @@ def test_an_unknown_path_is_refused(boundary_env):
     from tetsprite.sorter.boundary_cl import BoundaryPass
     with pytest.raises(ValueError, match="path must be one of"):
         BoundaryPass(boundary_env, sorter.Topology(two_blocks()), path="tiled")
+
+
+
+def test_banded_path_with_narrow_and_wide_boxes_gives_the_numpy_edges(boundary_env):
+    # boxes under 3 columns are their own span, wider ones get the row's span:
+    # both kinds over these views, the numpy edges either way
+    from tetsprite.sorter.boundary_cl import BoundaryPass
+    topo = sorter.Topology(spherical_hole())
+    bp = BoundaryPass(boundary_env, topo, path="banded")
+    narrow = wide = 0
+    for w, h in ((40, 30), (300, 240)):
+        for view in VIEWS[:4]:
+            grid = PixelGrid.covering(topo.mesh, width=w, height=h, **view)
+            pb = nonconvex.project_boundary(nonconvex.boundary_geometry(topo), grid)
+            i0, i1, j0, j1 = nonconvex.pixel_boxes(pb.x, pb.y, w, h)
+            cols = (i1 - i0 + 1)[(i1 >= i0) & (j1 >= j0)]
+            narrow, wide = narrow + int((cols < 3).sum()), wide + int((cols >= 3).sum())
+            same_as_numpy(topo, bp, grid)
+    assert narrow > 0 and wide > 0, (narrow, wide)
