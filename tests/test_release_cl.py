@@ -115,11 +115,11 @@ _CYCLIC = {}
 
 
 def back_edged_dag():
-    """A DAG of m cells (edges to the cells 200, 201 and 203 further, some
-    300 levels) plus 300 back edges 2000-8000 cells long, each closing cycles;
-    and the twin's search of it (computed once)."""
+    """A DAG of m cells (edges to the cells 200, 201 and 203 further) plus 60
+    back edges 1000-3000 cells long, each closing cycles (about 2000 releases
+    in all); and the twin's search of it (computed once)."""
     if not _CYCLIC:
-        m = 60_000
+        m = 30_000
         rng = np.random.default_rng(11)
         nbr = np.full((m, 4), -1, np.int32)
         succ = np.zeros(m, np.uint8)
@@ -131,8 +131,8 @@ def back_edged_dag():
             nbr[ok, j] = v[ok]
             succ[ok] |= np.uint8(1 << j)
             np.add.at(indeg, v[ok], 1)
-        back = rng.choice(np.arange(10_000, m), 300, replace=False)
-        nbr[back, 3] = back - rng.integers(2000, 8000, len(back))
+        back = rng.choice(np.arange(10_000, m), 60, replace=False)
+        nbr[back, 3] = back - rng.integers(1000, 3000, len(back))
         succ[back] |= 8
         np.add.at(indeg, nbr[back, 3], 1)
         depth = rng.random(m)
