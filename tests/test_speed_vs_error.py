@@ -137,11 +137,14 @@ def test_default_twins_build_the_same_table_with_the_same_settings():
 
 def test_on_a_convex_mesh_the_mpvo_sort_is_a_twin_of_the_exact_default():
     t = "128x128x64 support axis, linear lengths 0..0.02"
-    rows = [_row("default", "default", t, 0.01, 1.0),
-            _row("mpvo sort", "sort", t, 0.01, 0.7, sort="mpvo"),
-            _row("centroid sort", "sort", t, 0.01, 0.7, sort="centroid"),
-            _row("fine: table 256 + mpvo", "combo", "256x256x128 support axis, linear lengths "
-                 "0..0.02", 0.005, 1.2, sort="mpvo", table_res=(256, 128))]
+    fine = "256x256x128 support axis, linear lengths 0..0.02"
+    # (name, axis, table built, RMSE, frame s, changed settings)
+    specs = [("default", "default", t, 0.01, 1.0, {}),
+             ("mpvo sort", "sort", t, 0.01, 0.7, {"sort": "mpvo"}),
+             ("centroid sort", "sort", t, 0.01, 0.7, {"sort": "centroid"}),
+             ("fine: table 256 + mpvo", "combo", fine, 0.005, 1.2,
+              {"sort": "mpvo", "table_res": (256, 128)})]
+    rows = [_row(*spec[:5], **spec[5]) for spec in specs]
     # exact = mpvo only where the mesh is convex; another sort or table never
     assert sve.default_twins(rows, convex=True) == {"mpvo sort"}
     assert sve.default_twins(rows, convex=False) == set()

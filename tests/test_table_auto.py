@@ -12,12 +12,11 @@ import pytest
 
 from tetsprite import Camera
 from tetsprite.renderer.exact import render_reference
+from tetsprite.testing import band_grid, narrow_step_scene
 from tetsprite.renderer.image import image_error
 from tetsprite.renderer.preintegration import (AUTO_SMEAR, LINEAR_DEPTH, auto_axis,
                                                auto_min_length, auto_resolution, table_smearing)
 from tetsprite.renderer.transfer import TransferFunction
-from tetsprite.sorter.mesh import TetMesh
-from tetsprite.sorter.samples import grid_tets, seismic_field
 
 
 def wide(tau=20.0):
@@ -131,12 +130,7 @@ def test_a_shorter_log_range_is_more_accurate_at_small_optical_depth():
 @pytest.mark.gl
 @pytest.mark.parametrize("perspective", [False, True])
 def test_default_renderer_takes_auto_and_renders_a_wide_band_exactly(renderer, perspective):
-    pts, tets = grid_tets(8)
-    mesh = TetMesh(pts, tets, fields={"f": seismic_field(pts)})
-    v = mesh.field("f")
-    tf = TransferFunction.from_colormap("viridis", (float(v.min()), float(v.max())),
-                                        tau_max=12.0, opacity="band", band_center=0.5,
-                                        band_width=0.2)
+    mesh, tf = band_grid(12.0)
     cam = Camera.orbit(mesh, 30, 20, perspective=perspective)
     ref = render_reference(mesh, "f", tf, cam, 40, 40)
     assert ref[..., 3].max() > 0.2
@@ -148,25 +142,10 @@ def test_default_renderer_takes_auto_and_renders_a_wide_band_exactly(renderer, p
     assert err["rmse_255"] <= 0.1 and err["max_255"] <= 2.0, err
 
 
-def _narrow_grid():
-    pts, tets = grid_tets(8)
-    mesh = TetMesh(pts, tets, fields={"f": seismic_field(pts)})
-    v = mesh.field("f")
-    lo, hi = float(v.min()), float(v.max())
-    c, w, h = 0.5, 0.02, 0.002
-    x = np.array([0.0, c - w / 2, c - w / 4, c - h / 2, c + h / 2, c + w / 4, c + w / 2, 1.0])
-    warm, cold = (1.0, 0.45, 0.05), (0.1, 0.45, 1.0)
-    rgb = [(0.3, 0.0, 0.3), warm, warm, warm, cold, cold, cold, (1.0, 1.0, 0.0)]
-    tf = TransferFunction(lo + x * (hi - lo), rgb, 60.0 * np.array([0, 0, 1, 1, 1, 1, 0, 0.0]))
-    return mesh, tf
-
-
 @pytest.mark.gl
 @pytest.mark.parametrize("perspective", [False, True])
 def test_default_renderer_takes_a_finer_even_axis_for_a_sharp_step(renderer, perspective):
-    mesh, tf = _narrow_grid()
-    cam = Camera.orbit(mesh, 30, 20, perspective=perspective)
-    ref = render_reference(mesh, "f", tf, cam, 48, 48)
+    mesh, tf, cam, ref = narrow_step_scene(perspective, 48)
     assert ref[..., 3].max() > 0.3
     # the length axis "auto" takes here (log), given explicitly so that it
     # keeps the 64 layers asked for (auto would take more: test_table_layers.py)

@@ -10,15 +10,12 @@ import logging
 import numpy as np
 import pytest
 
-from tetsprite import Camera
-from tetsprite.renderer.exact import render_reference
+from tetsprite.testing import band_grid, narrow_step_grid, narrow_step_scene
 from tetsprite.renderer.image import image_error
 from tetsprite.renderer.length_axis import (LAYER_TOLERANCE, auto_layers, layer_candidates,
                                             length_axis_errors)
 from tetsprite.renderer.preintegration import auto_min_length
 from tetsprite.renderer.transfer import TransferFunction
-from tetsprite.sorter.mesh import TetMesh
-from tetsprite.sorter.samples import grid_tets, seismic_field
 
 
 def flat(tau):
@@ -107,27 +104,10 @@ def test_the_layers_estimate_bounds_what_a_table_does_between_its_layers(n):
     assert 0.5 * est <= actual <= est * 1.02 + 1e-6, (actual, est)
 
 
-def _narrow_grid():
-    """A 2 %-wide band holding a sharp colour step on an 8^3 grid (optical
-    depth tau_max * longest edge about 13: a log axis)."""
-    pts, tets = grid_tets(8)
-    mesh = TetMesh(pts, tets, fields={"f": seismic_field(pts)})
-    v = mesh.field("f")
-    lo, hi = float(v.min()), float(v.max())
-    c, w, h = 0.5, 0.02, 0.002
-    x = np.array([0.0, c - w / 2, c - w / 4, c - h / 2, c + h / 2, c + w / 4, c + w / 2, 1.0])
-    warm, cold = (1.0, 0.45, 0.05), (0.1, 0.45, 1.0)
-    rgb = [(0.3, 0.0, 0.3), warm, warm, warm, cold, cold, cold, (1.0, 1.0, 0.0)]
-    tf = TransferFunction(lo + x * (hi - lo), rgb, 60.0 * np.array([0, 0, 1, 1, 1, 1, 0, 0.0]))
-    return mesh, tf
-
-
 @pytest.mark.gl
 @pytest.mark.parametrize("perspective", [False, True])
 def test_default_renderer_takes_more_layers_and_matches_the_reference(renderer, perspective):
-    mesh, tf = _narrow_grid()
-    cam = Camera.orbit(mesh, 30, 20, perspective=perspective)
-    ref = render_reference(mesh, "f", tf, cam, 48, 48)
+    mesh, tf, cam, ref = narrow_step_scene(perspective, 48)
     assert ref[..., 3].max() > 0.3
     r = renderer(48, 48)
     assert r.length_axis == "auto" and r.table_res[1] == 64
@@ -154,7 +134,7 @@ def test_default_renderer_takes_more_layers_and_matches_the_reference(renderer, 
 
 @pytest.mark.gl
 def test_the_layers_taken_are_logged(renderer, caplog):
-    mesh, tf = _narrow_grid()
+    mesh, tf = narrow_step_grid()
     r = renderer(17, 17)                          # a renderer of its own: a table not cached
     with caplog.at_level(logging.INFO, logger="tetsprite.renderer.tables"):
         sc = r.scene(mesh, field="f", tf=tf)
@@ -165,11 +145,6 @@ def test_the_layers_taken_are_logged(renderer, caplog):
 
 @pytest.mark.gl
 def test_default_renderer_keeps_res_l_for_a_thin_medium(renderer):
-    pts, tets = grid_tets(8)
-    mesh = TetMesh(pts, tets, fields={"f": seismic_field(pts)})
-    v = mesh.field("f")
-    tf = TransferFunction.from_colormap("viridis", (float(v.min()), float(v.max())),
-                                        tau_max=3.0, opacity="band", band_center=0.5,
-                                        band_width=0.2)
+    mesh, tf = band_grid(3.0)
     sc = renderer(40, 40).scene(mesh, field="f", tf=tf)
     assert sc.table.length_axis == "linear" and sc.table.rgba.shape[0] == 64
