@@ -19,7 +19,7 @@ if __name__ != "tetsprite.bench":  # the folder is only ever loaded as part of t
 import os
 import pathlib
 
-__all__ = ["HERE", "in_checkout", "results_dir", "cache_dir", "data_dir"]
+__all__ = ["HERE", "in_checkout", "results_dir", "cache_dir", "data_dir", "round_order"]
 
 #: The folder of the benchmark modules.
 HERE = pathlib.Path(__file__).resolve().parent
@@ -55,3 +55,14 @@ def data_dir() -> pathlib.Path:
     if env:
         return pathlib.Path(env)
     return HERE.parent.parent / "shared" / "data"
+
+
+def round_order(n, k):
+    """The order of round ``k`` over ``n`` measurements taken in turns: a
+    permutation of 0..n-1 drawn from a generator seeded with ``k`` (the same
+    for every run).  Each measurement meets different neighbours from round
+    to round: with a fixed order every one follows the same one each time,
+    and a predecessor that leaves the caches cold (or a periodic probe that
+    lands on the same slot) biases it alone."""
+    import numpy as np
+    return [int(i) for i in np.random.default_rng(k).permutation(max(n, 0))]

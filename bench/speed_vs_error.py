@@ -51,6 +51,7 @@ import numpy as np
 from .. import sorter
 from ..renderer.image import image_error
 from . import report as bench_report
+from . import round_order
 from .speed_vs_error_common import (
     CACHE,
     MAX_FRAMES,
@@ -163,14 +164,8 @@ def _repeats(frames, first_s):
     return want
 
 
-def _round_order(n, k):
-    """The order of round ``k`` over ``n`` measurements: a permutation of
-    0..n-1 drawn from a generator seeded with ``k`` (the same for every run).
-    Each measurement meets different neighbours from round to round: with a
-    rotation, every one but the first of a round follows the same one each
-    time, and a fixed predecessor that leaves the caches cold, or a sort
-    strategy's periodic probe that lands on the same slot, biases it alone."""
-    return [int(i) for i in np.random.default_rng(k).permutation(max(n, 0))]
+# each round of interleaved measurements in its own seeded shuffled order
+_round_order = round_order
 
 
 def measure_sorts(scene, frames, sorts=SORTS, backend="auto"):

@@ -9,8 +9,8 @@ and VTK's projected tetrahedra (vtkProjectedTetrahedraMapper, in a child
 process) when the vtk wheel is installed; then a sweep of the chunk size on
 the opaque scene.  Frames reuse one precomputed visibility order per view
 for the draw-time columns; "frame" is the whole Renderer.render including
-the sort.  Medians of --repeat frames after one warm-up, runners taking
-turns.
+the sort.  Medians of --repeat frames after one warm-up round, runners
+taking turns, each round in its own shuffled order.
 
 Writes bench/results/termination.{json,md} (schema: bench/report.py).
 """
@@ -23,7 +23,7 @@ import numpy as np
 from .. import renderer, sorter
 from ..renderer.termination import DEFAULT_CHUNK, DEFAULT_OPAQUE
 from ..sorter.samples import grid_tets, seismic_field
-from . import report, results_dir, vtk_peer
+from . import report, results_dir, round_order, vtk_peer
 
 SCENES = {"visible": 2.0, "dense": 12.0, "opaque": 60.0}   # optical depths across the mesh
 CHUNKS = (65536, 262144, 524288)
@@ -55,16 +55,20 @@ def measure_scene(mesh, tf, size, cam, order, repeat, with_vtk, chunks=(DEFAULT_
     times = {k: [] for k in runners}
     times.update({"vtk": []} if peer else {})
     images = {}
+    names = list(times)
     for i in range(repeat + 1):
-        for name, (r, sc) in runners.items():
-            fr = r.render(sc, cam, order=order)
+        # runners take turns, each round in its own shuffled order
+        for j in round_order(len(names), i):
+            name = names[j]
+            if name == "vtk":
+                img, secs = peer.render(cam)
+            else:
+                r, sc = runners[name]
+                fr = r.render(sc, cam, order=order)
+                secs = fr.timings["total"] - fr.timings["sort"]
+                images[name] = fr
             if i:
-                times[name].append(fr.timings["total"] - fr.timings["sort"])
-            images[name] = fr
-        if peer:
-            img, secs = peer.render(cam)
-            if i:
-                times["vtk"].append(secs)
+                times[name].append(secs)
     out = {k: {"draw_s": float(statistics.median(v))} for k, v in times.items()}
     base = images["no_ert"].image
     out["saturated_pixels"] = float((base[..., 3] >= DEFAULT_OPAQUE).mean())
@@ -111,7 +115,8 @@ def markdown(results):
         f"{results['tets'] / 1e6:.2f}M-tet grid ({results['grid']}³ hexes), {results['size']}², "
         f"one orbit view; every cell has extinction (nothing is culled). Saturation at alpha ≥ "
         f"1 − 1/4096. Times: draw, cull, upload and read-back of one frame with a precomputed "
-        f"order (VTK: its whole Render()). Median of {results['repeat']} after one warm-up.", "",
+        f"order (VTK: its whole Render()). Median of {results['repeat']} after one warm-up, the runners "
+        "taking turns in an order shuffled anew each round.", "",
         table_md(results), "", "Chunk size on the opaque scene:", "", chunks_md(results)])
 
 
@@ -128,7 +133,7 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--grid", type=int, default=63)
     p.add_argument("--size", type=int, default=512)
-    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--repeat", type=int, default=5)
     p.add_argument("--no-vtk", action="store_true")
     p.add_argument("--out", default=str(results_dir()))
     a = p.parse_args(argv)
