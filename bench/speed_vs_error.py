@@ -164,10 +164,6 @@ def _repeats(frames, first_s):
     return want
 
 
-# each round of interleaved measurements in its own seeded shuffled order
-_round_order = round_order
-
-
 def measure_sorts(scene, frames, sorts=SORTS, backend="auto"):
     """Order and median seconds of each sort method for ``scene``'s view,
     timed in interleaved rounds after one warm-up call each:
@@ -203,7 +199,7 @@ def measure_sorts(scene, frames, sorts=SORTS, backend="auto"):
         first.append(time.perf_counter() - t0)
     samples = {n: [] for n in names}
     for k in range(_repeats(frames, statistics.median(first) if first else 0.0)):
-        for i in _round_order(len(names), k):
+        for i in round_order(len(names), k):
             n = names[i]
             t0 = time.perf_counter()
             last[n] = calls[n]()
@@ -255,7 +251,7 @@ def measure_configs(scene, configs, orders, frames, ref=None):
         log.info("%s: %d configurations, %d rounds after a warm-up round of %.1f s", scene.name,
                  len(live), rounds, sum(first))
         for k in range(rounds):
-            for i in _round_order(len(live), k):
+            for i in round_order(len(live), k):
                 cfg, r, sc = live[i][:3]
                 fr = r.render(sc, scene.cam, order=orders[cfg.sort])
                 live[i][3] = fr

@@ -26,8 +26,8 @@ _NONE = np.uint32(0xFFFFFFFF)
 PER_ITEM = 256               # candidates listed per work-item
 # Below this many cells one read of every word costs less than the kernel
 # launch and its reads (measured per release on the 2-CU PoCL device, host
-# read vs device list: 0.61 vs 0.66 ms at 60k cells, 0.89 vs 0.83 at 125k,
-# 1.25 vs 0.91 at 250k, 6.1 vs 1.6-1.9 at 10^6).
+# read vs device list, one-worker search: 0.61 vs 0.66 ms at 60k cells, 0.89
+# vs 0.83 at 125k, 1.25 vs 0.91 at 250k, 5.35 vs 1.77 at 10^6).
 DEVICE_MIN_CELLS = 1 << 17
 
 
@@ -44,6 +44,8 @@ class ReleaseFinder:
 
     def __init__(self, env, m, per_item=PER_ITEM, items=None, min_cells=DEVICE_MIN_CELLS):
         self.env, self.m, self.per_item = env, int(m), int(per_item)
+        if self.m > COUNT_MASK + 1:
+            raise ValueError(f"{self.m} cells: the release lists hold ids below {COUNT_MASK + 1}")
         self.on_device = self.m >= int(min_cells)
         self.kernel = env.kernel("release", "release_candidates", {"K": self.per_item})
         # a few contiguous shares per compute unit on a CPU device (work-groups
@@ -55,8 +57,6 @@ class ReleaseFinder:
         self.items = max(1, int(items))
         self.per = -(-max(self.m, 1) // (8 * self.items)) * 8
         self.local = (1,) if env.is_cpu else None
-        if self.m > COUNT_MASK + 1:
-            raise ValueError(f"{self.m} cells: the release lists hold ids below {COUNT_MASK + 1}")
         self._bufs = None            # (out, list), made at the first release
         self.full_reads = 0          # releases that read every cell word
 
@@ -79,12 +79,7 @@ class ReleaseFinder:
         cl, q = self.env.cl, self.env.queue
         if not self.on_device:
             return self._read_all(cell, depth_key)
-        out_buf, list_buf = self._buffers()
-        self.kernel(q, (self.items,), self.local, cell, np.int32(self.m), np.int32(self.per),
-                    out_buf, list_buf)
-        out = np.empty((self.items, 2), dtype=np.uint32)
-        cl.enqueue_copy(q, out, out_buf)
-        best, count = out[:, 0], out[:, 1].astype(np.int64)
+        best, count = self._scan(cell)
         low = best.min()
         if low == _NONE:
             raise ValueError("no unplaced cell to release: the search stopped with every cell placed")
@@ -94,11 +89,30 @@ class ReleaseFinder:
         # the rows of the items that hold the smallest count, in one read
         g0, g1 = int(items[0]), int(items[-1]) + 1
         rows = np.empty((g1 - g0, self.per_item), dtype=np.uint32)
-        cl.enqueue_copy(q, rows, list_buf, src_offset=4 * self.per_item * g0)
+        cl.enqueue_copy(q, rows, self._buffers()[1], src_offset=4 * self.per_item * g0)
         packed = np.concatenate([rows[g - g0, :count[g]] for g in items])
         ids = (packed & COUNT_MASK).astype(np.int64)
         c = twin.release_among(ids, depth_key)
         return c, int(packed[np.flatnonzero(ids == c)[0]] >> SUCC_SHIFT)
+
+    def _scan(self, cell):
+        """Run kernels/release.cl over ``cell``: (best (items,) uint32, count
+        (items,) int64) per share; the lists stay on the device."""
+        out_buf, list_buf = self._buffers()
+        self.kernel(self.env.queue, (self.items,), self.local, cell, np.int32(self.m),
+                    np.int32(self.per), out_buf, list_buf)
+        out = np.empty((self.items, 2), dtype=np.uint32)
+        self.env.cl.enqueue_copy(self.env.queue, out, out_buf)
+        return out[:, 0], out[:, 1].astype(np.int64)
+
+    def read_shares(self, cell):
+        """The kernel's whole output over ``cell``, as
+        :func:`~tetsprite.sorter.twin.release_shares` gives it: (best (items,)
+        uint32, count (items,) int64, ``items`` arrays of the listed cells)."""
+        best, count = self._scan(cell)
+        rows = np.empty((self.items, self.per_item), dtype=np.uint32)
+        self.env.cl.enqueue_copy(self.env.queue, rows, self._buffers()[1])
+        return best, count, [rows[g, :min(count[g], self.per_item)] for g in range(self.items)]
 
     def _read_all(self, cell, depth_key):
         self.full_reads += 1

@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-from .constants import DEC_AB, DEC_BA, DEC_NONE, GAMMA32 as _GAMMA32, GAMMA64
+from .constants import COUNT_MASK, DEC_AB, DEC_BA, DEC_NONE, GAMMA32 as _GAMMA32, GAMMA64, RELEASED_COUNT
 from .view import Orthographic, Perspective
 
 __all__ = ["GAMMA32", "GAMMA64", "orient", "decide64", "successors", "bfs",
@@ -123,6 +123,34 @@ def release_candidate(indeg, placed, depth_key):
     cand = np.flatnonzero(~placed)
     deg = indeg[cand]
     return release_among(cand[deg == deg.min()], depth_key)
+
+
+def release_shares(words, per, items, k):
+    """The numpy twin of kernels/release.cl: for each share g of the cell
+    words ``words`` (m,) uint32 -- cells [g * per, min(m, (g + 1) * per)) --
+    the smallest count of an unplaced cell (0xFFFFFFFF when none), how many
+    cells of the share have it, and the first ``k`` of them in increasing id,
+    each packed as id | successor mask << SUCC_SHIFT.
+
+    Returns (best (items,) uint32, count (items,) int64, lists: ``items``
+    arrays of uint32, at most ``k`` long each)."""
+    words = np.asarray(words, dtype=np.uint32)
+    c = words & np.uint32(COUNT_MASK)
+    live = (c != 0) & (c < RELEASED_COUNT)
+    v = np.where(live, c, np.uint32(0xFFFFFFFF))
+    best = np.full(items, 0xFFFFFFFF, dtype=np.uint32)
+    count = np.zeros(items, dtype=np.int64)
+    lists = []
+    for g in range(items):
+        lo, hi = min(g * per, len(words)), min((g + 1) * per, len(words))
+        ids = np.zeros(0, dtype=np.int64)
+        if hi > lo and v[lo:hi].min() != 0xFFFFFFFF:
+            best[g] = v[lo:hi].min()
+            ids = lo + np.flatnonzero(v[lo:hi] == best[g])
+        count[g] = len(ids)
+        ids = ids[:k]
+        lists.append((ids.astype(np.uint32) | (words[ids] & ~np.uint32(COUNT_MASK))))
+    return best, count, lists
 
 
 def release_among(cand, depth_key):

@@ -55,6 +55,32 @@ def test_same_cell_as_the_twin_rule(m, items):
         assert f.choose(buf, key) == host_choice(words, key), (m, items, trial)
 
 
+@pytest.mark.parametrize("m, items, per_item", [(5, 1, 256), (1003, 4, 256), (50_003, 7, 256),
+                                                (50_003, 7, 3), (40_000, 64, 16)])
+def test_kernel_output_matches_its_numpy_twin(m, items, per_item):
+    """Every share's smallest count, its number of cells and the listed cells
+    (first per_item in increasing id, with their successor masks), as the twin."""
+    from tetsprite.sorter.release_cl import ReleaseFinder
+    rng = np.random.default_rng(m + per_item)
+    for p_placed in (0.0, 0.6, 0.995, 1.0):
+        words = random_words(rng, m, p_placed=p_placed, p_released=0.0 if p_placed == 1.0 else 0.02)
+        env, buf = upload(words)
+        f = ReleaseFinder(env, m, per_item=per_item, items=items, min_cells=0)
+        best, count, lists = f.read_shares(buf)
+        want_best, want_count, want_lists = twin.release_shares(words, f.per, f.items, per_item)
+        assert np.array_equal(best, want_best), p_placed
+        assert np.array_equal(count, want_count), p_placed
+        for g in range(f.items):
+            assert np.array_equal(lists[g], want_lists[g]), (p_placed, g)
+
+
+def test_more_cells_than_the_lists_can_name_is_refused():
+    from tetsprite.sorter.device import get_env
+    from tetsprite.sorter.release_cl import ReleaseFinder
+    with pytest.raises(ValueError, match="ids below"):
+        ReleaseFinder(get_env(), COUNT_MASK + 2)
+
+
 def test_ties_go_to_the_smallest_user_id():
     from tetsprite.sorter.release_cl import ReleaseFinder
     m = 30_000

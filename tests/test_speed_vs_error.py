@@ -154,15 +154,15 @@ def test_on_a_convex_mesh_the_mpvo_sort_is_a_twin_of_the_exact_default():
 
 
 def test_rounds_are_shuffled_permutations_that_change_each_ones_neighbours():
-    from tetsprite.bench.speed_vs_error import _round_order
-    orders = [_round_order(25, k) for k in range(5)]
+    from tetsprite.bench import round_order
+    orders = [round_order(25, k) for k in range(5)]
     for o in orders:
         assert sorted(o) == list(range(25))
-    assert orders == [_round_order(25, k) for k in range(5)]     # the same for every run
+    assert orders == [round_order(25, k) for k in range(5)]     # the same for every run
     # the default (0) does not follow one configuration every round
     before = {o[o.index(0) - 1] for o in orders if o.index(0) > 0}
     assert len(before) >= 2, orders
-    assert _round_order(0, 3) == [] and _round_order(1, 7) == [0]
+    assert round_order(0, 3) == [] and round_order(1, 7) == [0]
 
 
 def test_centroid_order_is_front_to_back_by_centroid_depth():
