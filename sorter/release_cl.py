@@ -24,10 +24,10 @@ __all__ = ["ReleaseFinder"]
 
 _NONE = np.uint32(0xFFFFFFFF)
 PER_ITEM = 256               # candidates listed per work-item
-# Below this many cells one read of every word costs less than the kernel
-# launch and its reads (measured per release on the 2-CU PoCL device, host
-# read vs device list, one-worker search: 0.61 vs 0.66 ms at 60k cells, 0.89
-# vs 0.83 at 125k, 1.25 vs 0.91 at 250k, 5.35 vs 1.77 at 10^6).
+# Below this many cells one read of every word costs about as much as the
+# kernel launch and its reads, or less (bench/results/release_cost.md: host
+# read / device list per release on the 2-CU PoCL device 0.84-1.02x at 60k
+# and 125k cells, 1.05-1.07x at 250k, 1.8-3.1x at 10^6).
 DEVICE_MIN_CELLS = 1 << 17
 
 

@@ -31,3 +31,22 @@ def test_termination_benchmark_results_and_readme_blocks(tmp_path):
                 assert v["max_abs_diff_255"] <= 255.0 / 4096 + 1e-3
     assert "| opaque |" in termination.readme_block(doc, "table")
     assert "| 262144 |" in termination.readme_block(doc, "chunks")
+
+
+@pytest.mark.opencl
+def test_release_cost_benchmark_compares_both_paths(tmp_path):
+    from tetsprite.bench import release_cost
+    from tetsprite.sorter.device import opencl_available
+    if not opencl_available():
+        pytest.skip("no OpenCL device")
+    release_cost.main(["--sizes", "5000", "--back", "20", "--repeat", "1", "--out", str(tmp_path)])
+    doc = report.load(tmp_path / "release_cost.json")
+    (row,) = doc["results"]["rows"]
+    assert row["default_path"] == "host"
+    for d in row["drivers"].values():
+        assert d["released"] >= 10 and d["same_order"]
+        assert d["host"]["runs"] == d["device"]["runs"] == 1
+    block = release_cost.readme_block(doc, "table")
+    assert block.startswith("| cells |") and "| 5,000 | owners |" in block
+    with pytest.raises(KeyError, match="table"):
+        release_cost.readme_block(doc, "nope")

@@ -10,7 +10,8 @@ BENCHES = {"sort": "sort_throughput", "render": "render_throughput",
            "speed-vs-error": "speed_vs_error", "real-meshes": "real_meshes",
            "time-series": "time_series", "viewer-latency": "viewer_latency",
            "pyvista": "pyvista_side_by_side", "termination": "termination",
-           "distributed": "distributed", "scale": "scale", "sort-load": "sort_load"}
+           "distributed": "distributed", "scale": "scale", "sort-load": "sort_load",
+           "release-cost": "release_cost"}
 
 
 def add_parser(sub):
