@@ -57,12 +57,14 @@ from .speed_vs_error_common import (
     MAX_FRAMES,
     MIN_TIMED_S,
     PEERS,
+    QUICK_TIMED_S,
     RESULTS,
     SCENES,
     SORTS,
     TILE_ROWS,
 )
 from .speed_vs_error_front import default_twins, pareto_front
+from .speed_vs_error_stats import compare_to_default, dominating, pool_same_code
 from .speed_vs_error_peers import _peer_module, _peer_worker, run_peer
 from .speed_vs_error_reference import (
     cached_reference,
@@ -156,20 +158,25 @@ def centroid_order(centroids, view_dir):
 # most MAX_FRAMES runs): a median of 3 runs of a 5 ms frame is mostly noise.
 
 
-def _repeats(frames, first_s):
-    """Timed runs after a warm-up run that took ``first_s`` seconds."""
+def _repeats(frames, first_s, min_s=MIN_TIMED_S):
+    """Timed runs after a warm-up run that took ``first_s`` seconds: at least
+    ``frames``, more (at most MAX_FRAMES) until they add up to ``min_s``."""
     want = max(1, int(frames))
-    if first_s > 0:
-        want = max(want, min(MAX_FRAMES, int(math.ceil(MIN_TIMED_S / first_s))))
+    if first_s > 0 and min_s > 0:
+        want = max(want, min(MAX_FRAMES, int(math.ceil(min_s / first_s))))
     return want
 
 
-def measure_sorts(scene, frames, sorts=SORTS, backend="auto"):
+def measure_sorts(scene, frames, sorts=SORTS, backend="auto", min_s=MIN_TIMED_S):
     """Order and median seconds of each sort method for ``scene``'s view,
     timed in interleaved rounds after one warm-up call each:
-    {method: {"order", "seconds", "min_s", "runs", ...}}, plus ``"_topology_s"``,
-    ``"_device"`` and ``"_convex"``."""
+    {method: {"order", "seconds", "min_s", "runs", "samples", ...}} (``samples``:
+    every timed run, run ``k`` of each method in round ``k``), plus
+    ``"_topology_s"``, ``"_device"``, ``"_convex"`` and ``"_pooled"`` (the
+    methods timed as one: on a convex mesh the exact and the MPVO sort, which
+    run the same code, get each round's mean of their two runs)."""
     out, calls = {}, {}
+    out["_pooled"] = []
     if any(s in ("exact", "mpvo") for s in sorts):
         t0 = time.perf_counter()
         topo = sorter.Topology(scene.mesh)
@@ -198,26 +205,38 @@ def measure_sorts(scene, frames, sorts=SORTS, backend="auto"):
         last[n] = calls[n]()
         first.append(time.perf_counter() - t0)
     samples = {n: [] for n in names}
-    for k in range(_repeats(frames, statistics.median(first) if first else 0.0)):
+    for k in range(_repeats(frames, statistics.median(first) if first else 0.0, min_s)):
         for i in round_order(len(names), k):
             n = names[i]
             t0 = time.perf_counter()
             last[n] = calls[n]()
             samples[n].append(time.perf_counter() - t0)
+    if out.get("_convex"):
+        # On a convex mesh the exact sort runs the MPVO sort's code and nothing
+        # else: one quantity measured twice, so both get the rounds' means.
+        pooled = pool_same_code(samples, {n: _order_of(last[n]) for n in names},
+                                ("exact", "mpvo"))
+        if pooled is not None:
+            for n in ("exact", "mpvo"):
+                samples[n] = list(pooled)
+            out["_pooled"] = ["exact", "mpvo"]
     for n in names:
         res = last[n]
         row = {"seconds": statistics.median(samples[n]), "min_s": min(samples[n]),
-               "runs": len(samples[n])}
-        if isinstance(res, np.ndarray):
-            row["order"] = res
-        else:
-            row.update(order=np.asarray(res.order, np.int32), released=int(res.released),
-                       extra_edges=int(res.extra_edges))
+               "runs": len(samples[n]), "samples": [round(t, 7) for t in samples[n]]}
+        row["order"] = _order_of(res)
+        if not isinstance(res, np.ndarray):
+            row.update(released=int(res.released), extra_edges=int(res.extra_edges))
         out[n] = row
     return out
 
 
-def measure_configs(scene, configs, orders, frames, ref=None):
+def _order_of(result):
+    """The order (int32 array) of a sort call's result."""
+    return result if isinstance(result, np.ndarray) else np.asarray(result.order, np.int32)
+
+
+def measure_configs(scene, configs, orders, frames, ref=None, min_s=MIN_TIMED_S):
     """Render ``scene`` in every configuration: one renderer per configuration,
     all alive together, one warm-up frame each, then interleaved rounds (each
     configuration once per round, the order rotated) so that the machine's
@@ -247,7 +266,7 @@ def measure_configs(scene, configs, orders, frames, ref=None):
             item[3] = r.render(sc, scene.cam, order=orders[cfg.sort])
             first.append(item[3].timings["total"])
         # as many rounds as the median configuration's frame needs
-        rounds = _repeats(frames, statistics.median(first))
+        rounds = _repeats(frames, statistics.median(first), min_s)
         log.info("%s: %d configurations, %d rounds after a warm-up round of %.1f s", scene.name,
                  len(live), rounds, sum(first))
         for k in range(rounds):
@@ -263,6 +282,7 @@ def measure_configs(scene, configs, orders, frames, ref=None):
             row = {"table": f"{t.rgba.shape[1]}x{t.rgba.shape[1]}x{t.rgba.shape[0]} {t.axis} "
                             f"axis, {t.length_axis} lengths {t.min_length:.3g}..{t.max_length:.3g}",
                    "render_s": statistics.median(renders), "render_min_s": min(renders),
+                   "render_runs": [round(t, 7) for t in renders],
                    "draw_s": statistics.median(draws), "frames": len(renders), "setup_s": setup,
                    "table_s": sc.timings.get("table"), "n_drawn": int(fr.n_drawn),
                    "n_sprites": int(fr.n_sprites), "n_quads": int(fr.n_quads),
@@ -289,9 +309,11 @@ def run_scene(scene, configs, frames, peers, quick, peer_cap, cache_dir, workdir
     if images_dir is not None:
         from ..renderer.image import save_png
         save_png(ref, os.path.join(images_dir, f"{scene.name}-reference.png"))
-    sorts = measure_sorts(scene, frames, sorted({c.sort for c in configs}, key=SORTS.index))
+    min_s = QUICK_TIMED_S if quick else MIN_TIMED_S
+    sorts = measure_sorts(scene, frames, sorted({c.sort for c in configs}, key=SORTS.index),
+                          min_s=min_s)
     measured = measure_configs(scene, configs, {k: v["order"] for k, v in sorts.items()
-                                                if not k.startswith("_")}, frames, ref)
+                                                if not k.startswith("_")}, frames, ref, min_s)
     rows = []
     for cfg, (row, img) in zip(configs, measured):
         s = sorts[cfg.sort]
@@ -329,6 +351,8 @@ def run_scene(scene, configs, frames, peers, quick, peer_cap, cache_dir, workdir
     for r in rows:
         if r["twin"]:
             r["pareto"] = False
+    compare_to_default(rows, {k: v.get("samples", []) for k, v in sorts.items()
+                              if not k.startswith("_")})
     gl = rows[0]["gl_renderer"] if rows else None
     return {
         "name": scene.name, "description": scene.description, "n_tets": int(mesh.n_cells),
@@ -346,7 +370,8 @@ def run_scene(scene, configs, frames, peers, quick, peer_cap, cache_dir, workdir
         "run_date": time.strftime("%Y-%m-%d %H:%M:%S"),
         "default_table": default.get("table") if default else None,
         "front": [everything[i]["name"] for i in front],
-        "twins": sorted(twins),
+        "twins": sorted(twins), "pooled_sorts": sorts.get("_pooled", []),
+        "dominating": dominating(rows, peer_rows),
     }
 
 

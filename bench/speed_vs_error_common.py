@@ -6,7 +6,7 @@ from ..output import atomic_write
 from . import cache_dir, data_dir, results_dir
 
 __all__ = ["DATA", "RESULTS", "CACHE", "SCENES", "PEERS", "SORTS", "REFERENCE_SOURCES",
-           "TILE_ROWS", "ERROR_FLOOR", "MIN_TIMED_S", "MAX_FRAMES", "write_file"]
+           "TILE_ROWS", "ERROR_FLOOR", "MIN_TIMED_S", "MAX_FRAMES", "QUICK_TIMED_S", "write_file"]
 
 DATA = str(data_dir())
 RESULTS = str(results_dir())
@@ -25,8 +25,10 @@ TILE_ROWS = 128
 ERROR_FLOOR = 1e-3
 # A measurement repeats a frame until it has taken MIN_TIMED_S (at most
 # MAX_FRAMES runs).
-MIN_TIMED_S = 0.5
-MAX_FRAMES = 25
+MIN_TIMED_S = 4.0
+MAX_FRAMES = 150
+# The same in quick mode.
+QUICK_TIMED_S = 0.5
 
 
 def write_file(path, write):

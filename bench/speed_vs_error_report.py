@@ -9,6 +9,7 @@ from .speed_vs_error_common import (
     MAX_FRAMES,
     MIN_TIMED_S,
     PEERS,
+    QUICK_TIMED_S,
     SORTS,
     TILE_ROWS,
     write_file,
@@ -34,7 +35,8 @@ def markdown(report):
          "",
          "**Frame time** = sort + render (cull, upload, draw with GL finished, read-back), each the "
          f"median of at least {report['frames']} run(s) after one warm-up (short ones are repeated "
-         f"up to {MAX_FRAMES} times or {MIN_TIMED_S} s); the sort is timed per sort method, the "
+         f"up to {MAX_FRAMES} times or {QUICK_TIMED_S if report['quick'] else MIN_TIMED_S} s); "
+         "the sort is timed per sort method, the "
          "render per configuration. All configurations of a scene are alive together and timed in "
          "interleaved rounds (each once per round, in an order shuffled anew each round, so that "
          "no configuration always follows the same one), so load from elsewhere on this "
@@ -80,7 +82,16 @@ def markdown(report):
          "so render the same image; they differ from the "
          "default in frame time by measurement noise only, so they are shown but are not counted "
          "as dominating the default, not placed on the front and not listed as the fastest within "
-         "1.1x.",
+         "1.1x. "
+         "*vs default* = the configuration's frame time over the default's, with a 95 % "
+         "bootstrap interval (`bench/speed_vs_error_stats.py`): the timed runs of all "
+         "configurations take turns in rounds, and each resample draws whole rounds, the same "
+         "rounds for both, so load that falls on a round cancels; *faster* / *slower* when the "
+         "whole interval is below / above 1, otherwise the difference is within the noise. "
+         "On a convex mesh the exact and the MPVO sort run the same code and are timed as one "
+         "(each round's two runs averaged). *Dominating the default* in the summary lists the "
+         "configurations with frame time and RMSE no worse than the default's by the medians, "
+         "one of them better, and says whether each is faster beyond the noise.",
          "", f"Run: {report['date']}, {report['wall_s']:.0f} s in all"
          + (" (quick mode: 128^2 images, smaller meshes, fewer tables)." if report["quick"] else ".")
          + "".join(f" {line}" for line in report.get("merged", [])),
@@ -102,23 +113,25 @@ def markdown(report):
         L += [f"Sort per view ({sc['sort_device']}): {sorts}.", ""]
         if sc.get("default_table"):
             L += [f"Default table: {sc['default_table']}.", ""]
-        L += ["| configuration | varies | frame ms | sort ms | render ms | draw ms | RMSE/255 | "
-              "max/255 | n drawn | quads | table s | front |",
-              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|:-:|"]
+        L += ["| configuration | varies | frame ms | vs default (95 % interval) | sort ms | "
+              "render ms | draw ms | RMSE/255 | max/255 | n drawn | quads | table s | front |",
+              "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|:-:|"]
         for r in sc["rows"]:
-            L.append(f"| {r['name']} | {r['axis']} | {_ms(r['frame_s'])} | {_ms(r['sort_s'])} | "
+            L.append(f"| {r['name']} | {r['axis']} | {_ms(r['frame_s'])} | {_vs(r)} | "
+                     f"{_ms(r['sort_s'])} | "
                      f"{_ms(r['render_s'])} | {_ms(r['draw_s'])} | {_fmt_err(r['rmse_255'])} | "
                      f"{_fmt_err(r['max_255'])} | {r['n_drawn']:,} | {r['n_quads']:,} | "
                      f"{r['table_s']:.2f} | "
                      f"{'= default' if r.get('twin') else '★' if r['pareto'] else ''} |")
         for p in sc["peers"]:
             if "skipped" in p:
-                L.append(f"| {p['name']} | peer | skipped: {p['skipped']} | | | | | | | | | |")
+                L.append(f"| {p['name']} | peer | skipped: {p['skipped']} | | | | | | | | | | |")
             else:
-                L.append(f"| {p['name']} | peer | {_ms(p['frame_s'])} | | | | "
+                L.append(f"| {p['name']} | peer | {_ms(p['frame_s'])} | | | | | "
                          f"{_fmt_err(p['rmse_255'])} | {_fmt_err(p['max_255'])} | | | | "
                          f"{'★' if p['pareto'] else ''} |")
         L.append("")
+        L += _noise_lines(sc)
         d = next((r for r in sc["rows"] if r["axis"] == "default"), None)
         if d is not None:
             L += ["Against the default (frame-time ratio, RMSE ratio): " + "; ".join(
@@ -141,6 +154,52 @@ def markdown(report):
     if report.get("peer_note"):
         L += ["## Peers", "", report["peer_note"], ""]
     return "\n".join(L)
+
+
+def _vs(row):
+    """A row's frame-time ratio to the default with its interval and verdict."""
+    v = row.get("vs_default")
+    if row.get("axis") == "default":
+        return "1"
+    if not v:
+        return "—"
+    word = {"faster": "faster", "slower": "slower", "same": "within noise"}[v["verdict"]]
+    return f"{v['ratio']:.2f}x [{v['lo']:.2f}–{v['hi']:.2f}] {word}"
+
+
+def _noise_lines(sc):
+    """What the intervals say of the default's twins (the same work: a check
+    of the statistic) and of the rows dominating the default."""
+    L = []
+    twins = [r for r in sc["rows"] if r.get("twin") and r.get("vs_default")]
+    if twins:
+        inside = sum(r["vs_default"]["lo"] <= 1.0 <= r["vs_default"]["hi"] for r in twins)
+        ratios = [r["vs_default"]["ratio"] for r in twins]
+        L.append(f"Noise check: the default's {len(twins)} twin(s) (the same work) measured "
+                 f"{min(ratios):.2f}-{max(ratios):.2f}x the default's frame time; {inside} of "
+                 f"{len(twins)} intervals contain 1.")
+    runs = {len(r.get("render_runs", [])) for r in sc["rows"]}
+    if runs - {0}:
+        L.append(f"Timed rounds per configuration: {', '.join(str(n) for n in sorted(runs))}"
+                 + (f"; sorts timed as one: {' and '.join(sc['pooled_sorts'])}."
+                    if sc.get("pooled_sorts") else "."))
+    dom = sc.get("dominating")
+    if dom is not None:
+        L.append("Dominating the default by the medians: " + (_dominating(dom) or "none") + ".")
+    return L + [""] if L else []
+
+
+def _dominating(dom):
+    """The rows dominating the default, each with its ratio and whether it is
+    faster beyond the noise (str, empty when none)."""
+    out = []
+    for x in dom:
+        if x.get("lo") is None:
+            out.append(f"{x['name']} ({x['ratio']:.2f}x)")
+        else:
+            out.append(f"{x['name']} ({x['ratio']:.2f}x [{x['lo']:.2f}–{x['hi']:.2f}], "
+                       f"{'measurably faster' if x['measurably'] else 'within noise'})")
+    return ", ".join(out)
 
 
 def write_md(report, path):
@@ -166,9 +225,12 @@ def summary_lines(report):
     peers = [m for m in PEERS if any(p.get("peer") == m for sc in report["scenes"]
                                      for p in sc["peers"])]
     head = ("| scene | default: frame ms, RMSE | fastest within 1.1x the default's RMSE | "
-            "most accurate | " + " | ".join(f"VTK {m}" for m in peers) + " | Pareto front |")
+            "most accurate | " + " | ".join(f"VTK {m}" for m in peers) + " | Pareto front | "
+            "dominating the default |")
     L = ["## Summary", "", "Frame time in ms, RMSE in 1/255; peers as frame-time and RMSE ratios "
-         "to our default.", "", head, "|" + "---|" * (5 + len(peers))]
+         "to our default; last column: the configurations with frame time and RMSE no worse than "
+         "the default's by the medians, with the frame-time ratio's 95 % bootstrap interval.",
+         "", head, "|" + "---|" * (6 + len(peers))]
     for sc in report["scenes"]:
         d = next((r for r in sc["rows"] if r["axis"] == "default"), None)
         if d is None:
@@ -191,6 +253,8 @@ def summary_lines(report):
                              f"{p['rmse_255'] / max(d['rmse_255'], 1e-12):.0f}x "
                              f"({_fmt_err(p['rmse_255'])})")
         cells.append(", ".join(sc["front"]))
+        dom = sc.get("dominating")
+        cells.append("—" if dom is None else (_dominating(dom) or "none: the default is on the front"))
         L.append("| " + " | ".join(cells) + " |")
     return L + [""]
 
@@ -222,8 +286,13 @@ def plot(report, path):
             if "skipped" not in p:
                 pts.append((p, "peer"))
         seen = set()
+        d_ms = next((1e3 * r["frame_s"] for r in sc["rows"] if r["axis"] == "default"), None)
         for r, kind in pts:
             x, y = 1e3 * r["frame_s"], max(r["rmse_255"], ERROR_FLOOR)
+            v = r.get("vs_default")
+            if v and d_ms:      # the frame time's 95 % interval against the default
+                ax.plot([v["lo"] * d_ms, v["hi"] * d_ms], [y, y], color="tab:blue", alpha=0.35,
+                        linewidth=1.0, zorder=1)
             if kind == "ours":
                 lab = r["axis"] if r["axis"] not in seen else None
                 seen.add(r["axis"])

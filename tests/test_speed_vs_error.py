@@ -230,3 +230,35 @@ def test_tiny_scene_end_to_end(tmp_path):
     sve.write_md(report, str(tmp_path / "r.md"))
     text = (tmp_path / "r.md").read_text()
     assert "| default |" in text and "| auto again |" in text and "| = default |" in text
+
+
+@pytest.mark.gl
+def test_tiny_scene_reports_intervals_and_the_noise_check(tmp_path):
+    from tetsprite.renderer.context import GLUnavailableError
+    try:
+        from tetsprite.renderer.context import create_context
+        create_context().release()
+    except GLUnavailableError as exc:
+        pytest.skip(f"no OpenGL: {exc}")
+    configs = [sve.DEFAULT, sve.Config(name="auto again", axis="table axis", table_axis="auto"),
+               sve.Config(name="mpvo sort", axis="sort", sort="mpvo"),
+               sve.Config(name="rgba8", axis="framebuffer", framebuffer="rgba8")]
+    res = sve.run_scene(tiny_scene(), configs, frames=3, peers=[], quick=True, peer_cap=10.0,
+                        cache_dir=str(tmp_path), workdir=str(tmp_path))
+    rows = {r["name"]: r for r in res["rows"]}
+    # a convex grid: the exact and the MPVO sort are timed as one
+    assert res["pooled_sorts"] == ["exact", "mpvo"]
+    assert res["sort_info"]["exact"]["seconds"] == res["sort_info"]["mpvo"]["seconds"]
+    for name in ("auto again", "mpvo sort", "rgba8"):
+        v = rows[name]["vs_default"]
+        assert v["lo"] <= v["ratio"] <= v["hi"] and v["verdict"] in ("faster", "slower", "same")
+        assert len(rows[name]["render_runs"]) == len(rows["default"]["render_runs"]) >= 3
+    assert isinstance(res["dominating"], list)
+    report = {"date": "-", "quick": True, "frames": 3, "peer_cap": 10.0, "configs": [],
+              "scenes": [res], "skipped_scenes": [], "peer_note": "", "wall_s": 1.0,
+              "machine": sve._machine("cpu", rows["default"]["gl_renderer"],
+                                      rows["default"]["gl_version"])}
+    text = sve.markdown(report)
+    assert "Noise check: the default's 2 twin(s)" in text
+    assert "sorts timed as one: exact and mpvo" in text
+    assert "Dominating the default by the medians:" in text
