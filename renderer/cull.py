@@ -12,7 +12,7 @@ the result into draw calls of one program each.
 import numpy as np
 
 __all__ = ["CULLED", "SPRITE", "QUAD", "NEAR", "HULL", "visible_mask", "classify_cells", "cull",
-           "all_sprites", "runs", "MIN_SPRITE_RUN"]
+           "all_sprites", "hull_majority", "runs", "MIN_SPRITE_RUN"]
 
 # Cell classes of classify_cells.
 CULLED, SPRITE, QUAD, NEAR, HULL = 0, 1, 2, 3, 4
@@ -40,7 +40,8 @@ def visible_mask(lo, hi, tf):
     return ~np.asarray(tf.transparent(lo, hi), dtype=bool)
 
 
-def classify_cells(centres, radii, frame, limit, paper_near=False, hull_min=np.inf):
+def classify_cells(centres, radii, frame, limit, paper_near=False, hull_min=np.inf,
+                   return_size=False):
     """Per view: which cells to draw, and through which path.
 
     Parameters
@@ -57,6 +58,9 @@ def classify_cells(centres, radii, frame, limit, paper_near=False, hull_min=np.i
     hull_min : float
         Cells that fit a sprite whose sprite would be at least this many
         pixels wide are ``HULL`` (0: every such cell; inf: none).
+    return_size : bool
+        Also return each cell's sprite size in pixels ((m,) float32, the
+        bounding sphere's projected diameter plus 1 px of padding).
 
     Returns
     -------
@@ -86,7 +90,7 @@ def classify_cells(centres, radii, frame, limit, paper_near=False, hull_min=np.i
         big = size > limit
         out[big] = QUAD
         out[outside] = CULLED
-        return out
+        return (out, size) if return_size else out
     behind = z + r <= 0
     front = z - r
     near = front <= 1e-6 * np.maximum(np.abs(z), r)
@@ -101,7 +105,7 @@ def classify_cells(centres, radii, frame, limit, paper_near=False, hull_min=np.i
     out[big] = QUAD
     out[near] = NEAR if paper_near else QUAD
     out[outside | behind] = CULLED
-    return out
+    return (out, size) if return_size else out
 
 
 def all_sprites(frame, mesh_radius, max_radius, limit):
@@ -118,8 +122,37 @@ def all_sprites(frame, mesh_radius, max_radius, limit):
     return inside and 2 * float(max_radius) * ppu + 1.0 <= limit
 
 
+def hull_majority(classes, size):
+    """Every sprite cell ``HULL`` when the cells classed ``HULL`` (sprites at
+    least ``hull_min`` pixels wide) hold at least half of the sprite pixels
+    (sum of ``size``^2) of the cells that fit a sprite (``SPRITE`` or
+    ``HULL``), else ``classes`` unchanged.
+
+    The cells large enough for the hull lie scattered through a visibility
+    order, so most of their runs are shorter than the shortest hull run worth
+    a draw call (:func:`runs`) and would go back to the sprite; when they make
+    most of the fragments, one footprint for all cells keeps the runs long.
+    Measured on llvmpipe (2 cores, bench scenes at 256-1024 px), draw time
+    with every fitting cell on the hull over the sprite's: median sprite
+    14 px 1.06-1.23, 18 px 0.82 (Delaunay), 23 px 0.69-0.75 (Delaunay),
+    28 px 0.87-0.96.
+
+    classes : (d,) uint8; size : (d,) float, sprite sizes in pixels
+    (:func:`classify_cells`) -> (d,) uint8 (a new array when changed)
+    """
+    cls = np.asarray(classes, dtype=np.uint8)
+    hull = cls == HULL
+    fit = hull | (cls == SPRITE)
+    if not hull.any():
+        return cls
+    area = np.square(np.asarray(size, dtype=np.float64))
+    if 2.0 * float(area[hull].sum()) < float(area[fit].sum()):
+        return cls
+    return np.where(fit, np.uint8(HULL), cls)
+
+
 def cull(order, frame, centres, radii, mesh_radius, visible, limit, paper_near=False, enabled=True,
-         hull_min=np.inf):
+         hull_min=np.inf, majority=False):
     """The cells of ``order`` to draw and their classes.
 
     order : (k,) int32, front to back; frame : LocalFrame
@@ -127,6 +160,7 @@ def cull(order, frame, centres, radii, mesh_radius, visible, limit, paper_near=F
     visible : (m,) bool or None, :func:`visible_mask` (None: every cell)
     limit : largest sprite in pixels; paper_near, hull_min : see :func:`classify_cells`
     enabled : False draws every cell of ``order`` (off-screen ones as quads)
+    majority : apply :func:`hull_majority` to the classes drawn
 
     Returns drawn (d,) int32, classes (d,) uint8, and the numbers of cells
     culled by the transfer function and by the view.
@@ -141,15 +175,19 @@ def cull(order, frame, centres, radii, mesh_radius, visible, limit, paper_near=F
     if all_sprites(frame, mesh_radius, r_max, min(limit, hull_min - 1e-3)):
         return order, np.full(len(order), SPRITE, np.uint8), n_tf, 0
     if len(order) < m // 4:
-        cls = classify_cells(centres[order], radii[order], frame, limit, paper_near, hull_min)
+        cls, size = classify_cells(centres[order], radii[order], frame, limit, paper_near,
+                                   hull_min, return_size=True)
     else:
-        cls = classify_cells(centres, radii, frame, limit, paper_near, hull_min)[order]
+        cls, size = classify_cells(centres, radii, frame, limit, paper_near, hull_min,
+                                   return_size=True)
+        cls, size = cls[order], size[order]
     if not enabled:
         # Drawn anyway: the quad path draws any cell (nothing, if off screen).
         cls[cls == CULLED] = QUAD
-        return order, cls, n_tf, 0
+        return order, hull_majority(cls, size) if majority else cls, n_tf, 0
     keep = cls != CULLED
-    return order[keep], cls[keep], n_tf, int(len(order) - keep.sum())
+    cls = hull_majority(cls[keep], size[keep]) if majority else cls[keep]
+    return order[keep], cls, n_tf, int(len(order) - keep.sum())
 
 
 def runs(classes, min_sprite_run=MIN_SPRITE_RUN, min_hull_run=MIN_SPRITE_RUN):

@@ -52,7 +52,9 @@ Decisions worth knowing:
   square wastes many fragments: ``footprint="auto"`` (the default) takes it
   for cells whose sprite is at least :attr:`Renderer.hull_min_size` pixels
   wide (runs of fewer than :attr:`Renderer.min_sprite_run` such cells take
-  the sprite).  Either way the fragment stage clips the pixel's ray exactly:
+  the sprite), and for every cell that fits a sprite when those are at
+  least half of them (:func:`~tetsprite.renderer.cull.hull_majority`: large
+  cells lie scattered through the order, so their runs are mostly short).  Either way the fragment stage clips the pixel's ray exactly:
   only the number of fragments shaded differs (``Renderer(statistics=True)``
   counts them).
 * **Bytes.** Resident: compact layout 16 B/tet + 16 B/vertex, paper layout
@@ -155,7 +157,8 @@ class Renderer:
         vertices, grown by 1/8 pixel); sprite, a point sprite covering the
         projection's bounding square (the paper's); auto, the hull for cells
         whose sprite would be at least :attr:`hull_min_size` pixels wide
-        (default :data:`HULL_MIN_SIZE`), the sprite for smaller ones.
+        (default :data:`HULL_MIN_SIZE`), the sprite for smaller ones, and the
+        hull for all of them in a view where the median sprite is that wide.
     statistics : bool
         Count the fragments of every frame (``frame.statistics``; see
         :mod:`tetsprite.renderer.statistics`); costs some time.
@@ -343,7 +346,8 @@ class Renderer:
         paper_near = self.fragment == "paper" and frame.perspective
         drawn, classes, n_tf, n_view = culling.cull(
             order, frame, scene.centres, scene.radii, scene.mesh_radius, scene.visible,
-            self.max_point_size, paper_near, enabled=cull, hull_min=self._hull_min())
+            self.max_point_size, paper_near, enabled=cull, hull_min=self._hull_min(),
+            majority=self.footprint == "auto")
         runs = culling.runs(classes, self.min_sprite_run,
                             0 if self.footprint == "hull" else self.min_sprite_run)
         timings["cull"] = time.perf_counter() - t0

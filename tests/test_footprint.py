@@ -217,3 +217,62 @@ def test_auto_footprint_mixes_both_and_matches_the_reference():
 def test_unknown_footprint_is_refused_before_any_context():
     with pytest.raises(ValueError, match=r"footprint must be one of \('auto', 'hull', 'sprite'\)"):
         Renderer(8, 8, footprint="silhouette")
+
+
+def test_hull_majority_takes_the_hull_for_all_when_large_cells_hold_most_pixels():
+    from tetsprite.renderer import cull
+    S, Hu, Q, N = cull.SPRITE, cull.HULL, cull.QUAD, cull.NEAR
+    cls = np.array([S, Hu, S, S, Q, Hu, S, N, S], np.uint8)
+    # sprite sizes (px): quads and near cells are big but do not count
+    size = np.array([10, 30, 10, 10, 900, 30, 10, 900, 10], float)
+    # the two hull cells hold 1800 of the 2300 sprite pixels: all hull
+    assert (cull.hull_majority(cls, size) == [Hu, Hu, Hu, Hu, Q, Hu, Hu, N, Hu]).all()
+    # the large cells hold less than half of the pixels: unchanged
+    many = np.array([S] * 40 + [Hu], np.uint8)
+    sizes = np.array([10.0] * 40 + [30.0])          # 900 against 4000
+    assert (cull.hull_majority(many, sizes) == many).all()
+    # quads and near cells keep their path; nothing to decide without hull cells
+    assert (cull.hull_majority(np.array([Q, N, S], np.uint8), [900, 900, 5]) == [Q, N, S]).all()
+    assert cull.hull_majority(np.zeros(0, np.uint8), np.zeros(0)).shape == (0,)
+    # runs of the majority's classes are long again
+    mixed = np.array(([S] * 3 + [Hu] * 4) * 200, np.uint8)
+    assert cull.runs(mixed) == [(S, 0, len(mixed))]
+    assert cull.runs(cull.hull_majority(mixed, np.full(len(mixed), 20.0))) == [(Hu, 0, len(mixed))]
+
+
+def test_auto_footprint_draws_a_view_of_large_cells_on_the_hull():
+    from tetsprite.renderer import buffers, cull
+    from tetsprite.sorter.view import PixelGrid
+    mesh = delaunay(300)
+    tf = visible_tf(mesh)
+    cam = Camera.orbit(mesh, 30, 20, perspective=True)
+    frame = PixelGrid(cam, W, H).local_frame(mesh.offset)
+    c, r = buffers.bounding_spheres(mesh.local_points, mesh.tets)
+    # a threshold for this view at which the large cells hold most sprite
+    # pixels, but are not all the cells
+    share = {}
+    for t in (4.0, 6.0, 8.0, 10.0, 12.0, 16.0, 20.0, 24.0):
+        cls, size = cull.classify_cells(c, r, frame, 1e9, hull_min=t, return_size=True)
+        fit = (cls == cull.SPRITE) | (cls == cull.HULL)
+        hull = cls == cull.HULL
+        share[t] = (float((size[hull] ** 2).sum() / (size[fit] ** 2).sum()), float(hull[fit].mean()))
+    t_min = next((t for t, (px, n) in share.items() if px >= 0.5 and n < 0.9), None)
+    assert t_min is not None, share
+    ref = render_reference(mesh, "f", tf, cam, W, H)
+    images = {}
+    for fp in ("auto", "sprite", "hull"):
+        with Renderer(W, H, footprint=fp, statistics=True) as rd:
+            rd.hull_min_size = t_min
+            sc = rd.scene(mesh, field="f", tf=tf)
+            fr = rd.render(sc, cam, sort_backend="numpy")
+            images[fp] = fr
+            err = image_error(fr.image, ref)
+            assert err["rmse_255"] <= 0.5 and err["max_255"] <= 4.0, (fp, err)
+    # every fitting cell on the hull, small ones too: the hull's fragments exactly
+    auto, sprite, hull = images["auto"], images["sprite"], images["hull"]
+    assert auto.n_sprites == sprite.n_sprites == hull.n_sprites > 0
+    written = {k: fr.statistics["fragments_written"] for k, fr in images.items()}
+    assert len(set(written.values())) == 1, written
+    shaded = {k: fr.statistics["fragments_shaded"] for k, fr in images.items()}
+    if None not in shaded.values():     # drivers that count shader invocations
+        assert shaded["auto"] == shaded["hull"] < shaded["sprite"], shaded
