@@ -236,12 +236,19 @@ def pixel_boxes(x, y, w, h):
     return i0, i1, j0, j1
 
 
-def _fragments(x, y, z, cells, facing, grid):
+def _fragments(x, y, z, cells, facing, grid, boxes=None):
     """Pixel-centre coverage of projected triangles (k, 3) -> fragments
-    (pixel (q,) int64, depth (q,), cell (q,), facing (q,)).  Coverage is
-    inclusive on edges (a ray through an edge sees both triangles)."""
+    (pixel (q,) int64, depth (q,), cell (q,), facing (q,)), in the order of
+    the triangles.  Coverage is inclusive on edges (a ray through an edge
+    sees both triangles).  ``boxes``: the pixel boxes to test, (tri, i0, i1,
+    j0, j1) (n,) int64 each in triangle order (box b holds pixels of
+    triangle tri[b]); None: each triangle's :func:`pixel_boxes`."""
     w, h = grid.width, grid.height
-    i0, i1, j0, j1 = pixel_boxes(x, y, w, h)
+    if boxes is None:
+        i0, i1, j0, j1 = pixel_boxes(x, y, w, h)
+        of = np.arange(len(i0))
+    else:
+        of, i0, i1, j0, j1 = boxes
     nw, nh = np.maximum(i1 - i0 + 1, 0), np.maximum(j1 - j0 + 1, 0)
     area = nw * nh
     live = np.flatnonzero(area > 0)
@@ -253,10 +260,11 @@ def _fragments(x, y, z, cells, facing, grid):
     for a, b in zip(bounds[:-1], bounds[1:]):
         t = live[a:b]
         cnt = area[t]
-        tt = np.repeat(t, cnt)
+        bb = np.repeat(t, cnt)
         local = np.arange(cnt.sum()) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-        pi = i0[tt] + local % nw[tt]
-        pj = j0[tt] + local // nw[tt]
+        pi = i0[bb] + local % nw[bb]
+        pj = j0[bb] + local // nw[bb]
+        tt = of[bb]
         px, py = pi + 0.5, pj + 0.5
         X, Y = x[tt], y[tt]
         # barycentric coordinates from edge functions
@@ -278,19 +286,28 @@ def _fragments(x, y, z, cells, facing, grid):
     return tuple(np.concatenate([o[k] for o in out]) for k in range(4))
 
 
-def boundary_edges(topo, grid, geometry: Optional[BoundaryGeometry] = None):
+def boundary_edges(topo, grid, geometry: Optional[BoundaryGeometry] = None, cull: bool = True):
     """Extra visibility edges of a non-convex or disconnected mesh for the
     pixel rays of ``grid`` (a :class:`PixelGrid`): the numpy pass, the
     oracle of the device pass (:mod:`tetsprite.sorter.boundary_cl`).
 
     ``geometry``: the mesh's :func:`boundary_geometry`, when the caller
-    keeps it between views.  Returns ``src, dst`` (k,) int32, unique and
-    sorted by (src, dst): ``src`` comes before ``dst`` (the ray leaves the
-    mesh through ``src``'s boundary face and next enters it through
-    ``dst``'s), and ``n_fragments``.
+    keeps it between views.  ``cull``: leave out the parts of boundary
+    faces that cannot pair (:mod:`tetsprite.sorter.boundary_cull`; the same
+    edges, fewer fragments); False rasterises every face whole.  Returns
+    ``src, dst`` (k,) int32, unique and sorted by (src, dst): ``src`` comes
+    before ``dst`` (the ray leaves the mesh through ``src``'s boundary face
+    and next enters it through ``dst``'s), and ``n_fragments`` (those
+    rasterised).
     """
     pb = project_boundary(geometry or boundary_geometry(topo), grid)
-    frag = _fragments(pb.x, pb.y, pb.z, pb.cells, pb.facing, grid)
+    boxes = None
+    if cull:
+        from .boundary_cull import cull_boxes
+        cb = cull_boxes(pb.z, pb.facing, pixel_boxes(pb.x, pb.y, grid.width, grid.height),
+                        grid.width, grid.height)
+        boxes = cb[:5]
+    frag = _fragments(pb.x, pb.y, pb.z, pb.cells, pb.facing, grid, boxes)
     pix, depth, cell, face = frag
     if grid.persp:
         ok = depth > 0
