@@ -89,6 +89,17 @@
  * more are slower. */
 #define NARROW_BOX 3
 
+/* CULL (0 or 1) and TILE (pixels) are build-time defines: with CULL, the
+ * banded path rasterises each triangle, in each tile row, only from the
+ * first to the last tile where it can pair (tetsprite.sorter.boundary_cull,
+ * its numpy twin and the proof that the edges stay the same). */
+#ifndef CULL
+#define CULL 0
+#endif
+#if CULL && !defined(TILE)
+#error "CULL needs TILE (the tile side in pixels) from tetsprite.sorter.boundary_cull"
+#endif
+
 #include "boundary_row.h"
 
 /* The per-row words of one view, one int64 array from the host:
@@ -159,6 +170,16 @@ inline void atom_max_long(volatile __global long *p, long v)
     }
 }
 
+/* The depth bounds of a triangle (tetsprite.sorter.boundary_cull.depth_bounds):
+ * its corners' least and greatest depth widened by 1e-9 of the larger magnitude. */
+inline double2 depth_bounds(__global const double *restrict tri, int t)
+{
+    __global const double *z = tri + 9 * (size_t)t + 6;
+    double zl = fmin(fmin(z[0], z[1]), z[2]), zh = fmax(fmax(z[0], z[1]), z[2]);
+    double m = fmax(fabs(zl), fabs(zh)) * 1e-9;
+    return (double2)(zl - m, zh + m);
+}
+
 /* B. One launch for the whole view (the banded path, for boundaries whose
  * per-band lists fit the budget): work-item g takes the band of rows
  * g * band .. g * band + band.  Reads tri, cellf, nbr and box (the
@@ -169,7 +190,14 @@ inline void atom_max_long(volatile __global long *p, long v)
  * 1) ints) and fragment scratch (depth, key: scratch entries).  A row with
  * more candidate pixels than that is skipped and its need raised in
  * state[BND_ST_NEED] (the host grows the scratch and runs the view again);
- * writes the edge set, and the state words and the edges in out[]. */
+ * writes the edge set, and the state words and the edges in out[].
+ *
+ * With CULL the band is widened to whole tile rows for the listing; from
+ * its triangles (those with a box of pixels) the work-item takes each
+ * tile's least exit depth and greatest entry depth (tstat: 2 doubles per
+ * tile of its tile rows), and at each tile row, per triangle, the columns
+ * from the first to the last tile where it can pair (hull, k per
+ * work-item); rows are rasterised within those columns only. */
 __kernel void bands(__global const double *restrict tri, __global const uint *restrict cellf,
                     __global const int *restrict nbr, __global const int4 *restrict box,
                     const int k, const int W, const int H, const int band,
@@ -177,7 +205,8 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
                     __global int2 *restrict rsp_all, __global int *restrict hist_all,
                     __global double *restrict depth_all, __global uint *restrict key_all,
                     const long scratch, volatile __global ulong *table, const uint mask,
-                    const ulong gen, __global long *out, const long cap)
+                    const ulong gen, __global long *out, const long cap,
+                    __global int2 *restrict hull_all, __global double *restrict tstat_all)
 {
     volatile __global long *state = out;
     __global ulong *edges = (__global ulong *)(out + BND_OUT_HEAD);
@@ -192,15 +221,69 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
     __global uint *key = key_all + (size_t)g * scratch;
     __global int2 *trows = (__global int2 *)(tlist_all + (size_t)k * get_global_size(0))
                            + (size_t)g * k;
+#if CULL
+    /* the band's tile rows ty0..ty1, listed over rows R0..R1 */
+    int ty0 = r0 / TILE, ty1 = (r1 - 1) / TILE, nx = (W + TILE - 1) / TILE;
+    int R0 = ty0 * TILE, R1 = min(H, (ty1 + 1) * TILE);
+    __global int2 *hull = hull_all + (size_t)g * k;
+    __global double *exit_lo = tstat_all + (size_t)g * 2 * nx * ((band + TILE - 1) / TILE + 1);
+    __global double *entry_hi = exit_lo + (size_t)nx * (ty1 - ty0 + 1);
+    for (int q = 0; q < nx * (ty1 - ty0 + 1); ++q) {
+        exit_lo[q] = INFINITY;
+        entry_hi[q] = -INFINITY;
+    }
+#else
+    int R0 = r0, R1 = r1;
+#endif
     int n = 0;
     for (int t = 0; t < k; ++t) {
         int4 b = box[t];
-        if (b.z < r1 && b.w >= r0) {
+        if (b.z < R1 && b.w >= R0) {
             tlist[n] = t;
             trows[n++] = b.zw;
+#if CULL
+            if (b.y < b.x || b.w < b.z)     /* no pixel centre (the oracle's live boxes) */
+                continue;
+            double2 lh = depth_bounds(tri, t);
+            int is_exit = !(cellf[t] & FACE_ENTRY);
+            int ya = max(b.z / TILE, ty0), yb = min(b.w / TILE, ty1);
+            for (int ty = ya; ty <= yb; ++ty)
+                for (int tx = b.x / TILE; tx <= b.y / TILE; ++tx) {
+                    int q = (ty - ty0) * nx + tx;
+                    if (is_exit)
+                        exit_lo[q] = fmin(exit_lo[q], lh.x);
+                    else
+                        entry_hi[q] = fmax(entry_hi[q], lh.y);
+                }
+#endif
         }
     }
     for (int j = r0; j < r1; ++j) {
+#if CULL
+        if (j == r0 || j % TILE == 0) {     /* a new tile row: each triangle's columns */
+            int ty = j / TILE;
+            for (int q = 0; q < n; ++q) {
+                int t = tlist[q];
+                int4 b = box[t];
+                int2 h = (int2)(1, 0);
+                if (b.y >= b.x && b.z / TILE <= ty && b.w / TILE >= ty) {
+                    double2 lh = depth_bounds(tri, t);
+                    int is_exit = !(cellf[t] & FACE_ENTRY);
+                    int first = -1, last = -1;
+                    for (int tx = b.x / TILE; tx <= b.y / TILE; ++tx) {
+                        int c = (ty - ty0) * nx + tx;
+                        if (is_exit ? entry_hi[c] >= lh.x : exit_lo[c] <= lh.y) {
+                            first = first < 0 ? tx : first;
+                            last = tx;
+                        }
+                    }
+                    if (last >= 0)
+                        h = (int2)(max(b.x, first * TILE), min(b.y, last * TILE + TILE - 1));
+                }
+                hull[q] = h;
+            }
+        }
+#endif
         int m = 0;
         long need = 0;
         for (int q = 0; q < n; ++q) {
@@ -209,8 +292,17 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
                 continue;
             int t = tlist[q];
             int4 b = box[t];
+#if CULL
+            int2 h = hull[q];
+            if (h.x > h.y)
+                continue;
+            int narrow = b.y - b.x < NARROW_BOX;
+            b.xy = h;
+#else
+            int narrow = b.y - b.x < NARROW_BOX;
+#endif
             int2 sp = b.xy;
-            if (b.y - b.x >= NARROW_BOX) {     /* a wide box: the row's own span */
+            if (!narrow) {     /* a wide box: the row's own span */
                 tri_t T = load_tri(tri, t);
                 sp = row_span(&T, j, b);
             }

@@ -44,7 +44,7 @@ from typing import Tuple
 import numpy as np
 
 from ..errors import TetspriteError
-from . import nonconvex
+from . import boundary_cull, nonconvex
 from .constants import (
     BND_CELL_BITS, BND_GEN_SHIFT, BND_GENERATIONS, BND_OUT_HEAD, BND_ST_CLIP, BND_ST_EDGES,
     BND_ST_FRAGS, BND_ST_FULL, BND_ST_NEED, BND_ST_SIZE,
@@ -77,6 +77,7 @@ BANDED_DEVICE_MAX = 1 << 14
 BANDS_PER_CU = 16        # bands of rows per compute unit on CPU devices (banded path)
 _MIN_SCRATCH = 1 << 12   # fragment scratch entries per band to start with (banded path)
 _BAND_BYTES = 24         # per triangle and band: the band's list (index, rows), a row's list
+_HULL_BYTES = 8          # per triangle and band with the cull: its columns in the tile row
 
 
 class BoundaryBudgetError(TetspriteError, MemoryError):
@@ -112,14 +113,20 @@ class _LastView(dict):
         self._view = (geometry, grid)
 
     def __missing__(self, key):
-        if key not in ("triangles", "bins", "candidates"):
+        if key not in ("triangles", "bins", "candidates", "culled", "kept_candidates"):
             raise KeyError(key)
+        grid = self._view[1]
         pb = nonconvex.project_boundary(*self._view)
-        i0, i1, j0, j1 = nonconvex.pixel_boxes(pb.x, pb.y, self._view[1].width,
-                                               self._view[1].height)
+        boxes = nonconvex.pixel_boxes(pb.x, pb.y, grid.width, grid.height)
+        i0, i1, j0, j1 = boxes
         rows, cols = np.maximum(j1 - j0 + 1, 0), np.maximum(i1 - i0 + 1, 0)
         self.update(triangles=len(pb.cells), bins=int((rows * (cols > 0)).sum()),
                     candidates=int((rows * cols).sum()))
+        culled, kept = 0, self["candidates"]
+        if self["cull"]:
+            cb = boundary_cull.cull_boxes(pb.z, pb.facing, boxes, grid.width, grid.height)
+            culled, kept = cb.faces - cb.kept, int(((cb.i1 - cb.i0 + 1) * (cb.j1 - cb.j0 + 1)).sum())
+        self.update(culled=culled, kept_candidates=kept)
         return self[key]
 
 
@@ -136,16 +143,22 @@ class BoundaryPass:
 
     ``edges(grid)`` -> ``(src (k,) int32, dst (k,) int32, n_fragments)``,
     sorted by (src, dst), exactly as
-    :func:`~tetsprite.sorter.nonconvex.boundary_edges`.  ``last`` describes
-    the last view: path ("banded" or "binned"), triangles, candidates,
-    slabs, bins (triangle-row pairs) and the device seconds of the kernels
-    (fill_s, rows_s; the banded path's one launch in rows_s).
+    :func:`~tetsprite.sorter.nonconvex.boundary_edges` with ``cull`` as
+    ``last["cull"]`` says.  ``cull``: the banded path rasterises only the
+    parts of the faces that can pair (:mod:`tetsprite.sorter.boundary_cull`;
+    the binned path never culls).  ``last`` describes the last view: path
+    ("banded" or "binned"), cull, triangles, candidates, slabs, bins
+    (triangle-row pairs), the device seconds of the kernels (fill_s, rows_s;
+    the banded path's one launch in rows_s) and, counted on the host when
+    asked for, culled (faces culled whole) and kept_candidates (the pixels
+    of the boxes left).
     """
 
-    def __init__(self, env, topo, budget_bytes: int = DEFAULT_BUDGET, path: str = "auto") -> None:
+    def __init__(self, env, topo, budget_bytes: int = DEFAULT_BUDGET, path: str = "auto",
+                 cull: bool = True) -> None:
         if path not in PATHS:
             raise ValueError(f"path must be one of {PATHS}, got {path!r}")
-        self.path = path
+        self.path, self.cull = path, bool(cull)
         if not device_supports(env):
             raise NoDeviceError(f"{env.name} lacks float64 or 64-bit atomics (cl_khr_fp64, "
                                 "cl_khr_int64_base_atomics) for the boundary pass: use "
@@ -162,7 +175,9 @@ class BoundaryPass:
         defines = [{"BLOCK": self.block, "PERSP": p} for p in (0, 1)]
         self.k_fill = env.kernel("boundary", "bin_fill", defines[0])
         self.k_rows = [env.kernel("boundary", "rows", d) for d in defines]
-        self.k_bands = [env.kernel("boundary", "bands", d) for d in defines]
+        self.k_bands = [env.kernel("boundary", "bands", dict(d, CULL=int(self.cull),
+                                                             TILE=boundary_cull.TILE))
+                        for d in defines]
         self.k_project = [env.kernel("boundary", "project", d) for d in defines]
         self._args = {}          # kernel -> the arguments it holds (set again only if changed)
         self._static = None      # the boundary's geometry on the device (device projection)
@@ -297,7 +312,8 @@ class BoundaryPass:
             log.debug("boundary pass: edge set of %d full, growing to %d", cap, self.edge_cap)
             cl.enqueue_copy(q, dev["info"], np.zeros(BND_ST_SIZE, np.int64),
                             dst_offset=8 * (3 * H + 2))
-        self.last = {"triangles": k, "path": "binned", "candidates": int(candstart[-1]),
+        self.last = {"triangles": k, "path": "binned", "cull": False, "culled": 0,
+                     "candidates": int(candstart[-1]), "kept_candidates": int(candstart[-1]),
                      "slabs": len(slabs), "bins": nbins, "fill_s": _elapsed(ev_fill),
                      "rows_s": sum(_elapsed(e) for e in ev_rows)}
         return self._read_edges(first, edges, state)
@@ -309,9 +325,17 @@ class BoundaryPass:
         band = -(-H // n)
         return band, -(-H // band)
 
+    def _tile_words(self, W, H):
+        """Doubles of tile figures per band (the cull): 2 per tile of its tile rows."""
+        band, _ = self._band_rows(H)
+        T = boundary_cull.TILE
+        return 2 * -(-W // T) * (-(-band // T) + 1) if self.cull else 1
+
     def _banded_bytes(self, k, W, H, scratch):
         band, n = self._band_rows(H)
-        return n * (_BAND_BYTES * k + 8 * (W + 1) + _CAND_BYTES * scratch)
+        per_tri = _BAND_BYTES + (_HULL_BYTES if self.cull else 0)
+        return n * (per_tri * k + 8 * (W + 1) + _CAND_BYTES * scratch
+                    + 8 * self._tile_words(W, H))
 
     def _banded_fits(self, k, W, H):
         """True when the banded path's buffers for ``k`` triangles fit the budget."""
@@ -388,6 +412,8 @@ class BoundaryPass:
         tlist, rt, rsp = (self._buf(n, b * gs[0] * k) for n, b in
                           (("b_tlist", 12), ("b_rt", 4), ("b_rsp", 8)))
         hist = self._buf("hist", 8 * gs[0] * (W + 1))
+        hull = self._buf("b_hull", (_HULL_BYTES * k if self.cull else 1) * gs[0])
+        tstat = self._buf("b_tstat", 8 * self._tile_words(W, H) * gs[0])
         kbands = self.k_bands[int(grid.persp)]
         while True:
             if self._banded_bytes(k, W, H, self.scratch) > self.budget:
@@ -414,7 +440,7 @@ class BoundaryPass:
             ev = self._call(kbands, gs, ls, d_tri, d_cellf, self.nbr, d_box, np.int32(k),
                             np.int32(W), np.int32(H), np.int32(band), tlist, rt, rsp, hist,
                             depth, key, np.int64(scratch), self._table, np.uint32(2 * cap - 1),
-                            np.uint64(gen), out, np.int64(cap))
+                            np.uint64(gen), out, np.int64(cap), hull, tstat)
             # the state words and the first edges in one read
             head = np.empty(BND_OUT_HEAD + min(cap, _FIRST_READ), np.int64)
             cl.enqueue_copy(q, head, out)
@@ -430,7 +456,8 @@ class BoundaryPass:
             self.edge_cap = 4 * cap
             log.debug("boundary pass: edge set of %d full, growing to %d", cap, self.edge_cap)
         self._upload = None
-        self.last = _LastView(self.geometry, grid, path="banded", slabs=1, fill_s=0.0,
+        self.last = _LastView(self.geometry, grid, path="banded", cull=self.cull, slabs=1,
+                              fill_s=0.0,
                               projected="device" if device else "host", rows_s=_elapsed(ev))
         return self._read_edges(head[BND_OUT_HEAD:].view(np.uint64), out, head, 8 * BND_OUT_HEAD)
 
