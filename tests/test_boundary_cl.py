@@ -37,8 +37,12 @@ def _pass(boundary_env, name, mesh_fn):
 
 
 def assert_same_edges(topo, bp, grid):
-    src, dst, nfrag = nonconvex.boundary_edges(topo, grid)
+    # the numpy pass culling as the device pass did (the same fragments), and
+    # the same edges as the plain pass that rasterises every face whole
     dsrc, ddst, dfrag = bp.edges(grid)
+    src, dst, nfrag = nonconvex.boundary_edges(topo, grid, cull=bp.last["cull"])
+    plain = nonconvex.boundary_edges(topo, grid, cull=False)
+    assert np.array_equal(plain[0], src) and np.array_equal(plain[1], dst), grid
     assert dsrc.dtype == np.int32 and ddst.dtype == np.int32
     assert dfrag == nfrag, (grid, dfrag, nfrag)
     assert np.array_equal(dsrc, src) and np.array_equal(ddst, dst), \

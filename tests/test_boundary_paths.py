@@ -17,8 +17,12 @@ VIEWS = [dict(view_dir=(0.2, 0.1, 1.0)), dict(view_dir=(1, 0.3, 0.2)), dict(view
 
 
 def same_as_numpy(topo, bp, grid):
-    src, dst, nfrag = nonconvex.boundary_edges(topo, grid)
+    # the numpy pass culling as the device pass did (the same fragments), and
+    # the same edges as the plain pass that rasterises every face whole
     dsrc, ddst, dfrag = bp.edges(grid)
+    src, dst, nfrag = nonconvex.boundary_edges(topo, grid, cull=bp.last["cull"])
+    plain = nonconvex.boundary_edges(topo, grid, cull=False)
+    assert np.array_equal(plain[0], src) and np.array_equal(plain[1], dst), grid
     assert dfrag == nfrag, (grid, bp.last, dfrag, nfrag)
     assert np.array_equal(dsrc, src) and np.array_equal(ddst, dst), (grid, bp.last)
     return len(src)
@@ -51,15 +55,19 @@ def test_any_number_of_bands_gives_the_same_edges(boundary_env, n_bands):
                                                           **view)) > 0
 
 
-def test_a_short_band_scratch_or_edge_set_grows_and_the_view_runs_again(boundary_env):
+@pytest.mark.parametrize("cull", [False, True])
+def test_a_short_band_scratch_or_edge_set_grows_and_the_view_runs_again(boundary_env, cull):
+    # the scratch holds a row's candidates: with the cull, those of the boxes left
     from tetsprite.sorter.boundary_cl import BoundaryPass
     topo = sorter.Topology(spherical_hole())
     grid = PixelGrid.covering(topo.mesh, width=120, height=90, view_dir=(0.2, 0.1, 1.0))
-    bp = BoundaryPass(boundary_env, topo, path="banded")
+    bp = BoundaryPass(boundary_env, topo, path="banded", cull=cull)
     bp.scratch, bp.edge_cap = 4, 2
     n = same_as_numpy(topo, bp, grid)
     assert n > 2 and bp.edge_cap > 2
-    assert bp.scratch > 4 and bp.scratch >= bp.last["candidates"] / grid.height
+    assert bp.last["cull"] == cull
+    assert bp.last["kept_candidates"] == bp.last["candidates"] or cull
+    assert bp.scratch > 4 and bp.scratch >= bp.last["kept_candidates"] / grid.height
     # the grown buffers serve the next views as they are
     scratch, cap = bp.scratch, bp.edge_cap
     for view in VIEWS[1:3]:

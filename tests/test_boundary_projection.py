@@ -17,8 +17,12 @@ OUTSIDE = [dict(view_dir=(0.2, 0.1, 1.0)), dict(view_dir=(-1, 0.3, 0.2)),
 
 
 def same_as_numpy(topo, bp, grid):
-    src, dst, nfrag = nonconvex.boundary_edges(topo, grid)
+    # the numpy pass culling as the device pass did (the same fragments), and
+    # the same edges as the plain pass that rasterises every face whole
     dsrc, ddst, dfrag = bp.edges(grid)
+    src, dst, nfrag = nonconvex.boundary_edges(topo, grid, cull=bp.last["cull"])
+    plain = nonconvex.boundary_edges(topo, grid, cull=False)
+    assert np.array_equal(plain[0], src) and np.array_equal(plain[1], dst), grid
     assert dfrag == nfrag, (grid, dict(bp.last), dfrag, nfrag)
     assert np.array_equal(dsrc, src) and np.array_equal(ddst, dst), (grid, dict(bp.last))
     return nfrag
