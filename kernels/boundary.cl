@@ -195,9 +195,10 @@ inline double2 depth_bounds(__global const double *restrict tri, int t)
  * With CULL the band is widened to whole tile rows for the listing; from
  * its triangles (those with a box of pixels) the work-item takes each
  * tile's least exit depth and greatest entry depth (tstat: 2 doubles per
- * tile of its tile rows), and at each tile row, per triangle, the columns
- * from the first to the last tile where it can pair (hull, k per
- * work-item); rows are rasterised within those columns only. */
+ * tile of its tile rows), and at each tile row lists the triangles that can
+ * pair there with their columns, from the first to the last tile where they
+ * can (act, k per work-item); the rows of the tile row are rasterised from
+ * that list, within those columns only. */
 __kernel void bands(__global const double *restrict tri, __global const uint *restrict cellf,
                     __global const int *restrict nbr, __global const int4 *restrict box,
                     const int k, const int W, const int H, const int band,
@@ -206,7 +207,7 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
                     __global double *restrict depth_all, __global uint *restrict key_all,
                     const long scratch, volatile __global ulong *table, const uint mask,
                     const ulong gen, __global long *out, const long cap,
-                    __global int2 *restrict hull_all, __global double *restrict tstat_all)
+                    __global int4 *restrict act_all, __global double *restrict tstat_all)
 {
     volatile __global long *state = out;
     __global ulong *edges = (__global ulong *)(out + BND_OUT_HEAD);
@@ -225,7 +226,8 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
     /* the band's tile rows ty0..ty1, listed over rows R0..R1 */
     int ty0 = r0 / TILE, ty1 = (r1 - 1) / TILE, nx = (W + TILE - 1) / TILE;
     int R0 = ty0 * TILE, R1 = min(H, (ty1 + 1) * TILE);
-    __global int2 *hull = hull_all + (size_t)g * k;
+    __global int4 *act = act_all + (size_t)g * k;
+    int n_act = 0;
     __global double *exit_lo = tstat_all + (size_t)g * 2 * nx * ((band + TILE - 1) / TILE + 1);
     __global double *entry_hi = exit_lo + (size_t)nx * (ty1 - ty0 + 1);
     for (int q = 0; q < nx * (ty1 - ty0 + 1); ++q) {
@@ -260,12 +262,12 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
     }
     for (int j = r0; j < r1; ++j) {
 #if CULL
-        if (j == r0 || j % TILE == 0) {     /* a new tile row: each triangle's columns */
+        if (j == r0 || j % TILE == 0) {     /* a new tile row: the triangles left, their columns */
             int ty = j / TILE;
+            n_act = 0;
             for (int q = 0; q < n; ++q) {
                 int t = tlist[q];
                 int4 b = box[t];
-                int2 h = (int2)(1, 0);
                 if (b.y >= b.x && b.z / TILE <= ty && b.w / TILE >= ty) {
                     double2 lh = depth_bounds(tri, t);
                     int is_exit = !(cellf[t] & FACE_ENTRY);
@@ -278,26 +280,32 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
                         }
                     }
                     if (last >= 0)
-                        h = (int2)(max(b.x, first * TILE), min(b.y, last * TILE + TILE - 1));
+                        act[n_act++] = (int4)(q, max(b.x, first * TILE),
+                                              min(b.y, last * TILE + TILE - 1), 0);
                 }
-                hull[q] = h;
             }
         }
+        int n_row = n_act;
+#else
+        int n_row = n;
 #endif
         int m = 0;
         long need = 0;
-        for (int q = 0; q < n; ++q) {
+        for (int a = 0; a < n_row; ++a) {
+#if CULL
+            int4 e = act[a];
+            int q = e.x;
+#else
+            int q = a;
+#endif
             int2 rows = trows[q];
             if (rows.x > j || rows.y < j)
                 continue;
             int t = tlist[q];
             int4 b = box[t];
 #if CULL
-            int2 h = hull[q];
-            if (h.x > h.y)
-                continue;
             int narrow = b.y - b.x < NARROW_BOX;
-            b.xy = h;
+            b.xy = e.yz;
 #else
             int narrow = b.y - b.x < NARROW_BOX;
 #endif

@@ -77,7 +77,7 @@ BANDED_DEVICE_MAX = 1 << 14
 BANDS_PER_CU = 16        # bands of rows per compute unit on CPU devices (banded path)
 _MIN_SCRATCH = 1 << 12   # fragment scratch entries per band to start with (banded path)
 _BAND_BYTES = 24         # per triangle and band: the band's list (index, rows), a row's list
-_HULL_BYTES = 8          # per triangle and band with the cull: its columns in the tile row
+_ACT_BYTES = 16          # per triangle and band with the cull: the tile row's list (index, columns)
 
 
 class BoundaryBudgetError(TetspriteError, MemoryError):
@@ -124,7 +124,8 @@ class _LastView(dict):
                     candidates=int((rows * cols).sum()))
         culled, kept = 0, self["candidates"]
         if self["cull"]:
-            cb = boundary_cull.cull_boxes(pb.z, pb.facing, boxes, grid.width, grid.height)
+            cb = boundary_cull.cull_boxes(pb.z, pb.facing, boxes, grid.width, grid.height,
+                                          self["tile"])
             culled, kept = cb.faces - cb.kept, int(((cb.i1 - cb.i0 + 1) * (cb.j1 - cb.j0 + 1)).sum())
         self.update(culled=culled, kept_candidates=kept)
         return self[key]
@@ -159,6 +160,7 @@ class BoundaryPass:
         if path not in PATHS:
             raise ValueError(f"path must be one of {PATHS}, got {path!r}")
         self.path, self.cull = path, bool(cull)
+        self.tile = boundary_cull.TILE       # the kernel's tile side, fixed at its build
         if not device_supports(env):
             raise NoDeviceError(f"{env.name} lacks float64 or 64-bit atomics (cl_khr_fp64, "
                                 "cl_khr_int64_base_atomics) for the boundary pass: use "
@@ -176,7 +178,7 @@ class BoundaryPass:
         self.k_fill = env.kernel("boundary", "bin_fill", defines[0])
         self.k_rows = [env.kernel("boundary", "rows", d) for d in defines]
         self.k_bands = [env.kernel("boundary", "bands", dict(d, CULL=int(self.cull),
-                                                             TILE=boundary_cull.TILE))
+                                                             TILE=self.tile))
                         for d in defines]
         self.k_project = [env.kernel("boundary", "project", d) for d in defines]
         self._args = {}          # kernel -> the arguments it holds (set again only if changed)
@@ -328,12 +330,12 @@ class BoundaryPass:
     def _tile_words(self, W, H):
         """Doubles of tile figures per band (the cull): 2 per tile of its tile rows."""
         band, _ = self._band_rows(H)
-        T = boundary_cull.TILE
+        T = self.tile
         return 2 * -(-W // T) * (-(-band // T) + 1) if self.cull else 1
 
     def _banded_bytes(self, k, W, H, scratch):
         band, n = self._band_rows(H)
-        per_tri = _BAND_BYTES + (_HULL_BYTES if self.cull else 0)
+        per_tri = _BAND_BYTES + (_ACT_BYTES if self.cull else 0)
         return n * (per_tri * k + 8 * (W + 1) + _CAND_BYTES * scratch
                     + 8 * self._tile_words(W, H))
 
@@ -412,7 +414,7 @@ class BoundaryPass:
         tlist, rt, rsp = (self._buf(n, b * gs[0] * k) for n, b in
                           (("b_tlist", 12), ("b_rt", 4), ("b_rsp", 8)))
         hist = self._buf("hist", 8 * gs[0] * (W + 1))
-        hull = self._buf("b_hull", (_HULL_BYTES * k if self.cull else 1) * gs[0])
+        act = self._buf("b_act", (_ACT_BYTES * k if self.cull else 1) * gs[0])
         tstat = self._buf("b_tstat", 8 * self._tile_words(W, H) * gs[0])
         kbands = self.k_bands[int(grid.persp)]
         while True:
@@ -440,7 +442,7 @@ class BoundaryPass:
             ev = self._call(kbands, gs, ls, d_tri, d_cellf, self.nbr, d_box, np.int32(k),
                             np.int32(W), np.int32(H), np.int32(band), tlist, rt, rsp, hist,
                             depth, key, np.int64(scratch), self._table, np.uint32(2 * cap - 1),
-                            np.uint64(gen), out, np.int64(cap), hull, tstat)
+                            np.uint64(gen), out, np.int64(cap), act, tstat)
             # the state words and the first edges in one read
             head = np.empty(BND_OUT_HEAD + min(cap, _FIRST_READ), np.int64)
             cl.enqueue_copy(q, head, out)
@@ -456,7 +458,8 @@ class BoundaryPass:
             self.edge_cap = 4 * cap
             log.debug("boundary pass: edge set of %d full, growing to %d", cap, self.edge_cap)
         self._upload = None
-        self.last = _LastView(self.geometry, grid, path="banded", cull=self.cull, slabs=1,
+        self.last = _LastView(self.geometry, grid, path="banded", cull=self.cull, tile=self.tile,
+                              slabs=1,
                               fill_s=0.0,
                               projected="device" if device else "host", rows_s=_elapsed(ev))
         return self._read_edges(head[BND_OUT_HEAD:].view(np.uint64), out, head, 8 * BND_OUT_HEAD)
