@@ -79,39 +79,55 @@ def interleaved_ms(fns, repeat):
 
 def boundary_times(topo, sorter_obj, grid, repeat):
     """The exact mode's boundary pass against the MPVO sort it corrects, for
-    one view: a dict of medians (ms) of the numpy pass, then, interleaved
-    (:func:`interleaved_ms`), of the MPVO sort, the sorter engine's pass (the
-    device pass on an OpenCL engine) and the device pass along each of its
-    paths with the device time of its kernels; and whether the passes gave
-    the same edges."""
+    one view: a dict of medians (ms) of the numpy pass (culled, and plain:
+    every face rasterised whole), then, interleaved (:func:`interleaved_ms`),
+    of the MPVO sort, the sorter engine's pass (the device pass on an OpenCL
+    engine), the device pass without the cull (``plain_ms``, the pass as it
+    was before it) and the device pass along each of its paths with the
+    device time of its kernels; the faces and candidate pixels the cull
+    left; and whether every pass gave the plain numpy pass's edges (and the
+    fragments of the numpy pass that culls as it did)."""
     from ..sorter import nonconvex
     geometry = nonconvex.boundary_geometry(topo)
-    # the numpy pass on its own (its tens of MB would leave the caches cold
-    # for whatever ran after it in a round)
+    # the numpy passes on their own (their tens of MB would leave the caches
+    # cold for whatever ran after them in a round)
     numpy_ms = median_ms(lambda: nonconvex.boundary_edges(topo, grid, geometry), repeat)
+    numpy_plain_ms = median_ms(lambda: nonconvex.boundary_edges(topo, grid, geometry, cull=False),
+                               repeat)
     fns = {"mpvo_ms": lambda: sorter_obj.sort(mode="mpvo", **grid.view),
            "device_ms": lambda: sorter_obj.engine.boundary_edges(grid)}
-    passes, kern = {}, {}
+    passes, kern, info = {}, {}, {}
     env = getattr(sorter_obj.engine, "env", None)
     if env is not None:
         from ..sorter.boundary_cl import BoundaryPass, device_supports
         if device_supports(env):
+            passes["plain"] = BoundaryPass(env, topo, cull=False)
+            fns["plain_ms"] = lambda: passes["plain"].edges(grid)
             for path in ("banded", "binned"):
                 passes[path], kern[path] = BoundaryPass(env, topo, path=path), []
                 def run(bp=passes[path], k=kern[path]):
                     bp.edges(grid)
                     k.append(bp.last["rows_s"] + bp.last["fill_s"])
                 fns[f"{path}_ms"] = run
+            auto = BoundaryPass(env, topo)       # what the engine's pass does, described
+            auto.edges(grid)
+            info = {k: auto.last[k] for k in ("path", "cull", "triangles", "culled",
+                                              "candidates", "kept_candidates")}
     out = interleaved_ms(fns, repeat)
-    out["numpy_ms"] = numpy_ms
+    out.update(numpy_ms=numpy_ms, numpy_plain_ms=numpy_plain_ms, **info)
     for path, k in kern.items():     # the device time of its kernels (the rest: host, launches)
         out[f"{path}_kernel_ms"] = float(np.median(k[1:])) * 1e3
-    a = nonconvex.boundary_edges(topo, grid, geometry)
-    same = True
-    for c in [sorter_obj.engine.boundary_edges(grid)] + [bp.edges(grid) for bp in passes.values()]:
-        same &= bool(np.array_equal(a[0], c[0]) and np.array_equal(a[1], c[1]) and a[2] == c[2])
-    out.update(same_edges=same, edges=int(len(a[0])), fragments=int(a[2]),
-               engine=sorter_obj.backend)
+    plain = nonconvex.boundary_edges(topo, grid, geometry, cull=False)
+    culled = nonconvex.boundary_edges(topo, grid, geometry)
+    same = bool(np.array_equal(plain[0], culled[0]) and np.array_equal(plain[1], culled[1]))
+    for bp in [None] + list(passes.values()):
+        c = sorter_obj.engine.boundary_edges(grid) if bp is None else bp.edges(grid)
+        cull = info.get("cull", True) if bp is None else bp.last["cull"]
+        want = culled[2] if cull else plain[2]
+        same &= bool(np.array_equal(plain[0], c[0]) and np.array_equal(plain[1], c[1])
+                     and want == c[2])
+    out.update(same_edges=same, edges=int(len(plain[0])), fragments=int(culled[2]),
+               plain_fragments=int(plain[2]), engine=sorter_obj.backend)
     return out
 
 
@@ -203,33 +219,49 @@ def markdown(doc):
            "read with `drop_degenerate=True`. Boundary pass (non-convex meshes): the exact mode's "
            f"extra edges for the {st['size']} image alone, numpy pass and device pass, against the "
            f"MPVO sort of the same view; medians of {st.get('repeat', 1)} runs after a warm-up, "
-           "side by side (interleaved; the numpy pass on its own) in one run; *same* says "
-           "whether both passes gave the same edges."
+           "side by side (interleaved; the numpy pass on its own) in one run; *plain → culled*: "
+           "the device pass without the cull of the faces that cannot pair, then with it (the "
+           "sorter's pass); *faces culled*: boundary faces the cull left out whole, of those "
+           "with pixels; *same* says whether every pass gave the same edges."
            + _runs_note(rows), "",
            "| file | read by | file cells | repairs | tets | convex | sort ms mpvo / exact / mpvonc "
            "| ray-order violations mpvo / exact / mpvonc | released (exact) "
-           "| boundary ms numpy / device | device / MPVO | same | render ms | picture |",
-           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+           "| boundary ms numpy / device | device / MPVO, plain → culled | faces culled | same "
+           "| render ms | picture |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in rows:
         name = pathlib.Path(row["file"]).parent.name + "/" + row["name"]
         if "error" in row:
-            out.append(f"| {name} | — | — | {row['error']} | — | | | | | | | | | |")
+            out.append(f"| {name} | — | — | {row['error']} | — | | | | | | | | | | |")
             continue
         m = row["modes"]
         sort = " / ".join(f"{m[k]['sort_ms']:.1f}" for k in MODES)
         viol = " / ".join(f"{m[k]['ray_violations']:,}" for k in MODES)
         pic = f"![]({row['thumbnail']})" if "thumbnail" in row else ""
-        bnd, ratio, same = "—", "—", ""
+        bnd, ratio, culled, same = "—", "—", "—", ""
         if "boundary" in row:
             b = row["boundary"]
             bnd = f"{b['numpy_ms']:.1f} / {b['device_ms']:.1f}"
             ratio = f"{b['device_ms'] / b['mpvo_ms']:.2f}×"
+            if "plain_ms" in b:
+                ratio = f"{b['plain_ms'] / b['mpvo_ms']:.2f}× → " + ratio
+            culled = _culled(b)
             same = "yes" if b["same_edges"] else "**no**"
         out.append(f"| {name} | {row['reader']} | {row['cells_in_file']} | {row['repairs']} | "
                    f"{row['tets']:,} | {'yes' if row['convex'] else 'no'} | {sort} | {viol} | "
-                   f"{m['exact']['released']} | {bnd} | {ratio} | {same} | "
+                   f"{m['exact']['released']} | {bnd} | {ratio} | {culled} | {same} | "
                    f"{row.get('render_ms', float('nan')):.0f} | {pic} |")
     return "\n".join(out) + "\n"
+
+
+def _culled(b):
+    """'culled of faces (share)' of a boundary row (— where not measured)."""
+    if "culled" not in b:
+        return "—"
+    if not b["cull"]:
+        return f"none ({b['path']} path)"
+    faces = b["triangles"]
+    return f"{b['culled']:,} of {faces:,} ({b['culled'] / max(faces, 1):.0%})"
 
 
 def _paths(b):
@@ -259,26 +291,35 @@ def boundary_block(doc):
     """The README block ``boundary``: per non-convex mesh the boundary pass,
     numpy and device, against the MPVO sort of the same view."""
     st = doc["results"]["settings"]
-    out = ["| file | tets | boundary fragments | MPVO sort ms | boundary pass ms, "
-           "numpy | device | device / MPVO | numpy / device | banded / binned path ms "
-           "| banded kernels ms | same edges |",
-           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    out = ["| file | tets | boundary fragments, plain → culled | faces culled | MPVO sort ms "
+           "| boundary pass ms, numpy | device, plain → culled | device / MPVO, plain → culled "
+           "| numpy / device | banded / binned path ms | banded kernels ms | same edges |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for row in doc["results"]["rows"]:
         b = row.get("boundary")
         if b is None:
             continue
+        frags, dev, ratio = f"{b['fragments']:,}", f"{b['device_ms']:.1f}", \
+            f"{b['device_ms'] / b['mpvo_ms']:.2f}×"
+        if "plain_ms" in b:
+            frags = f"{b['plain_fragments']:,} → " + frags
+            dev = f"{b['plain_ms']:.1f} → " + dev
+            ratio = f"{b['plain_ms'] / b['mpvo_ms']:.2f}× → " + ratio
         out.append(f"| {pathlib.Path(row['file']).parent.name}/{row['name']} | {row['tets']:,} | "
-                   f"{b['fragments']:,} | {b['mpvo_ms']:.1f} | {b['numpy_ms']:.1f} | "
-                   f"{b['device_ms']:.1f} | {b['device_ms'] / b['mpvo_ms']:.2f}× | "
-                   f"{b['numpy_ms'] / b['device_ms']:.0f}× | {_paths(b)} | {_kernel(b)} | "
-                   f"{'yes' if b['same_edges'] else '**no**'} |")
+                   f"{frags} | {_culled(b)} | {b['mpvo_ms']:.1f} | {b['numpy_ms']:.1f} | "
+                   f"{dev} | {ratio} | {b['numpy_ms'] / b['device_ms']:.0f}× | {_paths(b)} | "
+                   f"{_kernel(b)} | {'yes' if b['same_edges'] else '**no**'} |")
     out.append("")
     out.append(f"At {st['size']}, medians of {st.get('repeat', 1)} runs after a warm-up, side by "
                "side (interleaved; the numpy pass on its own) in one run; *device* is the "
-               "sorter's pass, *banded / binned* the device pass forced along each of its two paths (the binned one is the two-launch pass "
-               "with the rows counted on the host); *banded kernels* the device time of the banded "
-               "path's kernels (event profiling), the rest of its time is the host's and the "
-               "launches'." + _runs_note(doc["results"]["rows"]))
+               "sorter's pass, *plain* the device pass without the cull of the boundary faces "
+               "that cannot pair (the pass before it), *banded / binned* the device pass forced "
+               "along each of its two paths (the binned one is the two-launch pass with the rows "
+               "counted on the host; it does not cull); *banded kernels* the device time of the "
+               "banded path's kernels (event profiling), the rest of its time is the host's and "
+               "the launches'; *faces culled*: the faces left out whole (the cull also trims the "
+               "columns of the faces it keeps, tile row by tile row)."
+               + _runs_note(doc["results"]["rows"]))
     return "\n".join(out) + "\n"
 
 
