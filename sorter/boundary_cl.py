@@ -28,6 +28,11 @@ projected on the device, up to :data:`BANDED_DEVICE_MAX` boundary
 triangles; above, banded up to :data:`BANDED_MAX_TRIANGLES` live triangles
 of the host's projection; when it fits the budget).
 
+The banded path culls (``cull``, the default) as
+:mod:`tetsprite.sorter.boundary_cull` defines it, band by band: 16 more
+bytes per triangle and per tile of a band; measured at 512 x 512 on 2 PoCL
+threads, 1.1-12x fewer fragments on the real meshes (bench/results/).
+
 Memory per view of the binned path: 12 bytes per candidate (triangle, pixel)
 pair of the rows processed at once (the fragment scratch: a depth and a key for each column
 of each triangle's box in each row it spans), 12 per (triangle, row) pair
@@ -126,7 +131,7 @@ class _LastView(dict):
         if self["cull"]:
             cb = boundary_cull.cull_boxes(pb.z, pb.facing, boxes, grid.width, grid.height,
                                           self["tile"])
-            culled, kept = cb.faces - cb.kept, int(((cb.i1 - cb.i0 + 1) * (cb.j1 - cb.j0 + 1)).sum())
+            culled, kept = cb.faces - cb.kept, cb.pixels()
         self.update(culled=culled, kept_candidates=kept)
         return self[key]
 

@@ -58,6 +58,10 @@ class CulledBoxes(NamedTuple):
     faces: int
     kept: int
 
+    def pixels(self) -> int:
+        """The pixel centres of the boxes (the candidates left to test)."""
+        return int(((self.i1 - self.i0 + 1) * (self.j1 - self.j0 + 1)).sum())
+
 
 def depth_bounds(z):
     """Corner depths z (k, 3) float64 -> lo, hi (k,) float64, widened by

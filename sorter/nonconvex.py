@@ -24,6 +24,12 @@ the numpy engine.  The OpenCL engine runs the same pass on the device
 (:mod:`tetsprite.sorter.boundary_cl`); both share the host part,
 :func:`project_boundary`, and give the same edges.
 
+Both passes leave out, before rasterising, the parts of boundary faces that
+cannot take part in any edge (:mod:`tetsprite.sorter.boundary_cull`: per
+tile of the image, no exit in front of an entry face, no entry behind an
+exit face); ``boundary_edges(..., cull=False)`` is the plain pass that
+rasterises every face whole, the reference of that cull.
+
 ``depth_order_edges`` is the MPVONC-style heuristic: the cells behind
 front-facing boundary faces are chained in the depth order of those faces'
 centroids (the order in which MPVONC releases sources); no resolution, and

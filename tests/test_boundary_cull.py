@@ -192,7 +192,7 @@ def test_the_cull_removes_faces_and_fragments_on_a_mesh_with_a_cavity():
     boxes = nonconvex.pixel_boxes(pb.x, pb.y, grid.width, grid.height)
     cb = boundary_cull.cull_boxes(pb.z, pb.facing, boxes, grid.width, grid.height)
     assert 0.9 * len(pb.cells) < cb.faces <= len(pb.cells) and 0 < cb.kept < 0.7 * cb.faces
-    kept = ((cb.i1 - cb.i0 + 1) * (cb.j1 - cb.j0 + 1)).sum()
+    kept = cb.pixels()
     whole = (np.maximum(boxes[1] - boxes[0] + 1, 0) * np.maximum(boxes[3] - boxes[2] + 1, 0)).sum()
     assert kept < 0.6 * whole
     edges, culled, plain = assert_culled_numpy_is_plain(topo, grid)
