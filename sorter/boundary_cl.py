@@ -327,9 +327,13 @@ class BoundaryPass:
 
     # ------------------------------------------------------------ banded path
     def _band_rows(self, H):
-        """Rows per band and the number of bands of an image H rows high."""
+        """Rows per band and the number of bands of an image H rows high
+        (culling: whole tile rows, whose figures a band takes for itself;
+        measured at 32 x 32, one row per band cost 4x the plain pass)."""
         n = min(H, self.n_bands or H)
         band = -(-H // n)
+        if self.cull:
+            band = -(-band // self.tile) * self.tile
         return band, -(-H // band)
 
     def _tile_words(self, W, H):
