@@ -174,9 +174,14 @@ inline void atom_max_long(volatile __global long *p, long v)
  * its corners' least and greatest depth widened by 1e-9 of the larger magnitude. */
 inline double2 depth_bounds(__global const double *restrict tri, int t)
 {
+    /* comparisons rather than fmin/fmax (not inlined by PoCL): the same
+     * values, depths being numbers (a -0.0 for a 0.0 compares the same) */
     __global const double *z = tri + 9 * (size_t)t + 6;
-    double zl = fmin(fmin(z[0], z[1]), z[2]), zh = fmax(fmax(z[0], z[1]), z[2]);
-    double m = fmax(fabs(zl), fabs(zh)) * 1e-9;
+    double zl = z[0] < z[1] ? z[0] : z[1], zh = z[0] < z[1] ? z[1] : z[0];
+    zl = z[2] < zl ? z[2] : zl;
+    zh = z[2] > zh ? z[2] : zh;
+    double al = zl < 0.0 ? -zl : zl, ah = zh < 0.0 ? -zh : zh;
+    double m = (al > ah ? al : ah) * 1e-9;
     return (double2)(zl - m, zh + m);
 }
 
@@ -253,9 +258,9 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
                 for (int tx = b.x / TILE; tx <= b.y / TILE; ++tx) {
                     int q = (ty - ty0) * nx + tx;
                     if (is_exit)
-                        exit_lo[q] = fmin(exit_lo[q], lh.x);
+                        exit_lo[q] = lh.x < exit_lo[q] ? lh.x : exit_lo[q];
                     else
-                        entry_hi[q] = fmax(entry_hi[q], lh.y);
+                        entry_hi[q] = lh.y > entry_hi[q] ? lh.y : entry_hi[q];
                 }
 #endif
         }
@@ -304,8 +309,8 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
             int t = tlist[q];
             int4 b = box[t];
 #if CULL
-            int narrow = b.y - b.x < NARROW_BOX;
             b.xy = e.yz;
+            int narrow = b.y - b.x < NARROW_BOX;     /* the columns left */
 #else
             int narrow = b.y - b.x < NARROW_BOX;
 #endif
