@@ -75,8 +75,12 @@ def classify_cells(centres, radii, frame, limit, paper_near=False, hull_min=np.i
     c = np.asarray(centres, dtype=np.float32)
     r = np.asarray(radii, dtype=np.float32)
     basis = np.stack([frame.right, frame.up, frame.forward]).astype(np.float32)
-    q = (c - np.asarray(frame.origin, dtype=np.float32)) @ basis.T
-    x, y, z = q[:, 0], q[:, 1], q[:, 2]
+    d = c - np.asarray(frame.origin, dtype=np.float32)
+    # Three dot products per cell, not a matrix product: numpy hands (m, 3) @
+    # (3, 3) to the BLAS, whose worker threads then spin for a while and take a
+    # core from the GL driver's threads drawing the frame (on 2 cores: frames
+    # of the 133k-tet Delaunay scene 10 % longer).
+    x, y, z = (d[:, 0] * b[0] + d[:, 1] * b[1] + d[:, 2] * b[2] for b in basis)
     sx, sy = np.float32(frame.sx), np.float32(frame.sy)
     w, h = float(frame.width), float(frame.height)
     # Pixels per unit of the image plane, and the sprite's padding (pixels).
