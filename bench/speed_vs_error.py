@@ -50,6 +50,7 @@ import numpy as np
 
 from .. import sorter
 from ..renderer.image import image_error
+from ..sorter.view.vectors import dot3
 from . import report as bench_report
 from . import round_order
 from .speed_vs_error_common import (
@@ -150,7 +151,9 @@ def configurations(quick=False):
 def centroid_order(centroids, view_dir):
     """VTK's cell-centre depth sort (vtkCellCenterDepthSort): front to back by the
     centroids' depth along the view direction (for perspective views too)."""
-    depth = centroids @ np.asarray(view_dir, dtype=np.float64)
+    # elementwise, not a BLAS product: the BLAS thread would spin on through
+    # the sorts and frames timed next
+    depth = dot3(centroids, view_dir)
     return np.argsort(depth, kind="stable").astype(np.int32)
 
 

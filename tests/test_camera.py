@@ -273,3 +273,13 @@ def test_pixel_grid_and_local_frame_agree_with_the_camera(perspective):
     (k, v), = grid.view.items()
     assert k == ("eye" if perspective else "view_dir")
     np.testing.assert_array_equal(v, cam.eye if perspective else cam.view_dir)
+
+
+def test_dot3_is_the_matrix_vector_product_without_the_blas():
+    from tetsprite.sorter.view.vectors import dot3
+    rng = np.random.default_rng(5)
+    p = rng.normal(size=(1000, 3)) * 1e3
+    v = np.array([0.3, -0.5, 0.8])
+    assert np.allclose(dot3(p, v), p @ v, rtol=1e-13, atol=1e-9)
+    assert dot3(p[0], v).shape == () and dot3(p.reshape(10, 100, 3), v).shape == (10, 100)
+    assert dot3(p.astype(np.float32), v).dtype == np.float64

@@ -19,6 +19,7 @@ from .vectors import (
     _tuple,
     _vec3,
     default_up,
+    dot3,
     unit_vector,
 )
 
@@ -176,7 +177,7 @@ class Camera:
     def depth(self, points):
         """Signed distance along the view of ``points`` (..., 3) float: from the
         plane through ``center`` (ortho) or from ``eye`` (perspective); (...) float64."""
-        return (np.asarray(points, dtype=np.float64) - self._reference_point()) @ np.array(self.view_dir)
+        return dot3(np.asarray(points, dtype=np.float64) - self._reference_point(), self.view_dir)
 
     def view_matrix(self):
         """(4, 4) float64, user coordinates -> eye space (x right, y up, looking down -z)."""

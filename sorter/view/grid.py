@@ -6,7 +6,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .camera import Camera, PerspectiveCamera
-from .vectors import _image_size
+from .vectors import _image_size, dot3
 
 __all__ = ["PixelGrid", "LocalFrame"]
 
@@ -113,7 +113,7 @@ class PixelGrid:
         1/depth is what varies linearly across the screen)."""
         right, upp, f = self.camera.basis()
         q = np.asarray(p, dtype=np.float64) - self.origin
-        a, b, z = q @ right, q @ upp, q @ f
+        a, b, z = dot3(q, right), dot3(q, upp), dot3(q, f)
         if self.persp:
             with np.errstate(divide="ignore", invalid="ignore"):
                 a, b = a / z, b / z

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .vectors import _FAR_EYE, Vec3, _bounds_of, _norm, _tuple, _vec3, unit_vector
+from .vectors import _FAR_EYE, Vec3, _bounds_of, _norm, _tuple, _vec3, dot3, unit_vector
 
 __all__ = ["Projection", "Orthographic", "Perspective", "local_projection"]
 
@@ -77,7 +77,7 @@ class Orthographic(Projection):
         return self
 
     def depth(self, points):
-        return np.asarray(points, dtype=np.float64) @ np.asarray(self.direction)
+        return dot3(points, self.direction)
 
     @property
     def vector(self):

@@ -4,7 +4,7 @@ from typing import Tuple
 
 import numpy as np
 
-__all__ = ["Vec3", "unit_vector", "default_up"]
+__all__ = ["Vec3", "unit_vector", "default_up", "dot3"]
 
 Vec3 = Tuple[float, float, float]
 
@@ -90,3 +90,12 @@ def _fmt(v):
     return f"{v:.6g}"
 
 
+def dot3(points, v):
+    """``points @ v`` for points (..., 3) and a vector (3,), as three products
+    and two sums per point, in float64 (..., ).  numpy hands a matrix-vector
+    product over many points to the BLAS, whose worker thread then spins for a
+    while and takes a core from the OpenCL and GL threads that follow; these
+    elementwise operations never start it."""
+    p = np.asarray(points, dtype=np.float64)
+    w = np.asarray(v, dtype=np.float64)
+    return p[..., 0] * w[0] + p[..., 1] * w[1] + p[..., 2] * w[2]
