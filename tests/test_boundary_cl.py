@@ -13,7 +13,7 @@ from tetsprite import sorter
 from tetsprite.sorter import PixelGrid, nonconvex
 from tetsprite.sorter.check import ray_order_violations
 from tetsprite.sorter.hard_cases import pinwheel, ring, spherical_hole, two_blocks
-from tetsprite.testing import data_file
+from tetsprite.testing import data_file, random_views
 
 pytestmark = pytest.mark.opencl
 
@@ -61,12 +61,7 @@ def test_same_edges_as_numpy_on_the_hard_cases(boundary_env, name):
     assert total > 0          # the views do see gaps along the rays
 
 
-_view = st.one_of(
-    st.builds(lambda v: dict(view_dir=tuple(v)),
-              st.lists(st.floats(-1, 1), min_size=3, max_size=3).filter(
-                  lambda v: np.linalg.norm(v) > 0.05)),
-    st.builds(lambda e: dict(eye=tuple(e)),
-              st.lists(st.floats(-1.5, 2.5), min_size=3, max_size=3)))
+_view = random_views()
 
 
 @given(name=st.sampled_from(sorted(MESHES)), view=_view,

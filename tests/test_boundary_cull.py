@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 from tetsprite import sorter
 from tetsprite.sorter import PixelGrid, boundary_cull, nonconvex
 from tetsprite.sorter.hard_cases import pinwheel, ring, spherical_hole, two_blocks
-from tetsprite.testing import data_file
+from tetsprite.testing import data_file, random_views
 
 
 def nested_shells():
@@ -110,12 +110,7 @@ def test_culled_device_pass_gives_the_plain_edges_on_the_hard_cases(boundary_env
     assert edges > 0
 
 
-_view = st.one_of(
-    st.builds(lambda v: dict(view_dir=tuple(v)),
-              st.lists(st.floats(-1, 1), min_size=3, max_size=3).filter(
-                  lambda v: np.linalg.norm(v) > 0.05)),
-    st.builds(lambda e: dict(eye=tuple(e)),
-              st.lists(st.floats(-1.5, 2.5), min_size=3, max_size=3)))
+_view = random_views()
 
 
 @given(name=st.sampled_from(sorted(MESHES)), view=_view,

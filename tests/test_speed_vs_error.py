@@ -28,6 +28,16 @@ def tiny_scene(name="tiny", n=4, size=(W, H), perspective=False):
 
 
 @pytest.fixture
+def gl_or_skip():
+    """Skip the test where no OpenGL context can be made."""
+    from tetsprite.renderer.context import GLUnavailableError, create_context
+    try:
+        create_context().release()
+    except GLUnavailableError as exc:
+        pytest.skip(f"no OpenGL: {exc}")
+
+
+@pytest.fixture
 def counted(monkeypatch):
     """Count the calls of renderer.reference.render_reference."""
     calls = []
@@ -199,13 +209,7 @@ def test_missing_peer_module_is_a_reason_not_an_error(monkeypatch):
 
 
 @pytest.mark.gl
-def test_tiny_scene_end_to_end(tmp_path):
-    from tetsprite.renderer.context import GLUnavailableError
-    try:
-        from tetsprite.renderer.context import create_context
-        create_context().release()
-    except GLUnavailableError as exc:
-        pytest.skip(f"no OpenGL: {exc}")
+def test_tiny_scene_end_to_end(tmp_path, gl_or_skip):
     scene = tiny_scene()
     configs = [sve.DEFAULT,
                sve.Config(name="auto again", axis="table axis", table_axis="auto"),
@@ -233,13 +237,7 @@ def test_tiny_scene_end_to_end(tmp_path):
 
 
 @pytest.mark.gl
-def test_tiny_scene_reports_intervals_and_the_noise_check(tmp_path):
-    from tetsprite.renderer.context import GLUnavailableError
-    try:
-        from tetsprite.renderer.context import create_context
-        create_context().release()
-    except GLUnavailableError as exc:
-        pytest.skip(f"no OpenGL: {exc}")
+def test_tiny_scene_reports_intervals_and_the_noise_check(tmp_path, gl_or_skip):
     configs = [sve.DEFAULT, sve.Config(name="auto again", axis="table axis", table_axis="auto"),
                sve.Config(name="mpvo sort", axis="sort", sort="mpvo"),
                sve.Config(name="rgba8", axis="framebuffer", framebuffer="rgba8")]

@@ -9,7 +9,7 @@ import os
 import pathlib
 
 __all__ = ["DATA", "data_file", "opencl_ok", "grid_file", "one_error_line", "band_grid",
-           "narrow_step_grid", "narrow_step_scene"]
+           "narrow_step_grid", "narrow_step_scene", "random_views"]
 
 #: The real-mesh collection: ``$TETSPRITE_DATA``, else ``../shared/data``
 #: beside the source checkout.
@@ -102,3 +102,18 @@ def narrow_step_scene(perspective=False, size=48):
     mesh, tf = narrow_step_grid()
     cam = Camera.orbit(mesh, 30, 20, perspective=perspective)
     return mesh, tf, cam, render_reference(mesh, "f", tf, cam, size, size)
+
+
+def random_views():
+    """A hypothesis strategy of views for ``Sorter.sort`` / ``PixelGrid.covering``
+    keyword arguments: ``{"view_dir": (3,) floats}`` (not near zero) or ``{"eye":
+    (3,) floats}`` around the unit cube (hypothesis is imported here: it is a
+    test dependency)."""
+    import numpy as np
+    from hypothesis import strategies as st
+    return st.one_of(
+        st.builds(lambda v: dict(view_dir=tuple(v)),
+                  st.lists(st.floats(-1, 1), min_size=3, max_size=3).filter(
+                      lambda v: np.linalg.norm(v) > 0.05)),
+        st.builds(lambda e: dict(eye=tuple(e)),
+                  st.lists(st.floats(-1.5, 2.5), min_size=3, max_size=3)))
