@@ -217,7 +217,7 @@ def measure_sorts(scene, frames, sorts=SORTS, backend="auto", min_s=MIN_TIMED_S)
     if out.get("_convex"):
         # On a convex mesh the exact sort runs the MPVO sort's code and nothing
         # else: one quantity measured twice, so both get the rounds' means.
-        pooled = pool_same_code(samples, {n: _order_of(last[n]) for n in names},
+        pooled = pool_same_code(samples, {n: _levels_of(last[n]) for n in names},
                                 ("exact", "mpvo"))
         if pooled is not None:
             for n in ("exact", "mpvo"):
@@ -237,6 +237,19 @@ def measure_sorts(scene, frames, sorts=SORTS, backend="auto", min_s=MIN_TIMED_S)
 def _order_of(result):
     """The order (int32 array) of a sort call's result."""
     return result if isinstance(result, np.ndarray) else np.asarray(result.order, np.int32)
+
+
+def _levels_of(result):
+    """What a sort call's result guarantees, as one int64 array: its level
+    starts, then its cells sorted within each level (the search drivers of
+    ``Sorter`` may order the cells of a level differently; a plain order is
+    taken as is)."""
+    if isinstance(result, np.ndarray):
+        return result.astype(np.int64)
+    order = np.asarray(result.order, np.int64)
+    starts = np.asarray(result.level_starts, np.int64)
+    level = np.repeat(np.arange(len(starts) - 1), np.diff(starts))
+    return np.concatenate([starts, order[np.lexsort((order, level))]])
 
 
 def measure_configs(scene, configs, orders, frames, ref=None, min_s=MIN_TIMED_S):

@@ -89,8 +89,10 @@ def pool_same_code(runs: Dict[str, Sequence[float]], orders: Dict[str, np.ndarra
     """Runs of sort methods that execute the same code (``names``, e.g. the
     exact and the MPVO sort on a convex mesh, where ``Sorter.sort`` adds no
     boundary edges), pooled round by round: the mean of the methods' run ``k``
-    for each round ``k`` (list of floats), or None when the methods gave
-    different orders (then they did not run the same code, and stay apart)."""
+    for each round ``k`` (list of floats), or None when the methods' results
+    ``orders`` differ (arrays compared whole: the caller passes what must be
+    equal, e.g. the levels of each order; then they did not run the same
+    code, and stay apart)."""
     names = [n for n in names if n in runs]
     if len(names) < 2:
         return None

@@ -3,6 +3,7 @@ on-disk reference cache, the reference's error against itself, the banded
 orthographic reference, the Pareto front, and one tiny end-to-end scene."""
 
 import os
+import re
 import sys
 
 import numpy as np
@@ -257,6 +258,8 @@ def test_tiny_scene_reports_intervals_and_the_noise_check(tmp_path, gl_or_skip):
               "machine": sve._machine("cpu", rows["default"]["gl_renderer"],
                                       rows["default"]["gl_version"])}
     text = sve.markdown(report)
-    assert "Noise check: the default's 2 twin(s)" in text
+    # "auto again" is always a twin; "mpvo sort" where the search drivers gave
+    # the same order within the levels (then the same image)
+    assert re.search(r"Noise check: the default's [12] twin\(s\)", text), text
     assert "sorts timed as one: exact and mpvo" in text
     assert "Dominating the default by the medians:" in text

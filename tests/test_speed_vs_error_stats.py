@@ -117,3 +117,15 @@ def test_rows_dominating_the_default_say_whether_beyond_the_noise():
     peer = {"name": "VTK x", "peer": "x", "frame_s": 0.01, "rmse_255": 0.001}
     dom = {x["name"]: x for x in st.dominating(rows, [peer, {"name": "VTK y", "skipped": "-"}])}
     assert set(dom) == {"hair", "VTK x"} and not dom["VTK x"]["measurably"]
+
+
+def test_sorts_are_compared_by_their_levels_not_the_order_within_a_level():
+    from types import SimpleNamespace
+    a = SimpleNamespace(order=np.array([2, 0, 1, 4, 3]), level_starts=np.array([0, 3, 5]))
+    b = SimpleNamespace(order=np.array([0, 1, 2, 3, 4]), level_starts=np.array([0, 3, 5]))
+    c = SimpleNamespace(order=np.array([0, 1, 3, 2, 4]), level_starts=np.array([0, 2, 5]))
+    key = sve._levels_of
+    assert np.array_equal(key(a), key(b)) and not np.array_equal(key(a), key(c))
+    runs = {"exact": [1.0, 2.0], "mpvo": [3.0, 2.0]}
+    assert st.pool_same_code(runs, {"exact": key(a), "mpvo": key(b)}, ("exact", "mpvo")) == [2.0, 2.0]
+    assert st.pool_same_code(runs, {"exact": key(a), "mpvo": key(c)}, ("exact", "mpvo")) is None
