@@ -138,7 +138,7 @@ def hull_majority(classes, size):
     most of the fragments, one footprint for all cells keeps the runs long.
     Measured on llvmpipe (2 cores, bench scenes at 256-1024 px), draw time
     with every fitting cell on the hull over the sprite's: median sprite
-    14 px 1.06-1.23, 18 px 0.82 (Delaunay), 23 px 0.69-0.75 (Delaunay),
+    14 px 1.06-1.23, 18 px 0.82 (Delaunay), 23 px 0.69-0.80 (Delaunay),
     28 px 0.87-0.96.
 
     classes : (d,) uint8; size : (d,) float, sprite sizes in pixels
