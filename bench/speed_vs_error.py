@@ -94,11 +94,13 @@ class Config:
     table_axis: str = "auto"
     sort: str = "exact"
     primitive: str = "sprites"       # "sprites" or "quads" (every cell through the geometry shader)
+    footprint: str = "auto"          # Renderer(footprint=...): "auto", "hull" or "sprite"
+    hull_majority: bool = True       # Renderer.hull_majority (footprint "auto" only)
 
     def renderer_kwargs(self):
         return {"framebuffer": self.framebuffer, "fragment": self.fragment,
                 "table_res": tuple(self.table_res), "length_axis": self.length_axis,
-                "table_axis": self.table_axis}
+                "table_axis": self.table_axis, "footprint": self.footprint}
 
     def options(self):
         d = asdict(self)
@@ -133,6 +135,13 @@ def configurations(quick=False):
     for s in SORTS[1:]:
         out.append(replace(d, name=f"{s} sort", axis="sort", sort=s))
     out.append(replace(d, name="quads", axis="primitive", primitive="quads"))
+    # What a cell that fits a sprite rasterises: the bounding square (the
+    # paper's), the projection's hull, or the default's choice by size without
+    # the rule that gives every cell the hull when large cells dominate.
+    out.append(replace(d, name="sprite footprint", axis="footprint", footprint="sprite"))
+    out.append(replace(d, name="hull footprint", axis="footprint", footprint="hull"))
+    out.append(replace(d, name="auto footprint, no hull majority", axis="footprint",
+                       hull_majority=False))
     # Combinations along the front: the cheaper sort with a finer table, a
     # half-float framebuffer and the paper's fragment stage.
     out.append(replace(d, name="mpvo + rgba16f", axis="combo", sort="mpvo", framebuffer="rgba16f"))
@@ -271,6 +280,7 @@ def measure_configs(scene, configs, orders, frames, ref=None, min_s=MIN_TIMED_S)
             live.append([cfg, r, None, None, [], []])
             if cfg.primitive == "quads":
                 r.max_point_size = 0.0      # every cell through the geometry-shader quad path
+            r.hull_majority = cfg.hull_majority
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 live[-1][2] = r.scene(scene.mesh, field=scene.field, tf=scene.tf)
@@ -302,7 +312,8 @@ def measure_configs(scene, configs, orders, frames, ref=None, min_s=MIN_TIMED_S)
                    "draw_s": statistics.median(draws), "frames": len(renders), "setup_s": setup,
                    "table_s": sc.timings.get("table"), "n_drawn": int(fr.n_drawn),
                    "n_sprites": int(fr.n_sprites), "n_quads": int(fr.n_quads),
-                   "n_runs": int(fr.n_runs), "gl_renderer": r.info.get("renderer"),
+                   "n_hull": int(fr.n_hull), "n_runs": int(fr.n_runs),
+                   "gl_renderer": r.info.get("renderer"),
                    "gl_version": r.info.get("version"), "warnings": said}
             if ref is not None:
                 row.update(image_error(fr.image, ref))

@@ -30,30 +30,53 @@ def pareto_front(times, errors):
 #: compared instead (the row's ``table``).
 _TABLE_REQUEST = ("name", "axis", "table_axis", "length_axis")
 
+#: Config fields that only choose how the cells that fit a sprite are drawn;
+#: what was drawn is compared instead (the row's draw counts).
+_FOOTPRINT_REQUEST = ("footprint", "hull_majority")
 
-def _settings(row, convex):
-    """The settings that decide what a row computes, the table request left out.
-    On a convex mesh the exact sort runs the MPVO sort and nothing else
-    (``Sorter.sort``: a convex piece needs no boundary edges), so both sorts
-    count as one there."""
-    out = {k: v for k, v in row["options"].items() if k not in _TABLE_REQUEST}
+#: Row fields that say what a frame drew: cells as sprites, as quads, with the
+#: hull footprint, and the draw calls.
+_DRAW = ("n_sprites", "n_quads", "n_hull", "n_runs")
+
+
+def _settings(row, convex, draw_same=False):
+    """The settings that decide what a row computes, the table request left out,
+    and the footprint request too when ``draw_same`` (the frame drew the same
+    cells with the same footprints in the same draw calls).  On a convex mesh
+    the exact sort runs the MPVO sort and nothing else (``Sorter.sort``: a
+    convex piece needs no boundary edges), so both sorts count as one there."""
+    skip = _TABLE_REQUEST + (_FOOTPRINT_REQUEST if draw_same else ())
+    out = {k: v for k, v in row["options"].items() if k not in skip}
     if convex and out.get("sort") == "exact":
         out["sort"] = "mpvo"
     return out
+
+
+def _same_draw(row, default):
+    """True when ``row`` drew what ``default`` drew (every :data:`_DRAW` count
+    present in both and equal)."""
+    return all(k in row and k in default and row[k] == default[k] for k in _DRAW)
 
 
 def default_twins(rows, convex=False):
     """Names of the rows that are the default's twins: the same table built
     (resolution, scalar axis, length axis and lengths: the row's ``table``),
     every other setting the same or running the same code on this mesh (the
-    MPVO sort for the exact one on a ``convex`` mesh), and so the same image
-    (same error).  Their frame times differ from the default's by measurement
+    MPVO sort for the exact one on a ``convex`` mesh; another footprint
+    request that drew the same cells with the same footprints in the same
+    draw calls, e.g. ``footprint="sprite"`` in a view where no cell is large
+    enough for the hull), and so the same image (same error).  Their frame times differ from the default's by measurement
     noise only, so they are shown but neither dominate the default nor count
     as faster."""
     d = next((r for r in rows if r["axis"] == "default"), None)
     if d is None:
         return set()
-    same = _settings(d, convex)
-    return {r["name"] for r in rows if r is not d and r.get("table") == d.get("table")
-            and _settings(r, convex) == same
-            and r.get("rmse_255") == d.get("rmse_255") and r.get("max_255") == d.get("max_255")}
+    out = set()
+    for r in rows:
+        if r is d or r.get("table") != d.get("table"):
+            continue
+        same_draw = _same_draw(r, d)
+        if (_settings(r, convex, same_draw) == _settings(d, convex, same_draw)
+                and r.get("rmse_255") == d.get("rmse_255") and r.get("max_255") == d.get("max_255")):
+            out.add(r["name"])
+    return out

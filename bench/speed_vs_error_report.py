@@ -15,10 +15,17 @@ from .speed_vs_error_common import (
     write_file,
 )
 
+from ..renderer.draw import HULL_MIN_SIZE
+
 log = logging.getLogger("tetsprite.bench.speed_vs_error")
 
 def _ms(x):
     return "—" if x is None else (f"{1e3 * x:.1f}" if x < 10 else f"{1e3 * x:.0f}")
+
+
+def _count(n):
+    """A cell count, or a dash where the results predate it."""
+    return "—" if n is None else f"{int(n):,}"
 
 
 def _fmt_err(x):
@@ -72,14 +79,22 @@ def markdown(report):
          "adjacency graph only; *centroid* = argsort of the cell centroids' depth along the view "
          "direction (VTK's vtkCellCenterDepthSort, also used in perspective); *none* = mesh order. "
          "*quads* = every cell through the geometry-shader quad path (`max_point_size = 0`). "
+         "Footprints (the cells that fit a point sprite): *sprite footprint* = each drawn as its "
+         "bounding square (the paper's); *hull footprint* = each drawn as the hull of its projection; "
+         f"the default's *auto* takes the hull for cells whose sprite is at least {HULL_MIN_SIZE:.0f} "
+         "pixels wide and, "
+         "where those hold at least half of the sprite pixels, for every fitting cell; *no hull "
+         "majority* = the size rule alone (`Renderer.hull_majority = False`); column *hull* = cells "
+         "drawn with the hull. "
          "Peers: VTK's unstructured-grid volume mappers on the same scene, camera and size "
          f"(`bench/vtk_peer.py`), each in its own process, skipped above {report['peer_cap']:.0f} s "
          "per frame. ★ = on the Pareto front (frame time and RMSE, ours and peers together). "
          "*= default* in the front column marks the default's twins: configurations that build "
          "exactly the default's table (same resolution, scalar axis, length axis and lengths) with "
          "every other setting the same, or running the same code on the scene's mesh (on a convex "
-         "mesh the exact sort is the MPVO sort: `Sorter.sort` adds no boundary edges there), and "
-         "so render the same image; they differ from the "
+         "mesh the exact sort is the MPVO sort: `Sorter.sort` adds no boundary edges there; a "
+         "footprint request that drew the same cells with the same footprints in the same draw "
+         "calls), and so render the same image; they differ from the "
          "default in frame time by measurement noise only, so they are shown but are not counted "
          "as dominating the default, not placed on the front and not listed as the fastest within "
          "1.1x. "
@@ -114,21 +129,21 @@ def markdown(report):
         if sc.get("default_table"):
             L += [f"Default table: {sc['default_table']}.", ""]
         L += ["| configuration | varies | frame ms | vs default (95 % interval) | sort ms | "
-              "render ms | draw ms | RMSE/255 | max/255 | n drawn | quads | table s | front |",
-              "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|:-:|"]
+              "render ms | draw ms | RMSE/255 | max/255 | n drawn | quads | hull | table s | front |",
+              "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|:-:|"]
         for r in sc["rows"]:
             L.append(f"| {r['name']} | {r['axis']} | {_ms(r['frame_s'])} | {_vs(r)} | "
                      f"{_ms(r['sort_s'])} | "
                      f"{_ms(r['render_s'])} | {_ms(r['draw_s'])} | {_fmt_err(r['rmse_255'])} | "
                      f"{_fmt_err(r['max_255'])} | {r['n_drawn']:,} | {r['n_quads']:,} | "
-                     f"{r['table_s']:.2f} | "
+                     f"{_count(r.get('n_hull'))} | {r['table_s']:.2f} | "
                      f"{'= default' if r.get('twin') else '★' if r['pareto'] else ''} |")
         for p in sc["peers"]:
             if "skipped" in p:
-                L.append(f"| {p['name']} | peer | skipped: {p['skipped']} | | | | | | | | | | |")
+                L.append(f"| {p['name']} | peer | skipped: {p['skipped']} | | | | | | | | | | | |")
             else:
                 L.append(f"| {p['name']} | peer | {_ms(p['frame_s'])} | | | | | "
-                         f"{_fmt_err(p['rmse_255'])} | {_fmt_err(p['max_255'])} | | | | "
+                         f"{_fmt_err(p['rmse_255'])} | {_fmt_err(p['max_255'])} | | | | | "
                          f"{'★' if p['pareto'] else ''} |")
         L.append("")
         L += _noise_lines(sc)
@@ -260,7 +275,7 @@ def summary_lines(report):
 
 
 _MARKERS = {"default": "*", "table": "o", "table axis": "<", "framebuffer": "s", "fragment": "^",
-            "sort": "v", "primitive": "D", "combo": "P"}
+            "sort": "v", "primitive": "D", "footprint": ">", "combo": "P"}
 
 
 _PEER_MARKERS = {"projected": "X", "raycast": "h", "zsweep": "p"}

@@ -200,6 +200,11 @@ class Renderer:
         self.footprint = footprint
         #: footprint="auto": smallest sprite (pixels) drawn with the hull instead.
         self.hull_min_size = HULL_MIN_SIZE
+        #: footprint="auto": every fitting cell takes the hull in a view where
+        #: the cells of at least ``hull_min_size`` pixels hold most of the sprite
+        #: pixels (:func:`tetsprite.renderer.cull.hull_majority`); False keeps
+        #: the per-cell size rule alone.
+        self.hull_majority = True
         #: Count fragments per frame (``frame.statistics``).
         self.statistics = bool(statistics)
         self._counter = None
@@ -347,7 +352,7 @@ class Renderer:
         drawn, classes, n_tf, n_view = culling.cull(
             order, frame, scene.centres, scene.radii, scene.mesh_radius, scene.visible,
             self.max_point_size, paper_near, enabled=cull, hull_min=self._hull_min(),
-            majority=self.footprint == "auto")
+            majority=self.footprint == "auto" and bool(self.hull_majority))
         runs = culling.runs(classes, self.min_sprite_run,
                             0 if self.footprint == "hull" else self.min_sprite_run)
         timings["cull"] = time.perf_counter() - t0
@@ -367,7 +372,7 @@ class Renderer:
         ctx.blend_func = (mgl.ONE_MINUS_DST_ALPHA, mgl.ONE)
         scene.bind_textures()
         prepared = set()
-        n_sprites = n_quads = 0
+        n_sprites = n_quads = n_hull = 0
         counter = self._fragment_counter() if self.statistics else None
         ert = self.termination
         if ert is not None:
@@ -393,6 +398,7 @@ class Renderer:
                     vao.render(mgl.POINTS, vertices=int(count), first=int(start))
             if cls in (culling.SPRITE, culling.HULL):
                 n_sprites += int(count)
+                n_hull += int(count) if cls == culling.HULL else 0
             else:
                 n_quads += int(count)
             if self.debug:
@@ -411,7 +417,8 @@ class Renderer:
             stats = counter.result(self.width * self.height)
             stats["marks"] = ert.marks if ert is not None else 0
         return Frame(image=image, timings=timings, bytes_uploaded=n_bytes,
-                     n_drawn=len(drawn), n_sprites=n_sprites, n_quads=n_quads, n_runs=len(runs),
+                     n_drawn=len(drawn), n_sprites=n_sprites, n_quads=n_quads, n_hull=n_hull,
+                     n_runs=len(runs),
                      n_culled_tf=n_tf, n_culled_view=n_view, camera=cam, statistics=stats)
 
     def _hull_min(self):

@@ -24,6 +24,8 @@ class Frame:
         Cells that fit a point sprite (drawn with the renderer's footprint: the
         sprite or the projection's hull) and cells drawn through the
         geometry-shader quad path.
+    n_hull : int
+        Of the ``n_sprites``, the cells drawn with the hull footprint.
     n_runs : int
         Draw calls (runs of consecutive cells sharing a program).
     n_culled_tf, n_culled_view : int
@@ -37,7 +39,7 @@ class Frame:
     """
 
     __slots__ = ("image", "timings", "bytes_uploaded", "n_drawn", "n_sprites", "n_quads",
-                 "n_runs", "n_culled_tf", "n_culled_view", "camera", "statistics")
+                 "n_hull", "n_runs", "n_culled_tf", "n_culled_view", "camera", "statistics")
 
     def __init__(self, **kw):
         unknown = set(kw) - set(self.__slots__)

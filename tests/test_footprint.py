@@ -260,17 +260,22 @@ def test_auto_footprint_draws_a_view_of_large_cells_on_the_hull():
     assert t_min is not None, share
     ref = render_reference(mesh, "f", tf, cam, W, H)
     images = {}
-    for fp in ("auto", "sprite", "hull"):
+    for fp, majority in (("auto", True), ("sprite", True), ("hull", True), ("auto", False)):
         with Renderer(W, H, footprint=fp, statistics=True) as rd:
             rd.hull_min_size = t_min
+            rd.hull_majority = majority
             sc = rd.scene(mesh, field="f", tf=tf)
             fr = rd.render(sc, cam, sort_backend="numpy")
-            images[fp] = fr
+            images[fp if majority else "by size"] = fr
             err = image_error(fr.image, ref)
             assert err["rmse_255"] <= 0.5 and err["max_255"] <= 4.0, (fp, err)
     # every fitting cell on the hull, small ones too: the hull's fragments exactly
     auto, sprite, hull = images["auto"], images["sprite"], images["hull"]
     assert auto.n_sprites == sprite.n_sprites == hull.n_sprites > 0
+    assert auto.n_hull == hull.n_hull == hull.n_sprites and sprite.n_hull == 0
+    # without the majority rule only the large cells (in runs long enough) take it
+    by_size = images.pop("by size")
+    assert 0 <= by_size.n_hull < auto.n_hull, (by_size.n_hull, auto.n_hull)
     written = {k: fr.statistics["fragments_written"] for k, fr in images.items()}
     assert len(set(written.values())) == 1, written
     shaded = {k: fr.statistics["fragments_shaded"] for k, fr in images.items()}

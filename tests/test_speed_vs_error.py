@@ -164,6 +164,29 @@ def test_on_a_convex_mesh_the_mpvo_sort_is_a_twin_of_the_exact_default():
     assert sve.default_twins(rows, convex=True) == set()
 
 
+def test_a_footprint_request_that_draws_what_the_default_draws_is_a_twin():
+    t = "128x128x64 support axis, linear lengths 0..0.02"
+    draw = {"n_sprites": 900, "n_quads": 100, "n_hull": 0, "n_runs": 3}
+    rows = [_row("default", "default", t, 0.01, 1.0),
+            _row("sprite footprint", "footprint", t, 0.01, 0.9, footprint="sprite"),
+            _row("hull footprint", "footprint", t, 0.01, 0.8, footprint="hull"),
+            _row("no majority", "footprint", t, 0.01, 0.9, hull_majority=False),
+            _row("sprite + mpvo", "combo", t, 0.01, 0.9, footprint="sprite", sort="mpvo")]
+    for r in rows:
+        r.update(draw)
+    rows[2].update(n_hull=900)          # the hull drew what the default drew as sprites
+    # the sprite request and the majority rule off changed nothing in this view
+    assert sve.default_twins(rows) == {"sprite footprint", "no majority"}
+    # another draw call split, or draw counts missing (older results): not twins
+    rows[1]["n_runs"] = 4
+    del rows[3]["n_hull"]
+    assert sve.default_twins(rows) == set()
+    # the same image with another footprint drawn is not a twin
+    rows[0].update(n_hull=900)
+    rows[1]["n_runs"] = 3
+    assert sve.default_twins(rows) == {"hull footprint"}
+
+
 def test_rounds_are_shuffled_permutations_that_change_each_ones_neighbours():
     from tetsprite.bench import round_order
     orders = [round_order(25, k) for k in range(5)]
@@ -191,7 +214,7 @@ def test_configurations_vary_one_axis_at_a_time():
     names = [c.name for c in configs]
     assert len(names) == len(set(names)) and configs[0] == sve.DEFAULT
     fields = ("framebuffer", "fragment", "table_res", "length_axis", "table_axis", "sort",
-              "primitive")
+              "primitive", "footprint", "hull_majority")
     for c in configs:
         changed = [f for f in fields if getattr(c, f) != getattr(sve.DEFAULT, f)]
         if c.axis == "table":
@@ -201,6 +224,8 @@ def test_configurations_vary_one_axis_at_a_time():
         elif c.axis not in ("default", "combo"):
             assert len(changed) == 1, (c.name, changed)
     assert {c.sort for c in configs} == set(sve.SORTS)
+    assert {c.footprint for c in configs if c.axis == "footprint"} == {"sprite", "hull", "auto"}
+    assert sve.DEFAULT.renderer_kwargs()["footprint"] == "auto" and sve.DEFAULT.hull_majority
 
 
 def test_missing_peer_module_is_a_reason_not_an_error(monkeypatch):
