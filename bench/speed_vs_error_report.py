@@ -349,7 +349,8 @@ def plot(report, path):
         ax.set_visible(False)
     m = report["machine"]
     fig.suptitle(f"Speed vs error on {m['gl_renderer']}, {m['cpu_count']} CPU cores", fontsize=11)
-    fig.tight_layout()
+    # half an inch at the top for the figure's title, above the panels' own
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.5 / fig.get_figheight()))
     tmp = path + ".tmp.png"
     fig.savefig(tmp, dpi=110)
     plt.close(fig)
