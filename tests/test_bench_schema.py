@@ -50,3 +50,19 @@ def test_release_cost_benchmark_compares_both_paths(tmp_path):
     assert block.startswith("| cells |") and "| 5,000 | owners |" in block
     with pytest.raises(KeyError, match="table"):
         release_cost.readme_block(doc, "nope")
+
+
+def test_results_json_puts_number_arrays_on_one_line_and_reads_back(tmp_path):
+    results = {"runs": [0.0123456, 1e-07, -2.5, 3], "nested": [[1, 2], [3.5, 4]],
+               "mixed": ["a", 1], "empty": [], "text": "[1,   2]", "nan": [float("nan")],
+               "rows": [{"samples": [0.25, 0.5]}]}
+    env = report.environment(gl=None, opencl=False)
+    jpath, _ = report.write(tmp_path, "probe", results, "body", env)
+    text = jpath.read_text()
+    assert '"runs": [0.0123456, 1e-07, -2.5, 3]' in text
+    assert "[1, 2]" in text and '"samples": [0.25, 0.5]' in text
+    assert '"text": "[1,   2]"' in text         # strings untouched
+    back = report.load(jpath)["results"]
+    assert back["nan"][0] != back["nan"][0]
+    del back["nan"], results["nan"]
+    assert back == results
