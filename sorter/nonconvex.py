@@ -42,6 +42,7 @@ import numpy as np
 
 from . import twin
 from .view import Perspective, local_projection
+from .view.vectors import dot3
 
 __all__ = ["boundary_edges", "boundary_geometry", "project_boundary", "project_points",
            "view_constants", "depth_order_edges", "extra_csr", "ExtraEdges", "BoundaryGeometry",
@@ -348,7 +349,7 @@ def depth_order_edges(topo, view_dir=None, eye=None):
     if persp:
         s, depth = np.einsum("ij,ij->i", n, cen - w), np.linalg.norm(cen - w, axis=1)
     else:
-        s, depth = n @ w, cen @ w
+        s, depth = dot3(n, w), dot3(cen, w)     # not @: no BLAS thread (dot3)
     front = np.flatnonzero(s < 0)
     cells = topo.boundary_cells()[front][np.argsort(depth[front], kind="stable")]
     _, first = np.unique(cells, return_index=True)
