@@ -96,11 +96,13 @@ class Config:
     primitive: str = "sprites"       # "sprites" or "quads" (every cell through the geometry shader)
     footprint: str = "auto"          # Renderer(footprint=...): "auto", "hull" or "sprite"
     hull_majority: bool = True       # Renderer.hull_majority (footprint "auto" only)
+    integration: str = "table"       # Renderer(integration=...): "table" or "pieces"
 
     def renderer_kwargs(self):
         return {"framebuffer": self.framebuffer, "fragment": self.fragment,
                 "table_res": tuple(self.table_res), "length_axis": self.length_axis,
-                "table_axis": self.table_axis, "footprint": self.footprint}
+                "table_axis": self.table_axis, "footprint": self.footprint,
+                "integration": self.integration}
 
     def options(self):
         d = asdict(self)
@@ -142,6 +144,9 @@ def configurations(quick=False):
     out.append(replace(d, name="hull footprint", axis="footprint", footprint="hull"))
     out.append(replace(d, name="auto footprint, no hull majority", axis="footprint",
                        hull_majority=False))
+    # No table: the fragment stage integrates the linear pieces of the
+    # transfer function that each segment crosses.
+    out.append(replace(d, name="per-fragment pieces", axis="integration", integration="pieces"))
     # Combinations along the front: the cheaper sort with a finer table, a
     # half-float framebuffer and the paper's fragment stage.
     out.append(replace(d, name="mpvo + rgba16f", axis="combo", sort="mpvo", framebuffer="rgba16f"))
@@ -305,7 +310,8 @@ def measure_configs(scene, configs, orders, frames, ref=None, min_s=MIN_TIMED_S)
         out = []
         for cfg, r, sc, fr, renders, draws, setup, said in live:
             t = sc.table
-            row = {"table": f"{t.rgba.shape[1]}x{t.rgba.shape[1]}x{t.rgba.shape[0]} {t.axis} "
+            row = {"table": "none (per-fragment pieces)" if t is None else
+                            f"{t.rgba.shape[1]}x{t.rgba.shape[1]}x{t.rgba.shape[0]} {t.axis} "
                             f"axis, {t.length_axis} lengths {t.min_length:.3g}..{t.max_length:.3g}",
                    "render_s": statistics.median(renders), "render_min_s": min(renders),
                    "render_runs": [round(t, 7) for t in renders],

@@ -86,6 +86,9 @@ def markdown(report):
          "where those hold at least half of the sprite pixels, for every fitting cell; *no hull "
          "majority* = the size rule alone (`Renderer.hull_majority = False`); column *hull* = cells "
          "drawn with the hull. "
+         "*per-fragment pieces* = no table: the fragment stage integrates the transfer "
+         "function's linear pieces each segment crosses (`Renderer(integration=\"pieces\")`, "
+         "`renderer/pieces.py`). "
          "Peers: VTK's unstructured-grid volume mappers on the same scene, camera and size "
          f"(`bench/vtk_peer.py`), each in its own process, skipped above {report['peer_cap']:.0f} s "
          "per frame. ★ = on the Pareto front (frame time and RMSE, ours and peers together). "
@@ -275,7 +278,7 @@ def summary_lines(report):
 
 
 _MARKERS = {"default": "*", "table": "o", "table axis": "<", "framebuffer": "s", "fragment": "^",
-            "sort": "v", "primitive": "D", "footprint": ">", "combo": "P"}
+            "sort": "v", "primitive": "D", "footprint": ">", "integration": "d", "combo": "P"}
 
 
 _PEER_MARKERS = {"projected": "X", "raycast": "h", "zsweep": "p"}

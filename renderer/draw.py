@@ -81,6 +81,7 @@ from .programs import ProgramCache, program_key, uniforms
 from .scene import Scene
 from .length_axis import LENGTH_AXES
 from .preintegration import AXES
+from .pieces import INTEGRATIONS, capacity as pieces_capacity
 from .statistics import FragmentCounter
 from .tables import TableCache
 
@@ -162,12 +163,25 @@ class Renderer:
     statistics : bool
         Count the fragments of every frame (``frame.statistics``; see
         :mod:`tetsprite.renderer.statistics`); costs some time.
+    integration : {"table", "pieces"}
+        How the fragment stage integrates a ray segment: table (default),
+        one lookup in the pre-integration table (the options above);
+        pieces, the transfer function's linear pieces the segment crosses,
+        each integrated per fragment (optical depth in closed form, colour
+        by 3-point Gauss-Legendre on parts of optical depth <= 0.5; at most
+        ~0.05/255 per segment off the exact integral, whatever the width of
+        the function's features; :mod:`tetsprite.renderer.pieces`).  No
+        table is built then, and a transfer function with more than
+        :data:`~tetsprite.renderer.pieces.MAX_POINTS` control points is
+        refused (:class:`~tetsprite.renderer.pieces.TooManyControlPointsError`).
+        Every draw path, projection, fragment algorithm and early termination
+        work with either.
     """
 
     def __init__(self, width, height, framebuffer="rgba32f", fragment=None, vertex="full",
                  table_res=(128, 64), length_axis="auto", layout="compact", table_format="f4",
                  debug=False, early_termination=True, opaque=DEFAULT_OPAQUE, footprint="auto",
-                 statistics=False, table_axis="auto"):
+                 statistics=False, table_axis="auto", integration="table"):
         for name, v in (("width", width), ("height", height)):
             if isinstance(v, bool) or int(v) != v or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
@@ -192,6 +206,10 @@ class Renderer:
             raise ValueError(f"table_format must be 'f4' or 'f2', got {table_format!r}")
         if table_axis not in AXES:
             raise ValueError(f"table_axis must be one of {AXES}, got {table_axis!r}")
+        if integration not in INTEGRATIONS:
+            raise ValueError(f"integration must be one of {INTEGRATIONS}, got {integration!r}")
+        #: "table" (pre-integration lookup) or "pieces" (per-fragment integration).
+        self.integration = integration
         self.width, self.height = int(width), int(height)
         self.framebuffer, self.fragment, self.vertex = framebuffer, fragment, vertex
         self.table_res = (int(table_res[0]), int(table_res[1]))
@@ -372,6 +390,7 @@ class Renderer:
         ctx.blend_func = (mgl.ONE_MINUS_DST_ALPHA, mgl.ONE)
         scene.bind_textures()
         prepared = set()
+        pieces_cap = pieces_capacity(scene.tf) if scene.table is None else 0
         n_sprites = n_quads = n_hull = 0
         counter = self._fragment_counter() if self.statistics else None
         ert = self.termination
@@ -384,8 +403,9 @@ class Renderer:
             if mark:
                 ert.mark(self._fbo)
             key = program_key(cls, frame.perspective, self.fragment, self.vertex, scene.layout,
-                              scene.tf.scale == "log", scene.table.length_axis == "log",
-                              scene.table)
+                              scene.tf.scale == "log",
+                              scene.table is not None and scene.table.length_axis == "log",
+                              scene.table, pieces=pieces_cap)
             prog = self.programs.get(key)
             if key not in prepared:
                 n_bytes += uniforms(prog, frame, scene.table, scene.tf)

@@ -6,7 +6,7 @@ from typing import Dict, Tuple
 
 import numpy as np
 
-from . import buffers
+from . import buffers, pieces as per_fragment
 from .context import GLError
 from .cull import HULL, NEAR, SPRITE
 from .shaders import program_sources
@@ -17,22 +17,30 @@ SHADER = "tet.glsl"
 _TEXTURE_SHIFT = int(np.log2(buffers.TEXTURE_WIDTH))
 
 
-def program_key(cls, perspective, fragment, vertex, layout, log_scale, log_length, table=None):
+def program_key(cls, perspective, fragment, vertex, layout, log_scale, log_length, table=None,
+                pieces=0):
     """A hashable key naming one program: a tuple of (name, value) pairs.
 
     cls : the cell class of the run (SPRITE draws points; HULL the geometry
     stage's hull footprint; QUAD and NEAR the geometry-shader quad path; NEAR
     cells always take ``planes``).
     table : the scene's PreintegrationTable (its scalar axis: knot array
-    size and segment clipping), or None for an even axis without clipping."""
+    size and segment clipping), or None for an even axis without clipping.
+    pieces : 0 (the table lookup), or the capacity of the control-point
+    arrays of the per-fragment integration (:mod:`.pieces`; no table then)."""
     alg = "planes" if cls == NEAR else fragment
     hull = cls == HULL
+    pieces = 0 if alg == "null" else int(pieces)
+    if pieces:
+        table = None
+        log_length = False
     warp = 0 if table is None else int(table.warp_size)
     clip = table is not None and table.clip is not None
     return (("quad", cls != SPRITE), ("hull", hull), ("persp", bool(perspective)),
             ("alg", alg),
             ("vertex", vertex), ("layout", layout), ("log_scale", bool(log_scale)),
-            ("log_length", bool(log_length)), ("warp", warp), ("clip", clip))
+            ("log_length", bool(log_length)), ("warp", warp), ("clip", clip),
+            ("pieces", pieces))
 
 
 class ProgramCache:
@@ -62,6 +70,8 @@ class ProgramCache:
                 "VERTEX_NULL": True if k["vertex"] == "null" else None,
                 f"ALG_{k['alg'].upper()}": True,
             }
+            if k.get("pieces"):
+                defines.update(per_fragment.defines(k["pieces"]))
             src = program_sources(SHADER, defines, geometry=k["quad"])
             try:
                 prog = self.ctx.program(**src)
@@ -78,18 +88,11 @@ class ProgramCache:
 
 def uniforms(prog, frame, table, tf):
     """Write the per-frame uniforms of ``prog`` for ``frame`` (LocalFrame),
-    the pre-integration ``table`` and transfer function ``tf``; returns the
-    bytes written."""
+    the pre-integration ``table`` (None: the per-fragment integration, whose
+    control-point arrays are written instead) and transfer function ``tf``;
+    returns the bytes written."""
     w, h = frame.width, frame.height
     sx, sy = frame.sx, frame.sy
-    res_l, res_s = table.rgba.shape[0], table.rgba.shape[1]
-    lo, hi = table.s_range
-    a = (res_s - 1) / (res_s * (hi - lo))
-    if table.length_axis == "log":
-        k = 1.0 / np.log(table.max_length / table.min_length)
-        lmap = (k, -np.log(table.min_length) * k)
-    else:
-        lmap = (1.0 / table.max_length, 0.0)
     values = {
         "u_origin": tuple(frame.origin),
         "u_right": tuple(frame.right),
@@ -98,16 +101,12 @@ def uniforms(prog, frame, table, tf):
         "u_viewport": (float(w), float(h)),
         "u_to_window": (0.5 * w / sx, 0.5 * h / sy),
         "u_pix": (2 * sx / w, 2 * sy / h, -sx, -sy),
-        "u_smap": (a, 0.5 / res_s - lo * a),
-        "u_lmap": (lmap[0], lmap[1], (res_l - 1) / res_l, 0.5 / res_l),
-        "u_min_length": float(max(table.min_length, 1e-30)),
-        "u_smin": float(10.0 ** lo) if tf.scale == "log" else 0.0,
         "u_zero": 0.0,
-        "u_clip": _clip(table.clip),
-        "u_table": 0,
         "u_points": 1,
         "u_scalars": 2,
     }
+    if table is not None:
+        values.update(_table_values(table, tf))
     nbytes = 0
     for name, v in values.items():
         if name in prog:
@@ -117,7 +116,33 @@ def uniforms(prog, frame, table, tf):
         knots = table.warp_uniform().tobytes()
         prog["u_knots"].write(knots)
         nbytes += len(knots)
+    if "u_ps" in prog:
+        cap = per_fragment.capacity(tf)
+        for name, arr in zip(("u_ps", "u_pv", "u_pm"), per_fragment.uniform_arrays(tf, cap)):
+            if name in prog:
+                prog[name].write(arr.tobytes())
+                nbytes += arr.nbytes
     return nbytes
+
+
+def _table_values(table, tf):
+    """The uniforms of the table lookup: name -> value."""
+    res_l, res_s = table.rgba.shape[0], table.rgba.shape[1]
+    lo, hi = table.s_range
+    a = (res_s - 1) / (res_s * (hi - lo))
+    if table.length_axis == "log":
+        k = 1.0 / np.log(table.max_length / table.min_length)
+        lmap = (k, -np.log(table.min_length) * k)
+    else:
+        lmap = (1.0 / table.max_length, 0.0)
+    return {
+        "u_smap": (a, 0.5 / res_s - lo * a),
+        "u_lmap": (lmap[0], lmap[1], (res_l - 1) / res_l, 0.5 / res_l),
+        "u_min_length": float(max(table.min_length, 1e-30)),
+        "u_smin": float(10.0 ** lo) if tf.scale == "log" else 0.0,
+        "u_clip": _clip(table.clip),
+        "u_table": 0,
+    }
 
 
 def _clip(clip):

@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from ..sorter.errors import FieldError
-from . import buffers
+from . import buffers, pieces
 from .context import current
 from .cull import visible_mask
 
@@ -193,11 +193,19 @@ class Scene:
     @current
     def set_tf(self, tf):
         """Use transfer function ``tf``: its pre-integration table (cached by
-        ``tf.key()`` and the range it covers) and the culling mask."""
+        ``tf.key()`` and the range it covers; none with the renderer's
+        ``integration="pieces"``, which only checks that the function's control
+        points fit, :class:`~tetsprite.renderer.pieces.TooManyControlPointsError`)
+        and the culling mask."""
         t0 = time.perf_counter()
-        self.tf = tf
-        self.table, self.table_texture = self.renderer.table_for(tf, self._s_range(tf),
-                                                                 self.max_length)
+        if self.renderer.integration == "pieces":
+            pieces.capacity(tf)
+            self.tf = tf
+            self.table, self.table_texture = None, None
+        else:
+            self.tf = tf
+            self.table, self.table_texture = self.renderer.table_for(tf, self._s_range(tf),
+                                                                     self.max_length)
         self.timings["table"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         self._visible = visible_mask(self._lo, self._hi, tf)
@@ -274,9 +282,10 @@ class Scene:
         return 4 * len(cells)
 
     def bind_textures(self):
-        """Bind the table (unit 0) and, in the compact layout, the points (1) and
-        scalars (2) for drawing."""
-        self.table_texture.use(location=0)
+        """Bind the table (unit 0; none with per-fragment integration) and, in
+        the compact layout, the points (1) and scalars (2) for drawing."""
+        if self.table_texture is not None:
+            self.table_texture.use(location=0)
         if self.layout == "compact":
             self._points_tex.use(location=1)
             self._scalar_tex.use(location=2)

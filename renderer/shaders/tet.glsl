@@ -26,6 +26,10 @@
 //   LOG_LENGTH      the table's length axis is logarithmic.
 //   WARP_SIZE       > 0: the table's scalar axis is non-uniform (u_knots).
 //   TABLE_CLIP      segments are clipped to the transfer function's support.
+//   SEGMENT_PIECES  > 0: no table; the fragment stage integrates the transfer
+//                   function's linear pieces the segment crosses (control
+//                   points in uniform arrays of SEGMENT_PIECES + 1 rows; see
+//                   renderer/pieces.py for the method and its error bound).
 //
 // Camera space (all per-tet constants live there): X along right, Y along up',
 // Z along forward (the view direction); the frame is left-handed. The screen
@@ -63,6 +67,31 @@ int knot_index(float u)
 #define COPY_WARP(o, i)
 #endif
 
+#if SEGMENT_PIECES && !defined ALG_NULL && !defined VERTEX_NULL
+#define CELL_PIECES 1
+// One row per extended interval e of the transfer function (0 below s[0],
+// k above s[k-1]; rows past k padded with bounds at 1e30):
+uniform vec4 u_ps[SEGMENT_PIECES + 1];  // (lower, upper bound in field units, TF coordinate w_e, 0)
+uniform vec4 u_pv[SEGMENT_PIECES + 1];  // (r, g, b, tau) at w_e
+uniform vec4 u_pm[SEGMENT_PIECES + 1];  // their slopes per unit of the TF coordinate
+// Per cell (vertex stage): the intervals of its lowest and highest field
+// value; a fragment's segment lies between them.
+#define PIECE_VARYINGS flat ivec2 prange;
+#define COPY_PIECES(o, i) o.prange = i.prange;
+
+// The extended interval of field value x: the number of control points <= x.
+int piece_index(float x)
+{
+    int e = 0;
+    for (int step = SEGMENT_PIECES; step > 0; step /= 2)
+        if (e + step <= SEGMENT_PIECES && u_ps[e + step - 1].y <= x) e += step;
+    return e;
+}
+#else
+#define PIECE_VARYINGS
+#define COPY_PIECES(o, i)
+#endif
+
 #if defined ALG_PAPER
 #if PERSPECTIVE
 #define PAPER_W flat vec4 vw;
@@ -75,8 +104,8 @@ int knot_index(float u)
 // lx X + ly Y + lc; l4, l5: edges 13 and 23; r0..r3: reciprocals of the
 // opposite line at each vertex of faces 0..3; vz, vs: per-vertex depth and
 // scalar (times vw = 1/Z in perspective); facing: +1 front, -1 back, 0 edge-on.
-#define TET_VARYINGS flat vec4 box; flat vec4 lx; flat vec4 ly; flat vec4 lc; flat vec3 l4; flat vec3 l5; flat vec3 r0; flat vec3 r1; flat vec3 r2; flat vec3 r3; flat vec4 vz; flat vec4 vs; PAPER_W flat vec4 facing; WARP_VARYINGS
-#define COPY_VARYINGS(o, i) o.box = i.box; o.lx = i.lx; o.ly = i.ly; o.lc = i.lc; o.l4 = i.l4; o.l5 = i.l5; o.r0 = i.r0; o.r1 = i.r1; o.r2 = i.r2; o.r3 = i.r3; o.vz = i.vz; o.vs = i.vs; COPY_PAPER_W(o, i) o.facing = i.facing; COPY_WARP(o, i)
+#define TET_VARYINGS flat vec4 box; flat vec4 lx; flat vec4 ly; flat vec4 lc; flat vec3 l4; flat vec3 l5; flat vec3 r0; flat vec3 r1; flat vec3 r2; flat vec3 r3; flat vec4 vz; flat vec4 vs; PAPER_W flat vec4 facing; WARP_VARYINGS PIECE_VARYINGS
+#define COPY_VARYINGS(o, i) o.box = i.box; o.lx = i.lx; o.ly = i.ly; o.lc = i.lc; o.l4 = i.l4; o.l5 = i.l5; o.r0 = i.r0; o.r1 = i.r1; o.r2 = i.r2; o.r3 = i.r3; o.vz = i.vz; o.vs = i.vs; COPY_PAPER_W(o, i) o.facing = i.facing; COPY_WARP(o, i) COPY_PIECES(o, i)
 #define SUM_VARYINGS(i) (i.box + i.lx + i.ly + i.lc + i.l4.xyzz + i.l5.xyzz + i.r0.xyzz + i.r1.xyzz + i.r2.xyzz + i.r3.xyzz + i.vz + i.vs + i.facing)
 #elif defined VERTEX_NULL
 #define TET_VARYINGS flat vec4 box;
@@ -85,8 +114,8 @@ int knot_index(float u)
 #else
 // The four face planes n.x = d (outward n), transposed: nx = (n0.x, n1.x,
 // n2.x, n3.x), ...; grad = (G, g0) with s(x) = G.x + g0.
-#define TET_VARYINGS flat vec4 box; flat vec4 nx; flat vec4 ny; flat vec4 nz; flat vec4 nd; flat vec4 grad; WARP_VARYINGS
-#define COPY_VARYINGS(o, i) o.box = i.box; o.nx = i.nx; o.ny = i.ny; o.nz = i.nz; o.nd = i.nd; o.grad = i.grad; COPY_WARP(o, i)
+#define TET_VARYINGS flat vec4 box; flat vec4 nx; flat vec4 ny; flat vec4 nz; flat vec4 nd; flat vec4 grad; WARP_VARYINGS PIECE_VARYINGS
+#define COPY_VARYINGS(o, i) o.box = i.box; o.nx = i.nx; o.ny = i.ny; o.nz = i.nz; o.nd = i.nd; o.grad = i.grad; COPY_WARP(o, i) COPY_PIECES(o, i)
 #define SUM_VARYINGS(i) (i.box + i.nx + i.ny + i.nz + i.nd + i.grad)
 #endif
 
@@ -200,6 +229,10 @@ void main()
     tet.warp = u_knots[k_lo].xyz;
     tet.warp2 = u_knots[min(k_lo + 1, WARP_SIZE - 1)].xyz;
     tet.wrange = ivec2(k_lo, knot_index(max(max(u4.x, u4.y), max(u4.z, u4.w))));
+#endif
+#if defined CELL_PIECES
+    tet.prange = ivec2(piece_index(min(min(s.x, s.y), min(s.z, s.w))),
+                       piece_index(max(max(s.x, s.y), max(s.z, s.w))));
 #endif
 
     // Screen points and their bounding box.
@@ -495,6 +528,146 @@ float table_s(float s)
 #endif
 }
 
+#if defined CELL_PIECES
+// ---- per-fragment integration of the transfer function's linear pieces
+// (renderer/pieces.py: the method, its bounds and its error).
+// Gauss-Legendre on [0, 1], 3 points.
+const vec3 GL_X = vec3(0.11270166537925831, 0.5, 0.88729833462074169);
+const vec3 GL_W = vec3(0.27777777777777778, 0.44444444444444444, 0.27777777777777778);
+
+// Colour and extinction (r, g, b, tau) at field value x in extended interval
+// e (x clamped to the interval: rounding never extrapolates a piece).
+vec4 tf_at(int e, float x)
+{
+    x = clamp(x, u_ps[e].x, u_ps[e].y);
+#if LOG_SCALE
+    // Outside the control points the slopes are 0 (and x may be <= 0).
+    float u = u_pm[e].w == 0.0 && u_pm[e].xyz == vec3(0.0)
+              ? u_ps[e].z : log2(x) * 0.30102999566398120;
+#else
+    float u = x;
+#endif
+    return max(u_pv[e] + (u - u_ps[e].z) * u_pm[e], vec4(0.0));
+}
+
+// ((1 + x) ln(1 + x) - x) / x for x > -1 (a series near 0).
+float h_log(float x)
+{
+    if (abs(x) < 0.1)
+        return x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 12.0 - x * (0.05 - x / 30.0))));
+    return (1.0 + x) * log(1.0 + x) / x - 1.0;
+}
+
+// Optical depth from the start of a part to its fraction f: tau ta at its
+// start, tb at its end; on a log scale r = (b - a) / a of its field values
+// and mt the slope of tau per decade (0 where tau is linear in the length).
+float depth_to(float f, float ta, float tb, float r, float mt, float dt)
+{
+#if LOG_SCALE
+    if (mt != 0.0) return max(dt * f * (ta + mt * 0.43429448190325182 * h_log(r * f)), 0.0);
+#endif
+    return max(dt * f * (ta + 0.5 * (tb - ta) * f), 0.0);
+}
+
+// One part [a, b] (field values) of interval e, ray length dt: adds its
+// colour, dimmed by the depth so far (acc.a), and its optical depth (curved:
+// colour and tau are linear in log10 of the field, not in the field).
+void add_part(inout vec4 acc, int e, float a, float b, float dt, float r, float mt, bool curved)
+{
+    vec4 va = tf_at(e, a), vb = tf_at(e, b);
+    vec3 col = vec3(0.0);
+    for (int g = 0; g < 3; g++) {
+#if LOG_SCALE
+        vec4 v = curved ? tf_at(e, a + (b - a) * GL_X[g]) : mix(va, vb, GL_X[g]);
+#else
+        vec4 v = mix(va, vb, GL_X[g]);
+#endif
+        float t = exp(-(acc.a + depth_to(GL_X[g], va.w, vb.w, r, mt, dt)));
+        col += GL_W[g] * t * v.w * v.rgb;
+    }
+    acc.rgb += dt * col;
+    acc.a += depth_to(1.0, va.w, vb.w, r, mt, dt);
+}
+
+// One piece [a, b] of the segment inside interval e, ray length dt; false
+// once the segment's optical depth reached PIECES_DEPTH_CUT (the rest is dropped).
+bool add_piece(inout vec4 acc, int e, float a, float b, float dt)
+{
+    if (!(dt > 0.0)) return true;
+    vec4 va = tf_at(e, a), vb = tf_at(e, b);
+    if (va.w <= 0.0 && vb.w <= 0.0) return true;     // tau is 0 all along it
+    float mt = 0.0;
+    int ng = 1;
+    bool geometric = false;
+#if LOG_SCALE
+    mt = u_pm[e].w;
+    geometric = u_pm[e] != vec4(0.0);
+    float ratio = geometric ? b / a : 1.0;
+    if (geometric) ng = clamp(int(ceil(abs(log2(ratio)))), 1, PIECES_MAX_GEOMETRIC);
+#endif
+    for (int i = 0; i < ng; i++) {
+        float a_i = a, b_i = b, dt_i = dt;
+#if LOG_SCALE
+        if (ng > 1) {
+            // field values geometrically spaced: a factor <= 2 per sub-piece
+            if (i > 0) a_i = a * pow(ratio, float(i) / float(ng));
+            if (i + 1 < ng) b_i = a * pow(ratio, float(i + 1) / float(ng));
+            dt_i = dt * (b_i - a_i) / (b - a);
+        }
+#endif
+        float ta = tf_at(e, a_i).w, tb = tf_at(e, b_i).w;
+        float r = mt != 0.0 ? (b_i - a_i) / a_i : 0.0;
+        float d = depth_to(1.0, ta, tb, r, mt, dt_i);
+        bool cut = acc.a + d > PIECES_DEPTH_CUT;
+        if (cut) {
+            // where the depth reaches the cut: bisection on the closed form
+            float lo = 0.0, hi = 1.0, target = PIECES_DEPTH_CUT - acc.a;
+            for (int k = 0; k < PIECES_BISECTION; k++) {
+                float mid = 0.5 * (lo + hi);
+                if (depth_to(mid, ta, tb, r, mt, dt_i) < target) lo = mid; else hi = mid;
+            }
+            b_i = a_i + (b_i - a_i) * hi;
+            dt_i *= hi;
+            ta = tf_at(e, a_i).w;
+            tb = tf_at(e, b_i).w;
+            r = mt != 0.0 ? (b_i - a_i) / a_i : 0.0;
+            d = depth_to(1.0, ta, tb, r, mt, dt_i);
+        }
+        int n = clamp(int(ceil(d / PIECES_DEPTH_STEP)), 1, PIECES_MAX_SPLIT);
+        float step = (b_i - a_i) / float(n);
+        for (int j = 0; j < n; j++) {
+            float p0 = a_i + step * float(j), p1 = j + 1 == n ? b_i : a_i + step * float(j + 1);
+            add_part(acc, e, p0, p1, dt_i / float(n), mt != 0.0 ? (p1 - p0) / p0 : 0.0, mt,
+                     geometric);
+        }
+        if (cut) return false;
+    }
+    return true;
+}
+
+vec4 segment(float s_front, float s_back, float len)
+{
+    vec4 acc = vec4(0.0);           // colour so far, optical depth so far
+    float ds = s_back - s_front;
+    // The interval of the entry value, between the cell's extremes.
+    int e = tet.prange.x;
+    while (e < tet.prange.y && u_ps[e].y <= s_front) e++;
+    float a = s_front, f0 = 0.0;
+    for (int q = 0; q <= SEGMENT_PIECES; q++) {
+        // This piece ends at the next control point towards s_back, or there.
+        float b = s_back;
+        int next = -1;
+        if (ds > 0.0 && u_ps[e].y < s_back) { b = u_ps[e].y; next = e + 1; }
+        else if (ds < 0.0 && u_ps[e].x > s_back) { b = u_ps[e].x; next = e - 1; }
+        float f1 = next < 0 ? 1.0 : clamp((b - s_front) / ds, f0, 1.0);
+        if (!add_piece(acc, e, a, b, len * (f1 - f0)) || next < 0) break;
+        a = b;
+        f0 = f1;
+        e = next;
+    }
+    return vec4(acc.rgb, 1.0 - exp(-acc.a));
+}
+#else
 vec4 segment(float s_front, float s_back, float len)
 {
 #if TABLE_CLIP
@@ -522,6 +695,7 @@ vec4 segment(float s_front, float s_back, float len)
 #endif
     return c;
 }
+#endif
 
 void main()
 {

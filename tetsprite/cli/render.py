@@ -14,7 +14,8 @@ from .args import EMBEDDED, load_mesh, size, vec3
 from .checks import check_not_empty
 from .look import add_camera_options, add_look_options
 
-__all__ = ["add_parser", "run", "transfer_function", "camera_of", "print_frame"]
+__all__ = ["add_parser", "run", "renderer_options", "transfer_function", "camera_of",
+           "print_frame"]
 
 log = logging.getLogger("tetsprite.cli.render")
 
@@ -43,6 +44,10 @@ def add_parser(sub):
     steps.add_argument("--time", type=float, help="render the step nearest time T (default: --step)")
     r.add_argument("--fps", type=float, default=10.0, help="movie frames per second")
     r.add_argument("--fragment", choices=["planes", "paper"], help="fragment algorithm (default: planes)")
+    r.add_argument("--integration", choices=["table", "pieces"], default="table",
+                   help="ray segments: table = a pre-integration table lookup; pieces = the "
+                        "transfer function's linear pieces integrated per fragment (no table; "
+                        "at most 64 control points)")
     r.add_argument("--backend", choices=["auto", "opencl", "numpy"], default="auto",
                    help="sort backend: auto uses OpenCL when a device exists")
     r.add_argument("--background", type=vec3, default=(0.0, 0.0, 0.0), help="r,g,b in [0, 1]")
@@ -62,6 +67,15 @@ def add_parser(sub):
                         "-o may name a .npy file (the float32 premultiplied image)")
     r.set_defaults(func=run)
     return r
+
+
+def renderer_options(args):
+    """The Renderer keyword arguments the options name (``--fragment``,
+    ``--integration``): a dict, empty for the defaults."""
+    opts = {"fragment": args.fragment} if args.fragment else {}
+    if getattr(args, "integration", "table") != "table":
+        opts["integration"] = args.integration
+    return opts
 
 
 def transfer_function(spec, values, mesh, field_range=None, opacity=10.0):
@@ -159,7 +173,7 @@ def run(args):
         vrange = (float(values.min()), float(values.max()))
     tf, lim = look.tf_of(args, mesh, vrange)
     cam = camera_of(args, mesh)
-    opts = {"fragment": args.fragment} if args.fragment else {}
+    opts = renderer_options(args)
     write = dict(background=args.background, transparent=args.transparent)
 
     def finish(image, k=None):

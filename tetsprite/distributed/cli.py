@@ -39,6 +39,7 @@ def _write(image, path, background):
 
 def run_distributed(args) -> int:
     """Run ``args`` (the render command's options) on every rank of MPI_COMM_WORLD."""
+    from ..cli.render import renderer_options
     from .pipeline import render
     if args.orbit:
         raise ValueError("--orbit is not supported with --distributed; render one view per run")
@@ -49,7 +50,7 @@ def run_distributed(args) -> int:
     t_read = time.perf_counter() - t0
     mesh, values, tf, cam = prep if comm.rank == 0 else (None,) * 4
     res = render(comm, mesh, values, tf, cam, (w, h), backend=args.backend,
-                 renderer_options={"fragment": args.fragment} if args.fragment else None)
+                 renderer_options=renderer_options(args) or None)
     key = "read" if comm.rank == 0 else "wait"
     res.stats.timings[key] = res.stats.timings.get(key, 0.0) + t_read
     sys.stderr.write(res.stats.line() + "\n")     # one write: lines of ranks never interleave
