@@ -67,6 +67,7 @@ def test_capacity_and_arrays_hold_the_function():
     assert (pm[0] == 0).all() and (pm[k] == 0).all()        # held constant outside
 
 
+@pytest.mark.gl
 def test_a_function_with_too_many_control_points_is_refused(renderer):
     pts, tets = sorter.grid_tets(3)
     mesh = sorter.TetMesh(pts, tets, fields={"f": pts[:, 0]})
@@ -146,7 +147,7 @@ def test_eye_inside_the_mesh(renderer, tmp_path):
     # cells behind the eye and across the near plane take the near path
     pts, tets = sorter.grid_tets(8)
     mesh = sorter.TetMesh(pts, tets, fields={"f": sorter.samples.seismic_field(pts)})
-    tf = narrow_tf(mesh, width=0.05, depth=3.0)
+    tf = narrow_tf(mesh, center=0.2, width=0.05, depth=3.0)
     cam = Camera.perspective((0.5, 0.5, 0.5), (0.9, 0.6, 0.4), (0, 1, 0), 70)
     for fragment in ("planes", "paper"):
         r = renderer(96, 96, fragment=fragment, **PIECES)
@@ -190,3 +191,23 @@ def test_opaque_segments_and_early_termination(renderer, tmp_path):
     assert r.termination.saturated > 0
     assert np.abs(a.image - b.image).max() <= (1.0 - DEFAULT_OPAQUE) + 1e-5
     _check(a.image, render_reference(mesh, "f", tf, cam, 64, 64), tmp_path)
+
+
+# ------------------------------------------------------------------ command line
+@pytest.mark.gl
+def test_render_command_takes_the_option(tmp_path, capsys):
+    from tetsprite.cli import main
+    from tetsprite.testing import grid_file
+    path = grid_file(tmp_path)
+    images = {}
+    for integ in ("table", "pieces"):
+        out = tmp_path / f"{integ}.npy"
+        assert main(["render", str(path), "--size", "48x40", "--view", "1,1,-1",
+                     "--integration", integ, "-o", str(out)]) == 0
+        images[integ] = np.load(out)
+    assert images["pieces"].shape == (40, 48, 4) and images["pieces"][..., 3].max() > 0.1
+    # two integrations of one image: within the table's error of each other
+    assert np.abs(images["pieces"] - images["table"]).max() <= 2.0 / 255
+    with pytest.raises(SystemExit):
+        main(["render", str(path), "--integration", "exact", "-o", str(tmp_path / "x.png")])
+    assert "invalid choice" in capsys.readouterr().err
