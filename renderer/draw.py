@@ -36,6 +36,14 @@ Decisions worth knowing:
   picks its piece with one comparison; only cells across more knots search
   the whole axis.  The length axis' logarithm is a short series on the
   float's mantissa (error < 1e-9), not the driver's general ``log``.
+* **Per-fragment integration.** ``integration="pieces"`` builds no table:
+  the control points travel as uniform arrays, the vertex stage finds the
+  pieces of the function a cell's field values span (binary search, once
+  per cell), and the fragment stage integrates the pieces its segment
+  crosses (:mod:`~tetsprite.renderer.pieces`: closed-form optical depth,
+  3-point Gauss-Legendre colour on parts of optical depth <= 0.5), so a
+  feature of any width is resolved, at the cost of a loop and a few ``exp``
+  per fragment instead of one texture fetch.
 * **Sprite limit.** Per view, each cell's bounding sphere decides (numpy,
   conservative) whether its projection fits a point sprite of at most
   :attr:`Renderer.max_point_size` pixels; cells that do not, and cells

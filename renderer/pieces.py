@@ -2,8 +2,10 @@
 host side of ``Renderer(integration="pieces")`` (no OpenGL here).
 
 Instead of looking a segment up in the pre-integration table, the fragment
-stage (``shaders/tet.glsl``, ``SEGMENT_PIECES``) integrates CONTROL POINTS
-THE SEGMENT CROSSES, and nothing else, exactly as CONTRACT.md defines it:
+stage (``shaders/tet.glsl``, ``SEGMENT_PIECES``) integrates the linear pieces
+of the transfer function the segment crosses, as CONTRACT.md defines the
+integral (the vertex stage finds, once per cell, the pieces its four field
+values span, so a fragment starts its walk there without a search):
 
 * the segment ``[s_front, s_back]`` (the field is linear along the ray) is
   cut at the control points it crosses, in field units; each piece lies in

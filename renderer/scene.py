@@ -12,7 +12,9 @@ The raw field values are interpolated linearly in the cell (as the field
 is); the TF coordinate (``log10`` for a log scale) is taken at entry and exit
 in the shader, and the pre-integration table integrates the transfer
 function with the *field* linear between the two, so log scales are exact up
-to the table's resolution.  The table's scalar axes cover the field's range
+to the table's resolution (with the renderer's ``integration="pieces"`` no
+table is built: the fragment stage integrates the function itself,
+:mod:`tetsprite.renderer.pieces`).  The table's scalar axes cover the field's range
 and the control points together, so segments that leave the control points
 are integrated right too.
 """

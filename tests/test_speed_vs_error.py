@@ -214,7 +214,7 @@ def test_configurations_vary_one_axis_at_a_time():
     names = [c.name for c in configs]
     assert len(names) == len(set(names)) and configs[0] == sve.DEFAULT
     fields = ("framebuffer", "fragment", "table_res", "length_axis", "table_axis", "sort",
-              "primitive", "footprint", "hull_majority")
+              "primitive", "footprint", "hull_majority", "integration")
     for c in configs:
         changed = [f for f in fields if getattr(c, f) != getattr(sve.DEFAULT, f)]
         if c.axis == "table":
@@ -226,6 +226,19 @@ def test_configurations_vary_one_axis_at_a_time():
     assert {c.sort for c in configs} == set(sve.SORTS)
     assert {c.footprint for c in configs if c.axis == "footprint"} == {"sprite", "hull", "auto"}
     assert sve.DEFAULT.renderer_kwargs()["footprint"] == "auto" and sve.DEFAULT.hull_majority
+    assert sve.DEFAULT.renderer_kwargs()["integration"] == "table"
+    assert [c.renderer_kwargs()["integration"] for c in configs if c.axis == "integration"] \
+        == ["pieces"]
+
+
+@pytest.mark.gl
+def test_tiny_scene_with_per_fragment_pieces(tmp_path, gl_or_skip):
+    pieces = next(c for c in sve.configurations(quick=True) if c.axis == "integration")
+    res = sve.run_scene(tiny_scene(), [sve.DEFAULT, pieces], frames=1, peers=[], quick=True,
+                        peer_cap=10.0, cache_dir=str(tmp_path), workdir=str(tmp_path))
+    _, p = res["rows"]
+    assert p["table"] == "none (per-fragment pieces)" and not p["twin"]
+    assert p["rmse_255"] < 1.0 and p["frame_s"] > 0
 
 
 def test_missing_peer_module_is_a_reason_not_an_error(monkeypatch):
