@@ -88,6 +88,24 @@ def test_a_function_with_too_many_control_points_is_refused(renderer):
 
 # ------------------------------------------------------------------ accuracy
 @pytest.mark.gl
+@pytest.mark.parametrize("n", [12, MAX_POINTS])
+def test_many_control_points(renderer, n, tmp_path):
+    # arrays of 16 (counted) and 64 (binary search) control points
+    pts, tets = sorter.grid_tets(8)
+    mesh = sorter.TetMesh(pts, tets, fields={"f": sorter.samples.seismic_field(pts)})
+    v = mesh.field("f")
+    rng = np.random.default_rng(n)
+    tf = TransferFunction(np.linspace(v.min(), v.max(), n), rng.random((n, 3)),
+                          30.0 * rng.random(n) ** 2)
+    assert capacity(tf) == (16 if n == 12 else 64)
+    cam = Camera.orbit(mesh, 30, 20, perspective=True)
+    r = renderer(96, 96, **PIECES)
+    sc = r.scene(mesh, field="f", tf=tf)
+    _check(r.render(sc, cam).image, render_reference(mesh, "f", tf, cam, 96, 96), tmp_path)
+    sc.release()
+
+
+@pytest.mark.gl
 @pytest.mark.parametrize("name", sorted(NARROW_SCENES))
 def test_narrow_band_scenes(renderer, narrow, name, tmp_path):
     mesh, field, tf, cam, w, h, ref = narrow[name]

@@ -79,12 +79,18 @@ uniform vec4 u_pm[SEGMENT_PIECES + 1];  // their slopes per unit of the TF coord
 #define PIECE_VARYINGS flat ivec2 prange;
 #define COPY_PIECES(o, i) o.prange = i.prange;
 
-// The extended interval of field value x: the number of control points <= x.
+// The extended interval of field value x: the number of control points <= x
+// (small arrays: counted with constant indices, which llvmpipe reads
+// cheaper than the binary search's computed ones).
 int piece_index(float x)
 {
     int e = 0;
+#if SEGMENT_PIECES <= 16
+    for (int i = 0; i < SEGMENT_PIECES; i++) e += int(u_ps[i].y <= x);
+#else
     for (int step = SEGMENT_PIECES; step > 0; step /= 2)
         if (e + step <= SEGMENT_PIECES && u_ps[e + step - 1].y <= x) e += step;
+#endif
     return e;
 }
 #else
