@@ -37,13 +37,8 @@ Decisions worth knowing:
   the whole axis.  The length axis' logarithm is a short series on the
   float's mantissa (error < 1e-9), not the driver's general ``log``.
 * **Per-fragment integration.** ``integration="pieces"`` builds no table:
-  the control points travel as uniform arrays, the vertex stage finds the
-  pieces of the function a cell's field values span (binary search, once
-  per cell), and the fragment stage integrates the pieces its segment
-  crosses (:mod:`~tetsprite.renderer.pieces`: closed-form optical depth,
-  3-point Gauss-Legendre colour on parts of optical depth <= 0.5), so a
-  feature of any width is resolved, at the cost of a loop and a few ``exp``
-  per fragment instead of one texture fetch.
+  the fragment stage integrates the pieces of the transfer function its
+  segment crosses (:mod:`~tetsprite.renderer.pieces`).
 * **Sprite limit.** Per view, each cell's bounding sphere decides (numpy,
   conservative) whether its projection fits a point sprite of at most
   :attr:`Renderer.max_point_size` pixels; cells that do not, and cells
@@ -172,18 +167,14 @@ class Renderer:
         Count the fragments of every frame (``frame.statistics``; see
         :mod:`tetsprite.renderer.statistics`); costs some time.
     integration : {"table", "pieces"}
-        How the fragment stage integrates a ray segment: table (default),
-        one lookup in the pre-integration table (the options above);
-        pieces, the transfer function's linear pieces the segment crosses,
-        each integrated per fragment (optical depth in closed form, colour
-        by 3-point Gauss-Legendre on parts of optical depth <= 0.5; at most
-        ~0.05/255 per segment off the exact integral, whatever the width of
-        the function's features; :mod:`tetsprite.renderer.pieces`).  No
-        table is built then, and a transfer function with more than
-        :data:`~tetsprite.renderer.pieces.MAX_POINTS` control points is
-        refused (:class:`~tetsprite.renderer.pieces.TooManyControlPointsError`).
-        Every draw path, projection, fragment algorithm and early termination
-        work with either.
+        table (default): one lookup in the pre-integration table (the options
+        above); pieces: no table, the fragment stage integrates the transfer
+        function's linear pieces the segment crosses (closed-form optical
+        depth, 3-point Gauss-Legendre colour on parts of optical depth <= 0.5:
+        ~0.05/255 per segment at most, whatever the features' width;
+        :mod:`tetsprite.renderer.pieces`); a function of more than 64 control
+        points is refused (``TooManyControlPointsError``).  Both work on every
+        draw path, projection, fragment algorithm and with early termination.
     """
 
     def __init__(self, width, height, framebuffer="rgba32f", fragment=None, vertex="full",
