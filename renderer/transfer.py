@@ -232,7 +232,7 @@ class TransferFunction:
         if n < 2:
             raise ValueError(f"n must be >= 2, got {n}")
         x = np.linspace(0.0, 1.0, n)
-        if opacity == "band" and profile is None:
+        if profile is None and opacity == "band":
             c, w = float(band_center), float(band_width)
             if not 0 <= c <= 1 or not 0 < w <= 1:
                 raise ValueError(f"need band_center in [0, 1] and band_width in (0, 1], got {c}, {w}")
@@ -243,7 +243,7 @@ class TransferFunction:
                                     left=0.0, right=0.0)
         elif profile is not None:
             t = tau_max * profile
-        elif opacity == "ramp":
+        elif opacity == "ramp":         # a string here (profile is None)
             t = tau_max * x
         else:
             t = np.full(n, tau_max)

@@ -106,6 +106,10 @@ def test_ramp_flat_and_array_opacity():
     np.testing.assert_allclose(flat.rgb, [[0, 0, 0], [0.5, 0.5, 0.5], [1, 1, 1]])
     arr = TransferFunction.from_colormap("gray", (0, 1), tau_max=2.0, opacity=[0, 1, 0.5])
     np.testing.assert_allclose(arr.tau, [0, 2, 1])
+    # a numpy array reads like the list (not compared elementwise with the names)
+    same = TransferFunction.from_colormap("gray", (0, 1), tau_max=2.0,
+                                          opacity=np.array([0, 1, 0.5]))
+    assert same == arr
     assert TransferFunction.from_colormap(tau_max=None).tau_max == 1.0
     with pytest.raises(ValueError, match="n = 4"):
         TransferFunction.from_colormap("gray", opacity=[0, 1, 0.5], n=4)
