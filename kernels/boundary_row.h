@@ -26,20 +26,51 @@ inline tri_t load_tri(__global const double *restrict tri, int t)
     return r;
 }
 
+/* Least and greatest of two numbers by comparison (PoCL does not inline
+ * fmin/fmax, ceil or floor: calls to them cost more than the projection's
+ * arithmetic); the same values as the builtins for numbers. */
+inline double dmin(double a, double b)
+{
+    return b < a ? b : a;
+}
+
+inline double dmax(double a, double b)
+{
+    return b > a ? b : a;
+}
+
+/* ceil(v) clamped to lo..hi, and floor(v) clamped to lo..hi (integers lo, hi;
+ * the clamp first, so that the conversion to int is exact). */
+inline int ceil_in(double v, int lo, int hi)
+{
+    if (!(v > (double)lo))
+        return lo;
+    if (v >= (double)hi)
+        return hi;
+    int c = (int)v;                /* v > lo >= 0 (lo is 0 where used): truncation is floor */
+    return c + ((double)c < v);
+}
+
+inline int floor_in(double v, int lo, int hi)
+{
+    if (v <= (double)lo)
+        return lo;
+    if (!(v < (double)hi))
+        return hi;
+    int f = (int)v;                /* towards zero: one more down below zero */
+    return f - ((double)f > v);
+}
+
 /* The pixel-centre box of a triangle: columns x..y, rows z..w (empty when
  * y < x or w < z), as the oracle (nonconvex.pixel_boxes) clips it. */
 inline int4 pixel_box(const tri_t *T, int W, int H)
 {
-    double xmin = fmin(fmin(T->x[0], T->x[1]), T->x[2]);
-    double xmax = fmax(fmax(T->x[0], T->x[1]), T->x[2]);
-    double ymin = fmin(fmin(T->y[0], T->y[1]), T->y[2]);
-    double ymax = fmax(fmax(T->y[0], T->y[1]), T->y[2]);
-    int4 b;
-    b.x = (int)clamp(ceil(xmin - 0.5), 0.0, (double)W);
-    b.y = (int)clamp(floor(xmax - 0.5), -1.0, (double)(W - 1));
-    b.z = (int)clamp(ceil(ymin - 0.5), 0.0, (double)H);
-    b.w = (int)clamp(floor(ymax - 0.5), -1.0, (double)(H - 1));
-    return b;
+    double xmin = dmin(dmin(T->x[0], T->x[1]), T->x[2]);
+    double xmax = dmax(dmax(T->x[0], T->x[1]), T->x[2]);
+    double ymin = dmin(dmin(T->y[0], T->y[1]), T->y[2]);
+    double ymax = dmax(dmax(T->y[0], T->y[1]), T->y[2]);
+    return (int4)(ceil_in(xmin - 0.5, 0, W), floor_in(xmax - 0.5, -1, W - 1),
+                  ceil_in(ymin - 0.5, 0, H), floor_in(ymax - 0.5, -1, H - 1));
 }
 
 /* Where the line y = py crosses the edge (xa, ya) - (xb, yb): widens
@@ -71,7 +102,8 @@ inline int2 row_span(const tri_t *T, int j, int4 b)
     edge_cross(T->x[2], T->y[2], T->x[0], T->y[0], py, &xl, &xr);
     if (!(xl <= xr))
         return (int2)(b.x, b.y);
-    double big = fabs(T->x[0]) + fabs(T->x[1]) + fabs(T->x[2]);
+    double a0 = T->x[0], a1 = T->x[1], a2 = T->x[2];
+    double big = (a0 < 0.0 ? -a0 : a0) + (a1 < 0.0 ? -a1 : a1) + (a2 < 0.0 ? -a2 : a2);
     double eps = 1e-6 + 1e-9 * big;
     /* columns i with xl - eps <= i + 0.5 <= xr + eps, within b (the box is
      * never wider than the image, so the bounds fit an int once clamped) */
@@ -187,8 +219,8 @@ inline void one_row(__global const double *restrict tri, __global const uint *re
     for (int q = b0; q < b1; ++q) {
         int2 sp = span[q];
         if (sp.x <= sp.y) {
-            lo = min(lo, sp.x);
-            hi = max(hi, sp.y);
+            lo = sp.x < lo ? sp.x : lo;
+            hi = sp.y > hi ? sp.y : hi;
         }
     }
     if (hi < lo)
