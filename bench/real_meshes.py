@@ -65,12 +65,17 @@ def median_ms(fn, repeat):
 def interleaved_ms(fns, repeat):
     """Median wall times (ms) of the callables ``fns`` (name -> fn), each run
     once as a warm-up, then ``repeat`` rounds of one run of each in turn (so
-    that a slow spell of the machine hits all of them alike)."""
+    that a slow spell of the machine hits all of them alike), the order
+    rotated by one each round: a run is 5-35 % faster right after a run of
+    itself than after other work (measured on the 2-core PoCL machine, for
+    the MPVO sort and the boundary pass alike), so none always follows the
+    same one."""
     for fn in fns.values():
         fn()
     times = {k: [] for k in fns}
-    for _ in range(repeat):
-        for k, fn in fns.items():
+    items = list(fns.items())
+    for r in range(repeat):
+        for k, fn in items[r % len(items):] + items[:r % len(items)]:
             t = time.perf_counter()
             fn()
             times[k].append(time.perf_counter() - t)
@@ -219,7 +224,8 @@ def markdown(doc):
            "read with `drop_degenerate=True`. Boundary pass (non-convex meshes): the exact mode's "
            f"extra edges for the {st['size']} image alone, numpy pass and device pass, against the "
            f"MPVO sort of the same view; medians of {st.get('repeat', 1)} runs after a warm-up, "
-           "side by side (interleaved; the numpy pass on its own) in one run; *plain → culled*: "
+           "side by side (interleaved, the order rotated each round; the numpy pass on its own) in "
+           "one run; *plain → culled*: "
            "the device pass without the cull of the faces that cannot pair, then with it (the "
            "sorter's pass); *faces culled*: boundary faces the cull left out whole, of those "
            "with pixels; *same* says whether every pass gave the same edges."
@@ -311,7 +317,8 @@ def boundary_block(doc):
                    f"{_kernel(b)} | {'yes' if b['same_edges'] else '**no**'} |")
     out.append("")
     out.append(f"At {st['size']}, medians of {st.get('repeat', 1)} runs after a warm-up, side by "
-               "side (interleaved; the numpy pass on its own) in one run; *device* is the "
+               "side (interleaved, the order rotated each round; the numpy pass on its own) in one "
+               "run; *device* is the "
                "sorter's pass, *plain* the device pass without the cull of the boundary faces "
                "that cannot pair (the pass before it), *banded / binned* the device pass forced "
                "along each of its two paths (the binned one is the two-launch pass with the rows "
