@@ -155,7 +155,8 @@ class BoundaryPass:
     the binned path never culls).  ``last`` describes the last view: path
     ("banded" or "binned"), cull, triangles, candidates, slabs, bins
     (triangle-row pairs), the device seconds of the kernels (fill_s, rows_s;
-    the banded path's one launch in rows_s) and, counted on the host when
+    on the banded path the device projection in fill_s, 0 where the host
+    projected, and its one launch of bands in rows_s) and, counted on the host when
     asked for, culled (faces culled whole) and kept_candidates (the pixels
     of the boxes left).
     """
@@ -381,17 +382,17 @@ class BoundaryPass:
 
     def _project(self, grid, k, d_tri, d_box, d_cellf, d_out):
         """Enqueues the device projection of the view (kernel ``project``);
-        returns its stamp."""
+        returns its stamp and event."""
         vc = nonconvex.view_constants(grid)
         self._stamp += 1
         gs, ls = self._launch_1d((k + self.block - 1) // self.block)
         f64 = np.float64
-        self._call(self.k_project[int(vc.persp)], gs, ls, *self._static_buffers(), np.int32(k),
+        ev = self._call(self.k_project[int(vc.persp)], gs, ls, *self._static_buffers(), np.int32(k),
                    np.int32(vc.width), np.int32(vc.height),
                    *(f64(c) for v in (vc.origin, vc.right, vc.up, vc.forward) for c in v),
                    f64(vc.sx), f64(vc.sy), f64(1e-9 * self.geometry.size), np.int64(self._stamp),
                    d_tri, d_box, d_cellf, d_out)
-        return self._stamp
+        return self._stamp, ev
 
     def _banded(self, pb, live, boxes, grid):
         """The view in one launch of ``bands`` (see kernels/boundary.cl), its
@@ -445,7 +446,7 @@ class BoundaryPass:
             depth = self._buf("depth", 8 * gs[0] * scratch)
             key = self._buf("key", 4 * gs[0] * scratch)
             if device:
-                stamp = self._project(grid, k, d_tri, d_box, d_cellf, out)
+                stamp, ev_project = self._project(grid, k, d_tri, d_box, d_cellf, out)
             else:
                 cl.enqueue_copy(q, out, self._zero_head, is_blocking=False)
             # reads tri, cellf, nbr, box; writes the edge set, and the state
@@ -471,7 +472,7 @@ class BoundaryPass:
         self._upload = None
         self.last = _LastView(self.geometry, grid, path="banded", cull=self.cull, tile=self.tile,
                               slabs=1,
-                              fill_s=0.0,
+                              fill_s=_elapsed(ev_project) if device else 0.0,
                               projected="device" if device else "host", rows_s=_elapsed(ev))
         return self._read_edges(head[BND_OUT_HEAD:].view(np.uint64), out, head, 8 * BND_OUT_HEAD)
 
