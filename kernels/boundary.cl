@@ -247,18 +247,13 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
         int4 b = box[t];
         if (b.z < R1 && b.w >= R0) {
             tlist[n] = t;
-#if !CULL
-            trows[n] = b.zw;
-#endif
-            ++n;
+            trows[n++] = b.zw;
 #if CULL
             if (b.y < b.x || b.w < b.z)     /* no pixel centre (the oracle's live boxes) */
                 continue;
             double2 lh = depth_bounds(tri, t);
             int is_exit = !(cellf[t] & FACE_ENTRY);
-            int ya = b.z / TILE, yb = b.w / TILE;
-            ya = ya < ty0 ? ty0 : ya;
-            yb = yb > ty1 ? ty1 : yb;
+            int ya = max(b.z / TILE, ty0), yb = min(b.w / TILE, ty1);
             for (int ty = ya; ty <= yb; ++ty)
                 for (int tx = b.x / TILE; tx <= b.y / TILE; ++tx) {
                     int q = (ty - ty0) * nx + tx;
@@ -289,13 +284,9 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
                             last = tx;
                         }
                     }
-                    /* the triangle, its columns, and its rows in the tile row
-                     * (offsets from its first row, 16 bits each) */
-                    int T0 = ty * TILE;
                     if (last >= 0)
-                        act[n_act++] = (int4)(t, max(b.x, first * TILE),
-                                              min(b.y, last * TILE + TILE - 1),
-                                              (max(b.z, T0) - T0) | (min(b.w, T0 + TILE - 1) - T0) << 16);
+                        act[n_act++] = (int4)(q, max(b.x, first * TILE),
+                                              min(b.y, last * TILE + TILE - 1), 0);
                 }
             }
         }
@@ -305,25 +296,24 @@ __kernel void bands(__global const double *restrict tri, __global const uint *re
 #endif
         int m = 0;
         long need = 0;
-#if CULL
-        int jt = j % TILE;
-#endif
         for (int a = 0; a < n_row; ++a) {
 #if CULL
-            /* the act entry holds all the row needs: no look-up of the box */
             int4 e = act[a];
-            if ((e.w & 0xFFFF) > jt || (e.w >> 16) < jt)
-                continue;
-            int t = e.x;
-            int4 b = (int4)(e.y, e.z, 0, 0);     /* the columns left */
+            int q = e.x;
 #else
-            int2 rows = trows[a];
+            int q = a;
+#endif
+            int2 rows = trows[q];
             if (rows.x > j || rows.y < j)
                 continue;
-            int t = tlist[a];
+            int t = tlist[q];
             int4 b = box[t];
-#endif
+#if CULL
+            b.xy = e.yz;
+            int narrow = b.y - b.x < NARROW_BOX;     /* the columns left */
+#else
             int narrow = b.y - b.x < NARROW_BOX;
+#endif
             int2 sp = b.xy;
             if (!narrow) {     /* a wide box: the row's own span */
                 tri_t T = load_tri(tri, t);
