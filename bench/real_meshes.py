@@ -66,7 +66,7 @@ def interleaved_ms(fns, repeat):
     """Median wall times (ms) of the callables ``fns`` (name -> fn), each run
     once as a warm-up, then ``repeat`` rounds of one run of each in turn (so
     that a slow spell of the machine hits all of them alike), the order
-    rotated by one each round: a run is 5-35 % faster right after a run of
+    rotated by one each round: a run is 5-26 % faster right after a run of
     itself than after other work (measured on the 2-core PoCL machine, for
     the MPVO sort and the boundary pass alike), so none always follows the
     same one."""
