@@ -187,7 +187,6 @@ class BoundaryPass:
                                                              TILE=self.tile))
                         for d in defines]
         self.k_project = [env.kernel("boundary", "project", d) for d in defines]
-        self._typed = set()      # the kernels whose scalar dtypes pyopencl was given
         self._static = None      # the boundary's geometry on the device (device projection)
         self._stamp = 0          # views run (the device projection's stamp)
         self._zero_head = np.zeros(BND_OUT_HEAD, np.int64)
@@ -354,17 +353,12 @@ class BoundaryPass:
         return self._banded_bytes(k, W, H, self.scratch) <= self.budget
 
     def _call(self, kernel, gs, ls, *args):
-        """Enqueues ``kernel`` with ``args``.  Its first launch gives pyopencl
-        the dtypes of its scalar arguments (the numpy scalars among ``args``),
-        so that every launch packs them all in one call: measured with
-        pyopencl 2026.1 on PoCL, one untyped scalar ``set_arg`` costs ~18 us,
-        a typed ``set_args`` of all 28 arguments of ``project`` ~6 us."""
-        if kernel not in self._typed:
-            kernel.set_scalar_arg_dtypes([a.dtype if isinstance(a, np.generic) else None
-                                          for a in args])
-            self._typed.add(kernel)
-        kernel.set_args(*args)
-        return self.env.cl.enqueue_nd_range_kernel(self.env.queue, kernel, gs, ls)
+        """Enqueues ``kernel`` (a :class:`~.device.TypedKernel`: its scalar
+        dtypes are declared on its first launch, so that every launch sets
+        all its arguments in one call: measured with pyopencl 2026.1 on PoCL,
+        one undeclared scalar costs ~18 us to set, all 28 arguments of
+        ``project`` declared ~6 us)."""
+        return kernel(self.env.queue, gs, ls, *args)
 
     def _static_buffers(self):
         """The boundary's view-independent arrays on the device (once per mesh)."""

@@ -6,11 +6,13 @@ import re
 import tempfile
 import warnings
 
+import numpy as np
+
 from .. import kernels
 from .constants import kernel_defines
 from .errors import KernelBuildError, NoDeviceError
 
-__all__ = ["ClEnv", "get_env", "opencl_available"]
+__all__ = ["ClEnv", "TypedKernel", "get_env", "opencl_available"]
 
 _INSTALL_HINT = ("install an OpenCL runtime: `pip install pyopencl pocl-binary-distribution` "
                  "gives a CPU device (PoCL); a GPU driver's ICD gives a GPU device")
@@ -71,9 +73,45 @@ class ClEnv:
         return prg
 
     def kernel(self, name, kernel_name, defines=None):
-        """A new kernel object (kernels carry their arguments, so each user
-        holds its own) of the memoised program ``name``."""
-        return self.cl.Kernel(self.program(name, defines), kernel_name)
+        """A new kernel (kernels carry their arguments, so each user holds its
+        own) of the memoised program ``name``, as a :class:`TypedKernel`."""
+        return TypedKernel(self.cl.Kernel(self.program(name, defines), kernel_name))
+
+
+class TypedKernel:
+    """A pyopencl kernel whose scalar argument types are declared on its first
+    launch, from the numpy scalars passed then.
+
+    Called like the kernel, ``k(queue, global_size, local_size, *args)``.
+    pyopencl sets an undeclared scalar argument through a generic path: on
+    PoCL (pyopencl 2026.1) ~16-18 us per scalar, so a launch with 7 scalars
+    took ~110 us to enqueue; once declared, one packed call sets them all and
+    the launch takes ~5 us.  Every scalar argument must be a numpy scalar
+    (``np.int32(n)``, not ``n``), so that its type is the kernel's; buffers
+    and None (a null buffer) pass through.  Other attributes are the kernel's.
+    """
+
+    __slots__ = ("kernel", "_declared")
+
+    def __init__(self, kernel):
+        self.kernel = kernel
+        self._declared = False
+
+    def __call__(self, queue, global_size, local_size, *args, **kwargs):
+        if not self._declared:
+            types = []
+            for i, a in enumerate(args):
+                if isinstance(a, (bool, int, float)) and not isinstance(a, np.generic):
+                    raise TypeError(f"argument {i} of kernel {self.kernel.function_name}: pass "
+                                    f"scalars as numpy scalars (np.int32, np.float32, ...), "
+                                    f"got {type(a).__name__} {a!r}")
+                types.append(a.dtype if isinstance(a, np.generic) else None)
+            self.kernel.set_scalar_arg_dtypes(types)
+            self._declared = True
+        return self.kernel(queue, global_size, local_size, *args, **kwargs)
+
+    def __getattr__(self, name):
+        return getattr(self.kernel, name)
 
 
 def _pick_device():

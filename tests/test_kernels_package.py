@@ -76,3 +76,25 @@ def test_build_error_names_file_and_saves_source():
     assert "orient.cl" in msg and "saved to" in msg
     path = msg.split("saved to ")[1].split(":")[0]
     assert "-Dfloat4=int" in open(path).read()
+
+
+def test_typed_kernels_declare_scalars_once_and_refuse_python_numbers():
+    import numpy as np
+    from tetsprite.sorter.device import TypedKernel, get_env, opencl_available
+    if not opencl_available():
+        pytest.skip("no OpenCL device")
+    env = get_env()
+    cl = env.cl
+    prg = cl.Program(env.ctx, "__kernel void fill(__global float *a, const int n, const float x)"
+                              "{ int i = get_global_id(0); if (i < n) a[i] = x * i; }").build()
+    out = np.zeros(8, np.float32)
+    buf = cl.Buffer(env.ctx, cl.mem_flags.WRITE_ONLY, out.nbytes)
+    k = TypedKernel(cl.Kernel(prg, "fill"))
+    with pytest.raises(TypeError, match=r"argument 1 of kernel fill: pass scalars as numpy"):
+        k(env.queue, (8,), None, buf, 8, np.float32(2.0))
+    for n, x in ((np.int32(8), np.float32(2.0)), (np.int32(5), np.float32(-1.5))):
+        k(env.queue, (8,), None, buf, n, x).wait()
+        cl.enqueue_copy(env.queue, out, buf)
+        want = x * np.arange(8, dtype=np.float32)
+        np.testing.assert_array_equal(out[:n], want[:n])
+    assert k.function_name == "fill"        # the kernel's attributes pass through
