@@ -167,6 +167,7 @@ def one(path, size, check_size, renderer_obj, out, repeat=5):
         row["boundary"] = boundary_times(topo, s, grid, repeat)
     field = next((f for f in ("density", "seismic", "scalars", "Pressure", "Temp", "value")
                   if f in mesh.fields), mesh.default_field())
+    row["field"] = field
     if renderer_obj is not None and field is not None and \
             mesh.n_missing(field) < mesh.n_points:
         from ..renderer.image import save_png
@@ -256,8 +257,15 @@ def markdown(doc):
         out.append(f"| {name} | {row['reader']} | {row['cells_in_file']} | {row['repairs']} | "
                    f"{row['tets']:,} | {'yes' if row['convex'] else 'no'} | {sort} | {viol} | "
                    f"{m['exact']['released']} | {bnd} | {ratio} | {culled} | {same} | "
-                   f"{row.get('render_ms', float('nan')):.0f} | {pic} |")
+                   f"{_render_cell(row)} | {pic} |")
     return "\n".join(out) + "\n"
+
+
+def _render_cell(row):
+    """The render column: ms of one frame, or why the file was not rendered."""
+    if "render_ms" in row:
+        return f"{row['render_ms']:.0f}"
+    return "— (no field)" if row.get("field") is None else "— (no values)"
 
 
 def _culled(b):
