@@ -39,6 +39,16 @@ def _check(img, ref, tmp_path, rmse=RMSE, mx=MAX):
     return err
 
 
+def _render_checked(r, mesh, tf, cam, tmp_path, size=96):
+    """Render ``mesh`` (field "f") with renderer ``r`` and check the frame
+    against the exact reference at ``size``^2; returns the frame."""
+    sc = r.scene(mesh, field="f", tf=tf)
+    frame = r.render(sc, cam)
+    _check(frame.image, render_reference(mesh, "f", tf, cam, size, size), tmp_path)
+    sc.release()
+    return frame
+
+
 @pytest.fixture(scope="module")
 def narrow():
     """name -> (mesh, field, tf, cam, w, h, exact image) of the narrow scenes."""
@@ -99,10 +109,7 @@ def test_many_control_points(renderer, n, tmp_path):
                           30.0 * rng.random(n) ** 2)
     assert capacity(tf) == (16 if n == 12 else 64)
     cam = Camera.orbit(mesh, 30, 20, perspective=True)
-    r = renderer(96, 96, **PIECES)
-    sc = r.scene(mesh, field="f", tf=tf)
-    _check(r.render(sc, cam).image, render_reference(mesh, "f", tf, cam, 96, 96), tmp_path)
-    sc.release()
+    _render_checked(renderer(96, 96, **PIECES), mesh, tf, cam, tmp_path)
 
 
 @pytest.mark.gl
@@ -155,9 +162,7 @@ def test_log_scale(renderer, tmp_path):
     for tf in (TransferFunction.from_colormap("viridis", (1e-6, 1e6), tau_max=8.0, scale="log"),
                TransferFunction.from_colormap("inferno", (1e-3, 1e3), tau_max=40.0, scale="log",
                                               opacity="band", band_center=0.55, band_width=0.04)):
-        sc = r.scene(mesh, field="f", tf=tf)
-        _check(r.render(sc, cam).image, render_reference(mesh, "f", tf, cam, 96, 96), tmp_path)
-        sc.release()
+        _render_checked(r, mesh, tf, cam, tmp_path)
 
 
 @pytest.mark.gl
@@ -169,11 +174,7 @@ def test_eye_inside_the_mesh(renderer, tmp_path):
     cam = Camera.perspective((0.5, 0.5, 0.5), (0.9, 0.6, 0.4), (0, 1, 0), 70)
     for fragment in ("planes", "paper"):
         r = renderer(96, 96, fragment=fragment, **PIECES)
-        sc = r.scene(mesh, field="f", tf=tf)
-        frame = r.render(sc, cam)
-        assert frame.n_quads > 0
-        _check(frame.image, render_reference(mesh, "f", tf, cam, 96, 96), tmp_path)
-        sc.release()
+        assert _render_checked(r, mesh, tf, cam, tmp_path).n_quads > 0
 
 
 @pytest.mark.gl
@@ -185,10 +186,7 @@ def test_flat_cells(renderer, tmp_path):
     tf = TransferFunction.from_colormap("viridis", (float(v.min()), float(v.max())), tau_max=6.0,
                                         opacity="band", band_width=0.1)
     cam = Camera.orbit(mesh, 25, 15)
-    r = renderer(96, 96, **PIECES)
-    sc = r.scene(mesh, field="f", tf=tf)
-    _check(r.render(sc, cam).image, render_reference(mesh, "f", tf, cam, 96, 96), tmp_path)
-    sc.release()
+    _render_checked(renderer(96, 96, **PIECES), mesh, tf, cam, tmp_path)
 
 
 @pytest.mark.gl
