@@ -353,11 +353,9 @@ class BoundaryPass:
         return self._banded_bytes(k, W, H, self.scratch) <= self.budget
 
     def _call(self, kernel, gs, ls, *args):
-        """Enqueues ``kernel`` (a :class:`~.device.TypedKernel`: its scalar
-        dtypes are declared on its first launch, so that every launch sets
-        all its arguments in one call: measured with pyopencl 2026.1 on PoCL,
-        one undeclared scalar costs ~18 us to set, all 28 arguments of
-        ``project`` declared ~6 us)."""
+        """Enqueues ``kernel`` (a :class:`~.device.TypedKernel`, which sets all
+        its arguments in one call; all 28 of ``project`` take ~6 us) on the
+        pass's queue."""
         return kernel(self.env.queue, gs, ls, *args)
 
     def _static_buffers(self):

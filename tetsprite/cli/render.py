@@ -9,6 +9,7 @@ import numpy as np
 
 from ..errors import UsageError
 from ..output import is_stdout
+from ..renderer.pieces import INTEGRATIONS, MAX_POINTS     # numpy only, no GL
 from . import look
 from .args import EMBEDDED, load_mesh, size, vec3
 from .checks import check_not_empty
@@ -44,10 +45,10 @@ def add_parser(sub):
     steps.add_argument("--time", type=float, help="render the step nearest time T (default: --step)")
     r.add_argument("--fps", type=float, default=10.0, help="movie frames per second")
     r.add_argument("--fragment", choices=["planes", "paper"], help="fragment algorithm (default: planes)")
-    r.add_argument("--integration", choices=["table", "pieces"], default="table",
+    r.add_argument("--integration", choices=INTEGRATIONS, default="table",
                    help="ray segments: table = a pre-integration table lookup; pieces = the "
                         "transfer function's linear pieces integrated per fragment (no table; "
-                        "at most 64 control points)")
+                        f"at most {MAX_POINTS} control points)")
     r.add_argument("--backend", choices=["auto", "opencl", "numpy"], default="auto",
                    help="sort backend: auto uses OpenCL when a device exists")
     r.add_argument("--background", type=vec3, default=(0.0, 0.0, 0.0), help="r,g,b in [0, 1]")
