@@ -96,7 +96,7 @@ class Config:
     primitive: str = "sprites"       # "sprites" or "quads" (every cell through the geometry shader)
     footprint: str = "auto"          # Renderer(footprint=...): "auto", "hull" or "sprite"
     hull_majority: bool = True       # Renderer.hull_majority (footprint "auto" only)
-    integration: str = "table"       # Renderer(integration=...): "table" or "pieces"
+    integration: str = "auto"        # Renderer(integration=...): "auto", "table" or "pieces"
 
     def renderer_kwargs(self):
         return {"framebuffer": self.framebuffer, "fragment": self.fragment,
@@ -145,8 +145,10 @@ def configurations(quick=False):
     out.append(replace(d, name="auto footprint, no hull majority", axis="footprint",
                        hull_majority=False))
     # No table: the fragment stage integrates the linear pieces of the
-    # transfer function that each segment crosses.
+    # transfer function that each segment crosses; or the table whatever
+    # its error (the default's "auto" takes one of the two per scene).
     out.append(replace(d, name="per-fragment pieces", axis="integration", integration="pieces"))
+    out.append(replace(d, name="table integration", axis="integration", integration="table"))
     # Combinations along the front: the cheaper sort with a finer table, a
     # half-float framebuffer and the paper's fragment stage.
     out.append(replace(d, name="mpvo + rgba16f", axis="combo", sort="mpvo", framebuffer="rgba16f"))
@@ -310,9 +312,13 @@ def measure_configs(scene, configs, orders, frames, ref=None, min_s=MIN_TIMED_S)
         out = []
         for cfg, r, sc, fr, renders, draws, setup, said in live:
             t = sc.table
+            probe = sc.table_error
             row = {"table": "none (per-fragment pieces)" if t is None else
                             f"{t.rgba.shape[1]}x{t.rgba.shape[1]}x{t.rgba.shape[0]} {t.axis} "
                             f"axis, {t.length_axis} lengths {t.min_length:.3g}..{t.max_length:.3g}",
+                   "integration": sc.integration,
+                   "table_probe": None if probe is None else
+                   {k: probe[k] for k in ("max_255", "tail_255", "rms_255", "samples", "choice")},
                    "render_s": statistics.median(renders), "render_min_s": min(renders),
                    "render_runs": [round(t, 7) for t in renders],
                    "draw_s": statistics.median(draws), "frames": len(renders), "setup_s": setup,
@@ -402,6 +408,8 @@ def run_scene(scene, configs, frames, peers, quick, peer_cap, cache_dir, workdir
         "gl_renderer": gl, "rows": rows, "peers": peer_rows, "skipped": skipped,
         "run_date": time.strftime("%Y-%m-%d %H:%M:%S"),
         "default_table": default.get("table") if default else None,
+        "default_integration": default.get("integration") if default else None,
+        "default_probe": default.get("table_probe") if default else None,
         "front": [everything[i]["name"] for i in front],
         "twins": sorted(twins), "pooled_sorts": sorts.get("_pooled", []),
         "dominating": dominating(rows, peer_rows),

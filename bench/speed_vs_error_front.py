@@ -27,8 +27,10 @@ def pareto_front(times, errors):
 
 
 #: Config fields that only name how a table is asked for; what was built is
-#: compared instead (the row's ``table``).
-_TABLE_REQUEST = ("name", "axis", "table_axis", "length_axis")
+#: compared instead (the row's ``table``).  The integration asked for
+#: ("auto") is replaced by the one the scene took (the row's
+#: ``integration``).
+_TABLE_REQUEST = ("name", "axis", "table_axis", "length_axis", "integration")
 
 #: Config fields that only choose how the cells that fit a sprite are drawn;
 #: what was drawn is compared instead (the row's draw counts).
@@ -47,6 +49,7 @@ def _settings(row, convex, draw_same=False):
     convex piece needs no boundary edges), so both sorts count as one there."""
     skip = _TABLE_REQUEST + (_FOOTPRINT_REQUEST if draw_same else ())
     out = {k: v for k, v in row["options"].items() if k not in skip}
+    out["integration"] = row.get("integration", row["options"].get("integration"))
     if convex and out.get("sort") == "exact":
         out["sort"] = "mpvo"
     return out

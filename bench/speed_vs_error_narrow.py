@@ -5,6 +5,12 @@ holds a sharp colour step (0.1 % wide) at its centre, on a 20k-point Delaunay
 ball and a 24^3 grid, orthographic and perspective, at 96 x 96: features far
 narrower than one texel of an even 128-texel table over the field's range,
 and (on the grid) far thinner than a cell.
+
+The *deep* scene (:data:`DEEP_SCENES`) gives the ball's band an optical
+depth of ~50 across instead of ~2: where a cell's optical depth is that
+large the table's lookup is off by several /255 (its scalar axes cannot
+follow the colour of the first 1/depth of a segment), the case the
+renderer's ``integration="auto"`` hands to the per-fragment pieces.
 """
 
 import numpy as np
@@ -15,11 +21,14 @@ from ..renderer.transfer import TransferFunction
 from ..sorter.samples import grid_tets, seismic_field
 from ..sorter.view import Camera
 
-__all__ = ["NARROW_SCENES", "narrow_tf", "ball_mesh", "grid_mesh", "narrow_scene"]
+__all__ = ["NARROW_SCENES", "DEEP_SCENES", "narrow_tf", "ball_mesh", "grid_mesh", "narrow_scene"]
 
 #: Scene name -> (mesh, projection).
 NARROW_SCENES = {"narrow-ball-ortho": ("ball", False), "narrow-ball-persp": ("ball", True),
                  "narrow-grid-ortho": ("grid", False), "narrow-grid-persp": ("grid", True)}
+#: Scene name -> (mesh, projection, optical depth of the band): the band
+#: much deeper than the narrow scenes' (the table's weak case).
+DEEP_SCENES = {"deep-ball-ortho": ("ball", False, 50.0)}
 SIZE = 96
 WARM, COLD = (1.0, 0.45, 0.05), (0.1, 0.45, 1.0)
 
@@ -71,12 +80,14 @@ def narrow_tf(mesh, field="f", center=0.5, width=0.01, step=0.001, depth=2.0):
 
 
 def narrow_scene(name):
-    """(mesh, field, tf, cam, width, height, description) of a NARROW_SCENES entry."""
-    kind, persp = NARROW_SCENES[name]
+    """(mesh, field, tf, cam, width, height, description) of a NARROW_SCENES
+    or DEEP_SCENES entry."""
+    kind, persp, depth = DEEP_SCENES[name] if name in DEEP_SCENES else (*NARROW_SCENES[name], 2.0)
     mesh = ball_mesh() if kind == "ball" else grid_mesh()
     cam = (Camera.orbit(mesh, 40, 25, perspective=True) if persp else Camera.orbit(mesh, 30, 20))
     what = ("Delaunay of 20,000 random points in the unit ball (scipy, seed 7)" if kind == "ball"
             else "24^3 grid x 5 tets, seismic field")
     desc = (f"{what}, {'perspective orbit (40, 25)' if persp else 'orthographic orbit (30, 20)'}; "
-            "1 %-wide opaque band with a 0.1 %-wide colour step")
-    return mesh, "f", narrow_tf(mesh), cam, SIZE, SIZE, desc
+            "1 %-wide opaque band with a 0.1 %-wide colour step"
+            + (f", optical depth ~{depth:g} across it" if name in DEEP_SCENES else ""))
+    return mesh, "f", narrow_tf(mesh, depth=depth), cam, SIZE, SIZE, desc

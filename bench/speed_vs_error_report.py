@@ -57,7 +57,9 @@ def markdown(report):
          f"{TILE_ROWS} rows with exactly the full image's rays). Every scene's transfer function is "
          "viridis with one narrow opaque band (`opacity=\"band\"`), the case where the table's "
          "resolution matters; the *narrow-* scenes (`bench/speed_vs_error_narrow.py`) have a "
-         "1 %-wide opaque band holding a 0.1 %-wide colour step instead. Cells the band makes "
+         "1 %-wide opaque band holding a 0.1 %-wide colour step instead, of optical depth ~2 "
+         "across, and the *deep-* scene the same band of optical depth ~50 across (cells of high "
+         "optical depth: the table's weak case). Cells the band makes "
          "invisible are culled (`n drawn`).",
          "",
          "Default: planes fragment, RGBA32F, table 128x128x64 with the *auto* length axis "
@@ -88,7 +90,11 @@ def markdown(report):
          "drawn with the hull. "
          "*per-fragment pieces* = no table: the fragment stage integrates the transfer "
          "function's linear pieces each segment crosses (`Renderer(integration=\"pieces\")`, "
-         "`renderer/pieces.py`). "
+         "`renderer/pieces.py`); the default's *auto* integration takes the table or these pieces "
+         "per scene, probing the table on 4096 segments of the visible cells against the exact "
+         "integral and taking the pieces where the largest 1 % of their errors average more than "
+         "0.125/255 "
+         "(`renderer/integration_choice.py`); *table integration* = the table whatever its error. "
          "Peers: VTK's unstructured-grid volume mappers on the same scene, camera and size "
          f"(`bench/vtk_peer.py`), each in its own process, skipped above {report['peer_cap']:.0f} s "
          "per frame. ★ = on the Pareto front (frame time and RMSE, ours and peers together). "
@@ -131,6 +137,12 @@ def markdown(report):
         L += [f"Sort per view ({sc['sort_device']}): {sorts}.", ""]
         if sc.get("default_table"):
             L += [f"Default table: {sc['default_table']}.", ""]
+        if sc.get("default_probe"):
+            pr = sc["default_probe"]
+            L += [f"Default integration: auto -> **{sc['default_integration']}** (the table probed "
+                  f"on {pr['samples']:,} segments of visible cells: off by "
+                  f"{pr.get('tail_255', float('nan')):.3g}/255 on the largest 1 %, the pieces "
+                  f"above 0.125/255; at most {pr['max_255']:.3g}/255).", ""]
         L += ["| configuration | varies | frame ms | vs default (95 % interval) | sort ms | "
               "render ms | draw ms | RMSE/255 | max/255 | n drawn | quads | hull | table s | front |",
               "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|:-:|"]

@@ -38,7 +38,9 @@ Decisions worth knowing:
   float's mantissa (error < 1e-9), not the driver's general ``log``.
 * **Per-fragment integration.** ``integration="pieces"`` builds no table:
   the fragment stage integrates the pieces of the transfer function its
-  segment crosses (:mod:`~tetsprite.renderer.pieces`).
+  segment crosses (:mod:`~tetsprite.renderer.pieces`).  The default
+  ``"auto"`` takes it per scene where the table, probed on the scene's own
+  segments, is off (:mod:`~tetsprite.renderer.integration_choice`).
 * **Sprite limit.** Per view, each cell's bounding sphere decides (numpy,
   conservative) whether its projection fits a point sprite of at most
   :attr:`Renderer.max_point_size` pixels; cells that do not, and cells
@@ -166,21 +168,29 @@ class Renderer:
     statistics : bool
         Count the fragments of every frame (``frame.statistics``; see
         :mod:`tetsprite.renderer.statistics`); costs some time.
-    integration : {"table", "pieces"}
-        table (default): one lookup in the pre-integration table (the options
-        above); pieces: no table, the fragment stage integrates the transfer
-        function's linear pieces the segment crosses (closed-form optical
-        depth, 3-point Gauss-Legendre colour on parts of optical depth <= 0.5:
-        ~0.05/255 per segment at most, whatever the features' width;
-        :mod:`tetsprite.renderer.pieces`); a function of more than 64 control
-        points is refused (``TooManyControlPointsError``).  Both work on every
-        draw path, projection, fragment algorithm and with early termination.
+    integration : {"auto", "table", "pieces"}
+        auto (default): per scene and transfer function, the table where it
+        is accurate, else the pieces: :meth:`Scene.set_tf` probes the table
+        on 4096 segments of the visible cells against the exact integral and
+        takes the pieces where the largest 1 % of their errors average more
+        than 0.125/255 (cells of high optical depth;
+        :mod:`tetsprite.renderer.integration_choice`;
+        ``scene.integration`` says which); table: one lookup in the
+        pre-integration table (the options above); pieces: no table, the
+        fragment stage integrates the transfer function's linear pieces the
+        segment crosses (closed-form optical depth, 3-point Gauss-Legendre
+        colour on parts of optical depth <= 0.5: ~0.05/255 per segment at
+        most, whatever the features' width; :mod:`tetsprite.renderer.pieces`);
+        a function of more than 64 control points is refused
+        (``TooManyControlPointsError``; "auto" keeps the table for it, with a
+        warning where the table is off).  Both work on every draw path,
+        projection, fragment algorithm and with early termination.
     """
 
     def __init__(self, width, height, framebuffer="rgba32f", fragment=None, vertex="full",
                  table_res=(128, 64), length_axis="auto", layout="compact", table_format="f4",
                  debug=False, early_termination=True, opaque=DEFAULT_OPAQUE, footprint="auto",
-                 statistics=False, table_axis="auto", integration="table"):
+                 statistics=False, table_axis="auto", integration="auto"):
         for name, v in (("width", width), ("height", height)):
             if isinstance(v, bool) or int(v) != v or v < 1:
                 raise ValueError(f"{name} must be a positive integer, got {v!r}")
@@ -207,7 +217,8 @@ class Renderer:
             raise ValueError(f"table_axis must be one of {AXES}, got {table_axis!r}")
         if integration not in INTEGRATIONS:
             raise ValueError(f"integration must be one of {INTEGRATIONS}, got {integration!r}")
-        #: "table" (pre-integration lookup) or "pieces" (per-fragment integration).
+        #: "auto" (per scene: ``scene.integration``), "table" (pre-integration
+        #: lookup) or "pieces" (per-fragment integration).
         self.integration = integration
         self.width, self.height = int(width), int(height)
         self.framebuffer, self.fragment, self.vertex = framebuffer, fragment, vertex

@@ -7,7 +7,11 @@ opacity ``1 - exp(-d L)`` (the premultiplied colour is the same curve scaled
 by a colour <= 1).  The texture interpolates it linearly between layers: in
 ``L`` on a linear axis (layers at ``max_length * l / (res_l - 1)``), in
 ``log L`` on a log axis (layers from ``min_length`` to ``max_length``, and
-below ``min_length`` the first layer scaled by ``L / min_length``).  Where
+below ``min_length`` the first layer carried down the length by
+:func:`shorter_than_shortest`: the segment's mean extinction is that of the
+first layer's entry, since it depends on the field values only, so its
+opacity ``1 - (1 - a_min) ** (L / min_length)`` is exact, and the colour
+keeps that entry's ratio to the opacity).  Where
 ``tau_max * max_length`` is small the curve is nearly straight and the
 linear axis' even steps are finer where most of the length range is; where
 it is large the curve bends within the first linear step and only the log
@@ -23,7 +27,8 @@ logarithm and no scaling).
 ``res_l, res_l + res_l // 4, ..., 2 res_l`` at which the interpolation
 error between the layers (:func:`length_axis_errors` with
 ``part="layers"``: on the log axis without the lengths below
-``min_length``, whose error is set by ``min_length``, not by the layers) is
+``min_length``, where the opacity is exact for a constant extinction and
+what error is left is set by ``min_length``, not by the layers) is
 at most :data:`LAYER_TOLERANCE`, else the most of them.  Measured on the
 speed-vs-error scenes, the image RMSE this error causes is about 1/8 of
 the estimate (a 1000:1 log axis: 0.12/255 at 64 layers, RMSE 0.015/255 on
@@ -36,14 +41,21 @@ import math
 
 import numpy as np
 
-__all__ = ["LENGTH_AXES", "LAYER_TOLERANCE", "length_axis_errors", "smaller_error_axis",
-           "auto_length_axis", "layer_candidates", "auto_layers"]
+__all__ = ["LENGTH_AXES", "LAYER_TOLERANCE", "POWER_ALPHA", "shorter_than_shortest",
+           "length_axis_errors", "smaller_error_axis", "auto_length_axis", "layer_candidates",
+           "auto_layers"]
 
 #: Length axes of a table; "auto" is resolved to one of the others.
 LENGTH_AXES = ("auto", "log", "linear")
 #: "auto": the largest interpolation error of the opacity between layers
 #: (0..1; 0.03/255) at which a number of layers is enough (module doc).
 LAYER_TOLERANCE = 0.03 / 255.0
+
+#: Below the log axis' shortest length: the opacity of the shortest entry
+#: above which :func:`shorter_than_shortest` takes the power law (below it
+#: the linear scaling is within a_min**2 / 8 < 1.3e-7 of it, and float32's
+#: ``log2(1 - a_min)`` would lose the digits the power law needs).
+POWER_ALPHA = 1e-3
 
 # Extinctions probed (as optical depths d * max_length, up to tau_max * max_length)
 # and lengths per layer interval of the finer axis.
@@ -55,6 +67,23 @@ def _layers(axis, res_l, max_length, min_length):
     if axis == "linear":
         return max_length * np.arange(res_l) / (res_l - 1)
     return min_length * (max_length / min_length) ** (np.arange(res_l) / (res_l - 1))
+
+
+def shorter_than_shortest(alpha_min, fraction):
+    """The factor that carries the log axis' shortest entry down to a segment
+    of ``fraction`` (0..1) of its length: the entry's opacity ``alpha_min``
+    becomes ``1 - (1 - alpha_min) ** fraction`` (exact: the mean extinction
+    along a segment depends on its field values, not on its length), and its
+    premultiplied colour is scaled alike.  Where ``alpha_min <=``
+    :data:`POWER_ALPHA`, ``fraction`` itself (the linear limit).  Arrays
+    broadcast; float64; what the fragment stage computes in float32."""
+    am = np.asarray(alpha_min, dtype=np.float64)
+    f = np.clip(np.asarray(fraction, dtype=np.float64), 0.0, 1.0)
+    big = am > POWER_ALPHA
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = -np.expm1(f * np.log(np.maximum(1.0 - am, 1e-30)))
+        ratio = np.where(big, a / np.where(big, am, 1.0), f)
+    return ratio
 
 
 def _interpolated(axis, res_l, max_length, min_length, lengths, d):
@@ -69,12 +98,14 @@ def _interpolated(axis, res_l, max_length, min_length, lengths, d):
         with np.errstate(divide="ignore"):
             a = np.log(np.maximum(lengths, 0.0) / min_length) / math.log(max_length / min_length)
         a = np.clip(a, 0.0, 1.0)
-        scale = np.clip(lengths / min_length, 0.0, 1.0)
     p = a * (res_l - 1)
     i0 = np.minimum(np.floor(p).astype(np.int64), res_l - 2)
     f = p - i0
     v = exact_layers[:, i0] * (1 - f) + exact_layers[:, i0 + 1] * f
-    return v * scale
+    if axis == "log":
+        short = lengths < min_length
+        v[:, short] *= shorter_than_shortest(v[:, short], lengths[short] / min_length)
+    return v
 
 
 def length_axis_errors(tau_max: float, max_length: float, res_l: int,
@@ -90,8 +121,9 @@ def length_axis_errors(tau_max: float, max_length: float, res_l: int,
     plus every layer) and ``d`` in ``(0, tau_max]`` (geometric, with
     ``tau_max`` itself).  Both are 0 where ``tau_max`` is 0.  ``part="layers"``:
     the log axis' error over ``[log_min_length, max_length]`` only (between
-    its layers; below them the first layer is scaled, an error that more
-    layers do not change); the linear axis' is the same for both parts.
+    its layers; below them the first layer is carried down the length,
+    exact for a constant extinction, so the two parts agree up to rounding);
+    the linear axis' is the same for both parts.
     """
     if part not in ("all", "layers"):
         raise ValueError(f"part must be 'all' or 'layers', got {part!r}")

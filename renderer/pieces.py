@@ -55,8 +55,9 @@ from ..errors import TetspriteError
 __all__ = ["INTEGRATIONS", "MAX_POINTS", "TooManyControlPointsError", "capacity", "defines",
            "uniform_arrays"]
 
-#: Renderer(integration=...): the pre-integration table, or these pieces.
-INTEGRATIONS = ("table", "pieces")
+#: Renderer(integration=...): the table or these pieces, chosen per scene
+#: (:mod:`.integration_choice`); the pre-integration table; these pieces.
+INTEGRATIONS = ("auto", "table", "pieces")
 #: The most control points a transfer function may have here (3 * 65 vec4
 #: uniforms = 780 components, within GL 3.3's minimum of 1024 per stage).
 MAX_POINTS = 64

@@ -57,7 +57,7 @@ import numpy as np
 
 from ..sorter.arrays import readonly
 from ..sorter.workers import map_blocks, threads
-from .length_axis import LENGTH_AXES, auto_length_axis
+from .length_axis import LENGTH_AXES, auto_length_axis, shorter_than_shortest
 from .table_axes import (AUTO_SMEAR, AXES, LINEAR_DEPTH, MAX_KNOTS, PER_PIECE,  # noqa: F401
                          auto_axis, auto_min_length, auto_resolution, piece_knots,
                          support_range as _support_range, table_smearing)
@@ -255,11 +255,13 @@ class PreintegrationTable:
     lo) / (hi - lo), 0, 1) * (res_s - 1)`` inside), same for ``y`` with ``u_b``, ``z = (0.5 + a(L) *
     (res_l - 1)) / res_l`` with ``a(L) = clamp(log(L / min_length) /
     log(max_length / min_length), 0, 1)`` (log) or ``clamp(L / max_length, 0,
-    1)`` (linear); ``rgba = texture(table, (x, y, z)) * k(L)`` with linear
-    filtering and clamp-to-edge, where ``k(L) = clamp(L / min_length, 0, 1)``
-    on the log axis (so L = 0 gives 0; below min_length the result is scaled
-    linearly, exact to first order in the optical depth) and 1 on the linear
-    axis (whose first layer is length 0).
+    1)`` (linear); ``rgba = texture(table, (x, y, z)) * k`` with linear
+    filtering and clamp-to-edge, where on the log axis below min_length ``k =
+    shorter_than_shortest(rgba.a, L / min_length)``
+    (:func:`~.length_axis.shorter_than_shortest`: the fetched entry, of the
+    shortest length, carried down with its mean extinction, so the opacity
+    is exact there and L = 0 gives 0), and ``k = 1`` otherwise and on the
+    linear axis (whose first layer is length 0).
     """
 
     def __init__(self, rgba, s_range, length_axis, min_length, max_length, scale="linear",
@@ -301,12 +303,14 @@ class PreintegrationTable:
         z = (0.5 + np.clip(a, 0, 1) * (res_l - 1)) / res_l
         return np.stack([x, y, z], axis=-1)
 
-    def length_scale(self, length):
-        """k(L) of the class doc: (...) float64."""
+    def length_scale(self, length, alpha):
+        """k of the class doc for segments of ``length`` (...) whose fetched
+        entry has opacity ``alpha`` (...): (...) float64."""
         L = np.asarray(length, dtype=np.float64)
-        if self.length_axis == "log":
-            return np.clip(L / self.min_length, 0.0, 1.0)
-        return np.ones_like(L)
+        if self.length_axis != "log":
+            return np.ones(np.broadcast_shapes(L.shape, np.shape(alpha)))
+        return np.where(L < self.min_length,
+                        shorter_than_shortest(alpha, L / self.min_length), 1.0)
 
     def lookup(self, u_front, u_back, length):
         """Trilinear texture fetch, as a GPU with linear filtering, texel centres
@@ -334,7 +338,7 @@ class PreintegrationTable:
                     wx = frac[0] if cx else 1 - frac[0]
                     texel = self.rgba[idx[2][cz], idx[1][cy], idx[0][cx]].astype(np.float64)
                     out = out + wx * wy * wz * texel
-        return out * self.length_scale(length)[..., None]
+        return out * self.length_scale(length, out[..., 3])[..., None]
 
     @property
     def warp_size(self):

@@ -9,6 +9,7 @@ import numpy as np
 from . import buffers, pieces as per_fragment
 from .context import GLError
 from .cull import HULL, NEAR, SPRITE
+from .length_axis import POWER_ALPHA
 from .shaders import program_sources
 
 __all__ = ["ProgramCache", "program_key", "uniforms"]
@@ -63,6 +64,7 @@ class ProgramCache:
                 "TEXTURE_SHIFT": _TEXTURE_SHIFT,
                 "LOG_SCALE": int(k["log_scale"]),
                 "LOG_LENGTH": int(k["log_length"]),
+                "POWER_ALPHA": repr(float(POWER_ALPHA)),
                 "WARP_SIZE": int(k.get("warp", 0)),
                 "TABLE_CLIP": int(k.get("clip", False)),
                 "QUAD_PATH": True if k["quad"] else None,

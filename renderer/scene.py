@@ -21,11 +21,12 @@ are integrated right too.
 
 import logging
 import time
+import warnings
 
 import numpy as np
 
 from ..sorter.errors import FieldError
-from . import buffers, pieces
+from . import buffers, integration_choice, pieces
 from .context import current
 from .cull import visible_mask
 
@@ -46,7 +47,13 @@ class Scene:
     bytes_resident : int, bytes of geometry and scalars on the GPU
     bytes_field : int, bytes the last :meth:`set_field` uploaded
     timings : dict, seconds of the scene's one-off work (``upload``,
-        ``spheres``, ``field``, ``table``, ``topology``)
+        ``spheres``, ``field``, ``tf_cull``, ``table``, ``integration_probe``,
+        ``topology``)
+    integration : "table" or "pieces", how the segments are integrated (the
+        renderer's ``integration``, "auto" resolved by :meth:`set_tf`)
+    table_error : dict or None, with ``integration="auto"`` the table's
+        probed error (``max_255``, ``tail_255``, ``rms_255``, ``samples``, ``choice``;
+        :mod:`tetsprite.renderer.integration_choice`)
     last_sort : the SortResult of the last :meth:`sort`
     """
 
@@ -95,6 +102,8 @@ class Scene:
         self.tf = None
         self.table = None
         self.table_texture = None
+        self.table_error = None
+        self.integration = None
         self._visible = None
         self._values = None
         self._missing_cells = None
@@ -194,26 +203,74 @@ class Scene:
 
     @current
     def set_tf(self, tf):
-        """Use transfer function ``tf``: its pre-integration table (cached by
-        ``tf.key()`` and the range it covers; none with the renderer's
-        ``integration="pieces"``, which only checks that the function's control
-        points fit, :class:`~tetsprite.renderer.pieces.TooManyControlPointsError`)
-        and the culling mask."""
-        t0 = time.perf_counter()
-        if self.renderer.integration == "pieces":
-            pieces.capacity(tf)
-            self.tf = tf
-            self.table, self.table_texture = None, None
-        else:
-            self.tf = tf
-            self.table, self.table_texture = self.renderer.table_for(tf, self._s_range(tf),
-                                                                     self.max_length)
-        self.timings["table"] = time.perf_counter() - t0
+        """Use transfer function ``tf``: the culling mask and how segments are
+        integrated (the renderer's ``integration``).  "table": the
+        pre-integration table (cached by ``tf.key()`` and the range it
+        covers); "pieces": no table, only a check that the function's control
+        points fit (:class:`~tetsprite.renderer.pieces.TooManyControlPointsError`);
+        "auto": the table, probed on segments of the visible cells
+        (:mod:`~tetsprite.renderer.integration_choice`), or the pieces where
+        it is off by more than the probe's tolerance.  What was taken is
+        :attr:`integration`, the probe's figures :attr:`table_error`."""
+        mode = self.renderer.integration
         t0 = time.perf_counter()
         self._visible = visible_mask(self._lo, self._hi, tf)
         if self._visible.all():
             self._visible = None
         self.timings["tf_cull"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        self.tf = tf
+        self.table_error = None
+        if mode == "pieces":
+            pieces.capacity(tf)
+            table, texture = None, None
+        else:
+            table, texture = self.renderer.table_for(tf, self._s_range(tf), self.max_length)
+        self.timings["table"] = time.perf_counter() - t0
+        if mode == "auto":
+            t0 = time.perf_counter()
+            self.table_error = self._probe_table(table, tf)
+            if self.table_error["choice"] == "pieces":
+                table, texture = None, None
+            self.timings["integration_probe"] = time.perf_counter() - t0
+        self.table, self.table_texture = table, texture
+        #: "table" or "pieces": how this scene's segments are integrated.
+        self.integration = "table" if table is not None else "pieces"
+
+    def _probe_table(self, table, tf):
+        """:func:`~.integration_choice.table_error` of ``table`` on segments of
+        this scene's visible cells, with the choice "auto" makes
+        (``"choice"``); logged, and a warning where the table is off by more
+        than the tolerance but the function has too many control points for
+        the pieces."""
+        cells = None
+        if self._visible is not None or self._missing_cells is not None:
+            keep = np.ones(self.mesh.n_cells, bool) if self._visible is None else self._visible.copy()
+            if self._missing_cells is not None:
+                keep &= ~self._missing_cells
+            cells = np.flatnonzero(keep)
+        segments = integration_choice.sample_segments(self.mesh.local_points, self.mesh.tets,
+                                                      self._values, cells)
+        err = integration_choice.table_error(table, tf, segments)
+        try:
+            pieces.capacity(tf)
+            fits = True
+        except pieces.TooManyControlPointsError:
+            fits = False
+        err["choice"] = integration_choice.choose(err, fits)
+        limit = 255.0 * integration_choice.TAIL_TOLERANCE
+        logger.info("integration auto -> %s: the %dx%dx%d table, on %d segments of visible cells, "
+                    "is off by %.3g/255 on the largest 1 %% (tolerance %.3g/255), at most "
+                    "%.3g/255", err["choice"], table.rgba.shape[1], table.rgba.shape[1],
+                    table.rgba.shape[0], err["samples"], err["tail_255"], limit, err["max_255"])
+        if err["tail_255"] > limit and not fits:
+            warnings.warn(
+                f"the pre-integration table is off by {err['tail_255']:.3g}/255 on the largest 1 % "
+                f"of segments of this scene (more than {limit:.3g}/255; up to "
+                f"{err['max_255']:.3g}/255), and the transfer function has {len(tf.s)} control "
+                f"points, more than the {pieces.MAX_POINTS} of integration='pieces'; resample it "
+                "to use the exact per-fragment integration", RuntimeWarning, stacklevel=4)
+        return err
 
     def _s_range(self, tf):
         """The TF-coordinate range the table must cover: the transfer

@@ -23,8 +23,10 @@ AXES = ("auto", "uniform", "support", "pieces")
 #: function (a fraction of its largest extinction) that keeps the even axis.
 AUTO_SMEAR = 2.0 / 255.0
 #: "auto" on a log length axis: the optical depth (at tau_max) of the
-#: shortest tabulated length, below which lookups scale linearly (within
-#: about LINEAR_DEPTH / 2 of the exact opacity there).
+#: shortest tabulated length, below which lookups carry the shortest entry
+#: down with its mean extinction (the opacity exact, the colour's weighting
+#: along the segment that of the shortest entry: off by about LINEAR_DEPTH / 2
+#: of it; :func:`~.length_axis.shorter_than_shortest`).
 LINEAR_DEPTH = 0.02
 #: Most knots of a ``"pieces"`` axis (the fragment stage's search array; a
 #: function with more pieces falls back to an even axis).
@@ -107,7 +109,8 @@ def auto_min_length(tf, max_length) -> float:
     max_length`` is small the whole table is nearly linear in the length,
     and a shorter range spaces the layers finer (the error of their
     interpolation falls with the square of the spacing); where it is large
-    the linear part below the shortest length must stay short."""
+    the part below the shortest length, where a segment's colour is weighted
+    along it as the shortest entry's is, must stay short."""
     max_length = float(max_length)
     tau = float(tf.tau_max)
     want = LINEAR_DEPTH / tau if tau > 0 else math.inf

@@ -53,7 +53,7 @@ TABLE = (48, 32)
 def check(renderer, mesh, tf, cam, size=40, rmse=0.5, mx=4.0, **opts):
     ref = render_reference(mesh, "f", tf, cam, size, size)
     assert ref[..., 3].max() > 0.2                        # something to judge
-    r = renderer(size, size, table_res=TABLE, table_axis="pieces", **opts)
+    r = renderer(size, size, table_res=TABLE, table_axis="pieces", integration="table", **opts)
     sc = r.scene(mesh, field="f", tf=tf)
     assert sc.table.axis == "pieces" and sc.table.warp_size == 16
     frame = r.render(sc, cam, sort_backend="numpy")

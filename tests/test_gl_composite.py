@@ -63,7 +63,9 @@ def emulate(scene, cam, w, h, order, quantize=None):
 
 
 def get(renderer, w, h, framebuffer="rgba32f", fragment="planes"):
-    return renderer(w, h, framebuffer=framebuffer, fragment=fragment, table_res=(4, 16))
+    # the table itself (emulate() blends its lookups): never the pieces
+    return renderer(w, h, framebuffer=framebuffer, fragment=fragment, table_res=(4, 16),
+                    integration="table")
 
 
 CAM = Camera.ortho((0.15, 0.1, -1.0), (0, 1, 0), (0.3, 0.3, 2.5), 0.55)

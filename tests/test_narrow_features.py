@@ -40,8 +40,16 @@ def test_even_table_smears_the_band(renderer):
     # failure the default axis removes (so the scene really is a hard one).
     mesh, field, tf, cam, w, h, _ = narrow_scene("narrow-grid-ortho")
     ref = render_reference(mesh, field, tf, cam, w, h)
-    r = renderer(w, h, table_axis="uniform")
+    r = renderer(w, h, table_axis="uniform", integration="table")
     with pytest.warns(RuntimeWarning, match="narrower than the pre-integration table"):
         sc = r.scene(mesh, field=field, tf=tf)
     err = image_error(r.render(sc, cam).image, ref)
     assert err["max_255"] > 10 * MAX, err
+    # the default integration probes that table, finds it off and integrates
+    # per fragment instead
+    auto = renderer(w, h, table_axis="uniform")
+    with pytest.warns(RuntimeWarning, match="narrower than the pre-integration table"):
+        sa = auto.scene(mesh, field=field, tf=tf)
+    assert sa.integration == "pieces" and sa.table_error["tail_255"] > 10 * MAX
+    fixed = image_error(auto.render(sa, cam).image, ref)
+    assert fixed["rmse_255"] <= RMSE and fixed["max_255"] <= MAX, fixed

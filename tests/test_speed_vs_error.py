@@ -187,6 +187,21 @@ def test_a_footprint_request_that_draws_what_the_default_draws_is_a_twin():
     assert sve.default_twins(rows) == {"hull footprint"}
 
 
+def test_an_integration_request_is_compared_by_what_the_scene_took():
+    t, none = "128x128x64 support axis, linear lengths 0..0.02", "none (per-fragment pieces)"
+    rows = [_row("default", "default", t, 0.01, 1.0),
+            _row("table integration", "integration", t, 0.01, 0.9, integration="table"),
+            _row("per-fragment pieces", "integration", none, 0.001, 1.3, integration="pieces")]
+    # rows of older results say nothing of what was taken: "auto" is not "table"
+    assert sve.default_twins(rows) == set()
+    for r, took in zip(rows, ("table", "table", "pieces")):
+        r["integration"] = took
+    assert sve.default_twins(rows) == {"table integration"}
+    # where "auto" took the pieces, the forced pieces are the twin
+    rows[0].update(integration="pieces", table=none, rmse_255=0.001, max_255=0.01)
+    assert sve.default_twins(rows) == {"per-fragment pieces"}
+
+
 def test_rounds_are_shuffled_permutations_that_change_each_ones_neighbours():
     from tetsprite.bench import round_order
     orders = [round_order(25, k) for k in range(5)]
@@ -226,19 +241,29 @@ def test_configurations_vary_one_axis_at_a_time():
     assert {c.sort for c in configs} == set(sve.SORTS)
     assert {c.footprint for c in configs if c.axis == "footprint"} == {"sprite", "hull", "auto"}
     assert sve.DEFAULT.renderer_kwargs()["footprint"] == "auto" and sve.DEFAULT.hull_majority
-    assert sve.DEFAULT.renderer_kwargs()["integration"] == "table"
+    assert sve.DEFAULT.renderer_kwargs()["integration"] == "auto"
     assert [c.renderer_kwargs()["integration"] for c in configs if c.axis == "integration"] \
-        == ["pieces"]
+        == ["pieces", "table"]
 
 
 @pytest.mark.gl
 def test_tiny_scene_with_per_fragment_pieces(tmp_path, gl_or_skip):
-    pieces = next(c for c in sve.configurations(quick=True) if c.axis == "integration")
-    res = sve.run_scene(tiny_scene(), [sve.DEFAULT, pieces], frames=1, peers=[], quick=True,
-                        peer_cap=10.0, cache_dir=str(tmp_path), workdir=str(tmp_path))
-    _, p = res["rows"]
+    pieces, table = [c for c in sve.configurations(quick=True) if c.axis == "integration"]
+    res = sve.run_scene(tiny_scene(), [sve.DEFAULT, pieces, table], frames=1, peers=[],
+                        quick=True, peer_cap=10.0, cache_dir=str(tmp_path), workdir=str(tmp_path))
+    d, p, t = res["rows"]
     assert p["table"] == "none (per-fragment pieces)" and not p["twin"]
     assert p["rmse_255"] < 1.0 and p["frame_s"] > 0
+    assert p["integration"] == "pieces" and p["table_probe"] is None
+    # a gentle band: "auto" keeps the table, so the forced table is its twin
+    assert d["integration"] == t["integration"] == "table" and t["table_probe"] is None
+    assert d["table_probe"]["choice"] == "table" and d["table_probe"]["samples"] > 0
+    assert res["default_integration"] == "table" and res["default_probe"] == d["table_probe"]
+    assert t["twin"] and res["twins"] == [table.name]
+    report = {"date": "-", "quick": True, "frames": 1, "peer_cap": 10.0, "configs": [],
+              "scenes": [res], "skipped_scenes": [], "peer_note": "", "wall_s": 1.0,
+              "machine": sve._machine("cpu", d["gl_renderer"], d["gl_version"])}
+    assert "Default integration: auto -> **table**" in sve.markdown(report)
 
 
 def test_missing_peer_module_is_a_reason_not_an_error(monkeypatch):

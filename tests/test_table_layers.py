@@ -76,17 +76,18 @@ def test_the_most_layers_where_none_is_enough_and_the_limit_holds():
     assert _rule(80.0, max_layers=50)[2][1] == 64
 
 
-def test_between_layers_leaves_out_the_scaled_part_below_the_log_axis():
-    # below min_length the first layer is scaled: an error more layers do not
-    # change, in the whole-axis estimate and not in the part between layers
+def test_below_the_log_axis_the_estimate_adds_nothing_to_between_layers():
+    # below min_length the first layer is carried down with its mean
+    # extinction, exact for the estimate's constant extinctions: the whole
+    # axis' error is the error between its layers, and more layers lower it
     max_length = 0.4
     tf = flat(80.0 / max_length)
     lmin = auto_min_length(tf, max_length)
     every = [length_axis_errors(tf.tau_max, max_length, n, lmin)["log"] for n in (64, 128)]
     between = [length_axis_errors(tf.tau_max, max_length, n, lmin, part="layers")["log"]
                for n in (64, 128)]
-    assert every[1] == pytest.approx(every[0], rel=1e-4)
-    assert between[1] < 0.5 * between[0] and between[0] <= every[0]
+    assert every == pytest.approx(between, rel=1e-6)
+    assert between[1] < 0.5 * between[0]
     with pytest.raises(ValueError, match="part must be"):
         length_axis_errors(1.0, 1.0, 8, 0.01, part="below")
 
@@ -109,7 +110,7 @@ def test_the_layers_estimate_bounds_what_a_table_does_between_its_layers(n):
 def test_default_renderer_takes_more_layers_and_matches_the_reference(renderer, perspective):
     mesh, tf, cam, ref = narrow_step_scene(perspective, 48)
     assert ref[..., 3].max() > 0.3
-    r = renderer(48, 48)
+    r = renderer(48, 48, integration="table")     # the table's layers, not the pieces
     assert r.length_axis == "auto" and r.table_res[1] == 64
     sc = r.scene(mesh, field="f", tf=tf)
     t = sc.table
@@ -123,12 +124,12 @@ def test_default_renderer_takes_more_layers_and_matches_the_reference(renderer, 
     err = image_error(r.render(sc, cam).image, ref)
     assert err["rmse_255"] <= 0.1 and err["max_255"] <= 2.0, err
     # an explicit axis keeps the layers asked for, and is no more accurate
-    fixed = renderer(48, 48, length_axis="log")
+    fixed = renderer(48, 48, length_axis="log", integration="table")
     sf = fixed.scene(mesh, field="f", tf=tf)
     assert sf.table.rgba.shape[0] == 64 and sf.table.length_axis == "log"
     err64 = image_error(fixed.render(sf, cam).image, ref)
     assert err["rmse_255"] <= err64["rmse_255"], (err, err64)
-    linear = renderer(48, 48, length_axis="linear")
+    linear = renderer(48, 48, length_axis="linear", integration="table")
     assert linear.scene(mesh, field="f", tf=tf).table.rgba.shape[0] == 64
 
 

@@ -132,7 +132,7 @@ def test_default_renderer_picks_from_the_scene_and_matches_the_reference(rendere
     assert ref[..., 3].max() > 0.05
     errs = {}
     for axis in ("auto", "log", "linear"):
-        r = renderer(40, 40, length_axis=axis)
+        r = renderer(40, 40, length_axis=axis, integration="table")   # the table's axes
         with caplog.at_level(logging.INFO, logger="tetsprite.renderer.tables"):
             sc = r.scene(mesh, field="f", tf=tf)
         if axis == "auto":
@@ -151,3 +151,25 @@ def test_unknown_length_axis_is_refused_before_any_context():
     from tetsprite.renderer.draw import Renderer
     with pytest.raises(ValueError, match=r"length_axis must be one of \('auto', 'log', 'linear'\)"):
         Renderer(8, 8, length_axis="sqrt")
+
+
+def test_below_the_shortest_length_the_opacity_is_exact():
+    # the shortest entry carried down with its mean extinction: for a flat
+    # function the lookup is exact whatever the optical depth there, where
+    # the linear scaling it replaced was off by up to 0.07 at depth 2
+    from tetsprite.renderer.length_axis import POWER_ALPHA, shorter_than_shortest
+    for tau in (0.5, 200.0, 2000.0):
+        tf = flat(tau)
+        t = tf.preintegrate(res_s=8, res_l=16, max_length=1.0, length_axis="log", min_length=1e-3)
+        L = np.geomspace(1e-7, 1e-3, 60)
+        got = t.lookup(0.5, 0.5, L)
+        want = tf.segment(np.full(60, 0.5), np.full(60, 0.5), L)
+        np.testing.assert_allclose(got, want, rtol=2e-5, atol=1e-7)
+    # the factor: 0 at no length, 1 at the shortest; the linear limit for a
+    # faint entry; an opaque entry stays opaque down to any length above 0
+    np.testing.assert_allclose(shorter_than_shortest([0.5, 0.5, 1e-4], [0.0, 1.0, 0.3]),
+                               [0.0, 1.0, 0.3])
+    assert shorter_than_shortest(1.0, 0.1) > 0.99
+    a, f = 0.8, 0.25
+    assert shorter_than_shortest(a, f) * a == pytest.approx(1 - (1 - a) ** f)
+    assert shorter_than_shortest(POWER_ALPHA / 2, f) == f

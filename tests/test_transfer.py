@@ -354,8 +354,8 @@ def test_log_length_axis_small_lengths():
     for L in (1e-5, 3e-4, 1e-3, 2e-3, 0.05):
         got = table.lookup(0.4, 0.6, L)
         want = tf.segment([0.4], [0.6], [L])[0]
-        # below min_length the first layer is scaled by L / min_length: exact to
-        # first order, relative error about tau * min_length / 2
+        # below min_length the first layer is carried down with its mean
+        # extinction: the opacity exact, the colour within about tau * min_length / 2
         np.testing.assert_allclose(got, want, atol=2e-5 + 1e-2 * want.max())
     assert table.texcoords(0.5, 0.5, 1e-6)[2] == pytest.approx(0.5 / 32)
     assert table.texcoords(0.5, 0.5, 10.0)[2] == pytest.approx(31.5 / 32)

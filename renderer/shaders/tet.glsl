@@ -24,6 +24,9 @@
 //   VERTEX_NULL     vertex: projection and sprite size only (the paper's Table 4).
 //   LOG_SCALE       the transfer function's axis is log10 of the field.
 //   LOG_LENGTH      the table's length axis is logarithmic.
+//   POWER_ALPHA     below its shortest length: the opacity above which the
+//                   shortest entry is carried down by the power law
+//                   (renderer/length_axis.py, shorter_than_shortest).
 //   WARP_SIZE       > 0: the table's scalar axis is non-uniform (u_knots).
 //   TABLE_CLIP      segments are clipped to the transfer function's support.
 //   SEGMENT_PIECES  > 0: no table; the fragment stage integrates the transfer
@@ -696,8 +699,14 @@ vec4 segment(float s_front, float s_back, float len)
     vec3 tc = vec3(table_s(s_front), table_s(s_back), clamp(z, 0.0, 1.0) * u_lmap.z + u_lmap.w);
     vec4 c = texture(u_table, tc);
 #if LOG_LENGTH
-    // Below the table's shortest length the integral is linear in the length.
-    c *= min(len / u_min_length, 1.0);
+    // Below the table's shortest length: the shortest entry carried down with
+    // its mean extinction (it depends on the field values, not the length),
+    // so the opacity 1 - (1 - a)^f is exact; the colour is scaled alike; the
+    // linear limit f where a is tiny (length_axis.shorter_than_shortest).
+    float fl = min(len / u_min_length, 1.0);
+    if (c.a > POWER_ALPHA)
+        fl = (1.0 - exp2(fl * log2(max(1.0 - c.a, 1e-30)))) / c.a;
+    c *= fl;
 #endif
     return c;
 }

@@ -45,10 +45,11 @@ def add_parser(sub):
     steps.add_argument("--time", type=float, help="render the step nearest time T (default: --step)")
     r.add_argument("--fps", type=float, default=10.0, help="movie frames per second")
     r.add_argument("--fragment", choices=["planes", "paper"], help="fragment algorithm (default: planes)")
-    r.add_argument("--integration", choices=INTEGRATIONS, default="table",
+    r.add_argument("--integration", choices=INTEGRATIONS, default="auto",
                    help="ray segments: table = a pre-integration table lookup; pieces = the "
                         "transfer function's linear pieces integrated per fragment (no table; "
-                        f"at most {MAX_POINTS} control points)")
+                        f"at most {MAX_POINTS} control points); auto (default) = the table, or "
+                        "the pieces where the table, probed on the scene's segments, is off")
     r.add_argument("--backend", choices=["auto", "opencl", "numpy"], default="auto",
                    help="sort backend: auto uses OpenCL when a device exists")
     r.add_argument("--background", type=vec3, default=(0.0, 0.0, 0.0), help="r,g,b in [0, 1]")
@@ -74,7 +75,7 @@ def renderer_options(args):
     """The Renderer keyword arguments the options name (``--fragment``,
     ``--integration``): a dict, empty for the defaults."""
     opts = {"fragment": args.fragment} if args.fragment else {}
-    if getattr(args, "integration", "table") != "table":
+    if getattr(args, "integration", "auto") != "auto":
         opts["integration"] = args.integration
     return opts
 

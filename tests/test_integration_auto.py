@@ -1,0 +1,192 @@
+"""Renderer(integration="auto"), the default: the table where its lookup,
+probed on segments of the scene's visible cells, is close to the exact
+integral (the mean of the largest 1 % of its errors within 0.125/255), the
+per-fragment pieces where it is not.
+
+Judged against the exact reference (renderer.render_reference): a Delaunay
+ball under a narrow band of optical depth ~50 across (the table is off by
+several /255 there), the narrow-band scene of the speed-vs-error report
+(the table is kept, so the frame is the table's), a function with too many
+control points for the pieces, and a change of function on one scene.
+"""
+
+import numpy as np
+import pytest
+
+from tetsprite import sorter
+from tetsprite.bench.speed_vs_error_narrow import ball_mesh, narrow_tf
+from tetsprite.renderer import integration_choice as ic
+from tetsprite.renderer.draw import Renderer
+from tetsprite.renderer.exact import render_reference
+from tetsprite.renderer.image import image_error
+from tetsprite.renderer.pieces import MAX_POINTS
+from tetsprite.renderer.preintegration import preintegrate
+from tetsprite.renderer.transfer import TransferFunction
+from tetsprite.sorter.view import Camera
+
+# the accuracy goal for narrow features (tests/test_narrow_features.py)
+RMSE, MAX = 0.1, 2.0
+
+
+def _grid(n=4):
+    pts, tets = sorter.grid_tets(n)
+    return sorter.TetMesh(pts, tets, fields={"f": sorter.samples.seismic_field(pts)})
+
+
+def _resampled(tf, n):
+    """``tf`` as ``n`` control points (the same piecewise-linear function where
+    the points include the old ones' span: linear interpolation at n points)."""
+    s = np.linspace(tf.s[0], tf.s[-1], n)
+    s = np.union1d(s, tf.s)
+    rgb = np.column_stack([np.interp(s, tf.s, tf.rgb[:, c]) for c in range(3)])
+    return TransferFunction(s, rgb, np.interp(s, tf.s, tf.tau))
+
+
+@pytest.fixture(scope="module")
+def deep_ball():
+    """(mesh, tf, cam, exact 96^2 image): a 20k-point ball, a 1 %-wide band of
+    optical depth ~50 across at the median gradient."""
+    mesh = ball_mesh()
+    tf = narrow_tf(mesh, depth=50.0)
+    cam = Camera.orbit(mesh, 30, 20)
+    return mesh, tf, cam, render_reference(mesh, "f", tf, cam, 96, 96)
+
+
+# ------------------------------------------------------------------ host side
+def test_sampled_segments_run_through_their_cells():
+    mesh = _grid(3)
+    v = mesh.field("f")
+    cells = np.array([5, 17, 40])
+    s0, s1, L = ic.sample_segments(mesh.local_points, mesh.tets, v, cells, n=3000, seed=1)
+    assert len(s0) == 3000
+    lo = v[mesh.tets[cells]].min(axis=1).min() - 1e-12
+    hi = v[mesh.tets[cells]].max(axis=1).max() + 1e-12
+    assert (s0 >= lo).all() and (s0 <= hi).all() and (s1 >= lo).all() and (s1 <= hi).all()
+    edge = np.linalg.norm(mesh.local_points[mesh.tets[cells]][:, :, None]
+                          - mesh.local_points[mesh.tets[cells]][:, None], axis=-1).max()
+    assert (L > 0).all() and L.max() <= edge + 1e-12
+    # the same seed draws the same segments; another seed others
+    again = ic.sample_segments(mesh.local_points, mesh.tets, v, cells, n=3000, seed=1)
+    assert all(np.array_equal(a, b) for a, b in zip((s0, s1, L), again))
+    other = ic.sample_segments(mesh.local_points, mesh.tets, v, cells, n=3000, seed=2)
+    assert not np.array_equal(other[0], s0)
+
+
+def test_sampling_leaves_out_missing_values_and_empty_pools():
+    mesh = _grid(2)
+    v = mesh.field("f").copy()
+    v[mesh.tets[0]] = np.nan
+    far = int(np.flatnonzero(~np.isnan(v[mesh.tets]).any(axis=1))[-1])
+    s0, s1, L = ic.sample_segments(mesh.local_points, mesh.tets, v, np.array([0, far]), n=500)
+    assert 0 < len(s0) < 500 and np.isfinite(s0).all() and np.isfinite(s1).all()
+    none = ic.sample_segments(mesh.local_points, mesh.tets, v, np.array([], int), n=500)
+    assert all(len(a) == 0 for a in none)
+    err = ic.table_error(None, None, none)
+    assert err == {"max_255": 0.0, "tail_255": 0.0, "rms_255": 0.0, "samples": 0}
+
+
+def test_the_probe_measures_the_lookup_against_the_exact_integral():
+    tf = TransferFunction([0.0, 0.4, 0.6, 1.0], [[1, 0, 0], [1, 1, 0], [0, 1, 1], [0, 0, 1]],
+                          [0.0, 300.0, 300.0, 0.0])
+    table = preintegrate(tf, res_s=32, res_l=16, max_length=0.5, length_axis="linear",
+                         s_range=(0.0, 1.0))
+    # at the texels the lookup is the table's entry: only its build's error
+    f, b, ll = np.meshgrid(np.arange(0, 32, 3), np.arange(0, 32, 5), np.arange(1, 16, 4))
+    at = (table.s_axis[f.ravel()], table.s_axis[b.ravel()], table.lengths[ll.ravel()])
+    on_texels = ic.table_error(table, tf, at)["max_255"]
+    assert on_texels < 1.0         # the build's own error, at optical depths to 150
+    # between them, at optical depths in the hundreds, it is far off
+    rng = np.random.default_rng(0)
+    seg = (rng.random(2000), rng.random(2000), 0.5 * rng.random(2000))
+    err = ic.table_error(table, tf, seg)
+    assert err["samples"] == 2000
+    assert err["max_255"] > 10 * on_texels
+    assert 0 < err["rms_255"] < err["max_255"]
+    assert ic.choose(err, fits_pieces=True) == "pieces"
+    assert ic.choose(err, fits_pieces=False) == "table"
+    assert err["max_255"] >= err["tail_255"] > 255 * ic.TAIL_TOLERANCE
+    assert ic.choose({"tail_255": 0.1, "max_255": 5.0}, fits_pieces=True) == "table"
+
+
+# ------------------------------------------------------------------ rendering
+@pytest.mark.gl
+def test_deep_band_takes_the_pieces_and_meets_the_goal(renderer, deep_ball, tmp_path):
+    mesh, tf, cam, ref = deep_ball
+    assert ref[..., 3].max() > 0.5
+    auto = renderer(96, 96)
+    sc = auto.scene(mesh, field="f", tf=tf)
+    assert auto.integration == "auto" and sc.integration == "pieces"
+    assert sc.table is None and sc.table_texture is None
+    assert sc.table_error["choice"] == "pieces" and sc.table_error["samples"] == ic.SAMPLES
+    assert sc.table_error["tail_255"] > 255 * ic.TAIL_TOLERANCE
+    assert sc.timings["integration_probe"] > 0
+    err = image_error(auto.render(sc, cam).image, ref)
+    assert err["rmse_255"] <= RMSE and err["max_255"] <= MAX, err
+    sc.release()
+    # the table alone, on the same scene, is what the probe caught
+    table = renderer(96, 96, integration="table")
+    st = table.scene(mesh, field="f", tf=tf)
+    assert st.integration == "table" and st.table_error is None
+    worse = image_error(table.render(st, cam).image, ref)
+    assert worse["max_255"] > MAX and worse["max_255"] > 10 * err["max_255"], (worse, err)
+    st.release()
+
+
+@pytest.mark.gl
+def test_narrow_band_keeps_the_table(renderer):
+    from tetsprite.bench.speed_vs_error_narrow import narrow_scene
+    mesh, field, tf, cam, w, h, _ = narrow_scene("narrow-ball-ortho")
+    auto, table = renderer(w, h), renderer(w, h, integration="table")
+    sa, st = auto.scene(mesh, field=field, tf=tf), table.scene(mesh, field=field, tf=tf)
+    assert sa.integration == "table" and sa.table is not None
+    assert sa.table_error["tail_255"] <= 255 * ic.TAIL_TOLERANCE
+    # the same table, so the same frame
+    assert sa.table.rgba.shape == st.table.rgba.shape
+    np.testing.assert_array_equal(auto.render(sa, cam).image, table.render(st, cam).image)
+    sa.release()
+    st.release()
+
+
+@pytest.mark.gl
+def test_a_new_function_is_probed_again(renderer, deep_ball):
+    mesh, deep, cam, _ = deep_ball
+    gentle = TransferFunction.from_colormap("viridis", (0.0, 1.0), tau_max=2.0)
+    sc = renderer(32, 32).scene(mesh, field="f", tf=gentle)
+    assert sc.integration == "table" and sc.table_error["tail_255"] < 0.05
+    sc.set_tf(deep)
+    assert sc.integration == "pieces" and sc.table is None
+    sc.set_tf(gentle)
+    assert sc.integration == "table" and sc.table is not None
+    sc.release()
+
+
+@pytest.mark.gl
+def test_too_many_control_points_keep_the_table_and_warn(renderer, deep_ball):
+    mesh, deep, cam, _ = deep_ball
+    big = _resampled(deep, MAX_POINTS + 10)
+    assert len(big.s) > MAX_POINTS
+    with pytest.warns(RuntimeWarning, match=f"{len(big.s)} control points"):
+        sc = renderer(32, 32).scene(mesh, field="f", tf=big)
+    assert sc.integration == "table" and sc.table is not None
+    assert sc.table_error["choice"] == "table"
+    assert sc.table_error["tail_255"] > 255 * ic.TAIL_TOLERANCE
+    sc.release()
+
+
+@pytest.mark.gl
+def test_render_command_defaults_to_auto(tmp_path):
+    from tetsprite.cli import main
+    from tetsprite.cli.render import renderer_options
+    from argparse import Namespace
+    assert renderer_options(Namespace(fragment=None, integration="auto")) == {}
+    assert renderer_options(Namespace(fragment=None, integration="table")) == {"integration": "table"}
+    from tetsprite.testing import grid_file
+    path = grid_file(tmp_path)
+    outs = {}
+    for extra in ([], ["--integration", "table"]):
+        out = tmp_path / f"{len(extra)}.npy"
+        assert main(["render", str(path), "--size", "40x32", "--view", "1,1,-1",
+                     *extra, "-o", str(out)]) == 0
+        outs[len(extra)] = np.load(out)
+    # the demo-style function is gentle: auto keeps the table, the same image
+    np.testing.assert_array_equal(outs[0], outs[2])
