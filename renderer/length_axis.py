@@ -93,7 +93,6 @@ def _interpolated(axis, res_l, max_length, min_length, lengths, d):
     exact_layers = 1.0 - np.exp(-np.outer(d, layers))              # (n_d, res_l)
     if axis == "linear":
         a = np.clip(lengths / max_length, 0.0, 1.0)
-        scale = np.ones_like(lengths)
     else:
         with np.errstate(divide="ignore"):
             a = np.log(np.maximum(lengths, 0.0) / min_length) / math.log(max_length / min_length)

@@ -16,7 +16,6 @@ import pytest
 from tetsprite import sorter
 from tetsprite.bench.speed_vs_error_narrow import ball_mesh, narrow_tf
 from tetsprite.renderer import integration_choice as ic
-from tetsprite.renderer.draw import Renderer
 from tetsprite.renderer.exact import render_reference
 from tetsprite.renderer.image import image_error
 from tetsprite.renderer.pieces import MAX_POINTS
