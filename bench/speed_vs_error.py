@@ -114,22 +114,26 @@ DEFAULT = Config()
 
 
 def configurations(quick=False):
-    """The configurations measured: the default, one axis at a time, a few combinations."""
+    """The configurations measured: the default, one axis at a time, a few combinations.
+    Rows that ask for another table (its resolution, scalar or length axis)
+    draw with that table (``integration="table"``): they measure the table,
+    which the default's "auto" integration could otherwise replace."""
     d = DEFAULT
+    t = replace(d, integration="table")
     out = [d]
     for res in ((32, 128) if quick else (32, 64, 128, 256)):
         for axis in ("log", "linear"):
             if (res, res // 2) == d.table_res and axis == d.length_axis:
                 continue
-            out.append(replace(d, name=f"table {res}x{res}x{res // 2} {axis}", axis="table",
+            out.append(replace(t, name=f"table {res}x{res}x{res // 2} {axis}", axis="table",
                                table_res=(res, res // 2), length_axis=axis))
     # The table's scalar axis: knots on the control points, even over the
     # support, even over the field's range, also at 256 texels.
-    out.append(replace(d, name="pieces axis", axis="table axis", table_axis="pieces"))
-    out.append(replace(d, name="support axis", axis="table axis", table_axis="support"))
-    out.append(replace(d, name="uniform axis (previous default)", axis="table axis",
+    out.append(replace(t, name="pieces axis", axis="table axis", table_axis="pieces"))
+    out.append(replace(t, name="support axis", axis="table axis", table_axis="support"))
+    out.append(replace(t, name="uniform axis (previous default)", axis="table axis",
                        table_axis="uniform"))
-    out.append(replace(d, name="uniform axis 256x256x128", axis="table axis",
+    out.append(replace(t, name="uniform axis 256x256x128", axis="table axis",
                        table_axis="uniform", table_res=(256, 128)))
     for fb in ("rgba16f", "rgba8"):
         out.append(replace(d, name=fb, axis="framebuffer", framebuffer=fb))
@@ -154,11 +158,11 @@ def configurations(quick=False):
     out.append(replace(d, name="mpvo + rgba16f", axis="combo", sort="mpvo", framebuffer="rgba16f"))
     out.append(replace(d, name="mpvo + rgba16f + paper", axis="combo", sort="mpvo",
                        framebuffer="rgba16f", fragment="paper"))
-    out.append(replace(d, name="lean: table 64 + mpvo + rgba16f", axis="combo", sort="mpvo",
+    out.append(replace(t, name="lean: table 64 + mpvo + rgba16f", axis="combo", sort="mpvo",
                        framebuffer="rgba16f", table_res=(64, 32)))
-    out.append(replace(d, name="fine: table 256 + mpvo", axis="combo", table_res=(256, 128),
+    out.append(replace(t, name="fine: table 256 + mpvo", axis="combo", table_res=(256, 128),
                        sort="mpvo"))
-    out.append(replace(d, name="fine + rgba16f + paper", axis="combo", table_res=(256, 128),
+    out.append(replace(t, name="fine + rgba16f + paper", axis="combo", table_res=(256, 128),
                        sort="mpvo", framebuffer="rgba16f", fragment="paper"))
     return out
 

@@ -233,9 +233,12 @@ def test_configurations_vary_one_axis_at_a_time():
     for c in configs:
         changed = [f for f in fields if getattr(c, f) != getattr(sve.DEFAULT, f)]
         if c.axis == "table":
-            assert set(changed) <= {"table_res", "length_axis"} and changed
+            assert set(changed) <= {"table_res", "length_axis", "integration"} and changed
         elif c.axis == "table axis":
-            assert "table_axis" in changed and set(changed) <= {"table_axis", "table_res"}
+            assert "table_axis" in changed
+            assert set(changed) <= {"table_axis", "table_res", "integration"}
+        if c.axis in ("table", "table axis") or (c.axis == "combo" and "table_res" in changed):
+            assert c.integration == "table", c.name       # the table asked for, drawn
         elif c.axis not in ("default", "combo"):
             assert len(changed) == 1, (c.name, changed)
     assert {c.sort for c in configs} == set(sve.SORTS)
