@@ -183,8 +183,10 @@ class Renderer:
         most, whatever the features' width; :mod:`tetsprite.renderer.pieces`);
         a function of more than 64 control points is refused
         (``TooManyControlPointsError``; "auto" keeps the table for it, with a
-        warning where the table is off).  Both work on every draw path,
-        projection, fragment algorithm and with early termination.
+        warning where the table is off; each scene decides for its own cells,
+        so in a distributed render each rank decides for its part).  Both work
+        on every draw path, projection, fragment algorithm and with early
+        termination.
     """
 
     def __init__(self, width, height, framebuffer="rgba32f", fragment=None, vertex="full",

@@ -32,7 +32,7 @@ what error is left is set by ``min_length``, not by the layers) is
 at most :data:`LAYER_TOLERANCE`, else the most of them.  Measured on the
 speed-vs-error scenes, the image RMSE this error causes is about 1/8 of
 the estimate (a 1000:1 log axis: 0.12/255 at 64 layers, RMSE 0.015/255 on
-the narrow-band ball; 0.029/255 at 128 layers, 0.005/255), so the tolerance
+the narrow-band ball; 0.029/255 at 128 layers, 0.004/255), so the tolerance
 keeps the length axis' share of the RMSE near 0.004/255, below what the
 scalar axes leave.
 """
@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-__all__ = ["LENGTH_AXES", "LAYER_TOLERANCE", "POWER_ALPHA", "shorter_than_shortest",
+__all__ = ["LENGTH_AXES", "LAYER_TOLERANCE", "POWER_ALPHA", "SATURATED", "shorter_than_shortest",
            "length_axis_errors", "smaller_error_axis", "auto_length_axis", "layer_candidates",
            "auto_layers"]
 
@@ -56,6 +56,10 @@ LAYER_TOLERANCE = 0.03 / 255.0
 #: the linear scaling is within a_min**2 / 8 < 1.3e-7 of it, and float32's
 #: ``log2(1 - a_min)`` would lose the digits the power law needs).
 POWER_ALPHA = 1e-3
+#: The least transparency ``1 - a_min`` the power law takes: float32's step
+#: below 1, so a shortest entry stored as opaque (optical depth >= ~16.6)
+#: counts as that depth, the least it can be.
+SATURATED = 2.0 ** -24
 
 # Extinctions probed (as optical depths d * max_length, up to tau_max * max_length)
 # and lengths per layer interval of the finer axis.
@@ -81,7 +85,7 @@ def shorter_than_shortest(alpha_min, fraction):
     f = np.clip(np.asarray(fraction, dtype=np.float64), 0.0, 1.0)
     big = am > POWER_ALPHA
     with np.errstate(divide="ignore", invalid="ignore"):
-        a = -np.expm1(f * np.log(np.maximum(1.0 - am, 1e-30)))
+        a = -np.expm1(f * np.log(np.maximum(1.0 - am, SATURATED)))
         ratio = np.where(big, a / np.where(big, am, 1.0), f)
     return ratio
 

@@ -9,7 +9,7 @@ import numpy as np
 from . import buffers, pieces as per_fragment
 from .context import GLError
 from .cull import HULL, NEAR, SPRITE
-from .length_axis import POWER_ALPHA
+from .length_axis import POWER_ALPHA, SATURATED
 from .shaders import program_sources
 
 __all__ = ["ProgramCache", "program_key", "uniforms"]
@@ -65,6 +65,7 @@ class ProgramCache:
                 "LOG_SCALE": int(k["log_scale"]),
                 "LOG_LENGTH": int(k["log_length"]),
                 "POWER_ALPHA": repr(float(POWER_ALPHA)),
+                "SATURATED": repr(float(SATURATED)),
                 "WARP_SIZE": int(k.get("warp", 0)),
                 "TABLE_CLIP": int(k.get("clip", False)),
                 "QUAD_PATH": True if k["quad"] else None,

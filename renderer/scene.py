@@ -104,6 +104,7 @@ class Scene:
         self.table_texture = None
         self.table_error = None
         self.integration = None
+        self._probed = None
         self._visible = None
         self._values = None
         self._missing_cells = None
@@ -152,7 +153,9 @@ class Scene:
         Compact layout: 4 B per vertex travel (``bytes_field``); paper layout:
         the per-tet scalar stream, 16 B per tetrahedron. The transfer-function
         culling mask is recomputed on the CPU, and so is the pre-integration
-        table if the new values leave the range it covers.
+        table if the new values leave the range it covers (with
+        ``integration="auto"`` a new table is probed again; the same one
+        keeps its choice).
         """
         mesh = self.mesh
         if isinstance(values, str):
@@ -210,53 +213,71 @@ class Scene:
         points fit (:class:`~tetsprite.renderer.pieces.TooManyControlPointsError`);
         "auto": the table, probed on segments of the visible cells
         (:mod:`~tetsprite.renderer.integration_choice`), or the pieces where
-        it is off by more than the probe's tolerance.  What was taken is
-        :attr:`integration`, the probe's figures :attr:`table_error`."""
+        it is off by more than the probe's tolerance or cannot be built
+        (:class:`~tetsprite.renderer.table_probe.TableTooLargeError`).  The
+        probe runs once per function and table: a time step
+        (:meth:`set_field`) that keeps both keeps the choice.  What was taken
+        is :attr:`integration`, the probe's figures :attr:`table_error`.  On
+        an error nothing of the scene changes."""
+        from .table_probe import TableTooLargeError
         mode = self.renderer.integration
         t0 = time.perf_counter()
-        self._visible = visible_mask(self._lo, self._hi, tf)
-        if self._visible.all():
-            self._visible = None
-        self.timings["tf_cull"] = time.perf_counter() - t0
+        visible = visible_mask(self._lo, self._hi, tf)
+        if visible.all():
+            visible = None
+        t_cull = time.perf_counter() - t0
         t0 = time.perf_counter()
-        self.tf = tf
-        self.table_error = None
+        error = None
         if mode == "pieces":
             pieces.capacity(tf)
             table, texture = None, None
         else:
-            table, texture = self.renderer.table_for(tf, self._s_range(tf), self.max_length)
-        self.timings["table"] = time.perf_counter() - t0
-        if mode == "auto":
-            t0 = time.perf_counter()
-            self.table_error = self._probe_table(table, tf)
-            if self.table_error["choice"] == "pieces":
+            try:
+                table, texture = self.renderer.table_for(tf, self._s_range(tf), self.max_length)
+            except TableTooLargeError as exc:
+                if mode != "auto" or not _fits_pieces(tf):
+                    raise
+                logger.warning("integration auto -> pieces: %s", exc)
                 table, texture = None, None
-            self.timings["integration_probe"] = time.perf_counter() - t0
+                error = {"max_255": float("nan"), "tail_255": float("nan"),
+                         "rms_255": float("nan"), "samples": 0, "choice": "pieces"}
+        t_table = time.perf_counter() - t0
+        t_probe = None
+        if mode == "auto" and table is not None:
+            t0 = time.perf_counter()
+            last = self._probed
+            if last is not None and last[0] is table and last[1] == tf.key():
+                error = last[2]
+            else:
+                error = self._probe_table(table, tf, visible)
+            self._probed = (table, tf.key(), error)
+            if error["choice"] == "pieces":
+                table, texture = None, None
+            t_probe = time.perf_counter() - t0
+        self.tf, self._visible, self.table_error = tf, visible, error
         self.table, self.table_texture = table, texture
         #: "table" or "pieces": how this scene's segments are integrated.
         self.integration = "table" if table is not None else "pieces"
+        self.timings["tf_cull"], self.timings["table"] = t_cull, t_table
+        if t_probe is not None:
+            self.timings["integration_probe"] = t_probe
 
-    def _probe_table(self, table, tf):
+    def _probe_table(self, table, tf, visible):
         """:func:`~.integration_choice.table_error` of ``table`` on segments of
-        this scene's visible cells, with the choice "auto" makes
-        (``"choice"``); logged, and a warning where the table is off by more
-        than the tolerance but the function has too many control points for
-        the pieces."""
+        this scene's cells that ``visible`` (None: all) leaves visible, with
+        the choice "auto" makes (``"choice"``); logged, and a warning where
+        the table is off by more than the tolerance but the function has too
+        many control points for the pieces."""
         cells = None
-        if self._visible is not None or self._missing_cells is not None:
-            keep = np.ones(self.mesh.n_cells, bool) if self._visible is None else self._visible.copy()
+        if visible is not None or self._missing_cells is not None:
+            keep = np.ones(self.mesh.n_cells, bool) if visible is None else visible.copy()
             if self._missing_cells is not None:
                 keep &= ~self._missing_cells
             cells = np.flatnonzero(keep)
         segments = integration_choice.sample_segments(self.mesh.local_points, self.mesh.tets,
                                                       self._values, cells)
         err = integration_choice.table_error(table, tf, segments)
-        try:
-            pieces.capacity(tf)
-            fits = True
-        except pieces.TooManyControlPointsError:
-            fits = False
+        fits = _fits_pieces(tf)
         err["choice"] = integration_choice.choose(err, fits)
         limit = 255.0 * integration_choice.TAIL_TOLERANCE
         logger.info("integration auto -> %s: the %dx%dx%d table, on %d segments of visible cells, "
@@ -380,3 +401,12 @@ class Scene:
     def __repr__(self):
         return (f"Scene({self.mesh!r}, field={self.field!r}, layout={self.layout!r}, "
                 f"{self.n_visible} visible cells)")
+
+
+def _fits_pieces(tf):
+    """True when ``tf``'s control points fit the per-fragment integration."""
+    try:
+        pieces.capacity(tf)
+    except pieces.TooManyControlPointsError:
+        return False
+    return True

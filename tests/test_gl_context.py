@@ -5,7 +5,7 @@ import sys
 import pytest
 
 from tetsprite.renderer import context, shaders
-from tetsprite.renderer.length_axis import POWER_ALPHA
+from tetsprite.renderer.length_axis import POWER_ALPHA, SATURATED
 
 pytestmark = pytest.mark.gl
 
@@ -94,7 +94,8 @@ def _variants():
 
 def test_every_program_variant_builds(ctx):
     for defines in _variants():
-        d = dict(defines, TEXTURE_WIDTH=4096, TEXTURE_SHIFT=12, POWER_ALPHA=repr(POWER_ALPHA))
+        d = dict(defines, TEXTURE_WIDTH=4096, TEXTURE_SHIFT=12, POWER_ALPHA=repr(POWER_ALPHA),
+                 SATURATED=repr(SATURATED))
         prog = ctx.program(**shaders.program_sources("tet.glsl", d, geometry=bool(d["QUAD_PATH"])))
         assert "u_origin" in prog and "u_viewport" in prog, d
         prog.release()

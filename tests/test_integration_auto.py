@@ -18,7 +18,8 @@ from tetsprite.bench.speed_vs_error_narrow import ball_mesh, narrow_tf
 from tetsprite.renderer import integration_choice as ic
 from tetsprite.renderer.exact import render_reference
 from tetsprite.renderer.image import image_error
-from tetsprite.renderer.pieces import MAX_POINTS
+from tetsprite.renderer.pieces import MAX_POINTS, TooManyControlPointsError
+from tetsprite.renderer.table_probe import TableTooLargeError
 from tetsprite.renderer.preintegration import preintegrate
 from tetsprite.renderer.transfer import TransferFunction
 from tetsprite.sorter.view import Camera
@@ -189,3 +190,43 @@ def test_render_command_defaults_to_auto(tmp_path):
         outs[len(extra)] = np.load(out)
     # the demo-style function is gentle: auto keeps the table, the same image
     np.testing.assert_array_equal(outs[0], outs[2])
+
+
+@pytest.mark.gl
+def test_a_time_step_keeps_the_choice_and_a_failed_change_keeps_the_scene(renderer, deep_ball):
+    mesh, deep, cam, _ = deep_ball
+    r = renderer(32, 32)
+    sc = r.scene(mesh, field="f", tf=deep)
+    probed = sc.table_error
+    sc.set_field(mesh.field("f") * (1 + 1e-9))      # the same table: not probed again
+    assert sc.table_error is probed and sc.integration == "pieces"
+    big = _resampled(deep, MAX_POINTS + 10)
+    pieces_only = renderer(32, 32, integration="pieces")
+    sp = pieces_only.scene(mesh, field="f", tf=deep)
+    with pytest.raises(TooManyControlPointsError):
+        sp.set_tf(big)
+    assert sp.tf is deep and sp.integration == "pieces"
+    assert pieces_only.render(sp, cam).image[..., 3].max() > 0.1
+    sc.release()
+    sp.release()
+
+
+@pytest.mark.gl
+def test_a_table_the_driver_cannot_hold_falls_back_to_the_pieces(renderer, deep_ball, monkeypatch,
+                                                                caplog):
+    mesh, deep, cam, _ = deep_ball
+    r = renderer(32, 32)
+
+    def refuse(*args, **kwargs):
+        raise TableTooLargeError("a table of 256x256x128 texels is too large here")
+    monkeypatch.setattr(r, "table_for", refuse)
+    with caplog.at_level("WARNING", logger="tetsprite.renderer"):
+        sc = r.scene(mesh, field="f", tf=TransferFunction.from_colormap("viridis", (0.0, 1.0)))
+    assert sc.integration == "pieces" and sc.table_error["choice"] == "pieces"
+    assert "too large" in caplog.text
+    # with an explicit table the refusal stands
+    t = renderer(32, 32, integration="table")
+    monkeypatch.setattr(t, "table_for", refuse)
+    with pytest.raises(TableTooLargeError):
+        t.scene(mesh, field="f", tf=deep)
+    sc.release()

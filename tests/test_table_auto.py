@@ -134,7 +134,7 @@ def test_default_renderer_takes_auto_and_renders_a_wide_band_exactly(renderer, p
     cam = Camera.orbit(mesh, 30, 20, perspective=perspective)
     ref = render_reference(mesh, "f", tf, cam, 40, 40)
     assert ref[..., 3].max() > 0.2
-    r = renderer(40, 40)
+    r = renderer(40, 40, integration="table")        # the table's own axis
     assert r.tables.table_axis == "auto"
     sc = r.scene(mesh, field="f", tf=tf)
     assert sc.table.axis == "support" and sc.table.warp_size == 0
@@ -149,7 +149,7 @@ def test_default_renderer_takes_a_finer_even_axis_for_a_sharp_step(renderer, per
     assert ref[..., 3].max() > 0.3
     # the length axis "auto" takes here (log), given explicitly so that it
     # keeps the 64 layers asked for (auto would take more: test_table_layers.py)
-    r = renderer(48, 48, length_axis="log")
+    r = renderer(48, 48, length_axis="log", integration="table")
     assert r.tables.table_axis == "auto"
     sc = r.scene(mesh, field="f", tf=tf)
     n = sc.table.rgba.shape[1]
@@ -159,5 +159,5 @@ def test_default_renderer_takes_a_finer_even_axis_for_a_sharp_step(renderer, per
     err = image_error(r.render(sc, cam).image, ref)
     assert err["rmse_255"] <= 0.1 and err["max_255"] <= 2.0, err
     # an explicit axis keeps the resolution asked for
-    even = renderer(48, 48, table_axis="support", length_axis="log")
+    even = renderer(48, 48, table_axis="support", length_axis="log", integration="table")
     assert even.scene(mesh, field="f", tf=tf).table.rgba.shape[1] == 128

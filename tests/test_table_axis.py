@@ -143,7 +143,7 @@ def test_log_scale_band_renders_exactly(renderer, perspective):
     cam = Camera.orbit(mesh, 30, 20, perspective=perspective)
     ref = render_reference(mesh, "f", tf, cam, 48, 48)
     assert ref[..., 3].max() > 0.3
-    r = renderer(48, 48, table_axis="pieces")
+    r = renderer(48, 48, table_axis="pieces", integration="table")
     sc = r.scene(mesh, field="f", tf=tf)
     assert sc.table.axis == "pieces" and sc.table.clip is not None
     err = image_error(r.render(sc, cam).image, ref)

@@ -169,7 +169,8 @@ def test_below_the_shortest_length_the_opacity_is_exact():
     # faint entry; an opaque entry stays opaque down to any length above 0
     np.testing.assert_allclose(shorter_than_shortest([0.5, 0.5, 1e-4], [0.0, 1.0, 0.3]),
                                [0.0, 1.0, 0.3])
-    assert shorter_than_shortest(1.0, 0.1) > 0.99
+    # a stored 1 is at least optical depth 16.6 (float32's step below 1)
+    assert shorter_than_shortest(1.0, 0.1) == pytest.approx(1 - 2.0 ** (-2.4))
     a, f = 0.8, 0.25
     assert shorter_than_shortest(a, f) * a == pytest.approx(1 - (1 - a) ** f)
     assert shorter_than_shortest(POWER_ALPHA / 2, f) == f

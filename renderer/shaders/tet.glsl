@@ -27,6 +27,8 @@
 //   POWER_ALPHA     below its shortest length: the opacity above which the
 //                   shortest entry is carried down by the power law
 //                   (renderer/length_axis.py, shorter_than_shortest).
+//   SATURATED       the least transparency 1 - a the power law takes (float32's
+//                   step below 1: a stored 1 is an optical depth of ~16.6).
 //   WARP_SIZE       > 0: the table's scalar axis is non-uniform (u_knots).
 //   TABLE_CLIP      segments are clipped to the transfer function's support.
 //   SEGMENT_PIECES  > 0: no table; the fragment stage integrates the transfer
@@ -703,10 +705,12 @@ vec4 segment(float s_front, float s_back, float len)
     // its mean extinction (it depends on the field values, not the length),
     // so the opacity 1 - (1 - a)^f is exact; the colour is scaled alike; the
     // linear limit f where a is tiny (length_axis.shorter_than_shortest).
-    float fl = min(len / u_min_length, 1.0);
-    if (c.a > POWER_ALPHA)
-        fl = (1.0 - exp2(fl * log2(max(1.0 - c.a, 1e-30)))) / c.a;
-    c *= fl;
+    float fl = len / u_min_length;
+    if (fl < 1.0) {
+        if (c.a > POWER_ALPHA)
+            fl = (1.0 - exp2(fl * log2(max(1.0 - c.a, SATURATED)))) / c.a;
+        c *= fl;
+    }
 #endif
     return c;
 }
