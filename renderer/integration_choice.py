@@ -33,8 +33,9 @@ Calibration (4096 segments, seeds 0-4, the default table; image errors at
 report the tail is 0.008-0.049/255; on the 20k-point ball under the narrow
 band of optical depth 10, 20 and 50 across it is 0.08-0.11, 0.12-0.20 and
 0.27-0.50/255, where the table's image is off by up to 0.62, 1.10 and
-4.84/255; on a grid with cells of optical depth in the hundreds 0.64-1.9/255
-(image 2.09/255).  The image's largest error was 0.7-13x the tail's mean,
+4.84/255; on a 6^3 grid with cells of optical depth in the hundreds
+0.64-1.9/255 (image at 64^2 off by 2.65/255 with the table, 0.006/255 with
+the pieces).  The image's largest error was 0.7-13x the tail's mean,
 so :data:`TAIL_TOLERANCE` is the accuracy goal's 2/255 over 16.  It errs
 towards the pieces: a segment's error counts fully even where what lies in
 front hides it (a 24^3 grid under the band at depth 300: the tail says
