@@ -137,3 +137,29 @@ def test_rows_are_flipped_so_row_0_is_the_top(renderer):
     assert a[3, 0] > 0 and a[1, 0] > 0 and a[0, 1] == 0 and a[0, 3] == 0
     np.testing.assert_allclose(a, emulate(sc, cam, 4, 4, [0])[..., 3], rtol=2e-4, atol=2e-5)
     sc.release()
+
+
+def test_segments_below_the_log_axis_shortest_length(renderer):
+    # Dense tiny cells in front of a big one: the table's log axis starts at
+    # max_length / 1000 (the big cell's edge sets max_length), the tiny cells'
+    # segments are all shorter, at optical depths up to ~2 there, so the
+    # fragment stage carries the shortest entry down by the power law; it must
+    # do what the numpy twin (table.lookup) does.
+    tf = TransferFunction(TF.s, TF.rgb, TF.tau * 1000.0)
+    mesh = stack([1.0, 0.001, 0.001, 0.001], [1.0, 0.0, 2 / 3, 1 / 3])
+    r = renderer(8, 8, table_res=(4, 16), length_axis="log", integration="table")
+    sc = r.scene(mesh, field="s", tf=tf)
+    t = sc.table
+    assert t.length_axis == "log" and t.min_length == pytest.approx(t.max_length / 1000)
+    cam = Camera.ortho((0.0, 0.0, -1.0), (0, 1, 0), (0.0004, 0.0004, 2.0), 0.0005)
+    starts, cells, t0, t1 = camera_ray_cells(mesh, cam, 8, 8)
+    short = (cells > 0) & (t1 - t0 < t.min_length)
+    assert short.sum() >= 32                                 # most pixels cross tiny cells
+    a_min = t.lookup(tf.coordinate(0.0), tf.coordinate(0.0), t.min_length)[3]
+    assert a_min > 0.3                                       # the power law, not its linear limit
+    order = np.arange(4)[::-1]                               # the tiny cells lie in front
+    img = r.render(sc, cam, order=order).image
+    ref = emulate(sc, cam, 8, 8, order)
+    assert ref[..., 3].max() > 0.5
+    np.testing.assert_allclose(img, ref, rtol=2e-4, atol=2e-5)
+    sc.release()
