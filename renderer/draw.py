@@ -86,7 +86,7 @@ from .programs import ProgramCache, program_key, uniforms
 from .scene import Scene
 from .length_axis import LENGTH_AXES
 from .preintegration import AXES
-from .pieces import INTEGRATIONS, capacity as pieces_capacity
+from .pieces import INTEGRATIONS, capacity as pieces_capacity, needs_quadrature
 from .statistics import FragmentCounter
 from .tables import TableCache
 
@@ -403,6 +403,7 @@ class Renderer:
         scene.bind_textures()
         prepared = set()
         pieces_cap = pieces_capacity(scene.tf) if scene.table is None else 0
+        quadrature = bool(pieces_cap) and needs_quadrature(scene.tf)
         n_sprites = n_quads = n_hull = 0
         counter = self._fragment_counter() if self.statistics else None
         ert = self.termination
@@ -417,7 +418,7 @@ class Renderer:
             key = program_key(cls, frame.perspective, self.fragment, self.vertex, scene.layout,
                               scene.tf.scale == "log",
                               scene.table is not None and scene.table.length_axis == "log",
-                              scene.table, pieces=pieces_cap)
+                              scene.table, pieces=pieces_cap, quadrature=quadrature)
             prog = self.programs.get(key)
             if key not in prepared:
                 n_bytes += uniforms(prog, frame, scene.table, scene.tf)

@@ -13,35 +13,53 @@ values span, so a fragment starts its walk there without a search):
   k-1`` between control points, ``k`` above ``s[-1]``: constant outside, as
   CONTRACT.md holds the end values), where colour and extinction are linear
   in the TF coordinate (the field, or ``log10`` of it on a log scale);
-* a piece whose extinction is 0 at both ends is skipped (it is 0 on all of
-  it); on a log scale a piece inside the control points is cut further, at
-  geometrically spaced field values, so that the field changes by at most a
-  factor 2 per sub-piece (at most :data:`MAX_GEOMETRIC` sub-pieces: beyond
-  2**64 the factor grows);
-* each (sub-)piece is cut evenly into ``ceil(D / DEPTH_STEP)`` parts, ``D``
-  its optical depth in closed form (linear scale: ``tau`` is linear in the
-  ray parameter; log scale: ``int log(1 + r x) dx`` in closed form), at most
-  :data:`MAX_SPLIT`; the transparency is carried in closed form and the
-  colour integral ``int c tau T dt`` taken by :data:`GAUSS_POINTS`-point
-  Gauss-Legendre quadrature per part; parts are composited front to back;
+* a piece whose extinction is 0 on its whole interval is skipped; on a log
+  scale a piece inside the control points is cut further, at geometrically
+  spaced field values, so that the field changes by at most a factor 2 per
+  sub-piece (at most :data:`MAX_GEOMETRIC` sub-pieces: beyond 2**64 the
+  factor grows);
+* each (sub-)piece's optical depth ``d`` is in closed form (linear scale:
+  ``tau`` is linear in the ray parameter; log scale: ``int log(1 + r x) dx``
+  in closed form), and so is its transparency ``exp(-d)``;
+* its colour is integrated by parts: with ``D(f)`` the depth from the piece's
+  start to the fraction ``f`` of it and ``c(f)`` the colour there,
+  ``int c tau T = T0 (c(1) (1 - exp(-d)) - int_0^1 c'(f) (1 - exp(-D(f))) df)``,
+  ``T0`` the transparency in front.  The last integral is 0 where the colour
+  is constant, ``c' (1 - (1 - exp(-d)) / d)`` where ``tau`` is constant and
+  the colour linear (both on a linear scale), and otherwise taken by
+  :data:`GAUSS_POINTS`-point Gauss-Legendre over ``n`` even parts, ``n =
+  ceil(tau_max L / DEPTH_STEP)`` (``tau_max L`` bounds every part's depth;
+  at least 2 where the colour is curved, at most :data:`MAX_SPLIT`).  Where
+  no piece of the function needs the quadrature (:func:`needs_quadrature`)
+  the program is built without it: llvmpipe pays for code in every piece
+  whether it runs or not;
 * once the segment's optical depth reaches :data:`DEPTH_CUT` the rest of it
-  is dropped (the piece that crosses it is cut there, by bisection on its
-  closed-form depth): what lies behind adds less than ``exp(-DEPTH_CUT)``
-  (1.1e-7) of full intensity, and the segment's opacity is then
-  ``1 - exp(-DEPTH_CUT)``.
+  is dropped: what lies behind adds less than ``exp(-DEPTH_CUT)`` (1.1e-7) of
+  full intensity.  The piece that crosses the cut keeps its exact depth and
+  boundary terms; its quadrature stops where the depth reaches the cut (a
+  root of the quadratic depth on a linear scale, bisection on a log scale),
+  the rest of the integral being ``c(1) - c(cut)`` to ``exp(-DEPTH_CUT)``.
 
-Error bound: ``DEPTH_CUT / DEPTH_STEP <= MAX_SPLIT``, so every part has an
-optical depth of at most :data:`DEPTH_STEP` (0.5).  Over a part of depth
-0.5 with colour and extinction linear along it, the 3-point rule is off by
-at most 7.3e-5 of full intensity (measured over colour and extinction ramps
-up and down); the parts of one segment, each dimmed by those in front
-(``sum exp(-0.5 j) < 2.6``), add at most 1.9e-4 (0.05/255) per segment,
-plus float32 rounding.  The loops are bounded: at most ``capacity + 1``
-pieces, :data:`MAX_GEOMETRIC` geometric and :data:`MAX_SPLIT` even cuts each.
+Error bound: only the quadrature errs (besides float32 rounding), and in
+proportion to the colour change ``|dc|`` of its piece.  Over a part of
+optical depth at most ``DEPTH_STEP`` (1.0), with colour and extinction
+ramps up and down, the 3-point rule on ``1 - exp(-D)`` is off by at most
+8.9e-5 of the part's colour change; the parts of a piece share its ``dc``,
+so a piece is off by at most 8.9e-5 ``|dc|`` (0.023/255 for a full swing;
+on a log scale the slope of ``log10`` halves along a factor-2 sub-piece,
+hence at least two parts there).  Measured with the numpy twin
+(:mod:`.pieces_twin`) against the exact integrator, over lengths 0.01 to
+200 and every direction of the ramps, the worst full swing was off by 1.0e-5
+(linear scale) and 1.9e-5 (log scale): 0.005/255.  The loops are bounded:
+at most ``capacity + 1`` pieces, :data:`MAX_GEOMETRIC` geometric sub-pieces
+and :data:`MAX_SPLIT` parts each (``tau_max L <= 2.27 DEPTH_CUT`` over the
+quadrature's range: 2 for a linear ramp, 2.27 for a ramp in ``log10`` over
+a factor 2).
 
 The control points travel as three uniform arrays of ``capacity + 1``
 ``vec4`` (one per extended interval): ``u_ps`` = (lower bound, upper bound in
-field units, TF coordinate of the values, 0), ``u_pv`` = (r, g, b, tau) there,
+field units, TF coordinate of the values, largest ``tau`` on the interval),
+``u_pv`` = (r, g, b, tau) there,
 ``u_pm`` = their slopes per unit of the TF coordinate.  ``capacity`` is a
 power of two from 8 to :data:`MAX_POINTS` (one program per capacity); a
 function with more control points is refused
@@ -53,7 +71,7 @@ import numpy as np
 from ..errors import TetspriteError
 
 __all__ = ["INTEGRATIONS", "MAX_POINTS", "TooManyControlPointsError", "capacity", "defines",
-           "uniform_arrays"]
+           "needs_quadrature", "uniform_arrays"]
 
 #: Renderer(integration=...): the table or these pieces, chosen per scene
 #: (:mod:`.integration_choice`); the pre-integration table; these pieces.
@@ -63,20 +81,20 @@ INTEGRATIONS = ("auto", "table", "pieces")
 MAX_POINTS = 64
 #: Smallest array capacity (fewer programs: 8, 16, 32, 64).
 MIN_CAPACITY = 8
-#: Largest optical depth of one quadrature part.
-DEPTH_STEP = 0.5
+#: Largest optical depth of one quadrature part (tau_max times its length).
+DEPTH_STEP = 1.0
 #: Optical depth after which the rest of a segment is dropped.
 DEPTH_CUT = 16.0
-#: Most even parts per (sub-)piece: DEPTH_CUT / DEPTH_STEP.
-MAX_SPLIT = 32
+#: Most even parts per (sub-)piece: 2.27 DEPTH_CUT / DEPTH_STEP, rounded up.
+MAX_SPLIT = 40
 #: Most geometric sub-pieces of one log-scale piece (a factor 2 each).
 MAX_GEOMETRIC = 64
 #: Gauss-Legendre points per part.
 GAUSS_POINTS = 3
-#: Bisection steps that cut the piece crossing DEPTH_CUT.
+#: Bisection steps that find where the depth crosses DEPTH_CUT (log scale).
 BISECTION_STEPS = 24
 
-assert DEPTH_CUT / DEPTH_STEP <= MAX_SPLIT
+assert 2.27 * DEPTH_CUT / DEPTH_STEP <= MAX_SPLIT
 
 _BIG = 1e30
 
@@ -102,14 +120,16 @@ def capacity(tf) -> int:
     return cap
 
 
-def defines(cap: int) -> dict:
-    """The ``#define`` lines of a pieces program of capacity ``cap``."""
-    return {"SEGMENT_PIECES": int(cap), "PIECES_DEPTH_STEP": repr(float(DEPTH_STEP)),
+def defines(cap: int, quadrature: bool = True) -> dict:
+    """The ``#define`` lines of a pieces program of capacity ``cap``, with or
+    without the quadrature (:func:`needs_quadrature`)."""
+    return {"SEGMENT_PIECES": int(cap), "PIECES_QUADRATURE": int(bool(quadrature)),
+            "PIECES_DEPTH_STEP": repr(float(DEPTH_STEP)),
             "PIECES_DEPTH_CUT": repr(float(DEPTH_CUT)), "PIECES_MAX_SPLIT": MAX_SPLIT,
             "PIECES_MAX_GEOMETRIC": MAX_GEOMETRIC, "PIECES_BISECTION": BISECTION_STEPS}
 
 
-def uniform_arrays(tf, cap: int):
+def uniform_arrays(tf, cap: int, dtype=np.float32):
     """``(u_ps, u_pv, u_pm)``: three ``(cap + 1, 4) float32`` arrays, one row
     per extended interval of ``tf`` (rows past ``k`` repeat the last one,
     with bounds at +1e30), see the module docstring.  Slopes are computed in
@@ -128,7 +148,23 @@ def uniform_arrays(tf, cap: int):
     lower = np.concatenate([[-_BIG], s, np.full(cap - k, _BIG)])              # (cap + 1,)
     upper = np.concatenate([s, np.full(cap + 1 - k, _BIG)])
     ps[:, 0], ps[:, 1] = lower, upper
+    tau = v[:, 3]
+    ps[0, 3], ps[1:k, 3], ps[k:, 3] = tau[0], np.maximum(tau[:-1], tau[1:]), tau[-1]
     ps[0, 2], ps[1:k, 2], ps[k:, 2] = w[0], w[:-1], w[-1]
     pv[0], pv[1:k], pv[k:] = v[0], v[:-1], v[-1]
     pm[1:k] = slope
-    return tuple(np.ascontiguousarray(a, dtype=np.float32) for a in (ps, pv, pm))
+    return tuple(np.ascontiguousarray(a, dtype=dtype) for a in (ps, pv, pm))
+
+
+def needs_quadrature(tf) -> bool:
+    """Whether some piece of ``tf`` with extinction has a colour the closed
+    forms do not cover: a colour slope together with a slope of ``tau`` (on a
+    log scale, any colour slope: the colour is then curved along the ray).
+    Without one, the program is built without the quadrature, which llvmpipe
+    pays for in every piece whether it runs or not.  Decided on the float32
+    arrays the shader reads."""
+    ps, _, pm = uniform_arrays(tf, capacity(tf))
+    curved = (pm[:, :3] != 0).any(axis=1) & (ps[:, 3] > 0)
+    if tf.scale != "log":
+        curved &= pm[:, 3] != 0
+    return bool(curved.any())

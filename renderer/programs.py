@@ -19,7 +19,7 @@ _TEXTURE_SHIFT = int(np.log2(buffers.TEXTURE_WIDTH))
 
 
 def program_key(cls, perspective, fragment, vertex, layout, log_scale, log_length, table=None,
-                pieces=0):
+                pieces=0, quadrature=True):
     """A hashable key naming one program: a tuple of (name, value) pairs.
 
     cls : the cell class of the run (SPRITE draws points; HULL the geometry
@@ -28,7 +28,9 @@ def program_key(cls, perspective, fragment, vertex, layout, log_scale, log_lengt
     table : the scene's PreintegrationTable (its scalar axis: knot array
     size and segment clipping), or None for an even axis without clipping.
     pieces : 0 (the table lookup), or the capacity of the control-point
-    arrays of the per-fragment integration (:mod:`.pieces`; no table then)."""
+    arrays of the per-fragment integration (:mod:`.pieces`; no table then).
+    quadrature : with pieces, whether the program holds the quadrature
+    (:func:`.pieces.needs_quadrature`)."""
     alg = "planes" if cls == NEAR else fragment
     hull = cls == HULL
     pieces = 0 if alg == "null" else int(pieces)
@@ -41,7 +43,7 @@ def program_key(cls, perspective, fragment, vertex, layout, log_scale, log_lengt
             ("alg", alg),
             ("vertex", vertex), ("layout", layout), ("log_scale", bool(log_scale)),
             ("log_length", bool(log_length)), ("warp", warp), ("clip", clip),
-            ("pieces", pieces))
+            ("pieces", pieces), ("quadrature", bool(quadrature) if pieces else False))
 
 
 class ProgramCache:
@@ -74,7 +76,7 @@ class ProgramCache:
                 f"ALG_{k['alg'].upper()}": True,
             }
             if k.get("pieces"):
-                defines.update(per_fragment.defines(k["pieces"]))
+                defines.update(per_fragment.defines(k["pieces"], k.get("quadrature", True)))
             src = program_sources(SHADER, defines, geometry=k["quad"])
             try:
                 prog = self.ctx.program(**src)

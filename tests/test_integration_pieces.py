@@ -209,6 +209,25 @@ def test_opaque_segments_and_early_termination(renderer, tmp_path):
     _check(a.image, render_reference(mesh, "f", tf, cam, 64, 64), tmp_path)
 
 
+@pytest.mark.gl
+def test_a_program_without_the_quadrature_draws_the_same(narrow, monkeypatch, tmp_path):
+    # the narrow band needs no quadrature (constant colours in the ramps, the
+    # colour step where tau is constant): the program built without it must
+    # draw what the full program draws
+    import tetsprite.renderer.draw as draw
+    mesh, field, tf, cam, w, h, ref = narrow["narrow-ball-persp"]
+    images, keys = {}, {}
+    for full in (False, True):
+        if full:
+            monkeypatch.setattr(draw, "needs_quadrature", lambda tf: True)
+        with Renderer(w, h, debug=True, **PIECES) as r:
+            images[full] = r.render(r.scene(mesh, field=field, tf=tf), cam).image
+            keys[full] = {dict(k)["quadrature"] for k in r.programs._programs}
+    assert keys == {False: {False}, True: {True}}
+    np.testing.assert_allclose(images[False], images[True], rtol=0, atol=2e-6)
+    _check(images[False], ref, tmp_path)
+
+
 # ------------------------------------------------------------------ command line
 @pytest.mark.gl
 def test_render_command_takes_the_option(tmp_path, capsys):

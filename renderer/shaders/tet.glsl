@@ -580,78 +580,112 @@ float depth_to(float f, float ta, float tb, float r, float mt, float dt)
     return max(dt * f * (ta + 0.5 * (tb - ta) * f), 0.0);
 }
 
-// One part [a, b] (field values) of interval e, ray length dt: adds its
-// colour, dimmed by the depth so far (acc.a), and its optical depth (curved:
-// colour and tau are linear in log10 of the field, not in the field).
-void add_part(inout vec4 acc, int e, float a, float b, float dt, float r, float mt, bool curved)
+// 1 - exp(-x) for x >= 0, without the cancellation near 0.
+float one_minus_exp(float x)
 {
-    vec4 va = tf_at(e, a), vb = tf_at(e, b);
-    vec3 col = vec3(0.0);
-    for (int g = 0; g < 3; g++) {
-#if LOG_SCALE
-        vec4 v = curved ? tf_at(e, a + (b - a) * GL_X[g]) : mix(va, vb, GL_X[g]);
-#else
-        vec4 v = mix(va, vb, GL_X[g]);
-#endif
-        float t = exp(-(acc.a + depth_to(GL_X[g], va.w, vb.w, r, mt, dt)));
-        col += GL_W[g] * t * v.w * v.rgb;
-    }
-    acc.rgb += dt * col;
-    acc.a += depth_to(1.0, va.w, vb.w, r, mt, dt);
+    return x < 0.01 ? x * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0)))) : 1.0 - exp(-x);
 }
 
-// One piece [a, b] of the segment inside interval e, ray length dt; false
-// once the segment's optical depth reached PIECES_DEPTH_CUT (the rest is dropped).
-bool add_piece(inout vec4 acc, int e, float a, float b, float dt)
+// int_0^1 (1 - exp(-x f)) df = 1 - (1 - exp(-x)) / x for x >= 0, given
+// om = one_minus_exp(x).
+float mean_one_minus_exp(float x, float om)
 {
-    if (!(dt > 0.0)) return true;
+    return x < 0.01 ? x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x / 120.0))) : 1.0 - om / x;
+}
+
+// One piece [a, b] of the segment inside interval e (field values), ray
+// length dt.  Integrated by parts: with D(f) its optical depth from a to the
+// fraction f, d = D(1) and c(f) its colour, it adds
+//   exp(-depth so far) * (c(1) (1 - exp(-d)) - int_0^1 c'(f) (1 - exp(-D(f))) df),
+// the integral in closed form where tau is constant and c linear, else by
+// Gauss-Legendre over parts of optical depth <= PIECES_DEPTH_STEP (none where
+// the colour is constant).  False once the segment's depth reached
+// PIECES_DEPTH_CUT (the rest of it is dropped).
+bool add_piece(inout vec4 acc, inout float trans, int e, float a, float b, float dt)
+{
+    if (!(dt > 0.0) || u_ps[e].w <= 0.0) return true;   // tau is 0 all along it
     vec4 va = tf_at(e, a), vb = tf_at(e, b);
-    if (va.w <= 0.0 && vb.w <= 0.0) return true;     // tau is 0 all along it
     float mt = 0.0;
     int ng = 1;
-    bool geometric = false;
+    bool curved = false;                              // c, tau linear in log10 of the field
 #if LOG_SCALE
     mt = u_pm[e].w;
-    geometric = u_pm[e] != vec4(0.0);
-    float ratio = geometric ? b / a : 1.0;
-    if (geometric) ng = clamp(int(ceil(abs(log2(ratio)))), 1, PIECES_MAX_GEOMETRIC);
+    curved = u_pm[e] != vec4(0.0);
+    float ratio = curved ? b / a : 1.0;
+    if (curved) ng = clamp(int(ceil(abs(log2(ratio)))), 1, PIECES_MAX_GEOMETRIC);
 #endif
     for (int i = 0; i < ng; i++) {
         float a_i = a, b_i = b, dt_i = dt;
+        vec4 v0 = va, v1 = vb;
 #if LOG_SCALE
         if (ng > 1) {
             // field values geometrically spaced: a factor <= 2 per sub-piece
             if (i > 0) a_i = a * pow(ratio, float(i) / float(ng));
             if (i + 1 < ng) b_i = a * pow(ratio, float(i + 1) / float(ng));
             dt_i = dt * (b_i - a_i) / (b - a);
+            v0 = tf_at(e, a_i);
+            v1 = tf_at(e, b_i);
         }
 #endif
-        float ta = tf_at(e, a_i).w, tb = tf_at(e, b_i).w;
         float r = mt != 0.0 ? (b_i - a_i) / a_i : 0.0;
-        float d = depth_to(1.0, ta, tb, r, mt, dt_i);
-        bool cut = acc.a + d > PIECES_DEPTH_CUT;
-        if (cut) {
-            // where the depth reaches the cut: bisection on the closed form
-            float lo = 0.0, hi = 1.0, target = PIECES_DEPTH_CUT - acc.a;
-            for (int k = 0; k < PIECES_BISECTION; k++) {
-                float mid = 0.5 * (lo + hi);
-                if (depth_to(mid, ta, tb, r, mt, dt_i) < target) lo = mid; else hi = mid;
+        float d = depth_to(1.0, v0.w, v1.w, r, mt, dt_i);
+        float om = one_minus_exp(d);
+        vec3 col = v1.rgb * om;
+        vec3 dc = v1.rgb - v0.rgb;
+        if (dc != vec3(0.0)) {
+            if (!curved && u_pm[e].w == 0.0) {
+                col -= dc * mean_one_minus_exp(d, om);    // tau constant, c linear
             }
-            b_i = a_i + (b_i - a_i) * hi;
-            dt_i *= hi;
-            ta = tf_at(e, a_i).w;
-            tb = tf_at(e, b_i).w;
-            r = mt != 0.0 ? (b_i - a_i) / a_i : 0.0;
-            d = depth_to(1.0, ta, tb, r, mt, dt_i);
+#if PIECES_QUADRATURE
+            else {
+                // up to fe, where the depth reaches the cut; past it
+                // 1 - exp(-D) is 1 (to exp(-PIECES_DEPTH_CUT)) and the
+                // integral is c(1) - c(fe)
+                float fe = 1.0;
+                if (acc.a + d > PIECES_DEPTH_CUT) {
+                    float target = PIECES_DEPTH_CUT - acc.a;
+#if LOG_SCALE
+                    float lo = 0.0, hi = 1.0;
+                    for (int k = 0; k < PIECES_BISECTION; k++) {
+                        float mid = 0.5 * (lo + hi);
+                        if (depth_to(mid, v0.w, v1.w, r, mt, dt_i) < target) lo = mid; else hi = mid;
+                    }
+                    fe = hi;
+#else
+                    // D(f) = dt (ta f + (tb - ta) f^2 / 2): its root, stably
+                    float k = target / dt_i;
+                    fe = clamp(2.0 * k / (v0.w + sqrt(max(v0.w * v0.w + 2.0 * (v1.w - v0.w) * k,
+                                                              0.0))), 0.0, 1.0);
+#endif
+                    col -= v1.rgb - tf_at(e, a_i + (b_i - a_i) * fe).rgb;
+                }
+                // (a curved colour: its slope halves over a sub-piece, two parts at least)
+                int n = clamp(int(ceil(max(v0.w, v1.w) * dt_i * fe / PIECES_DEPTH_STEP)),
+                              curved ? 2 : 1, PIECES_MAX_SPLIT);
+                float h = fe / float(n);
+                vec3 sum = vec3(0.0);
+                for (int j = 0; j < n; j++) {
+                    for (int g = 0; g < 3; g++) {
+                        float f = h * (float(j) + GL_X[g]);
+                        vec3 slope = dc;
+#if LOG_SCALE
+                        // dc/df = m dlog10(x)/df, x = a_i + (b_i - a_i) f
+                        if (curved)
+                            slope = u_pm[e].rgb * ((b_i - a_i) * 0.43429448190325182
+                                                   / (a_i + (b_i - a_i) * f));
+#endif
+                        sum += GL_W[g] * slope
+                               * one_minus_exp(depth_to(f, v0.w, v1.w, r, mt, dt_i));
+                    }
+                }
+                col -= h * sum;
+            }
+#endif
         }
-        int n = clamp(int(ceil(d / PIECES_DEPTH_STEP)), 1, PIECES_MAX_SPLIT);
-        float step = (b_i - a_i) / float(n);
-        for (int j = 0; j < n; j++) {
-            float p0 = a_i + step * float(j), p1 = j + 1 == n ? b_i : a_i + step * float(j + 1);
-            add_part(acc, e, p0, p1, dt_i / float(n), mt != 0.0 ? (p1 - p0) / p0 : 0.0, mt,
-                     geometric);
-        }
-        if (cut) return false;
+        acc.rgb += trans * col;
+        trans *= 1.0 - om;
+        acc.a += d;
+        if (acc.a >= PIECES_DEPTH_CUT) return false;
     }
     return true;
 }
@@ -659,6 +693,7 @@ bool add_piece(inout vec4 acc, int e, float a, float b, float dt)
 vec4 segment(float s_front, float s_back, float len)
 {
     vec4 acc = vec4(0.0);           // colour so far, optical depth so far
+    float trans = 1.0;              // exp(-optical depth so far)
     float ds = s_back - s_front;
     // The interval of the entry value, between the cell's extremes.
     int e = tet.prange.x;
@@ -671,12 +706,12 @@ vec4 segment(float s_front, float s_back, float len)
         if (ds > 0.0 && u_ps[e].y < s_back) { b = u_ps[e].y; next = e + 1; }
         else if (ds < 0.0 && u_ps[e].x > s_back) { b = u_ps[e].x; next = e - 1; }
         float f1 = next < 0 ? 1.0 : clamp((b - s_front) / ds, f0, 1.0);
-        if (!add_piece(acc, e, a, b, len * (f1 - f0)) || next < 0) break;
+        if (!add_piece(acc, trans, e, a, b, len * (f1 - f0)) || next < 0) break;
         a = b;
         f0 = f1;
         e = next;
     }
-    return vec4(acc.rgb, 1.0 - exp(-acc.a));
+    return vec4(acc.rgb, one_minus_exp(acc.a));
 }
 #else
 vec4 segment(float s_front, float s_back, float len)

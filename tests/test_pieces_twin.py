@@ -1,0 +1,145 @@
+"""The per-fragment integration's method, through its numpy twin
+(renderer.pieces_twin: the shader's walk, closed forms, parts and cut in
+float64), against the exact SegmentIntegrator: the error bound that
+renderer/pieces.py states, random functions and segments, the cut at high
+optical depth, and which functions the program is built without the
+quadrature for.  The GL side is held to the exact reference image in
+tests/test_integration_pieces.py.
+"""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from tetsprite.bench.speed_vs_error_narrow import ball_mesh, narrow_tf
+from tetsprite.renderer import pieces, pieces_twin
+from tetsprite.renderer.transfer import TransferFunction
+
+# The bound of renderer/pieces.py for a full colour swing, 8.9e-5, and what
+# the worst case measured (1.9e-5 on a log scale) with room for rounding.
+BOUND, MEASURED = 8.9e-5, 2.5e-5
+
+
+def exact(tf, s_front, s_back, length):
+    rgb, depth = tf.integrator.integrate(s_front, s_back, length, n=10, depth_step=0.1)
+    return np.concatenate([rgb, -np.expm1(-depth)[:, None]], axis=1)
+
+
+@pytest.mark.parametrize("scale", ["linear", "log"])
+@pytest.mark.parametrize("tau_up", [True, False])
+@pytest.mark.parametrize("colour_up", [True, False])
+def test_a_full_colour_swing_within_the_bound(scale, tau_up, colour_up):
+    # one piece, colour 0 -> 1 and tau 0 -> 1 (or back), crossed whole or in
+    # part, both ways, over lengths from optically thin to far past the cut
+    rgb = np.array([[0.0] * 3, [1.0] * 3])
+    tf = TransferFunction([1.0, 2.0], rgb if colour_up else rgb[::-1],
+                          [0.0, 1.0] if tau_up else [1.0, 0.0], scale=scale)
+    assert pieces.needs_quadrature(tf)
+    length = np.geomspace(0.01, 200.0, 400)
+    worst = 0.0
+    for s_front, s_back in ((1.0, 2.0), (2.0, 1.0), (1.0, 1.5), (1.5, 2.0)):
+        sf, sb = np.full_like(length, s_front), np.full_like(length, s_back)
+        twin, ref = pieces_twin.integrate(tf, sf, sb, length), exact(tf, sf, sb, length)
+        worst = max(worst, np.abs(twin[:, :3] - ref[:, :3]).max())
+        np.testing.assert_allclose(twin[:, 3], ref[:, 3], rtol=0, atol=2e-7)
+    assert worst <= MEASURED <= BOUND
+
+
+def _random_tf(data, scale):
+    k = data.draw(st.integers(2, 12), label="points")
+    seed = data.draw(st.integers(0, 2**31 - 1), label="seed")
+    tau_scale = data.draw(st.sampled_from([0.5, 5.0, 50.0, 500.0]), label="tau scale")
+    rng = np.random.default_rng(seed)
+    s = np.sort(rng.random(k)) + np.arange(k) * 1e-3
+    rgb = rng.random((k, 3))
+    tau = tau_scale * rng.random(k) ** 2 * (rng.random(k) < 0.8)
+    if scale == "log":
+        s = 10.0 ** (6 * s - 3)
+    return TransferFunction(s, rgb, tau, scale=scale), rng
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.data(), st.sampled_from(["linear", "log"]))
+def test_random_functions_and_segments(data, scale):
+    tf, rng = _random_tf(data, scale)
+    n = 64
+    lo, hi = float(tf.s[0]), float(tf.s[-1])
+    if scale == "log":
+        sf, sb = (10.0 ** rng.uniform(np.log10(lo) - 0.5, np.log10(hi) + 0.5, n) for _ in "ab")
+    else:
+        span = hi - lo
+        sf = rng.uniform(lo - 0.1 * span, hi + 0.1 * span, n)
+        sb = sf + span * rng.normal(0.0, 0.3, n) * rng.choice([1e-3, 0.1, 1.0], n)
+    length = rng.random(n) ** 2 * rng.choice([0.01, 1.0, 10.0], n)
+    ref = exact(tf, sf, sb, length)
+    # the method: the quadrature's bound per piece crossed, and what lies
+    # behind the cut; the opacity exact but for that
+    crossed = 1 + np.abs(np.searchsorted(tf.s, sf) - np.searchsorted(tf.s, sb))
+    behind = np.exp(-pieces.DEPTH_CUT) + 1e-9
+    err = np.abs(pieces_twin.integrate(tf, sf, sb, length, dtype=np.float64) - ref)
+    assert (err[:, :3].max(axis=1) <= BOUND * crossed + behind).all(), err.max(axis=0)
+    assert (err[:, 3] <= behind).all(), err[:, 3].max()
+    # as the shader reads the function (values, slopes, bounds rounded once)
+    err = np.abs(pieces_twin.integrate(tf, sf, sb, length) - ref)
+    assert (err[:, :3].max(axis=1) <= BOUND * crossed + 2e-5).all(), err.max(axis=0)
+    assert (err[:, 3] <= 2e-5).all(), err[:, 3].max()
+
+
+def test_the_cut_keeps_depth_and_colour():
+    # the narrow band at optical depth ~50 across, segments deep past the cut:
+    # the opacity is exact, the colour comes from the first 1/depth of them
+    mesh = ball_mesh(2000)
+    tf = narrow_tf(mesh, depth=50.0)
+    rng = np.random.default_rng(5)
+    lo, hi = float(tf.s[0]), float(tf.s[-1])
+    sf = lo + (hi - lo) * rng.normal(0.5, 0.01, 2000)       # around the band
+    sb = sf + (hi - lo) * rng.normal(0.0, 0.02, 2000)
+    length = 0.3 * rng.random(2000)
+    ref = exact(tf, sf, sb, length)
+    deep = tf.integrator.integrate(sf, sb, length)[1] > pieces.DEPTH_CUT
+    assert deep.sum() > 200, "segments past the cut"
+    # the method itself (float64 arrays), then as the shader reads the
+    # function: the steep ramps' slopes rounded to float32
+    method = pieces_twin.integrate(tf, sf, sb, length, dtype=np.float64)
+    assert np.abs(method - ref).max() <= 1e-6
+    twin = pieces_twin.integrate(tf, sf, sb, length)
+    assert np.abs(twin - ref).max() <= 1e-4
+    assert (twin[deep, 3] >= 1 - 2 * np.exp(-pieces.DEPTH_CUT)).all()
+
+
+def test_which_functions_need_the_quadrature():
+    mesh = ball_mesh(2000)
+    # constant colours in the ramps, the colour step where tau is constant
+    assert not pieces.needs_quadrature(narrow_tf(mesh))
+    assert not pieces.needs_quadrature(TransferFunction([0, 1], [[1, 0, 0], [0, 0, 1]], [2, 2]))
+    assert not pieces.needs_quadrature(TransferFunction([0, 1], [[1, 0, 0], [1, 0, 0]], [0, 9]))
+    # colour and tau ramps together; on a log scale any colour ramp with tau
+    assert pieces.needs_quadrature(TransferFunction.from_colormap("viridis", (0, 1), 5.0))
+    assert pieces.needs_quadrature(TransferFunction([1, 10], [[1, 0, 0], [0, 0, 1]], [2, 2],
+                                                    scale="log"))
+    # a colour ramp where tau is 0 is never integrated
+    assert not pieces.needs_quadrature(TransferFunction([0, 1, 2], [[1, 0, 0], [0, 0, 1], [0, 0, 1]],
+                                                        [0, 0, 3]))
+
+
+def test_without_the_quadrature_the_same_integral():
+    # a program built without it gives what the full one gives, where the
+    # function needs none
+    tf = narrow_tf(ball_mesh(2000), depth=20.0)
+    rng = np.random.default_rng(2)
+    lo, hi = float(tf.s[0]), float(tf.s[-1])
+    sf = rng.uniform(lo, hi, 500)
+    sb = sf + (hi - lo) * rng.normal(0.0, 0.02, 500)
+    length = 0.3 * rng.random(500)
+    np.testing.assert_array_equal(pieces_twin.integrate(tf, sf, sb, length, quadrature=False),
+                                  pieces_twin.integrate(tf, sf, sb, length))
+
+
+def test_thin_segments_keep_their_precision():
+    # optically thin segments: 1 - exp(-d) without cancellation, so the
+    # colour stays proportional to the length
+    tf = TransferFunction.from_colormap("viridis", (0.0, 1.0), 2.0)
+    length = np.geomspace(1e-9, 1e-3, 50)
+    twin = pieces_twin.integrate(tf, np.full(50, 0.2), np.full(50, 0.7), length)
+    ref = exact(tf, np.full(50, 0.2), np.full(50, 0.7), length)
+    np.testing.assert_allclose(twin, ref, rtol=1e-6, atol=0)
