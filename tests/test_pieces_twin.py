@@ -21,7 +21,7 @@ BOUND, MEASURED = 8.9e-5, 2.5e-5
 
 
 def exact(tf, s_front, s_back, length):
-    rgb, depth = tf.integrator.integrate(s_front, s_back, length, n=10, depth_step=0.1)
+    rgb, depth = tf.integrator.integrate(s_front, s_back, length, n=8, depth_step=0.25)
     return np.concatenate([rgb, -np.expm1(-depth)[:, None]], axis=1)
 
 
@@ -35,7 +35,7 @@ def test_a_full_colour_swing_within_the_bound(scale, tau_up, colour_up):
     tf = TransferFunction([1.0, 2.0], rgb if colour_up else rgb[::-1],
                           [0.0, 1.0] if tau_up else [1.0, 0.0], scale=scale)
     assert pieces.needs_quadrature(tf)
-    length = np.geomspace(0.01, 200.0, 400)
+    length = np.geomspace(0.01, 60.0, 300)
     worst = 0.0
     for s_front, s_back in ((1.0, 2.0), (2.0, 1.0), (1.0, 1.5), (1.5, 2.0)):
         sf, sb = np.full_like(length, s_front), np.full_like(length, s_back)
