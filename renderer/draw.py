@@ -178,9 +178,10 @@ class Renderer:
         ``scene.integration`` says which); table: one lookup in the
         pre-integration table (the options above); pieces: no table, the
         fragment stage integrates the transfer function's linear pieces the
-        segment crosses (closed-form optical depth, 3-point Gauss-Legendre
-        colour on parts of optical depth <= 0.5: ~0.05/255 per segment at
-        most, whatever the features' width; :mod:`tetsprite.renderer.pieces`);
+        segment crosses (optical depth, transparency and the colour's
+        boundary terms in closed form, 3-point Gauss-Legendre only where
+        colour and extinction both vary: at most 8.9e-5 of a piece's colour
+        change, whatever the features' width; :mod:`tetsprite.renderer.pieces`);
         a function of more than 64 control points is refused
         (``TooManyControlPointsError``; "auto" keeps the table for it, with a
         warning where the table is off; each scene decides for its own cells,

@@ -113,7 +113,10 @@ def _add_piece(t, acc, e, a, b, dt, quadrature):
                         k = target / dt_i
                         disc = max(v0[3] * v0[3] + 2.0 * (v1[3] - v0[3]) * k, 0.0)
                         fe = min(max(2.0 * k / (v0[3] + math.sqrt(disc)), 0.0), 1.0)
-                    col = col - (v1[:3] - t.tf_at(e, a_i + (b_i - a_i) * fe)[:3])
+                    if t.log:
+                        col = col - (v1[:3] - t.tf_at(e, a_i + (b_i - a_i) * fe)[:3])
+                    else:
+                        col = col - dc * (1.0 - fe)
                 n = int(math.ceil(max(v0[3], v1[3]) * dt_i * fe / pieces.DEPTH_STEP))
                 n = min(max(n, 2 if curved else 1), pieces.MAX_SPLIT)
                 h = fe / n

@@ -657,7 +657,11 @@ bool add_piece(inout vec4 acc, inout float trans, int e, float a, float b, float
                     fe = clamp(2.0 * k / (v0.w + sqrt(max(v0.w * v0.w + 2.0 * (v1.w - v0.w) * k,
                                                               0.0))), 0.0, 1.0);
 #endif
+#if LOG_SCALE
                     col -= v1.rgb - tf_at(e, a_i + (b_i - a_i) * fe).rgb;
+#else
+                    col -= dc * (1.0 - fe);         // the colour is linear in f
+#endif
                 }
                 // (a curved colour: its slope halves over a sub-piece, two parts at least)
                 int n = clamp(int(ceil(max(v0.w, v1.w) * dt_i * fe / PIECES_DEPTH_STEP)),
