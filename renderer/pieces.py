@@ -28,8 +28,10 @@ values span, so a fragment starts its walk there without a search):
   is constant, ``c' (1 - (1 - exp(-d)) / d)`` where ``tau`` is constant and
   the colour linear (both on a linear scale), and otherwise taken by
   :data:`GAUSS_POINTS`-point Gauss-Legendre over ``n`` even parts, ``n =
-  ceil(tau_max L / DEPTH_STEP)`` (``tau_max L`` bounds every part's depth;
-  at least 2 where the colour is curved, at most :data:`MAX_SPLIT`).  Where
+  ceil(tau_max L / DEPTH_STEP)`` over the range integrated (``tau`` is
+  monotone on a piece: ``tau_max`` is the larger of its values at the ends
+  of that range, and ``tau_max L / n`` bounds every part's depth; at least
+  2 where the colour is curved, at most :data:`MAX_SPLIT`).  Where
   no piece of the function needs the quadrature (:func:`needs_quadrature`)
   the program is built without it: llvmpipe pays for code in every piece
   whether it runs or not;
@@ -52,9 +54,11 @@ hence at least two parts there).  Measured with the numpy twin
 200 and every direction of the ramps, the worst full swing was off by 1.0e-5
 (linear scale) and 1.9e-5 (log scale): 0.005/255.  The loops are bounded:
 at most ``capacity + 1`` pieces, :data:`MAX_GEOMETRIC` geometric sub-pieces
-and :data:`MAX_SPLIT` parts each (``tau_max L <= 2.27 DEPTH_CUT`` over the
-quadrature's range: 2 for a linear ramp, 2.27 for a ramp in ``log10`` over
-a factor 2).
+and :data:`MAX_SPLIT` parts each.  The clamp does not cut the parts short:
+over the quadrature's range the depth is at most ``DEPTH_CUT``, and ``tau_max
+L`` at most 2 times it for a linear ramp from 0 and 1 / (1 / ln 2 - 1) =
+2.26 times it for a ramp in ``log10`` from 0 over a factor 2 (beyond
+``2**MAX_GEOMETRIC`` per interval the factor, and so the parts, grow).
 
 The control points travel as three uniform arrays of ``capacity + 1``
 ``vec4`` (one per extended interval): ``u_ps`` = (lower bound, upper bound in

@@ -17,21 +17,24 @@ import numpy as np
 
 from . import pieces
 
-__all__ = ["integrate"]
+__all__ = ["integrate", "one_minus_exp", "mean_one_minus_exp"]
 
 _GL_X = (0.11270166537925831, 0.5, 0.88729833462074169)
 _GL_W = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
 _LOG10_E = 0.43429448190325182
 
 
-def _one_minus_exp(x):
+def one_minus_exp(x):
+    """``1 - exp(-x)``, x >= 0, as the shader computes it (in the type of
+    ``x``: a numpy float32 scalar mirrors the shader's arithmetic)."""
     if x < 0.01:
         return x * (1.0 - x * (0.5 - x * (1.0 / 6.0 - x / 24.0)))
-    return 1.0 - math.exp(-x)
+    return 1.0 - np.exp(-x)
 
 
-def _mean_one_minus_exp(x, om):
-    if x < 0.01:
+def mean_one_minus_exp(x, om):
+    """``1 - (1 - exp(-x)) / x`` given ``om = one_minus_exp(x)``, as the shader."""
+    if x < 0.1:
         return x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x / 120.0)))
     return 1.0 - om / x
 
@@ -90,14 +93,14 @@ def _add_piece(t, acc, e, a, b, dt, quadrature):
             v0, v1 = t.tf_at(e, a_i), t.tf_at(e, b_i)
         r = (b_i - a_i) / a_i if mt != 0.0 else 0.0
         d = _depth_to(1.0, v0[3], v1[3], r, mt, dt_i)
-        om = _one_minus_exp(d)
+        om = one_minus_exp(d)
         col = v1[:3] * om
         dc = v1[:3] - v0[:3]
         if dc.any():
             if not curved and t.pm[e, 3] == 0.0:
-                col = col - dc * _mean_one_minus_exp(d, om)
+                col = col - dc * mean_one_minus_exp(d, om)
             elif quadrature:
-                fe = 1.0
+                fe, tmax = 1.0, max(v0[3], v1[3])
                 if acc[3] + d > pieces.DEPTH_CUT:
                     target = pieces.DEPTH_CUT - acc[3]
                     if t.log:
@@ -114,11 +117,14 @@ def _add_piece(t, acc, e, a, b, dt, quadrature):
                         disc = max(v0[3] * v0[3] + 2.0 * (v1[3] - v0[3]) * k, 0.0)
                         fe = min(max(2.0 * k / (v0[3] + math.sqrt(disc)), 0.0), 1.0)
                     if t.log:
-                        col = col - (v1[:3] - t.tf_at(e, a_i + (b_i - a_i) * fe)[:3])
+                        vf = t.tf_at(e, a_i + (b_i - a_i) * fe)
+                        col = col - (v1[:3] - vf[:3])
+                        tmax = max(v0[3], vf[3])
                     else:
                         col = col - dc * (1.0 - fe)
-                n = int(math.ceil(max(v0[3], v1[3]) * dt_i * fe / pieces.DEPTH_STEP))
-                n = min(max(n, 2 if curved else 1), pieces.MAX_SPLIT)
+                        tmax = max(v0[3], v0[3] + (v1[3] - v0[3]) * fe)
+                n = math.ceil(tmax * dt_i * fe / pieces.DEPTH_STEP)
+                n = int(min(max(n, 2 if curved else 1), pieces.MAX_SPLIT))
                 h = fe / n
                 total = np.zeros(3)
                 for j in range(n):
@@ -127,7 +133,7 @@ def _add_piece(t, acc, e, a, b, dt, quadrature):
                         slope = dc
                         if curved:
                             slope = t.pm[e, :3] * ((b_i - a_i) * _LOG10_E / (a_i + (b_i - a_i) * f))
-                        total += w * slope * _one_minus_exp(_depth_to(f, v0[3], v1[3], r, mt, dt_i))
+                        total += w * slope * one_minus_exp(_depth_to(f, v0[3], v1[3], r, mt, dt_i))
                 col = col - h * total
         acc[:3] += acc[4] * col
         acc[4] *= 1.0 - om
@@ -172,5 +178,5 @@ def integrate(tf, s_front, s_back, length, quadrature=True, dtype=np.float32):
                 break
             a, f0, e = b, f1, nxt
         out[n, :3] = acc[:3]
-        out[n, 3] = _one_minus_exp(acc[3])
+        out[n, 3] = one_minus_exp(acc[3])
     return out

@@ -18,7 +18,8 @@ from tetsprite.bench.speed_vs_error_narrow import NARROW_SCENES, narrow_scene, n
 from tetsprite.renderer.draw import Renderer
 from tetsprite.renderer.exact import render_reference
 from tetsprite.renderer.image import image_error, save_png
-from tetsprite.renderer.pieces import MAX_POINTS, TooManyControlPointsError, capacity, uniform_arrays
+from tetsprite.renderer.pieces import (MAX_POINTS, TooManyControlPointsError, capacity,
+                                       needs_quadrature, uniform_arrays)
 from tetsprite.renderer.termination import DEFAULT_OPAQUE
 from tetsprite.renderer.transfer import TransferFunction
 from tetsprite.sorter.view import Camera
@@ -207,6 +208,53 @@ def test_opaque_segments_and_early_termination(renderer, tmp_path):
     assert r.termination.saturated > 0
     assert np.abs(a.image - b.image).max() <= (1.0 - DEFAULT_OPAQUE) + 1e-5
     _check(a.image, render_reference(mesh, "f", tf, cam, 64, 64), tmp_path)
+
+
+def _twin_image(mesh, field, tf, cam, w, h):
+    """The numpy twin's image: each pixel ray's segments (the exact ray
+    tracer's, front to back) integrated by renderer.pieces_twin and blended
+    as the framebuffer does."""
+    from tetsprite.renderer import pieces_twin
+    from tetsprite.sorter.rays import trace
+    o, v = cam.to_local(mesh).rays(w, h)
+    ray, _, t0, t1, s0, s1 = trace(mesh, o.reshape(-1, 3), v.reshape(-1, 3), cam.ray_tmin(),
+                                   values=mesh.field(field))
+    seg = pieces_twin.integrate(tf, s0, s1, t1 - t0)
+    img = np.zeros((w * h, 4))
+    for k, p in enumerate(ray):             # by ray, front to back along each
+        img[p] += (1.0 - img[p, 3]) * seg[k]
+    return img.reshape(h, w, 4)
+
+
+@pytest.mark.gl
+@pytest.mark.parametrize("scale", ["linear", "log"])
+@pytest.mark.parametrize("tau", [8.0, 300.0])
+def test_the_shader_does_what_its_twin_does(renderer, scale, tau):
+    # pixel by pixel at float32 precision: full colour swings within one
+    # piece with tau ramping (the quadrature), a colour step at constant tau
+    # (the closed form), and at tau 300 segments far past the cut; a mistake
+    # in shader-only code shows here far below the image tests' tolerance
+    pts, tets = sorter.grid_tets(4)
+    f = sorter.samples.seismic_field(pts)
+    f = (f - f.min()) / (f.max() - f.min())
+    if scale == "log":
+        f = 10.0 ** (3 * f - 1)
+    mesh = sorter.TetMesh(pts, tets, fields={"f": f})
+    s = np.quantile(f, [0.0, 0.3, 0.5, 0.52, 1.0])
+    tf = TransferFunction(s, [[0.0, 0.1, 1.0], [1.0, 0.9, 0.0], [1.0, 0.9, 0.0], [0.1, 1.0, 0.2],
+                              [0.9, 0.0, 0.6]], tau * np.array([0.0, 1.0, 0.6, 0.6, 0.2]),
+                          scale=scale)
+    assert needs_quadrature(tf)
+    cam = Camera.orbit(mesh, 30, 20)
+    r = renderer(32, 32, early_termination=False, **PIECES)
+    sc = r.scene(mesh, field="f", tf=tf)
+    img = r.render(sc, cam).image
+    sc.release()
+    twin = _twin_image(mesh, "f", tf, cam, 32, 32)
+    assert twin[..., 3].max() > (0.999 if tau > 100 else 0.5)
+    # float32 rounding; at tau 300 (optical depth ~100 across a cell) a
+    # pixel near an edge also feels the float32 ray-cell geometry
+    np.testing.assert_allclose(img, twin, rtol=0, atol=2e-5 if tau < 100 else 1e-4)
 
 
 @pytest.mark.gl

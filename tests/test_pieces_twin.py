@@ -135,11 +135,83 @@ def test_without_the_quadrature_the_same_integral():
                                   pieces_twin.integrate(tf, sf, sb, length))
 
 
-def test_thin_segments_keep_their_precision():
-    # optically thin segments: 1 - exp(-d) without cancellation, so the
-    # colour stays proportional to the length
-    tf = TransferFunction.from_colormap("viridis", (0.0, 1.0), 2.0)
-    length = np.geomspace(1e-9, 1e-3, 50)
-    twin = pieces_twin.integrate(tf, np.full(50, 0.2), np.full(50, 0.7), length)
-    ref = exact(tf, np.full(50, 0.2), np.full(50, 0.7), length)
-    np.testing.assert_allclose(twin, ref, rtol=1e-6, atol=0)
+def test_the_closed_forms_in_float32():
+    # the shader's 1 - exp(-x) and 1 - (1 - exp(-x)) / x, in float32 as it
+    # computes them, against float64: without their series near 0 the
+    # cancellation would cost up to ~1e-2 relative (checked below, so the
+    # comparison can fail)
+    x = np.geomspace(1e-7, 50.0, 2000)
+    om64 = -np.expm1(-x)
+    mean64 = 1.0 - om64 / x
+    small = x < 1e-3
+    mean64[small] = (x / 2 - x**2 / 6 + x**3 / 24)[small]
+    om32 = np.array([pieces_twin.one_minus_exp(np.float32(v)) for v in x])
+    mean32 = np.array([pieces_twin.mean_one_minus_exp(np.float32(v), np.float32(o))
+                       for v, o in zip(x, om32)])
+    assert om32.dtype == np.float32 and mean32.dtype == np.float32
+    # relative where a thin segment's colour is proportional to it, else
+    # float32's absolute rounding
+    thin, series = x < 0.01, x < 0.1
+    np.testing.assert_allclose(om32[thin], om64[thin], rtol=1e-6, atol=0)
+    np.testing.assert_allclose(om32, om64, rtol=0, atol=2e-7)
+    np.testing.assert_allclose(mean32[series], mean64[series], rtol=1e-6, atol=0)
+    np.testing.assert_allclose(mean32, mean64, rtol=0, atol=1e-6)
+    # the naive forms fail those bounds
+    naive = 1.0 - np.exp(-x.astype(np.float32))
+    assert np.abs(naive / om64 - 1.0)[thin].max() > 1e-2
+    naive_mean = 1.0 - om32 / x.astype(np.float32)
+    assert np.abs(naive_mean / mean64 - 1.0)[series].max() > 1e-5
+
+
+@pytest.mark.parametrize("scale", ["linear", "log"])
+def test_the_cut_inside_the_quadrature(scale):
+    # colour and tau ramping together (a colormap band) at optical depths far
+    # past the cut inside one segment: the quadrature stops where the depth
+    # reaches the cut (a root on a linear scale, bisection on a log scale)
+    # and adds the colour change beyond it
+    lo, hi = (1.0, 1000.0) if scale == "log" else (0.0, 1.0)
+    tf = TransferFunction.from_colormap("inferno", (lo, hi), tau_max=2000.0, scale=scale,
+                                        opacity="band", band_center=0.5, band_width=0.2, n=6)
+    assert pieces.needs_quadrature(tf)
+    rng = np.random.default_rng(9)
+    u = rng.uniform(0.3, 0.7, (2, 3000))
+    sf, sb = (10.0 ** (3 * u) if scale == "log" else u)
+    length = 0.2 * rng.random(3000) ** 2
+    ref = exact(tf, sf, sb, length)
+    deep = tf.integrator.integrate(sf, sb, length)[1] > pieces.DEPTH_CUT
+    assert deep.sum() > 500, "segments past the cut"
+    err = np.abs(pieces_twin.integrate(tf, sf, sb, length, dtype=np.float64) - ref)
+    assert err.max() <= 3 * BOUND, err.max(axis=0)
+    assert err[deep].max() <= BOUND
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.sampled_from(["linear", "log"]))
+def test_without_the_quadrature_wherever_none_is_needed(seed, scale):
+    # functions built of constant colours, constant tau and tau-free ramps in
+    # random mixes: where needs_quadrature says no, the program without it
+    # integrates exactly what the full one does
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(2, 10))
+    s = np.sort(rng.random(k)) + np.arange(k) * 1e-3
+    if scale == "log":
+        s = 10.0 ** (4 * s - 2)
+    rgb, tau = rng.random((k, 3)), 50.0 * rng.random(k)
+    for j in range(k - 1):
+        kind = rng.integers(3)
+        if kind == 0:
+            rgb[j + 1] = rgb[j]                       # constant colour
+        elif kind == 1 and scale == "linear":
+            tau[j + 1] = tau[j]                       # constant tau
+        else:
+            tau[j] = tau[j + 1] = 0.0                 # no extinction
+    tf = TransferFunction(s, rgb, tau, scale=scale)
+    if pieces.needs_quadrature(tf):
+        return
+    n = 200
+    span = np.log10(s[-1] / s[0]) if scale == "log" else s[-1] - s[0]
+    u = rng.uniform(-0.1, 1.1, (2, n)) * span
+    sf, sb = (s[0] * 10.0 ** u if scale == "log" else s[0] + u)
+    length = rng.random(n) ** 2
+    np.testing.assert_array_equal(pieces_twin.integrate(tf, sf, sb, length, quadrature=False),
+                                  pieces_twin.integrate(tf, sf, sb, length))

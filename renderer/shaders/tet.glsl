@@ -76,7 +76,8 @@ int knot_index(float u)
 #define CELL_PIECES 1
 // One row per extended interval e of the transfer function (0 below s[0],
 // k above s[k-1]; rows past k padded with bounds at 1e30):
-uniform vec4 u_ps[SEGMENT_PIECES + 1];  // (lower, upper bound in field units, TF coordinate w_e, 0)
+uniform vec4 u_ps[SEGMENT_PIECES + 1];  // (lower, upper bound in field units, TF coordinate w_e,
+                                        //  largest tau on the interval)
 uniform vec4 u_pv[SEGMENT_PIECES + 1];  // (r, g, b, tau) at w_e
 uniform vec4 u_pm[SEGMENT_PIECES + 1];  // their slopes per unit of the TF coordinate
 // Per cell (vertex stage): the intervals of its lowest and highest field
@@ -587,10 +588,11 @@ float one_minus_exp(float x)
 }
 
 // int_0^1 (1 - exp(-x f)) df = 1 - (1 - exp(-x)) / x for x >= 0, given
-// om = one_minus_exp(x).
+// om = one_minus_exp(x); the series below 0.1 (off by x^5 / 720 there),
+// where om / x would carry exp's rounding times 1 / x.
 float mean_one_minus_exp(float x, float om)
 {
-    return x < 0.01 ? x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x / 120.0))) : 1.0 - om / x;
+    return x < 0.1 ? x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x / 120.0))) : 1.0 - om / x;
 }
 
 // One piece [a, b] of the segment inside interval e (field values), ray
@@ -641,7 +643,7 @@ bool add_piece(inout vec4 acc, inout float trans, int e, float a, float b, float
                 // up to fe, where the depth reaches the cut; past it
                 // 1 - exp(-D) is 1 (to exp(-PIECES_DEPTH_CUT)) and the
                 // integral is c(1) - c(fe)
-                float fe = 1.0;
+                float fe = 1.0, tmax = max(v0.w, v1.w);
                 if (acc.a + d > PIECES_DEPTH_CUT) {
                     float target = PIECES_DEPTH_CUT - acc.a;
 #if LOG_SCALE
@@ -658,14 +660,18 @@ bool add_piece(inout vec4 acc, inout float trans, int e, float a, float b, float
                                                               0.0))), 0.0, 1.0);
 #endif
 #if LOG_SCALE
-                    col -= v1.rgb - tf_at(e, a_i + (b_i - a_i) * fe).rgb;
+                    vec4 vf = tf_at(e, a_i + (b_i - a_i) * fe);
+                    col -= v1.rgb - vf.rgb;
+                    tmax = max(v0.w, vf.w);
 #else
                     col -= dc * (1.0 - fe);         // the colour is linear in f
+                    tmax = max(v0.w, v0.w + (v1.w - v0.w) * fe);
 #endif
                 }
+                // tau is monotone on the piece: tmax is its largest on [0, fe]
                 // (a curved colour: its slope halves over a sub-piece, two parts at least)
-                int n = clamp(int(ceil(max(v0.w, v1.w) * dt_i * fe / PIECES_DEPTH_STEP)),
-                              curved ? 2 : 1, PIECES_MAX_SPLIT);
+                int n = int(clamp(ceil(tmax * dt_i * fe / PIECES_DEPTH_STEP),
+                                  curved ? 2.0 : 1.0, float(PIECES_MAX_SPLIT)));
                 float h = fe / float(n);
                 vec3 sum = vec3(0.0);
                 for (int j = 0; j < n; j++) {
