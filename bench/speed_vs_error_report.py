@@ -16,6 +16,7 @@ from .speed_vs_error_common import (
 )
 
 from ..renderer.draw import HULL_MIN_SIZE
+from ..renderer.integration_choice import TAIL_TOLERANCE
 
 log = logging.getLogger("tetsprite.bench.speed_vs_error")
 
@@ -93,7 +94,7 @@ def markdown(report):
          "`renderer/pieces.py`); the default's *auto* integration takes the table or these pieces "
          "per scene, probing the table on 4096 segments of the visible cells against the exact "
          "integral and taking the pieces where the largest 1 % of their errors average more than "
-         "0.125/255 "
+         f"{255 * TAIL_TOLERANCE:.3g}/255 "
          "(`renderer/integration_choice.py`); *table integration* = the table whatever its error, "
          "as every row that asks for another table (resolution, scalar or length axis) draws "
          "with the table it asks for. "
@@ -145,7 +146,7 @@ def markdown(report):
             L += [f"Default integration: auto -> **{sc['default_integration']}** (the table probed "
                   f"on {pr['samples']:,} segments of visible cells: off by "
                   f"{pr.get('tail_255', float('nan')):.3g}/255 on the largest 1 %, the pieces "
-                  f"above 0.125/255; at most {pr['max_255']:.3g}/255).", ""]
+                  f"above {255 * TAIL_TOLERANCE:.3g}/255; at most {pr['max_255']:.3g}/255).", ""]
         L += ["| configuration | varies | frame ms | vs default (95 % interval) | sort ms | "
               "render ms | draw ms | RMSE/255 | max/255 | n drawn | quads | hull | table s | front |",
               "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|:-:|"]

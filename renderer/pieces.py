@@ -89,7 +89,7 @@ MIN_CAPACITY = 8
 DEPTH_STEP = 1.0
 #: Optical depth after which the rest of a segment is dropped.
 DEPTH_CUT = 16.0
-#: Most even parts per (sub-)piece: 2.27 DEPTH_CUT / DEPTH_STEP, rounded up.
+#: Most even parts per (sub-)piece: at least 2.27 DEPTH_CUT / DEPTH_STEP (36.3).
 MAX_SPLIT = 40
 #: Most geometric sub-pieces of one log-scale piece (a factor 2 each).
 MAX_GEOMETRIC = 64
@@ -134,10 +134,10 @@ def defines(cap: int, quadrature: bool = True) -> dict:
 
 
 def uniform_arrays(tf, cap: int, dtype=np.float32):
-    """``(u_ps, u_pv, u_pm)``: three ``(cap + 1, 4) float32`` arrays, one row
-    per extended interval of ``tf`` (rows past ``k`` repeat the last one,
-    with bounds at +1e30), see the module docstring.  Slopes are computed in
-    float64."""
+    """``(u_ps, u_pv, u_pm)``: three ``(cap + 1, 4)`` arrays of ``dtype``
+    (float32, what the shader reads), one row per extended interval of ``tf``
+    (rows past ``k`` repeat the last one, with bounds at +1e30), see the
+    module docstring.  Slopes are computed in float64."""
     s = np.asarray(tf.s, np.float64)
     k = len(s)
     if k > cap:
@@ -168,7 +168,7 @@ def needs_quadrature(tf) -> bool:
     pays for in every piece whether it runs or not.  Decided on the float32
     arrays the shader reads."""
     ps, _, pm = uniform_arrays(tf, capacity(tf))
-    curved = (pm[:, :3] != 0).any(axis=1) & (ps[:, 3] > 0)
+    needs = (pm[:, :3] != 0).any(axis=1) & (ps[:, 3] > 0)
     if tf.scale != "log":
-        curved &= pm[:, 3] != 0
-    return bool(curved.any())
+        needs &= pm[:, 3] != 0
+    return bool(needs.any())
