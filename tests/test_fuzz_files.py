@@ -2,7 +2,8 @@
 wrong or huge, numbers made NaN.  Every outcome is a valid TetMesh or one of
 our named MeshErrors with a one-line message naming the file: no hang, no
 crash of the process, no MemoryError.  Each read runs in a forked child with
-a time limit and an address-space limit, so a hang or a crash is seen as one."""
+a time limit and an address-space limit (3 GiB more than it inherits), so a
+hang or a crash is seen as one."""
 import itertools
 import multiprocessing
 import os
@@ -37,7 +38,11 @@ NAMED = tuple(c for c in vars(sorter.errors).values()
 
 
 def _child(path, conn):
-    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
+    # MEMORY_LIMIT on top of the address space the fork inherits (the test
+    # process's own grows with every GL context and kernel build of the suite)
+    with open("/proc/self/statm") as f:
+        held = int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    resource.setrlimit(resource.RLIMIT_AS, (held + MEMORY_LIMIT, held + MEMORY_LIMIT))
     try:
         mesh = sorter.read_mesh(path, drop_degenerate=True)
         t = mesh.tets
