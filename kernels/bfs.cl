@@ -36,6 +36,7 @@
  */
 #include "common.h"
 #include "bfs_state.h"
+#include "extra.h"
 
 #ifndef CHUNK
 #define CHUNK 512
@@ -56,9 +57,9 @@ inline int release_edge(volatile __global uint *cell, int s)
 }
 
 __kernel void bfs_persistent(__global const int *nbr,
-                             __global const int *xstart,
-                             __global const int *xsucc,
-                             const int has_extra,
+                             __global const uchar *xflag,
+                             __global const int *xlist,
+                             const int nx,
                              volatile __global uint *cell,
                              __global int *order,
                              __global int *levels,
@@ -79,8 +80,8 @@ __kernel void bfs_persistent(__global const int *nbr,
             for (int p = h; p < h + take; ++p) {
                 int u = order[p];
                 uint mask = cell[u] >> SUCC_SHIFT;
-                int xe = has_extra ? xstart[u + 1] : 0;
-                for (int j = 0, e = has_extra ? xstart[u] : 0; mask || e < xe; ++j) {
+                int e = (nx > 0 && xflag[u]) ? extra_first(xlist, nx, u) : nx;
+                for (int j = 0; mask || (e < nx && xlist[e] == u); ++j) {
                     int s;
                     if (mask) {
                         int bit = mask & 1u;
@@ -89,7 +90,7 @@ __kernel void bfs_persistent(__global const int *nbr,
                             continue;
                         s = nbr[4 * u + j];
                     } else {
-                        s = xsucc[e++];
+                        s = xlist[nx + e++];
                     }
                     if (release_edge(cell, s)) {
                         buf[nb++] = s;
@@ -139,9 +140,9 @@ __kernel void bfs_persistent(__global const int *nbr,
     } while (0)
 
 __kernel void bfs_single(__global const int *nbr,
-                         __global const int *xstart,
-                         __global const int *xsucc,
-                         const int has_extra,
+                         __global const uchar *xflag,
+                         __global const int *xlist,
+                         const int nx,
                          __global uint *cell,
                          __global int *order,
                          __global int *levels,
@@ -167,9 +168,9 @@ __kernel void bfs_single(__global const int *nbr,
             for (int j = 0; mask; ++j, mask >>= 1)
                 if (mask & 1u)
                     SINGLE_RELEASE(nbr[4 * u + j]);
-            if (has_extra)
-                for (int e = xstart[u]; e < xstart[u + 1]; ++e)
-                    SINGLE_RELEASE(xsucc[e]);
+            if (nx > 0 && xflag[u])
+                for (int e = extra_first(xlist, nx, u); e < nx && xlist[e] == u; ++e)
+                    SINGLE_RELEASE(xlist[nx + e]);
         }
         if (tail == lend)
             break;                         /* frontier empty */
@@ -189,9 +190,9 @@ __kernel void bfs_single(__global const int *nbr,
 
 __kernel __attribute__((reqd_work_group_size(WG, 1, 1)))
 void bfs_level(__global const int *nbr,
-               __global const int *xstart,
-               __global const int *xsucc,
-               const int has_extra,
+               __global const uchar *xflag,
+               __global const int *xlist,
+               const int nx,
                volatile __global uint *cell,
                __global int *order,
                __global int *state,
@@ -216,10 +217,10 @@ void bfs_level(__global const int *nbr,
                     found[atomic_inc(&count)] = s;
             }
         }
-        if (has_extra) {
+        if (nx > 0 && xflag[u]) {
             /* extra successors may exceed the local buffer: append them directly */
-            for (int e = xstart[u]; e < xstart[u + 1]; ++e) {
-                int s = xsucc[e];
+            for (int e = extra_first(xlist, nx, u); e < nx && xlist[e] == u; ++e) {
+                int s = xlist[nx + e];
                 if ((atomic_dec(&cell[s]) & COUNT_MASK) == 1u)
                     order[atomic_add(&state[ST_TAIL], 1)] = s;
             }

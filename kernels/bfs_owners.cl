@@ -34,7 +34,7 @@
  *   cell (appending it to its owner's queue) and launches again, which
  *   redoes level k with that cell as its frontier.
  *
- * reads  nbr (m, 4), xstart/xsucc (extra successors), cell (m,) words,
+ * reads  nbr (m, 4), xflag/xlist (extra successors, extra.h), cell (m,) words,
  *        order[0 .. state[TAIL]) the sources (level 0 only)
  * writes cell counts, queue =
  *        [p0 queue | p1 queue at q1base], outbox = [p0 outbox | p1 outbox at
@@ -44,6 +44,7 @@
  */
 #include "common.h"
 #include "bfs_state.h"
+#include "extra.h"
 
 #if !defined(ST_PART) || !defined(ST_PART_STRIDE) || !defined(PO_CLAIM) || \
     !defined(PO_DONE) || !defined(PO_QTAIL) || !defined(PO_OBTAIL) || !defined(PO_INREAD) || \
@@ -66,9 +67,9 @@
 /* One task (k, p): see CONTROL FLOW. */
 static void owners_task(int k, int p,
                         __global const int *nbr,
-                        __global const int *xstart,
-                        __global const int *xsucc,
-                        const int has_extra,
+                        __global const uchar *xflag,
+                        __global const int *xlist,
+                        const int nx,
                         __global uint *cell,
                         __global int *order,
                         __global int *queue,
@@ -132,9 +133,9 @@ static void owners_task(int k, int p,
                 ob[ot++] = s;
             }
         }
-        if (has_extra) {
-            for (int e = xstart[u]; e < xstart[u + 1]; ++e) {
-                int s = xsucc[e];
+        if (nx > 0 && xflag[u]) {
+            for (int e = extra_first(xlist, nx, u); e < nx && xlist[e] == u; ++e) {
+                int s = xlist[nx + e];
                 if (OWNER(s) == p) {
                     uint w = cell[s] - 1u;
                     cell[s] = w;
@@ -153,9 +154,9 @@ static void owners_task(int k, int p,
 }
 
 __kernel void bfs_owners(__global const int *nbr,
-                         __global const int *xstart,
-                         __global const int *xsucc,
-                         const int has_extra,
+                         __global const uchar *xflag,
+                         __global const int *xlist,
+                         const int nx,
                          __global uint *cell,
                          __global int *order,
                          __global int *queue,
@@ -200,7 +201,7 @@ __kernel void bfs_owners(__global const int *nbr,
         --waited;
         stolen += p != me;
         mem_fence(CLK_GLOBAL_MEM_FENCE);
-        owners_task(k, p, nbr, xstart, xsucc, has_extra, cell, order, queue, outbox, rec,
+        owners_task(k, p, nbr, xflag, xlist, nx, cell, order, queue, outbox, rec,
                     state, m, q1base, ob1base);
         /* the task's writes are visible before it can be seen done */
         mem_fence(CLK_GLOBAL_MEM_FENCE);

@@ -6,12 +6,16 @@
  * over contiguous memory; GPU devices: BLOCK 1).  Sources are gathered per
  * work-item and appended with one atomic per SRCBUF of them.
  *
- * reads  cface (m, 4), dec (nf,), xindeg (m,) extra in-degree (has_extra)
+ * reads  cface (m, 4), dec (nf,), xlist (extra.h; nx == 0: no extra
+ *        successors): each work-item finds its first cell among the sorted
+ *        targets and sources once and walks on with its cells
  * writes cell (m,) = in-degree | successor mask << SUCC_SHIFT,
+ *        xflag (m,) when nx > 0,
  *        order[0 .. #sources), state[TAIL] += #sources
  */
 #include "common.h"
 #include "bfs_state.h"
+#include "extra.h"
 
 #ifndef BLOCK
 #define BLOCK 1
@@ -20,18 +24,35 @@
 
 __kernel void successors(__global const int *cface,
                          __global const char *dec,
-                         __global const int *xindeg,
+                         __global const int *xlist,
+                         const int nx,
+                         __global uchar *xflag,
                          __global uint *cell,
                          __global int *order,
                          __global int *state,
-                         const int m, const int has_extra)
+                         const int m)
 {
     int c0 = get_global_id(0) * BLOCK;
     int c1 = min(m, c0 + BLOCK);
     int buf[SRCBUF];
     int nb = 0;
+    __global const int *xsrc = xlist;
+    __global const int *xdst = xlist + 2 * nx;
+    int xd = nx, xs = nx;
+    if (nx > 0 && c0 < c1) {
+        xd = extra_first(xdst, nx, c0);
+        xs = extra_first(xsrc, nx, c0);
+    }
     for (int c = c0; c < c1; ++c) {
-        int deg = has_extra ? xindeg[c] : 0;
+        int deg = 0;
+        if (nx > 0) {
+            for (; xd < nx && xdst[xd] == c; ++xd)
+                ++deg;
+            uchar flag = 0;
+            for (; xs < nx && xsrc[xs] == c; ++xs)
+                flag = 1;
+            xflag[c] = flag;
+        }
         uint mask = 0;
         /* branch-free over the four slots (the in-front test is a coin toss
          * per face, a branch on it would mispredict half the time) */

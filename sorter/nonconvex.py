@@ -15,7 +15,7 @@ cyclically along the view now form cycles, which the search breaks by
 releasing cells, as any cycle.
 
 Why this rather than an XMPVO-style sweep: the extra edges feed the same
-device search unchanged (a CSR of extra successors), the cost is one
+device search unchanged (a list of extra successors), the cost is one
 rasterisation of the boundary per view, and exactness is defined by exactly
 the rays the renderer draws.
 
@@ -45,20 +45,47 @@ from .view import Perspective, local_projection
 from .view.vectors import dot3
 
 __all__ = ["boundary_edges", "boundary_geometry", "project_boundary", "project_points",
-           "view_constants", "depth_order_edges", "extra_csr", "ExtraEdges", "BoundaryGeometry",
+           "view_constants", "depth_order_edges", "extra_edges", "ExtraEdges", "BoundaryGeometry",
            "ProjectedBoundary", "ViewConstants"]
 
 
-class ExtraEdges(NamedTuple):
-    """Extra successors of the search, as a CSR: the targets of cell ``c`` are
-    ``succ[start[c]:start[c + 1]]``.
+class ExtraEdges:
+    """Extra successors of the search: the edges ``src[i] -> succ[i]``
+    among ``m`` cells, made by :func:`extra_edges`.
 
-    start : (m+1,) int32; succ : (k,) int32; indeg : (m,) int32, the extra
-    in-degree of each cell.
+    Two forms, both from the same edges, so that a view costs in proportion
+    to its ``k`` edges rather than to the ``m`` cells:
+
+    - sparse, what the OpenCL engine uploads: ``src`` (k,) int32 ascending,
+      ``succ`` (k,) int32 the target of each (in the given order among the
+      edges of one source), ``dst`` (k,) int32 the targets ascending;
+    - dense, what the numpy engine reads, computed on first use: ``start``
+      (m+1,) int32 the CSR row starts (the targets of cell ``c`` are
+      ``succ[start[c]:start[c + 1]]``) and ``indeg`` (m,) int32 the extra
+      in-degree of each cell.
     """
-    start: np.ndarray
-    succ: np.ndarray
-    indeg: np.ndarray
+
+    __slots__ = ("m", "src", "succ", "dst", "_start", "_indeg")
+
+    def __init__(self, m, src, succ, dst):
+        self.m, self.src, self.succ, self.dst = int(m), src, succ, dst
+        self._start = self._indeg = None
+
+    def __len__(self):
+        return len(self.src)
+
+    @property
+    def start(self):
+        if self._start is None:
+            self._start = np.searchsorted(self.src, np.arange(self.m + 1)).astype(np.int32)
+        return self._start
+
+    @property
+    def indeg(self):
+        if self._indeg is None:
+            self._indeg = np.bincount(self.dst, minlength=self.m).astype(np.int32)
+        return self._indeg
+
 
 _CHUNK = 2_000_000   # candidate (triangle, pixel) pairs per rasterisation chunk
 
@@ -364,16 +391,16 @@ def depth_order_edges(topo, view_dir=None, eye=None):
     return chain[:-1].astype(np.int32), chain[1:].astype(np.int32)
 
 
-def extra_csr(m, src, dst):
-    """The edges ``src[i] -> dst[i]`` ((k,) int each) among ``m`` cells as
-    :class:`ExtraEdges`."""
-    src = np.asarray(src)
+def extra_edges(m, src, dst) -> ExtraEdges:
+    """The edges ``src[i] -> dst[i]`` ((k,) int each, ids below ``m``) as
+    :class:`ExtraEdges`: O(k log k), nothing of size ``m`` until the dense
+    form is asked for."""
+    src = np.asarray(src, dtype=np.int32).ravel()
+    dst = np.asarray(dst, dtype=np.int32).ravel()
+    if src.shape != dst.shape:
+        raise ValueError(f"src and dst differ in length: {len(src)} and {len(dst)}")
+    if len(src) and (min(src.min(), dst.min()) < 0 or max(src.max(), dst.max()) >= m):
+        raise ValueError(f"edge ends must lie in 0..{m - 1}")
     order = np.argsort(src, kind="stable")
-    xsucc = np.ascontiguousarray(dst[order], dtype=np.int32)
-    # xstart[c] = edges from cells below c: a step after each source cell,
-    # written as runs (O(k log k) + one pass over m, no search per cell)
-    cells, counts = np.unique(src, return_counts=True)
-    steps = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
-    xstart = np.repeat(steps, np.diff(np.concatenate([[-1], cells, [m]])))
-    xindeg = np.bincount(dst, minlength=m).astype(np.int32)
-    return ExtraEdges(xstart, xsucc, xindeg)
+    return ExtraEdges(m, np.ascontiguousarray(src[order]), np.ascontiguousarray(dst[order]),
+                      np.sort(dst))

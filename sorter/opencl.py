@@ -78,6 +78,8 @@ class BfsBuffers:
         self.level_cap = int(level_capacity or min(self.m + 2, 4096) + LEVEL_MARGIN)
         self._levels_cap = self.level_cap
         self.levels = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * self.level_cap)
+        self.xflag = self.xlist = None
+        self._x_cap, self._has_flags = 0, False
         self.set_extra(None)
         self.k_persistent = env.kernel("bfs", "bfs_persistent", {"WG": WG})
         self.k_single = env.kernel("bfs", "bfs_single", {"WG": WG})
@@ -102,23 +104,32 @@ class BfsBuffers:
         return self._nbr_host
 
     def set_extra(self, extra):
-        """Extra successors (xstart (m+1,), xsucc (k,)) for kernel 3, or None."""
+        """The extra successors of the next searches: an
+        :class:`~tetsprite.sorter.nonconvex.ExtraEdges` or None.
+
+        Writes its sparse form (kernels/extra.h) in one copy, into a buffer
+        kept and grown between views: nothing of size m is written or
+        allocated here.  Kernel 2 then adds the extra in-degrees and writes
+        the cell flags; :meth:`upload` (a search without kernel 2) writes the
+        flags itself, and its in-degrees must include the extra ones.
+        """
         cl, mf = self.env.cl, self.env.cl.mem_flags
-        if extra is None:
-            if getattr(self, "_dummy", None) is None:
-                self._dummy = cl.Buffer(self.env.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
-                                        hostbuf=np.zeros(1, np.int32))
-            self.xstart = self.xsucc = self._dummy
-            self.has_extra = np.int32(0)
-            self._extra_host = None
-            return
-        xstart, xsucc = (np.ascontiguousarray(a, dtype=np.int32) for a in extra)
-        self._extra_host = (xstart, xsucc)
-        if len(xsucc) == 0:
-            xsucc = np.zeros(1, np.int32)
-        self.xstart = cl.Buffer(self.env.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=xstart)
-        self.xsucc = cl.Buffer(self.env.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR, hostbuf=xsucc)
-        self.has_extra = np.int32(1)
+        self._extra = extra if extra is not None and len(extra) else None
+        self.nx = np.int32(0 if self._extra is None else len(self._extra))
+        k = int(self.nx)
+        if self.xlist is None or 3 * k > self._x_cap:
+            self._x_cap = max(3 * k, 2 * self._x_cap, 3)
+            self.xlist = cl.Buffer(self.env.ctx, mf.READ_ONLY, 4 * self._x_cap)
+        if k and not self._has_flags:      # the m flags, made at the first extra edge
+            self.xflag = cl.Buffer(self.env.ctx, mf.READ_WRITE, max(self.m, 1))
+            self._has_flags = True
+        elif not self._has_flags:          # a placeholder: not read while nx == 0
+            self.xflag = self.xlist
+        if k:
+            # queued without waiting (the launches that read it follow on the
+            # in-order queue); the host array is kept until the next view
+            self._x_host = np.concatenate([extra.src, extra.succ, extra.dst]).astype(np.int32)
+            cl.enqueue_copy(self.env.queue, self.xlist, self._x_host, is_blocking=False)
 
     def set_user_ids(self, ids):
         """Map every order this search returns through ``ids`` (m,) int (the
@@ -185,6 +196,10 @@ class BfsBuffers:
         src = np.flatnonzero(indeg == 0).astype(np.int32)
         if len(src):
             cl.enqueue_copy(q, self.order, src)
+        if self._extra is not None:             # what kernel 2 would have written
+            flags = np.zeros(max(self.m, 1), np.uint8)
+            flags[self._extra.src] = 1
+            cl.enqueue_copy(q, self.xflag, flags)
         self.reset_state()
         st = self.read_state()
         st[ST_TAIL] = len(src)
@@ -208,7 +223,7 @@ class BfsBuffers:
             strategy = self.chooser.choose()
         self.last_strategy = strategy
         if strategy == "owners":
-            out = self.owners.run(depth_key, self._extra_host)
+            out = self.owners.run(depth_key, self._extra)
         else:
             out = self._run(strategy, depth_key)
         if self.chooser is not None:
@@ -277,8 +292,8 @@ class BfsBuffers:
         while True:
             k, n = ((self.k_single, 1) if strategy == "single"
                     else (self.k_persistent, self.workers))
-            ev = k(self.env.queue, (n,), (1,), self.nbr, self.xstart, self.xsucc,
-                   self.has_extra, self.cell, self.order, self.levels, self.state)
+            ev = k(self.env.queue, (n,), (1,), self.nbr, self.xflag, self.xlist, self.nx,
+                   self.cell, self.order, self.levels, self.state)
             ev.wait()
             seconds += _elapsed(ev)
             st = self.read_state()
@@ -297,8 +312,8 @@ class BfsBuffers:
         seconds = 0.0
         tail_host = np.empty(1, dtype=np.int32)
         while end > start:
-            ev = self.k_level(q, (_roundup(end - start),), (WG,), self.nbr, self.xstart,
-                              self.xsucc, self.has_extra, self.cell, self.order, self.state,
+            ev = self.k_level(q, (_roundup(end - start),), (WG,), self.nbr, self.xflag,
+                              self.xlist, self.nx, self.cell, self.order, self.state,
                               np.int32(start), np.int32(end))
             cl.enqueue_copy(q, tail_host, self.state, src_offset=4 * ST_TAIL)
             seconds += _elapsed(ev)
@@ -405,23 +420,17 @@ class OpenCLEngine:
         return 0.0
 
     def successors(self, extra=None):
-        """Kernel 2. Reads cface, dec (and the extra in-degrees); writes the
-        cell words, the sources at the head of order and state[TAIL].
-        ``extra`` is None or the :class:`~tetsprite.sorter.nonconvex.ExtraEdges`
-        of the boundary.  Returns seconds."""
-        cl, mf = self.env.cl, self.env.cl.mem_flags
-        self.bfs.set_extra(None if extra is None else (extra.start, extra.succ))
-        if extra is None:
-            xindeg, has = self.bfs.xstart, np.int32(0)
-        else:
-            xindeg = cl.Buffer(self.env.ctx, mf.READ_ONLY | mf.COPY_HOST_PTR,
-                               hostbuf=np.ascontiguousarray(extra.indeg, dtype=np.int32))
-            has = np.int32(1)
-        self.bfs.reset_state()
+        """Kernel 2. Reads cface, dec (and the extra successors' sorted
+        targets); writes the cell words, the sources at the head of order and
+        state[TAIL].  ``extra`` is None or the
+        :class:`~tetsprite.sorter.nonconvex.ExtraEdges` of the boundary.
+        Returns seconds."""
+        b = self.bfs
+        b.set_extra(extra)
+        b.reset_state()
         gs, ls = self._geometry(self.m)
-        ev = self.k_succ(self.env.queue, gs, ls, self.buf["cface"], self.dec,
-                         xindeg, self.bfs.cell, self.bfs.order, self.bfs.state,
-                         np.int32(self.m), has)
+        ev = self.k_succ(self.env.queue, gs, ls, self.buf["cface"], self.dec, b.xlist, b.nx,
+                         b.xflag, b.cell, b.order, b.state, np.int32(self.m))
         ev.wait()
         return _elapsed(ev)
 

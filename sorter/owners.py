@@ -105,9 +105,7 @@ class OwnerSearch:
     def _ensure_outbox(self, extra):
         need = self.face_cross + 1
         if extra is not None:
-            xstart, xsucc = extra
-            src = np.repeat(np.arange(self.m, dtype=np.int64), np.diff(xstart))
-            need += cross_counts(src, xsucc[:len(src)], self.own_shift)
+            need += cross_counts(extra.src, extra.succ, self.own_shift)
         if self.outbox is None or (need > self.ob_cap).any():
             cap = np.maximum(need, self.ob_cap)
             self.outbox = self.env.cl.Buffer(self.env.ctx, self.env.cl.mem_flags.READ_WRITE,
@@ -125,8 +123,9 @@ class OwnerSearch:
 
     def run(self, depth_key, extra):
         """The search over the cell words and sources kernel 2 (or
-        BfsBuffers.upload) left on the device; ``extra`` is the host CSR
-        (xstart, xsucc) of extra successors or None.  Returns ``(order (m,)
+        BfsBuffers.upload) left on the device; ``extra`` is the
+        :class:`~tetsprite.sorter.nonconvex.ExtraEdges` of the search (its
+        sparse form is on the device, BfsBuffers.set_extra) or None.  Returns ``(order (m,)
         int32, level_starts (k+1,) int64, released, seconds of device time)``."""
         cl, q, b = self.env.cl, self.env.queue, self.bfs
         if self.m == 0:
@@ -142,7 +141,7 @@ class OwnerSearch:
                 st[ST_WORKERS] = 0
                 st[ST_LEVEL_CAP] = self.cap
                 b.write_state(st)
-            ev = self.kernel(q, (2,), (1,), b.nbr, b.xstart, b.xsucc, b.has_extra, b.cell,
+            ev = self.kernel(q, (2,), (1,), b.nbr, b.xflag, b.xlist, b.nx, b.cell,
                              b.order, self.queue, self.outbox, self.rec, b.state,
                              np.int32(self.m), np.int32(self.q1base), np.int32(self.ob_cap[0]))
             ev.wait()

@@ -5,7 +5,7 @@ CONTROL FLOW of one view (:meth:`Sorter.sort`), the same for both engines
 
 1. the view is validated and recentred (:func:`~tetsprite.sorter.view.local_projection`);
 2. non-convex meshes get the extra boundary edges of the exact mode
-   (:mod:`tetsprite.sorter.nonconvex`), as a CSR;
+   (:mod:`tetsprite.sorter.nonconvex`), as an ``ExtraEdges``;
 3. ``engine.orient(view)``: one decision per interior face;
 4. ``engine.successors(extra)``: in-degree and successor mask per cell;
 5. ``engine.search(depth_key)``: Kahn's search, level by level, releasing
@@ -218,7 +218,7 @@ class Sorter:
             if grid is None:
                 grid = PixelGrid.covering(self.topo.mesh, view_dir, eye)
             src, dst, _ = self.engine.boundary_edges(grid)
-        return mode, nonconvex.extra_csr(self.topo.n_cells, src, dst)
+        return mode, nonconvex.extra_edges(self.topo.n_cells, src, dst)
 
     def _run(self, view_dir, eye, keep_stages, mode="auto", grid=None):
         view = local_projection(self.topo.mesh, view_dir, eye)

@@ -37,7 +37,9 @@ def key_of(m):
 
 
 def run_both(nbr, succ, indeg, key, extra=None):
-    out = {"numpy": reference.bfs(nbr, succ, indeg, key, extra)}
+    """extra: None or an ExtraEdges (its CSR for the twin, its sparse form on the device)."""
+    csr = None if extra is None else (extra.start, extra.succ)
+    out = {"numpy": reference.bfs(nbr, succ, indeg, key, csr)}
     from tetsprite.sorter.device import opencl_available
     if opencl_available():
         from tetsprite.sorter.device import get_env
@@ -95,10 +97,11 @@ def test_long_chain_grows_level_buffer():
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_extra_successors_csr_both_backends(seed):
-    """The boundary edges of the exact mode reach kernel 3 as a CSR of extra
-    successors on top of the face table: both drivers agree with the twin."""
-    from tetsprite.sorter.nonconvex import extra_csr
+def test_extra_successors_both_backends(seed):
+    """The boundary edges of the exact mode reach kernel 3 as extra successors
+    on top of the face table (a CSR for the twin, sorted lists and cell flags
+    on the device): every driver agrees with the twin."""
+    from tetsprite.sorter.nonconvex import extra_edges
     m = 2000
     nbr, succ, indeg = random_cyclic(m, seed)
     rng = np.random.default_rng(100 + seed)
@@ -106,8 +109,8 @@ def test_extra_successors_csr_both_backends(seed):
     dst = rng.integers(0, m, 1500).astype(np.int32)
     keep = src != dst
     key = np.unique(src[keep].astype(np.int64) * m + dst[keep])
-    xstart, xsucc, xindeg = extra_csr(m, (key // m).astype(np.int32), (key % m).astype(np.int32))
-    results = run_both(nbr, succ, indeg + xindeg, key_of(m), (xstart, xsucc))
+    extra = extra_edges(m, (key // m).astype(np.int32), (key % m).astype(np.int32))
+    results = run_both(nbr, succ, indeg + extra.indeg, key_of(m), extra)
     ref_order, ref_starts, ref_released = results["numpy"]
     assert ref_released > 0
     for name, (order, starts, released) in results.items():

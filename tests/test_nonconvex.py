@@ -128,15 +128,54 @@ def test_exact_mode_stages_opencl_against_numpy():
             assert set(ra.order[s:e].tolist()) == set(rb.order[s:e].tolist())
 
 
-def test_extra_csr_holds_each_cells_edges():
-    from tetsprite.sorter.nonconvex import extra_csr
+def test_extra_edges_hold_each_cells_edges_in_both_forms():
+    from tetsprite.sorter.nonconvex import extra_edges
     rng = np.random.default_rng(7)
     for m, k in ((1, 0), (6, 1), (50, 200), (1000, 30)):
         src = rng.integers(0, m, k).astype(np.int32)
         dst = rng.integers(0, m, k).astype(np.int32)
-        x = extra_csr(m, src, dst)
+        x = extra_edges(m, src, dst)
+        assert len(x) == k
+        # sparse: sources ascending, each edge kept with its target
+        assert (np.diff(x.src) >= 0).all() and np.array_equal(x.dst, np.sort(dst))
+        assert sorted(zip(x.src.tolist(), x.succ.tolist())) == sorted(zip(src.tolist(), dst.tolist()))
+        # dense: the CSR rows and the in-degrees
         assert x.start.shape == (m + 1,) and x.start.dtype == np.int32 and x.start[-1] == k
         for c in range(m):
             got = sorted(x.succ[x.start[c]:x.start[c + 1]].tolist())
             assert got == sorted(dst[src == c].tolist()), (m, k, c)
         assert np.array_equal(x.indeg, np.bincount(dst, minlength=m))
+    with pytest.raises(ValueError, match="0..5"):
+        extra_edges(6, [0, 6], [1, 2])
+    with pytest.raises(ValueError, match="differ in length"):
+        extra_edges(6, [0, 1], [1])
+
+
+@pytest.mark.parametrize("strategy", ["single", "persistent", "owners"])
+def test_one_device_sorter_over_views_with_more_fewer_and_no_extra_edges(strategy):
+    """The device keeps the extra successors' buffer and the cell flags between
+    views: a view with more edges than the last grows it, one with fewer or
+    none must not see the last view's.  Every view against a numpy sorter."""
+    from tetsprite.sorter.device import opencl_available
+    if not opencl_available():
+        pytest.skip("no OpenCL device")
+    mesh = spherical_hole()
+    topo = sorter.Topology(mesh)
+    dev = sorter.Sorter(topo, backend="opencl", strategy=strategy)
+    ref = sorter.Sorter(topo, backend="numpy")
+    a, b = dict(view_dir=(0.2, 0.1, 1.0)), dict(eye=(2.0, 1.8, 3.7))
+    counts = []
+    for view, side, mode in ((a, 24, "exact"), (a, 128, "exact"), (b, 12, "exact"),
+                             (b, 96, "mpvo"), (b, 96, "exact"), (a, 24, "exact")):
+        grid = PixelGrid.covering(mesh, width=side, height=side, **view)
+        rd = dev.sort(mode=mode, grid=grid, **view)
+        rr = ref.sort(mode=mode, grid=grid, **view)
+        assert rd.extra_edges == rr.extra_edges and rd.released == rr.released
+        assert np.array_equal(rd.level_starts, rr.level_starts), (view, side, mode)
+        for k in range(rr.n_levels):
+            s, e = rr.level_starts[k], rr.level_starts[k + 1]
+            assert set(rd.order[s:e].tolist()) == set(rr.order[s:e].tolist()), (view, side, mode, k)
+        if mode == "exact":
+            assert ray_order_violations(topo, rd.order, grid)["violations"] == 0
+        counts.append(rd.extra_edges)
+    assert counts[0] < counts[1] and counts[2] < counts[1] and counts[3] == 0 < counts[4]

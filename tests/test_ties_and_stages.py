@@ -80,7 +80,7 @@ def test_float32_fast_path_agrees_with_float64(grid):
 def test_engines_are_interchangeable_stage_by_stage(grid):
     """Both engines have one interface: the same calls, the same results (the
     order compared level by level as sets), and the driver takes either."""
-    from tetsprite.sorter.nonconvex import ExtraEdges
+    from tetsprite.sorter.nonconvex import extra_edges
     from tetsprite.sorter.twin import NumpyEngine
     from tetsprite.testing import opencl_ok
     if not opencl_ok():
@@ -90,7 +90,7 @@ def test_engines_are_interchangeable_stage_by_stage(grid):
     view = local_projection(grid.mesh, (0.3, -0.5, 0.8))
     key = lambda cells: view.depth(grid.mesh.local_points[grid.mesh.tets[cells]].mean(axis=1))  # noqa: E731
     m = grid.n_cells
-    extra = ExtraEdges(np.zeros(m + 1, np.int32), np.zeros(0, np.int32), np.zeros(m, np.int32))
+    extra = extra_edges(m, np.zeros(0, np.int32), np.zeros(0, np.int32))
     out = []
     for e in engines:
         assert isinstance(e.orient(view), float)
