@@ -102,10 +102,12 @@ def sample_segments(points, tets, values, cells=None, n=SAMPLES, seed=SEED):
     return s0[ok], s1[ok], length[ok]
 
 
-def table_error(table, tf, segments) -> dict:
+def table_error(table, tf, segments, texel_dtype=None) -> dict:
     """How far ``table`` (a PreintegrationTable of ``tf``) is from the exact
     segment integrals of ``segments`` (``(s_front, s_back, length)``, as
-    :func:`sample_segments` returns them).
+    :func:`sample_segments` returns them).  ``texel_dtype``: the dtype the
+    table is uploaded in (``np.float16`` for ``table_format="f2"``; None:
+    float32 as built), so that the probe reads the texels the GPU reads.
 
     Each segment's error is its largest difference over the four
     premultiplied RGBA channels.  Returns ``{"max_255", "tail_255",
@@ -116,7 +118,7 @@ def table_error(table, tf, segments) -> dict:
     s0, s1, length = segments
     if len(s0) == 0:
         return {"max_255": 0.0, "tail_255": 0.0, "rms_255": 0.0, "samples": 0}
-    got = table.segment(s0, s1, length, tf)
+    got = table.segment(s0, s1, length, tf, texel_dtype)
     exact = tf.integrator.segment(s0, s1, length)
     d = 255.0 * np.abs(got - exact).max(axis=1)
     k = max(1, int(round(TAIL * len(d))))

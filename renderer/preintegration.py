@@ -312,12 +312,15 @@ class PreintegrationTable:
         return np.where(L < self.min_length,
                         shorter_than_shortest(alpha, L / self.min_length), 1.0)
 
-    def lookup(self, u_front, u_back, length):
+    def lookup(self, u_front, u_back, length, texel_dtype=None):
         """Trilinear texture fetch, as a GPU with linear filtering, texel centres
         and clamp-to-edge would do it (in float64).
 
         u_front, u_back : (...) float, TF coordinates (``tf.coordinate(field)``)
         length : (...) float >= 0
+        texel_dtype : None, or the dtype the texels are uploaded in
+            (``np.float16`` for ``table_format="f2"``): each texel is rounded
+            to it before the interpolation, as the GPU reads it
         Returns (..., 4) float64 premultiplied RGBA.
         """
         tc = self.texcoords(u_front, u_back, length)
@@ -336,7 +339,10 @@ class PreintegrationTable:
                 wy = frac[1] if cy else 1 - frac[1]
                 for cx in (0, 1):
                     wx = frac[0] if cx else 1 - frac[0]
-                    texel = self.rgba[idx[2][cz], idx[1][cy], idx[0][cx]].astype(np.float64)
+                    texel = self.rgba[idx[2][cz], idx[1][cy], idx[0][cx]]
+                    if texel_dtype is not None:
+                        texel = texel.astype(texel_dtype)
+                    texel = texel.astype(np.float64)
                     out = out + wx * wy * wz * texel
         return out * self.length_scale(length, out[..., 3])[..., None]
 
@@ -382,13 +388,13 @@ class PreintegrationTable:
         f1 = np.maximum(f1, f0)
         return sf + ds * f0, sf + ds * f1, L * (f1 - f0)
 
-    def segment(self, s_front, s_back, length, tf):
+    def segment(self, s_front, s_back, length, tf, texel_dtype=None):
         """What the fragment stage computes for segments with field values
         ``s_front``, ``s_back`` (...) and lengths ``length`` (...) of the
-        table's transfer function ``tf``: clip, then :meth:`lookup`; (..., 4)
-        float64."""
+        table's transfer function ``tf``: clip, then :meth:`lookup` (with its
+        ``texel_dtype``); (..., 4) float64."""
         sf, sb, L = self.clip_segment(s_front, s_back, length)
-        return self.lookup(tf.coordinate(sf), tf.coordinate(sb), L)
+        return self.lookup(tf.coordinate(sf), tf.coordinate(sb), L, texel_dtype)
 
     def __repr__(self):
         res_l, res_s = self.rgba.shape[0], self.rgba.shape[1]

@@ -276,7 +276,8 @@ class Scene:
             cells = np.flatnonzero(keep)
         segments = integration_choice.sample_segments(self.mesh.local_points, self.mesh.tets,
                                                       self._values, cells)
-        err = integration_choice.table_error(table, tf, segments)
+        texel = np.float16 if self.renderer.table_format == "f2" else None
+        err = integration_choice.table_error(table, tf, segments, texel)
         fits = _fits_pieces(tf)
         err["choice"] = integration_choice.choose(err, fits)
         limit = 255.0 * integration_choice.TAIL_TOLERANCE

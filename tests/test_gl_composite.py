@@ -39,8 +39,9 @@ TF = TransferFunction([0.0, 1 / 3, 2 / 3, 1.0],
 VALUES = [0.0, 2 / 3, 1 / 3, 1.0, 2 / 3]
 
 
-def emulate(scene, cam, w, h, order, quantize=None):
-    """Front-to-back blend of the table's colours, in draw order: (h, w, 4)."""
+def emulate(scene, cam, w, h, order, quantize=None, texel_dtype=None):
+    """Front-to-back blend of the table's colours (texels rounded to
+    ``texel_dtype`` when given), in draw order: (h, w, 4)."""
     mesh, table = scene.mesh, scene.table
     starts, cells, t0, t1 = camera_ray_cells(mesh, cam, w, h)
     u = TF.coordinate(mesh.field("s")[mesh.tets[:, 0]])
@@ -54,7 +55,7 @@ def emulate(scene, cam, w, h, order, quantize=None):
         c, length = c[keep], length[keep]
         acc = np.zeros(4)
         for k in np.argsort(rank[c]):
-            src = table.lookup(u[c[k]], u[c[k]], length[k])
+            src = table.lookup(u[c[k]], u[c[k]], length[k], texel_dtype)
             acc = acc + (1 - acc[3]) * src
             if quantize:
                 acc = np.round(acc * quantize) / quantize
@@ -62,10 +63,10 @@ def emulate(scene, cam, w, h, order, quantize=None):
     return out.reshape(h, w, 4)
 
 
-def get(renderer, w, h, framebuffer="rgba32f", fragment="planes"):
+def get(renderer, w, h, framebuffer="rgba32f", fragment="planes", table_format="f4"):
     # the table itself (emulate() blends its lookups): never the pieces
     return renderer(w, h, framebuffer=framebuffer, fragment=fragment, table_res=(4, 16),
-                    integration="table")
+                    integration="table", table_format=table_format)
 
 
 CAM = Camera.ortho((0.15, 0.1, -1.0), (0, 1, 0), (0.3, 0.3, 2.5), 0.55)
@@ -97,6 +98,22 @@ def test_low_precision_framebuffers(renderer, framebuffer, quantize, atol):
     assert img.dtype == np.float32 and img.shape == (6, 6, 4)
     ref = emulate(sc, CAM, 6, 6, order, quantize=quantize)
     np.testing.assert_allclose(img, ref, rtol=2e-3, atol=atol)
+    sc.release()
+
+
+def test_a_half_float_table_is_read_as_its_twin_reads_it(renderer):
+    """table_format="f2": the GPU reads float16 texels.  ``lookup(...,
+    texel_dtype=np.float16)`` (what the auto integration's probe reads for
+    such a table) matches the frame; the float32 texels do not."""
+    r = get(renderer, 8, 6, table_format="f2")
+    mesh = stack([1.0] * 5, VALUES)
+    sc = r.scene(mesh, field="s", tf=TF)
+    order = [0, 1, 2, 3, 4]
+    img = r.render(sc, CAM, order=order).image
+    half = emulate(sc, CAM, 8, 6, order, texel_dtype=np.float16)
+    single = emulate(sc, CAM, 8, 6, order)
+    np.testing.assert_allclose(img, half, rtol=2e-4, atol=2e-5)
+    assert np.abs(img - single).max() > 4 * np.abs(img - half).max()
     sc.release()
 
 

@@ -133,6 +133,25 @@ def test_deep_band_takes_the_pieces_and_meets_the_goal(renderer, deep_ball, tmp_
 
 
 @pytest.mark.gl
+def test_a_half_float_table_is_probed_as_the_gpu_reads_it(renderer):
+    """table_format="f2" uploads float16 texels; the probe reads those, not
+    the float32 table they were rounded from."""
+    mesh = _grid(6)
+    f = mesh.field("f")
+    tf = TransferFunction.from_colormap("viridis", field_range=(float(f.min()), float(f.max())),
+                                        tau_max=40.0, opacity="flat")
+    segments = ic.sample_segments(mesh.local_points, mesh.tets, f)
+    got = {}
+    for fmt, texel in (("f4", None), ("f2", np.float16)):
+        sc = renderer(32, 32, table_format=fmt).scene(mesh, field="f", tf=tf)
+        want = ic.table_error(sc.table, tf, segments, texel)
+        assert {k: sc.table_error[k] for k in want} == want, fmt
+        got[fmt] = sc.table_error["max_255"]
+        sc.release()
+    assert got["f2"] != got["f4"]
+
+
+@pytest.mark.gl
 def test_narrow_band_keeps_the_table(renderer):
     from tetsprite.bench.speed_vs_error_narrow import narrow_scene
     mesh, field, tf, cam, w, h, _ = narrow_scene("narrow-ball-ortho")
