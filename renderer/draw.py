@@ -185,7 +185,8 @@ class Renderer:
         a function of more than 64 control points is refused
         (``TooManyControlPointsError``; "auto" keeps the table for it, with a
         warning where the table is off; each scene decides for its own cells,
-        so in a distributed render each rank decides for its part).  Both work
+        and a distributed render takes the pieces on every rank when any
+        rank's scene took them).  Both work
         on every draw path, projection, fragment algorithm and with early
         termination.
     """

@@ -205,9 +205,10 @@ class Scene:
             self.set_tf(tf)
 
     @current
-    def set_tf(self, tf):
+    def set_tf(self, tf, integration=None):
         """Use transfer function ``tf``: the culling mask and how segments are
-        integrated (the renderer's ``integration``).  "table": the
+        integrated (``integration``, default the renderer's; a distributed
+        render passes the choice all ranks agreed on).  "table": the
         pre-integration table (cached by ``tf.key()`` and the range it
         covers); "pieces": no table, only a check that the function's control
         points fit (:class:`~tetsprite.renderer.pieces.TooManyControlPointsError`);
@@ -220,7 +221,9 @@ class Scene:
         is :attr:`integration`, the probe's figures :attr:`table_error`.  On
         an error nothing of the scene changes."""
         from .table_probe import TableTooLargeError
-        mode = self.renderer.integration
+        mode = self.renderer.integration if integration is None else integration
+        if mode not in pieces.INTEGRATIONS:
+            raise ValueError(f"integration must be one of {pieces.INTEGRATIONS}, got {mode!r}")
         t0 = time.perf_counter()
         visible = visible_mask(self._lo, self._hi, tf)
         if visible.all():

@@ -171,6 +171,39 @@ def test_three_ranks_spx_non_convex(tmp_path, renderer):
     _distributed_cases(tmp_path, 3, [("spx", "ortho"), ("spx", "between")], renderer)
 
 
+def test_every_rank_integrates_as_the_rank_that_needs_the_pieces(tmp_path, renderer):
+    """A deep narrow band in one half of a slab: under integration "auto"
+    the rank holding it takes the per-fragment pieces, the other's probe
+    alone would keep the table; both must draw with the pieces."""
+    from tetsprite.bench.speed_vs_error_narrow import narrow_tf
+    pts, tets = grid_tets(12, 6, 6, bounds=((0, 0, 0), (2, 1, 1)))
+    values = pts[:, 0] + 0.3 * pts[:, 1]
+    mesh = TetMesh(pts, tets, {"f": values})
+    tf = narrow_tf(mesh, center=0.8, depth=50.0)
+    # the premise: probed apart, the two pieces choose differently
+    r = renderer(*SIZE, **OPTIONS)
+    part = kd_partition(mesh.points, mesh.tets, 2, {"f": values})
+    alone = [r.scene(TetMesh(lf.points, lf.tets, {"f": lf.fields["f"]}, rel_volume_tol=1e-20),
+                     field="f", tf=tf).integration for lf in part.leaves]
+    assert sorted(alone) == ["pieces", "table"]
+    path = tmp_path / "slab.npz"
+    np.savez(path, points=pts, tets=tets, f=values)
+    cam = Camera.orbit(mesh, 30.0, 20.0)
+    job = {"name": "slab", "mesh": str(path), "tf": tf.to_json(), "camera": cam.to_dict(),
+           "size": list(SIZE), "out": str(tmp_path / "slab.npy")}
+    spec = tmp_path / "cases.json"
+    spec.write_text(json.dumps([job]))
+    res = _run([MPIEXEC, "-n", "2", sys.executable, "-c", DRIVER, str(spec)])
+    assert res.returncode == 0, res.stderr[-3000:]
+    used = re.findall(r"^slab rank (\d)/2: .*, integration (\w+)$", res.stderr, re.M)
+    assert sorted(used) == [("0", "pieces"), ("1", "pieces")], res.stderr[-2000:]
+    single = r.render(r.scene(mesh, field="f", tf=tf), cam, sort_backend="numpy").image
+    assert r.scene(mesh, field="f", tf=tf).integration == "pieces"
+    assert single[..., 3].max() > 0.2
+    err = image_error(np.load(job["out"]), single)
+    assert err["rmse_255"] <= RMSE and err["max_255"] <= MAX, err
+
+
 def _write_grid(tmp_path):
     import meshio
     p, t = grid_tets(6, scheme=5)

@@ -12,7 +12,6 @@ import pytest
 
 from tetsprite import Camera
 from tetsprite.renderer.exact import camera_ray_cells
-from tetsprite.renderer.draw import Renderer
 from tetsprite.renderer.transfer import TransferFunction
 from tetsprite.sorter.mesh import TetMesh
 

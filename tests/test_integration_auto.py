@@ -152,6 +152,24 @@ def test_a_half_float_table_is_probed_as_the_gpu_reads_it(renderer):
 
 
 @pytest.mark.gl
+def test_a_scene_can_be_told_how_to_integrate(renderer, deep_ball):
+    """``set_tf(tf, integration=...)`` overrides the renderer's choice for
+    that scene (a distributed render passes the one all ranks agreed on)."""
+    mesh, tf, cam, ref = deep_ball
+    r = renderer(96, 96)
+    sc = r.scene(mesh, field="f", tf=tf)
+    assert sc.integration == "pieces"
+    sc.set_tf(tf, integration="table")
+    assert sc.integration == "table" and sc.table is not None and sc.table_error is None
+    with pytest.raises(ValueError, match="integration must be one of"):
+        sc.set_tf(tf, integration="exact")
+    assert sc.integration == "table" and sc.table is not None
+    sc.set_tf(tf)                          # the renderer's "auto" again
+    assert sc.integration == "pieces"
+    sc.release()
+
+
+@pytest.mark.gl
 def test_narrow_band_keeps_the_table(renderer):
     from tetsprite.bench.speed_vs_error_narrow import narrow_scene
     mesh, field, tf, cam, w, h, _ = narrow_scene("narrow-ball-ortho")

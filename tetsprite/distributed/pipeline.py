@@ -7,6 +7,10 @@ Stages (``RankStats.timings`` keys, seconds)::
     partition   rank 0: the k-d tree's planes (sorter.partition)
     clip        rank 0: cells cut by the planes, clipped exactly (sorter.clip)
     scatter     rank 0 sends piece i to rank i (pickled numpy arrays)
+    setup       per rank: GL context, upload, pre-integration table; under
+                integration "auto" each rank probes its table on its own
+                cells, then all ranks take the pieces if any rank did
+                (one image, one integration)
     topology    per rank: faces and neighbours of its piece
     sort        per rank: exact visibility order of its piece (MPVO on a
                 convex piece, the exact mode on a non-convex one: "auto")
@@ -22,6 +26,7 @@ piece, about ``1/P`` of the mesh, and one viewport image (16 B per pixel)
 plus the strips it receives while compositing.
 """
 
+import contextlib
 import resource
 import time
 from dataclasses import dataclass, field as dc_field
@@ -39,7 +44,9 @@ __all__ = ["RankStats", "DistributedResult", "render"]
 class RankStats:
     """What one rank did: ``rank``, ``size``, ``n_cells`` (its piece after
     clipping), ``timings`` (seconds per stage), ``bytes_sent`` (compositing and
-    gather), ``peak_rss`` (bytes, the process's peak resident memory)."""
+    gather), ``peak_rss`` (bytes, the process's peak resident memory),
+    ``integration`` ("table" or "pieces", the same on every rank with cells;
+    "" without cells)."""
 
     rank: int
     size: int
@@ -47,12 +54,15 @@ class RankStats:
     timings: Dict[str, float] = dc_field(default_factory=dict)
     bytes_sent: int = 0
     peak_rss: int = 0
+    integration: str = ""
 
     def line(self) -> str:
         """The one-line report: ``rank R/P: C cells, <stage> <ms> ms, ...``."""
         t = ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in self.timings.items())
+        how = f", integration {self.integration}" if self.integration else ""
         return (f"rank {self.rank}/{self.size}: {self.n_cells:,} cells, {t}, "
-                f"{self.bytes_sent / 1e6:.2f} MB sent, peak RSS {self.peak_rss / 2**20:.0f} MiB")
+                f"{self.bytes_sent / 1e6:.2f} MB sent, peak RSS {self.peak_rss / 2**20:.0f} MiB"
+                f"{how}")
 
 
 @dataclass
@@ -104,42 +114,72 @@ def _prepare(mesh_or_path, field, tf, camera):
     return mesh, values, tf, camera
 
 
-def _render_piece(piece, tf, camera, size, backend, mode, options, repeats, stats):
-    """This rank's image of its piece ((h, w, 4) float32); fills ``stats``.
-
-    ``setup``: the GL context, the upload and the table; ``topology``: the
-    piece's faces and the sort engine (kernels built on first use); ``sort``
-    and ``render``: the view's sort and draw + read-back, the median over
-    ``repeats - 1`` warm repeats when ``repeats > 1``."""
+def _setup_piece(piece, tf, size, options, stats, stack):
+    """This rank's renderer and scene of its piece, ``(Renderer, Scene)``
+    (the renderer closed by ``stack``), or None for an empty piece; fills
+    ``stats.n_cells`` and ``setup`` (the GL context, the upload, the table
+    and, under ``integration="auto"``, its probe on this piece's cells)."""
     from ..renderer.draw import Renderer
     from ..sorter import TetMesh
     w, h = size
     points, tets, values = piece
     stats.n_cells = len(tets)
     if len(tets) == 0:
-        stats.timings.update(setup=0.0, topology=0.0, sort=0.0, render=0.0)
-        return np.zeros((h, w, 4), dtype=np.float32)
+        stats.timings.update(setup=0.0)
+        return None
     t0 = time.perf_counter()
     mesh = TetMesh(points, tets, {"f": values}, rel_volume_tol=1e-20)
+    r = stack.enter_context(Renderer(w, h, **(options or {})))
+    scene = r.scene(mesh, field="f", tf=tf)
+    stats.timings["setup"] = time.perf_counter() - t0
+    return r, scene
+
+
+def _agreed_integration(comm, made):
+    """The integration every rank draws with (collective): the pieces when
+    any rank's scene took them (under "auto" each rank probes its own cells,
+    and the image must not join parts integrated two ways), else the table;
+    ranks without cells have no say.  None when no rank has cells."""
+    choices = comm.allgather(None if made is None else made[1].integration)
+    if "pieces" in choices:
+        return "pieces"
+    return "table" if "table" in choices else None
+
+
+def _draw_piece(made, tf, integration, camera, size, backend, mode, repeats, stats):
+    """This rank's image of its piece ((h, w, 4) float32) with ``integration``
+    (:func:`_agreed_integration`); fills ``stats``.
+
+    ``topology``: the piece's faces and the sort engine (kernels built on
+    first use); ``sort`` and ``render``: the view's sort and draw +
+    read-back, the median over ``repeats - 1`` warm repeats when
+    ``repeats > 1``.  A scene that must change its integration to the
+    agreed one does so first (its time added to ``setup``)."""
+    w, h = size
+    if made is None:
+        stats.timings.update(topology=0.0, sort=0.0, render=0.0)
+        return np.zeros((h, w, 4), dtype=np.float32)
+    r, scene = made
+    if integration is not None and scene.integration != integration:
+        t0 = time.perf_counter()
+        scene.set_tf(tf, integration=integration)
+        stats.timings["setup"] += time.perf_counter() - t0
+    stats.integration = scene.integration
     sorts, draws = [], []
-    with Renderer(w, h, **(options or {})) as r:
-        scene = r.scene(mesh, field="f", tf=tf)
-        stats.timings["setup"] = time.perf_counter() - t0
-        for k in range(max(1, int(repeats))):
-            t0 = time.perf_counter()
-            order = scene.sort(camera, backend=backend, mode=mode)
-            sorts.append(time.perf_counter() - t0)
-            if k == 0:
-                topo = scene.timings.get("topology", 0.0)
-                sorts[0] -= topo
-            frame = r.render(scene, camera, order=order)
-            draws.append(frame.timings["total"])
-        image = frame.image
+    for k in range(max(1, int(repeats))):
+        t0 = time.perf_counter()
+        order = scene.sort(camera, backend=backend, mode=mode)
+        sorts.append(time.perf_counter() - t0)
+        if k == 0:
+            topo = scene.timings.get("topology", 0.0)
+            sorts[0] -= topo
+        frame = r.render(scene, camera, order=order)
+        draws.append(frame.timings["total"])
     warm = slice(1, None) if len(sorts) > 1 else slice(None)
     stats.timings["topology"] = topo
     stats.timings["sort"] = float(np.median(sorts[warm]))
     stats.timings["render"] = float(np.median(draws[warm]))
-    return image
+    return frame.image
 
 
 def render(comm, mesh_or_path=None, field=None, tf=None, camera=None, size=(512, 512),
@@ -197,9 +237,15 @@ def render(comm, mesh_or_path=None, field=None, tf=None, camera=None, size=(512,
     from ..sorter.partition import Partition
     order = Partition(nodes=nodes, leaves=[None] * p).order_for(cam)
 
-    image = agree(comm, "render", _render_piece, piece, TransferFunction.from_json(tf_json), cam,
-                  (w, h), backend, mode, renderer_options, repeats, stats)
-    del piece
+    tf = TransferFunction.from_json(tf_json)
+    with contextlib.ExitStack() as stack:
+        made = agree(comm, "render", _setup_piece, piece, tf, (w, h), renderer_options, stats,
+                     stack)
+        del piece
+        integration = _agreed_integration(comm, made)
+        image = agree(comm, "render", _draw_piece, made, tf, integration, cam, (w, h), backend,
+                      mode, repeats, stats)
+        del made
 
     times = []
     for _ in range(max(1, int(repeats))):
