@@ -318,7 +318,7 @@ def measure_configs(scene, configs, orders, frames, ref=None, min_s=MIN_TIMED_S)
             t = sc.table
             probe = sc.table_error
             row = {"table": "none (per-fragment pieces)" if t is None else
-                            f"{t.rgba.shape[1]}x{t.rgba.shape[1]}x{t.rgba.shape[0]} {t.axis} "
+                            f"{t.res_s}x{t.res_s}x{t.res_l} {t.axis} "
                             f"axis, {t.length_axis} lengths {t.min_length:.3g}..{t.max_length:.3g}",
                    "integration": sc.integration,
                    "table_probe": None if probe is None else

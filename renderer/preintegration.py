@@ -52,6 +52,7 @@ The choice of the scalar axis lives in :mod:`tetsprite.renderer.table_axes`
 """
 
 import math
+from typing import NamedTuple, Optional
 
 import numpy as np
 
@@ -62,13 +63,14 @@ from .table_axes import (AUTO_SMEAR, AXES, LINEAR_DEPTH, MAX_KNOTS, PER_PIECE,  
                          auto_axis, auto_min_length, auto_resolution, piece_knots,
                          support_range as _support_range, table_smearing)
 
-__all__ = ["preintegrate", "PreintegrationTable", "table_smearing", "piece_knots", "auto_axis",
+__all__ = ["preintegrate", "plan_table", "build_table", "pair_substeps", "fill_texels",
+           "TablePlan", "PreintegrationTable", "table_smearing", "piece_knots", "auto_axis",
            "auto_resolution", "auto_min_length", "AXES", "MAX_KNOTS", "PER_PIECE", "AUTO_SMEAR", "LINEAR_DEPTH"]
 
 
 
 def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
-                 min_length=None, s_range=None, n_steps=None, axis="uniform"):
+                 min_length=None, s_range=None, n_steps=None, axis="uniform", known=None):
     """The 3D pre-integration table ``(s_front, s_back, length) -> RGBA`` of
     transfer function ``tf`` (:meth:`TransferFunction.preintegrate`).
 
@@ -99,10 +101,48 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
         "pieces" or "support" (:func:`auto_axis`) and on a log length axis
         without ``min_length`` also sets it (:func:`auto_min_length`).
 
+    known : optional, pairs already integrated for this plan (a
+        :class:`~tetsprite.renderer.lazy_table.LazyTable`'s
+        :meth:`~tetsprite.renderer.lazy_table.LazyTable.known`): their
+        sub-steps are taken, not computed again (the same table, bit for bit)
+
     Returns
     -------
     PreintegrationTable
     """
+    return build_table(tf, plan_table(tf, res_s, res_l, max_length, length_axis, min_length,
+                                      s_range, n_steps, axis), known)
+
+
+class TablePlan(NamedTuple):
+    """Everything about a table but its texels (:func:`plan_table`): its
+    axes, as :class:`PreintegrationTable` has them, and the sub-steps of its
+    integration."""
+    res_s: int
+    res_l: int
+    s_range: tuple
+    length_axis: str
+    min_length: float
+    max_length: float
+    scale: str
+    axis: str
+    knots: tuple
+    clip: Optional[tuple]
+    lengths: np.ndarray        # (res_l,) float64
+    sig_axis: np.ndarray       # (res_s,) float64, field value (not TF coordinate) of each texel
+    n_steps: int
+    ctrl: np.ndarray           # control points strictly inside the axis: sub-step ends too
+
+    @property
+    def n_sub(self):
+        """Sub-steps per (s_front, s_back) pair."""
+        return self.n_steps + len(self.ctrl)
+
+
+def plan_table(tf, res_s=128, res_l=64, max_length=None, length_axis="log", min_length=None,
+               s_range=None, n_steps=None, axis="uniform") -> TablePlan:
+    """The axes and sub-steps :func:`preintegrate` would use (its arguments,
+    validated and resolved), without integrating anything."""
     if max_length is None:
         raise ValueError("preintegrate needs max_length (e.g. the mesh's longest edge)")
     max_length = float(max_length)
@@ -147,29 +187,41 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
     sig_axis = 10.0 ** u if tf.scale == "log" else u
     if n_steps is None:
         n_steps = int(np.clip(np.ceil(12 * np.sqrt(tf.tau_max * max_length)), 24, 128))
-    rgba = np.empty((res_l, res_s, res_s, 4), dtype=np.float32)
-    q = np.arange(n_steps + 1) / n_steps
-    span = float(sig_axis[-1] - sig_axis[0])
     # Control points inside the axis: sub-step ends too, so that no sub-step
     # straddles a bend of the transfer function.
     ctrl = np.asarray(tf.s, dtype=np.float64)
     ctrl = ctrl[(ctrl > sig_axis[0]) & (ctrl < sig_axis[-1])]
-    n_sub = n_steps + len(ctrl)
-    rows = max(1, 2_000_000 // (res_s * n_sub * 4))
-    for b0 in range(0, res_s, rows):
-        sb = sig_axis[b0:b0 + rows, None]                  # (nb, 1)   s_back
-        sf = sig_axis[None, :]                             # (1, res_s) s_front
-        ds = sb - sf                                       # (nb, res_s)
+    return TablePlan(res_s, res_l, (float(lo), float(hi)), length_axis, float(min_length),
+                     max_length, tf.scale, axis, knots, clip, lengths, sig_axis, int(n_steps), ctrl)
+
+
+def pair_substeps(tf, plan: TablePlan, i_back, i_front):
+    """The sub-steps of the (s_front, s_back) pairs ``(s_axis[i_front],
+    s_axis[i_back])`` ((P,) int each): ``(depth (P, n_sub) float32, optical
+    depth per unit length at the end of each sub-step (cumulative), cavg (3,
+    P, n_sub) float32, each sub-step's mean colour)``.  Each pair's figures
+    depend on that pair alone: the same whichever pairs are computed together."""
+    i_back, i_front = np.asarray(i_back, np.int64), np.asarray(i_front, np.int64)
+    n_sub, ctrl = plan.n_sub, plan.ctrl
+    depth = np.empty((len(i_back), n_sub), np.float32)
+    cavg = np.empty((3, len(i_back), n_sub), np.float32)
+    q = np.arange(plan.n_steps + 1) / plan.n_steps
+    span = float(plan.sig_axis[-1] - plan.sig_axis[0])
+    chunk = max(1, 2_000_000 // (n_sub * 4))
+    for p0 in range(0, len(i_back), chunk):
+        sb = plan.sig_axis[i_back[p0:p0 + chunk]]          # (P,) s_back
+        sf = plan.sig_axis[i_front[p0:p0 + chunk]]         # (P,) s_front
+        ds = sb - sf
         qq = np.broadcast_to(q, ds.shape + q.shape)
         if len(ctrl):
             with np.errstate(divide="ignore", invalid="ignore"):
                 qc = np.clip((ctrl - sf[..., None]) / ds[..., None], 0.0, 1.0)
             qc = np.where(np.isfinite(qc), qc, 0.0)
             qq = np.sort(np.concatenate([qq, qc], axis=-1), axis=-1)
-        sig = sf[..., None] + ds[..., None] * qq           # (nb, res_s, n_sub+1)
-        sig[..., 0] = np.broadcast_to(sf, ds.shape)
-        sig[..., -1] = np.broadcast_to(sb, ds.shape)
-        dF = np.diff(tf.antiderivative(sig), axis=-2)   # (nb, res_s, N, 4)
+        sig = sf[..., None] + ds[..., None] * qq           # (P, n_sub+1)
+        sig[..., 0] = sf
+        sig[..., -1] = sb
+        dF = np.diff(tf.antiderivative(sig), axis=-2)      # (P, n_sub, 4)
         flat = np.abs(ds) <= 1e-9 * np.maximum(np.maximum(np.abs(sb), np.abs(sf)), span)
         with np.errstate(divide="ignore", invalid="ignore"):
             per_u = dF / np.where(flat, 1.0, ds)[..., None, None]
@@ -179,23 +231,62 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
             per_u[flat] = np.concatenate([c * t[..., None], t[..., None]], axis=-1) * dq[..., None]
         d1 = np.maximum(per_u[..., 3], 0.0)                # optical depth per unit length
         with np.errstate(divide="ignore", invalid="ignore"):
-            cavg = np.where(d1[..., None] > 0, per_u[..., :3] / d1[..., None], 0.0)
-        cavg = np.clip(cavg, 0.0, 1.0)
-        nb = len(sb)
-        depth = np.cumsum(d1.reshape(nb * res_s, n_sub), axis=-1)   # per unit length
-        cavg = np.ascontiguousarray(np.moveaxis(cavg.reshape(nb * res_s, n_sub, 3), -1, 0))
-        _fill_layers(rgba[:, b0:b0 + nb].reshape(res_l, nb * res_s, 4), depth, cavg, lengths)
-    return PreintegrationTable(rgba, (lo, hi), length_axis, min_length, max_length, tf.scale,
-                               axis=axis, knots=knots, clip=clip)
+            ca = np.where(d1[..., None] > 0, per_u[..., :3] / d1[..., None], 0.0)
+        ca = np.clip(ca, 0.0, 1.0)
+        n = len(sb)
+        depth[p0:p0 + n] = np.cumsum(d1, axis=-1)
+        cavg[:, p0:p0 + n] = np.moveaxis(ca, -1, 0)
+    return depth, cavg
 
 
+def build_table(tf, plan: TablePlan, known=None):
+    """Every texel of ``plan`` (:func:`preintegrate`): a :class:`PreintegrationTable`.
+    ``known``: ``(ids, depth, cavg)``, pairs (id ``i_back * res_s + i_front``,
+    ascending) whose :func:`pair_substeps` were already computed."""
+    res_s, res_l = plan.res_s, plan.res_l
+    rgba = np.empty((res_l, res_s, res_s, 4), dtype=np.float32)
+    rows = max(1, 2_000_000 // (res_s * plan.n_sub * 4))
+    for b0 in range(0, res_s, rows):
+        nb = min(rows, res_s - b0)
+        ids = np.arange(b0 * res_s, (b0 + nb) * res_s)
+        depth = np.empty((len(ids), plan.n_sub), np.float32)
+        cavg = np.empty((3, len(ids), plan.n_sub), np.float32)
+        todo = np.ones(len(ids), bool)
+        if known is not None and len(known[0]):
+            at = np.minimum(np.searchsorted(known[0], ids), len(known[0]) - 1)
+            have = known[0][at] == ids
+            depth[have], cavg[:, have] = known[1][at[have]], known[2][:, at[have]]
+            todo = ~have
+        if todo.any():
+            depth[todo], cavg[:, todo] = pair_substeps(tf, plan, ids[todo] // res_s,
+                                                       ids[todo] % res_s)
+        _fill_layers(rgba[:, b0:b0 + nb].reshape(res_l, nb * res_s, 4), depth, cavg, plan.lengths)
+    return PreintegrationTable(rgba, plan.s_range, plan.length_axis, plan.min_length,
+                               plan.max_length, plan.scale, axis=plan.axis, knots=plan.knots,
+                               clip=plan.clip)
 
-def _fill_layers(out, depth, cavg, lengths):
+
+def fill_texels(depth, cavg, lengths):
+    """The texels of single (pair, layer) entries: ``depth`` (T, n_sub) and
+    ``cavg`` (3, T, n_sub) float32 (:func:`pair_substeps` rows), ``lengths``
+    (T,) float64; (T, 4) float32, by :func:`_fill_layers`' arithmetic."""
+    trans = depth * (-np.asarray(lengths, np.float64)).astype(np.float32)[:, None]
+    np.exp(trans, out=trans)
+    wgt = np.empty_like(trans)
+    np.subtract(np.float32(1.0), trans[:, 0], out=wgt[:, 0])
+    np.subtract(trans[:, :-1], trans[:, 1:], out=wgt[:, 1:])
+    out = np.empty((len(depth), 4), np.float32)
+    out[:, :3] = np.einsum("ij,cij->ic", wgt, cavg)
+    np.subtract(np.float32(1.0), trans[:, -1], out=out[:, 3])
+    return out
+
+
+def _fill_layers(out, depth32, cavg32, lengths):
     """Composite the sub-steps of every (s_front, s_back) pair for each length.
 
-    out : (res_l, N, 4) float32 view, written; depth : (N, n_sub) float64,
+    out : (res_l, N, 4) float32 view, written; depth32 : (N, n_sub) float32,
     optical depth per unit length at the end of each sub-step (cumulative);
-    cavg : (3, N, n_sub) float64, each sub-step's mean colour; lengths :
+    cavg32 : (3, N, n_sub) float32, each sub-step's mean colour; lengths :
     (res_l,) float64.  Sub-step n emits cavg[:, n] with weight T(before n) -
     T(after n).  The per-layer arithmetic (one exponential per sub-step, the
     weights, their sum) is in float32, the table's own type: about 4x faster
@@ -205,9 +296,6 @@ def _fill_layers(out, depth, cavg, lengths):
     releases the GIL in these loops), each filling every ``workers``-th
     layer: the same bytes whatever their number.
     """
-    depth32 = depth.astype(np.float32)
-    cavg32 = cavg.astype(np.float32)
-
     def layers(ls):
         trans = np.empty_like(depth32)
         wgt = np.empty_like(depth32)
@@ -221,7 +309,7 @@ def _fill_layers(out, depth, cavg, lengths):
             np.subtract(np.float32(1.0), trans[:, -1], out=dst[:, 3])
 
     n = len(lengths)
-    workers = 1 if depth.size < 1 << 16 else min(threads(), n)
+    workers = 1 if depth32.size < 1 << 16 else min(threads(), n)
     map_blocks(lambda k: layers(range(k, n, workers)), range(workers), workers)
 
 
@@ -267,7 +355,12 @@ class PreintegrationTable:
     def __init__(self, rgba, s_range, length_axis, min_length, max_length, scale="linear",
                  axis="uniform", knots=None, clip=None):
         self.rgba = readonly(np.ascontiguousarray(rgba, dtype=np.float32))
-        res_l, res_s = self.rgba.shape[0], self.rgba.shape[1]
+        self._set_axes(self.rgba.shape[0], self.rgba.shape[1], s_range, length_axis, min_length,
+                       max_length, scale, axis, knots, clip)
+
+    def _set_axes(self, res_l, res_s, s_range, length_axis, min_length, max_length, scale, axis,
+                  knots, clip):
+        self.res_l, self.res_s = int(res_l), int(res_s)
         self.s_range = (float(s_range[0]), float(s_range[1]))
         self.length_axis, self.scale = length_axis, scale
         self.min_length, self.max_length = float(min_length), float(max_length)
@@ -286,11 +379,16 @@ class PreintegrationTable:
 
     @property
     def shape(self):
-        return self.rgba.shape
+        """(res_l, res_s, res_s, 4), the shape of :attr:`rgba`."""
+        return (self.res_l, self.res_s, self.res_s, 4)
+
+    def _texels(self, iz, iy, ix):
+        """Texels ``rgba[iz, iy, ix]`` ((...) int each): (..., 4) float32."""
+        return self.rgba[iz, iy, ix]
 
     def texcoords(self, u_front, u_back, length):
         """Texture coordinates (..., 3) float64 (x, y, z) in [0, 1]; see the class doc."""
-        res_l, res_s = self.rgba.shape[0], self.rgba.shape[1]
+        res_l, res_s = self.res_l, self.res_s
         uf, ub, L = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (u_front, u_back, length)))
         ku, ki = self.knots
         x = (0.5 + np.interp(uf, ku, ki)) / res_s
@@ -324,7 +422,7 @@ class PreintegrationTable:
         Returns (..., 4) float64 premultiplied RGBA.
         """
         tc = self.texcoords(u_front, u_back, length)
-        res = (self.rgba.shape[2], self.rgba.shape[1], self.rgba.shape[0])  # x, y, z sizes
+        res = (self.res_s, self.res_s, self.res_l)                     # x, y, z sizes
         idx, frac = [], []
         for axis in range(3):
             p = tc[..., axis] * res[axis] - 0.5
@@ -339,7 +437,7 @@ class PreintegrationTable:
                 wy = frac[1] if cy else 1 - frac[1]
                 for cx in (0, 1):
                     wx = frac[0] if cx else 1 - frac[0]
-                    texel = self.rgba[idx[2][cz], idx[1][cy], idx[0][cx]]
+                    texel = self._texels(idx[2][cz], idx[1][cy], idx[0][cx])
                     if texel_dtype is not None:
                         texel = texel.astype(texel_dtype)
                     texel = texel.astype(np.float64)
@@ -360,7 +458,7 @@ class PreintegrationTable:
         the last x (so a search never leaves the axis)."""
         n = self.warp_size
         ku, ki = self.knots
-        res_s = self.rgba.shape[1]
+        res_s = self.res_s
         out = np.zeros((n, 4), dtype=np.float64)
         k = len(ku)
         out[:k, 0] = ku
@@ -397,6 +495,6 @@ class PreintegrationTable:
         return self.lookup(tf.coordinate(sf), tf.coordinate(sb), L, texel_dtype)
 
     def __repr__(self):
-        res_l, res_s = self.rgba.shape[0], self.rgba.shape[1]
-        return (f"PreintegrationTable({res_s}x{res_s}x{res_l}, {self.axis} axis, s_range={self.s_range}, "
+        res_l, res_s = self.res_l, self.res_s
+        return (f"{type(self).__name__}({res_s}x{res_s}x{res_l}, {self.axis} axis, s_range={self.s_range}, "
                 f"length_axis={self.length_axis!r}, lengths {self.min_length:.3g}..{self.max_length:.3g})")

@@ -132,7 +132,7 @@ def uniforms(prog, frame, table, tf):
 
 def _table_values(table, tf):
     """The uniforms of the table lookup: name -> value."""
-    res_l, res_s = table.rgba.shape[0], table.rgba.shape[1]
+    res_l, res_s = table.res_l, table.res_s
     lo, hi = table.s_range
     a = (res_s - 1) / (res_s * (hi - lo))
     if table.length_axis == "log":

@@ -213,9 +213,12 @@ class Scene:
         covers); "pieces": no table, only a check that the function's control
         points fit (:class:`~tetsprite.renderer.pieces.TooManyControlPointsError`);
         "auto": the table, probed on segments of the visible cells
-        (:mod:`~tetsprite.renderer.integration_choice`), or the pieces where
-        it is off by more than the probe's tolerance or cannot be built
-        (:class:`~tetsprite.renderer.table_probe.TableTooLargeError`).  The
+        (:mod:`~tetsprite.renderer.integration_choice`) before it is built
+        (only the texels the probe reads are integrated,
+        :mod:`~tetsprite.renderer.lazy_table`), or the pieces where it is off
+        by more than the probe's tolerance or cannot be built
+        (:class:`~tetsprite.renderer.table_probe.TableTooLargeError`); a table
+        the pieces replace is never built.  The
         probe runs once per function and table: a time step
         (:meth:`set_field`) that keeps both keeps the choice.  What was taken
         is :attr:`integration`, the probe's figures :attr:`table_error`.  On
@@ -229,34 +232,34 @@ class Scene:
         if visible.all():
             visible = None
         t_cull = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        error = None
+        error, t_probe, t_table = None, None, 0.0
+        table, texture = None, None
         if mode == "pieces":
             pieces.capacity(tf)
-            table, texture = None, None
         else:
-            try:
-                table, texture = self.renderer.table_for(tf, self._s_range(tf), self.max_length)
-            except TableTooLargeError as exc:
-                if mode != "auto" or not _fits_pieces(tf):
-                    raise
-                logger.warning("integration auto -> pieces: %s", exc)
-                table, texture = None, None
-                error = {"max_255": float("nan"), "tail_255": float("nan"),
-                         "rms_255": float("nan"), "samples": 0, "choice": "pieces"}
-        t_table = time.perf_counter() - t0
-        t_probe = None
-        if mode == "auto" and table is not None:
-            t0 = time.perf_counter()
-            last = self._probed
-            if last is not None and last[0] is table and last[1] == tf.key():
-                error = last[2]
-            else:
-                error = self._probe_table(table, tf, visible)
-            self._probed = (table, tf.key(), error)
-            if error["choice"] == "pieces":
-                table, texture = None, None
-            t_probe = time.perf_counter() - t0
+            s_range = self._s_range(tf)
+            if mode == "auto":
+                # probed before it is built: a table the pieces replace is never built
+                t0 = time.perf_counter()
+                key = self.renderer.tables.key(tf, s_range, self.max_length)
+                last = self._probed
+                if last is not None and last[0] == key:
+                    error = last[1]
+                else:
+                    lazy = self.renderer.tables.lazy(tf, s_range, self.max_length)
+                    error = self._probe_table(lazy, tf, visible)
+                self._probed = (key, error)
+                t_probe = time.perf_counter() - t0
+            if mode == "table" or error["choice"] == "table":
+                t0 = time.perf_counter()
+                try:
+                    table, texture = self.renderer.table_for(tf, s_range, self.max_length)
+                except TableTooLargeError as exc:
+                    if mode != "auto" or not _fits_pieces(tf):
+                        raise
+                    logger.warning("integration auto -> pieces: %s", exc)
+                    error = dict(error, choice="pieces")
+                t_table = time.perf_counter() - t0
         self.tf, self._visible, self.table_error = tf, visible, error
         self.table, self.table_texture = table, texture
         #: "table" or "pieces": how this scene's segments are integrated.
@@ -286,8 +289,8 @@ class Scene:
         limit = 255.0 * integration_choice.TAIL_TOLERANCE
         logger.info("integration auto -> %s: the %dx%dx%d table, on %d segments of visible cells, "
                     "is off by %.3g/255 on the largest 1 %% (tolerance %.3g/255), at most "
-                    "%.3g/255", err["choice"], table.rgba.shape[1], table.rgba.shape[1],
-                    table.rgba.shape[0], err["samples"], err["tail_255"], limit, err["max_255"])
+                    "%.3g/255", err["choice"], table.res_s, table.res_s,
+                    table.res_l, err["samples"], err["tail_255"], limit, err["max_255"])
         if err["tail_255"] > limit and not fits:
             warnings.warn(
                 f"the pre-integration table is off by {err['tail_255']:.3g}/255 on the largest 1 % "

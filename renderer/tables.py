@@ -26,7 +26,9 @@ import warnings
 import numpy as np
 
 from .length_axis import LAYER_TOLERANCE, LENGTH_AXES, auto_layers, layer_candidates
-from .preintegration import AUTO_SMEAR, AXES, PER_PIECE, auto_min_length, auto_resolution, table_smearing
+from .lazy_table import LazyTable
+from .preintegration import (AUTO_SMEAR, AXES, PER_PIECE, auto_min_length, auto_resolution,
+                             build_table, plan_table, table_smearing)
 from .table_probe import TableProbe, check_table_size
 
 __all__ = ["TableCache", "MAX_TABLES", "MAX_AUTO_RES", "scalar_resolution"]
@@ -79,37 +81,67 @@ class TableCache:
         self.length_axis, self.table_format = length_axis, table_format
         self.table_axis = table_axis
         self._tables = {}
+        self._lazy = None            # (key, LazyTable) of the last lazy() without a get()
         self._probe = None
+
+    def key(self, tf, s_range, max_length):
+        """What a table of this cache depends on (the cache's key)."""
+        return (tf.key(), self.res_s, self.res_l, self.length_axis, s_range, float(max_length),
+                self.table_format, self.table_axis)
+
+    def _info(self):
+        if self._probe is None:
+            from .context import context_info
+            self._probe = TableProbe(self.ctx, self._mgl, context_info(self.ctx))
+        return self._probe.info
+
+    def _plan(self, tf, s_range, max_length):
+        """The :class:`~.preintegration.TablePlan` of ``tf``'s table (the
+        automatic axes resolved and logged)."""
+        axis, min_length, length_axis = self.table_axis, None, self.length_axis
+        res_l = self.res_l
+        if length_axis == "auto":
+            length_axis, res_l = _auto_length_axis(tf, max_length, self.res_l, self._info())
+            min_length = auto_min_length(tf, max_length) if length_axis == "log" else None
+        res_s = self.res_s
+        if axis == "auto":
+            axis, res_s = _auto_scalar_axis(tf, s_range, self.res_s, self._info())
+            if length_axis == "log":
+                min_length = auto_min_length(tf, max_length)
+        res_s = scalar_resolution(tf, s_range, res_s, axis)
+        return plan_table(tf, res_s=res_s, res_l=res_l, max_length=max_length,
+                          length_axis=length_axis, s_range=s_range, axis=axis,
+                          min_length=min_length)
+
+    def lazy(self, tf, s_range, max_length):
+        """The table :meth:`get` would give, without building it: the cached
+        table itself when there is one, else a :class:`~.lazy_table.LazyTable`
+        (texels integrated as they are read; kept, one per key, for
+        :meth:`get` to build from)."""
+        key = self.key(tf, s_range, max_length)
+        if key in self._tables:
+            return self._tables[key][0]
+        if self._lazy is None or self._lazy[0] != key:
+            self._lazy = (key, LazyTable(tf, self._plan(tf, s_range, max_length)))
+        return self._lazy[1]
 
     def get(self, tf, s_range, max_length, in_use=()):
         """(PreintegrationTable, 3D texture) for ``tf`` over ``s_range`` with
         segments up to ``max_length``.  ``in_use``: textures live scenes hold
-        (never released)."""
-        key = (tf.key(), self.res_s, self.res_l, self.length_axis, s_range, float(max_length),
-               self.table_format, self.table_axis)
+        (never released).  A :meth:`lazy` table of the same key lends the
+        pairs it has integrated to the build."""
+        key = self.key(tf, s_range, max_length)
         hit = self._tables.pop(key, None)
         if hit is None:
-            if self._probe is None:
-                from .context import context_info
-                self._probe = TableProbe(self.ctx, self._mgl, context_info(self.ctx))
-            axis, min_length, length_axis = self.table_axis, None, self.length_axis
-            res_l = self.res_l
-            if length_axis == "auto":
-                length_axis, res_l = _auto_length_axis(tf, max_length, self.res_l, self._probe.info)
-                min_length = auto_min_length(tf, max_length) if length_axis == "log" else None
-            res_s = self.res_s
-            if axis == "auto":
-                axis, res_s = _auto_scalar_axis(tf, s_range, self.res_s, self._probe.info)
-                if length_axis == "log":
-                    min_length = auto_min_length(tf, max_length)
-            res_s = scalar_resolution(tf, s_range, res_s, axis)
-            table = tf.preintegrate(res_s=res_s, res_l=res_l, max_length=max_length,
-                                    length_axis=length_axis, s_range=s_range,
-                                    axis=axis, min_length=min_length)
+            if self._lazy is not None and self._lazy[0] == key:
+                table = self._lazy[1].build()
+            else:
+                table = build_table(tf, self._plan(tf, s_range, max_length))
+            self._lazy = None
             _warn_if_coarse(tf, table)
             data = table.rgba if self.table_format == "f4" else table.rgba.astype(np.float16)
-            shape = (res_s, res_s, res_l)
-            check_table_size(shape, data.nbytes, self._probe.info)
+            shape = (table.res_s, table.res_s, table.res_l)
+            check_table_size(shape, data.nbytes, self._info())
             tex = self.ctx.texture3d(shape, 4, np.ascontiguousarray(data), dtype=self.table_format)
             tex.filter = (self._mgl.LINEAR, self._mgl.LINEAR)
             tex.repeat_x = tex.repeat_y = tex.repeat_z = False
@@ -137,10 +169,15 @@ class TableCache:
     def __len__(self):
         return len(self._tables)
 
+    def __contains__(self, key):
+        """Whether the table of ``key`` (:meth:`key`) is built and cached."""
+        return key in self._tables
+
     def release(self):
         for _, tex in self._tables.values():
             tex.release()
         self._tables.clear()
+        self._lazy = None
         if self._probe is not None:
             self._probe.release()
             self._probe = None
@@ -181,7 +218,7 @@ def _auto_scalar_axis(tf, s_range, res_s, info):
 def _warn_if_coarse(tf, table):
     """Warn (the user should change the table size) when sampling the transfer
     function at the table's texels smears more than 10 % of its extinction."""
-    res_s = table.rgba.shape[1]
+    res_s = table.res_s
     dev, need = table_smearing(tf, table.s_range, res_s,
                                axis_knots=table.knots if table.axis == "pieces" else None)
     if dev > 0.1:

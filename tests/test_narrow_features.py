@@ -7,6 +7,8 @@ axis (an even 128-texel table over the field's range, the previous default)
 these scenes gave RMSE 2.5-10.4/255 and max 102-244/255.
 """
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -46,10 +48,13 @@ def test_even_table_smears_the_band(renderer):
     err = image_error(r.render(sc, cam).image, ref)
     assert err["max_255"] > 10 * MAX, err
     # the default integration probes that table, finds it off and integrates
-    # per fragment instead
+    # per fragment instead; the table is then neither built nor drawn, so
+    # nothing is said about its resolution
     auto = renderer(w, h, table_axis="uniform")
-    with pytest.warns(RuntimeWarning, match="narrower than the pre-integration table"):
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
         sa = auto.scene(mesh, field=field, tf=tf)
+    assert not [m for m in said if "narrower than the pre-integration table" in str(m.message)]
     assert sa.integration == "pieces" and sa.table_error["tail_255"] > 10 * MAX
     fixed = image_error(auto.render(sa, cam).image, ref)
     assert fixed["rmse_255"] <= RMSE and fixed["max_255"] <= MAX, fixed

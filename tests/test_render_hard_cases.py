@@ -94,7 +94,7 @@ def test_features_narrower_than_the_table_warn(renderer):
     pts, tets = sorter.grid_tets(3)
     mesh = sorter.TetMesh(pts, tets, fields={"f": pts[:, 0] * 100})
     tf = TransferFunction(s=[0.0, 0.01, 0.02, 100.0], rgb=[[1, 0, 0]] * 4, tau=[0, 50, 0, 0])
-    even = renderer(W, H, table_axis="uniform")
+    even = renderer(W, H, table_axis="uniform", integration="table")
     with pytest.warns(RuntimeWarning, match="smeared"):
         even.render(even.scene(mesh, field="f", tf=tf), Camera.default(mesh))
     r = renderer(W, H)
