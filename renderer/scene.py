@@ -105,6 +105,7 @@ class Scene:
         self.table_error = None
         self.integration = None
         self._probed = None
+        self._integration_asked = None
         self._visible = None
         self._values = None
         self._missing_cells = None
@@ -202,13 +203,14 @@ class Scene:
         self.timings["field"] = time.perf_counter() - t0
         tf = _tf if _tf is not None else self.tf
         if tf is not None:
-            self.set_tf(tf)
+            self.set_tf(tf, integration=self._integration_asked)
 
     @current
     def set_tf(self, tf, integration=None):
         """Use transfer function ``tf``: the culling mask and how segments are
-        integrated (``integration``, default the renderer's; a distributed
-        render passes the choice all ranks agreed on).  "table": the
+        integrated (``integration``, default the renderer's, kept by later
+        :meth:`set_field` calls; a distributed render passes the choice all
+        ranks agreed on).  "table": the
         pre-integration table (cached by ``tf.key()`` and the range it
         covers); "pieces": no table, only a check that the function's control
         points fit (:class:`~tetsprite.renderer.pieces.TooManyControlPointsError`);
@@ -259,8 +261,12 @@ class Scene:
                         raise
                     logger.warning("integration auto -> pieces: %s", exc)
                     error = dict(error, choice="pieces")
+                    self._probed = (key, error)         # not asked for again
                 t_table = time.perf_counter() - t0
+            if mode == "auto" and error["choice"] == "pieces":
+                self.renderer.tables.forget_lazy(key)
         self.tf, self._visible, self.table_error = tf, visible, error
+        self._integration_asked = integration
         self.table, self.table_texture = table, texture
         #: "table" or "pieces": how this scene's segments are integrated.
         self.integration = "table" if table is not None else "pieces"

@@ -125,6 +125,12 @@ class TableCache:
             self._lazy = (key, LazyTable(tf, self._plan(tf, s_range, max_length)))
         return self._lazy[1]
 
+    def forget_lazy(self, key):
+        """Drop the :meth:`lazy` table of ``key`` (its integrated pairs), as
+        when the pieces replace it."""
+        if self._lazy is not None and self._lazy[0] == key:
+            self._lazy = None
+
     def get(self, tf, s_range, max_length, in_use=()):
         """(PreintegrationTable, 3D texture) for ``tf`` over ``s_range`` with
         segments up to ``max_length``.  ``in_use``: textures live scenes hold
@@ -133,15 +139,16 @@ class TableCache:
         key = self.key(tf, s_range, max_length)
         hit = self._tables.pop(key, None)
         if hit is None:
-            if self._lazy is not None and self._lazy[0] == key:
-                table = self._lazy[1].build()
-            else:
-                table = build_table(tf, self._plan(tf, s_range, max_length))
+            lazy = self._lazy[1] if self._lazy is not None and self._lazy[0] == key else None
+            plan = lazy.plan if lazy is not None else self._plan(tf, s_range, max_length)
+            shape = (plan.res_s, plan.res_s, plan.res_l)
+            texel_bytes = 16 if self.table_format == "f4" else 8
+            # refused before it is built (the plan knows the shape)
+            check_table_size(shape, texel_bytes * int(np.prod(shape)), self._info())
+            table = lazy.build() if lazy is not None else build_table(tf, plan)
             self._lazy = None
             _warn_if_coarse(tf, table)
             data = table.rgba if self.table_format == "f4" else table.rgba.astype(np.float16)
-            shape = (table.res_s, table.res_s, table.res_l)
-            check_table_size(shape, data.nbytes, self._info())
             tex = self.ctx.texture3d(shape, 4, np.ascontiguousarray(data), dtype=self.table_format)
             tex.filter = (self._mgl.LINEAR, self._mgl.LINEAR)
             tex.repeat_x = tex.repeat_y = tex.repeat_z = False

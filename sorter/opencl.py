@@ -127,9 +127,10 @@ class BfsBuffers:
             self.xflag = self.xlist
         if k:
             # queued without waiting (the launches that read it follow on the
-            # in-order queue); the host array is kept until the next view
-            self._x_host = np.concatenate([extra.src, extra.succ, extra.dst]).astype(np.int32)
-            cl.enqueue_copy(self.env.queue, self.xlist, self._x_host, is_blocking=False)
+            # in-order queue); its event, which holds the host array and waits
+            # for the copy when dropped, is kept until the next view
+            host = np.concatenate([extra.src, extra.succ, extra.dst]).astype(np.int32)
+            self._x_copy = cl.enqueue_copy(self.env.queue, self.xlist, host, is_blocking=False)
 
     def set_user_ids(self, ids):
         """Map every order this search returns through ``ids`` (m,) int (the

@@ -42,7 +42,9 @@ def _child(path, conn):
     # process's own grows with every GL context and kernel build of the suite)
     with open("/proc/self/statm") as f:
         held = int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
-    resource.setrlimit(resource.RLIMIT_AS, (held + MEMORY_LIMIT, held + MEMORY_LIMIT))
+    hard = resource.getrlimit(resource.RLIMIT_AS)[1]
+    limit = held + MEMORY_LIMIT if hard == resource.RLIM_INFINITY else min(hard, held + MEMORY_LIMIT)
+    resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
     try:
         mesh = sorter.read_mesh(path, drop_degenerate=True)
         t = mesh.tets

@@ -161,6 +161,8 @@ def test_a_scene_can_be_told_how_to_integrate(renderer, deep_ball):
     assert sc.integration == "pieces"
     sc.set_tf(tf, integration="table")
     assert sc.integration == "table" and sc.table is not None and sc.table_error is None
+    sc.set_field(mesh.field("f"))          # a time step keeps what was asked for
+    assert sc.integration == "table"
     with pytest.raises(ValueError, match="integration must be one of"):
         sc.set_tf(tf, integration="exact")
     assert sc.integration == "table" and sc.table is not None
@@ -254,13 +256,18 @@ def test_a_table_the_driver_cannot_hold_falls_back_to_the_pieces(renderer, deep_
     mesh, deep, cam, _ = deep_ball
     r = renderer(32, 32)
 
+    asked = []
+
     def refuse(*args, **kwargs):
+        asked.append(args)
         raise TableTooLargeError("a table of 256x256x128 texels is too large here")
     monkeypatch.setattr(r, "table_for", refuse)
     with caplog.at_level("WARNING", logger="tetsprite.renderer"):
         sc = r.scene(mesh, field="f", tf=TransferFunction.from_colormap("viridis", (0.0, 1.0)))
     assert sc.integration == "pieces" and sc.table_error["choice"] == "pieces"
-    assert "too large" in caplog.text
+    assert "too large" in caplog.text and len(asked) == 1
+    sc.set_field(mesh.field("f"))            # a time step: the refusal is remembered
+    assert sc.integration == "pieces" and len(asked) == 1
     # with an explicit table the refusal stands
     t = renderer(32, 32, integration="table")
     monkeypatch.setattr(t, "table_for", refuse)

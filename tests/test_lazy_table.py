@@ -87,8 +87,8 @@ def test_auto_builds_only_the_table_it_keeps(renderer):
     assert sc.integration == "pieces"
     assert key not in r.tables and sc.timings["table"] == 0.0    # nothing built or uploaded
     assert sc.timings["integration_probe"] > 0
-    lazy = r.tables.lazy(deep, sc._s_range(deep), sc.max_length)
-    assert 0 < lazy.pairs_integrated < lazy.res_s ** 2
+    # the probe's pairs are not kept once the pieces replace the table
+    assert r.tables.lazy(deep, sc._s_range(deep), sc.max_length).pairs_integrated == 0
     gentle = TransferFunction.from_colormap("viridis", mesh.field_range("f"), tau_max=1.0)
     sc.set_tf(gentle)
     assert sc.integration == "table" and sc.timings["table"] > 0
@@ -98,3 +98,26 @@ def test_auto_builds_only_the_table_it_keeps(renderer):
     assert np.array_equal(sc.table.rgba, plain.table.rgba)
     sc.release()
     plain.release()
+
+
+@pytest.mark.gl
+def test_a_table_too_large_for_the_driver_is_refused_before_it_is_built(renderer, monkeypatch):
+    from tetsprite.renderer import tables
+    from tetsprite.renderer.table_probe import TableTooLargeError
+    from tetsprite.sorter import TetMesh, grid_tets
+    pts, tets = grid_tets(3)
+    mesh = TetMesh(pts, tets, {"f": pts[:, 0]})
+    tf = TransferFunction.from_colormap("viridis", (0.0, 1.0), tau_max=1.0)
+    r = renderer(16, 16, integration="table")
+    checked, built = [], []
+
+    def refuse(shape, nbytes, info):
+        checked.append((shape, nbytes))
+        raise TableTooLargeError(f"a table of {shape} texels is too large here")
+    monkeypatch.setattr(tables, "check_table_size", refuse)
+    monkeypatch.setattr(tables, "build_table", lambda *a, **k: built.append(a))
+    monkeypatch.setattr(lazy_table, "build_table", lambda *a, **k: built.append(a))
+    with pytest.raises(TableTooLargeError, match="too large here"):
+        r.scene(mesh, field="f", tf=tf)
+    (shape, nbytes), = checked
+    assert built == [] and nbytes == 16 * shape[0] * shape[1] * shape[2]
