@@ -322,7 +322,8 @@ def measure_configs(scene, configs, orders, frames, ref=None, min_s=MIN_TIMED_S)
                             f"axis, {t.length_axis} lengths {t.min_length:.3g}..{t.max_length:.3g}",
                    "integration": sc.integration,
                    "table_probe": None if probe is None else
-                   {k: probe[k] for k in ("max_255", "tail_255", "rms_255", "samples", "choice")},
+                   {k: probe.get(k) for k in ("max_255", "tail_255", "rms_255", "samples", "choice",
+                                               "reason", "crossings")},
                    "render_s": statistics.median(renders), "render_min_s": min(renders),
                    "render_runs": [round(t, 7) for t in renders],
                    "draw_s": statistics.median(draws), "frames": len(renders), "setup_s": setup,

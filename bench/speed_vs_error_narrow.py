@@ -21,7 +21,8 @@ from ..renderer.transfer import TransferFunction
 from ..sorter.samples import grid_tets, seismic_field
 from ..sorter.view import Camera
 
-__all__ = ["NARROW_SCENES", "DEEP_SCENES", "narrow_tf", "ball_mesh", "grid_mesh", "narrow_scene"]
+__all__ = ["NARROW_SCENES", "DEEP_SCENES", "narrow_tf", "ramped_colour", "ball_mesh", "grid_mesh",
+           "narrow_scene"]
 
 #: Scene name -> (mesh, projection).
 NARROW_SCENES = {"narrow-ball-ortho": ("ball", False), "narrow-ball-persp": ("ball", True),
@@ -77,6 +78,19 @@ def narrow_tf(mesh, field="f", center=0.5, width=0.01, step=0.001, depth=2.0):
     rgb = np.array([ends[0], WARM, WARM, WARM, COLD, COLD, COLD, ends[1]])
     t = tau * np.array([0, 0, 1, 1, 1, 1, 0, 0], dtype=np.float64)
     return TransferFunction(lo + x * (hi - lo), rgb, t)
+
+
+def ramped_colour(tf):
+    """``tf`` with its colour ramped linearly over its inner control points
+    (from the second's colour to the last but one's), extinction unchanged:
+    the colour then changes where the extinction ramps, so the per-fragment
+    pieces need the quadrature (:func:`~tetsprite.renderer.pieces.needs_quadrature`)
+    and ``integration="auto"`` probes the table."""
+    s = np.asarray(tf.s)
+    rgb = np.array(tf.rgb, np.float64)
+    t = np.clip((s - s[1]) / (s[-2] - s[1]), 0.0, 1.0)[1:-1, None]
+    rgb[1:-1] = (1 - t) * rgb[1] + t * rgb[-2]
+    return TransferFunction(s, rgb, tf.tau, scale=tf.scale)
 
 
 def narrow_scene(name):

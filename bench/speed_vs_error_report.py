@@ -16,7 +16,7 @@ from .speed_vs_error_common import (
 )
 
 from ..renderer.draw import HULL_MIN_SIZE
-from ..renderer.integration_choice import TAIL_TOLERANCE
+from ..renderer.integration_choice import FAST_CROSSINGS, TAIL_TOLERANCE
 
 log = logging.getLogger("tetsprite.bench.speed_vs_error")
 
@@ -92,9 +92,11 @@ def markdown(report):
          "*per-fragment pieces* = no table: the fragment stage integrates the transfer "
          "function's linear pieces each segment crosses (`Renderer(integration=\"pieces\")`, "
          "`renderer/pieces.py`); the default's *auto* integration takes the table or these pieces "
-         "per scene, probing the table on 4096 segments of the visible cells against the exact "
-         "integral and taking the pieces where the largest 1 % of their errors average more than "
-         f"{255 * TAIL_TOLERANCE:.3g}/255 "
+         "per scene from 4096 segments of the visible cells: the pieces for speed where the "
+         "function needs no quadrature and the segments cross at most "
+         f"{FAST_CROSSINGS:g} of its control points on average, else the table probed on them "
+         "against the exact integral, the pieces where the largest 1 % of its errors average "
+         f"more than {255 * TAIL_TOLERANCE:.3g}/255 "
          "(`renderer/integration_choice.py`); *table integration* = the table whatever its error, "
          "as every row that asks for another table (resolution, scalar or length axis) draws "
          "with the table it asks for. "
@@ -143,10 +145,16 @@ def markdown(report):
             L += [f"Default table: {sc['default_table']}.", ""]
         if sc.get("default_probe"):
             pr = sc["default_probe"]
-            L += [f"Default integration: auto -> **{sc['default_integration']}** (the table probed "
-                  f"on {pr['samples']:,} segments of visible cells: off by "
-                  f"{pr.get('tail_255', float('nan')):.3g}/255 on the largest 1 %, the pieces "
-                  f"above {255 * TAIL_TOLERANCE:.3g}/255; at most {pr['max_255']:.3g}/255).", ""]
+            if pr.get("reason") == "speed":
+                why = (f"for speed: a function without quadrature whose control points "
+                       f"{pr['samples']:,} segments of visible cells cross {pr['crossings']:.2g} "
+                       f"times on average, at most {FAST_CROSSINGS:g}; the table not probed")
+            else:
+                why = (f"the table probed on {pr['samples']:,} segments of visible cells: off by "
+                       f"{pr.get('tail_255', float('nan')):.3g}/255 on the largest 1 %, the "
+                       f"pieces above {255 * TAIL_TOLERANCE:.3g}/255; at most "
+                       f"{pr['max_255']:.3g}/255")
+            L += [f"Default integration: auto -> **{sc['default_integration']}** ({why}).", ""]
         L += ["| configuration | varies | frame ms | vs default (95 % interval) | sort ms | "
               "render ms | draw ms | RMSE/255 | max/255 | n drawn | quads | hull | table s | front |",
               "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|:-:|"]

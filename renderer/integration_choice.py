@@ -40,12 +40,35 @@ so :data:`TAIL_TOLERANCE` is the accuracy goal's 2/255 over 16.  It errs
 towards the pieces: a segment's error counts fully even where what lies in
 front hides it (a 24^3 grid under the band at depth 300: the tail says
 pieces, the table's image is within 0.03/255).
+
+The pieces are also taken for speed, before the table is probed, where
+they cost about what the table's lookup does (:func:`fast_pieces`): a
+function on a linear scale whose pieces need no quadrature
+(:func:`~.pieces.needs_quadrature`: the program is then a few closed forms
+per piece), whose features made the table grow past the renderer's
+``table_res`` (its planned axes are longer: narrow features, so a larger
+table to build and to read) and whose control points the probed segments
+cross :data:`FAST_CROSSINGS` times or fewer on average (:func:`crossings`;
+each one crossed is one more trip through the fragment stage's loop).
+Calibration (llvmpipe, 2 cores; table and pieces interleaved in one
+process, 96^2 and 256^2): on the 10 such scenes measured (the 20k-point
+ball and 4^3 to 24^3 grids under the narrow and deep bands and under
+functions of 2-31 constant-colour bands; 0.04-0.96 crossings, tables of
+141-192 texels per scalar axis or 112-128 lengths) the pieces drew at
+0.76-1.04x the table's frame time, with no trend in the crossings (and
+they are exact, and no table is built: 0.3-2 s).  Where the table kept the
+renderer's size the lean pieces measured 0.83-1.12x (1.12x: the 1.25M-tet
+grid, every cell visible under viridis), so the table stays there; at
+1.62-6.1 crossings (31 bands on 2^3-8^3 grids) they measured 1.52-1.92x.
+Functions that need the quadrature (colour and extinction ramping together,
+the wide bands of the speed-vs-error report) drew at 1.44-1.62x and keep
+the table where it is accurate.
 """
 
 import numpy as np
 
-__all__ = ["SAMPLES", "SEED", "TAIL", "TAIL_TOLERANCE", "sample_segments", "table_error",
-           "choose"]
+__all__ = ["SAMPLES", "SEED", "TAIL", "TAIL_TOLERANCE", "FAST_CROSSINGS", "sample_segments",
+           "table_error", "crossings", "fast_pieces", "choose"]
 
 #: Segments probed per scene and transfer function.
 SAMPLES = 4096
@@ -56,6 +79,9 @@ TAIL = 0.01
 #: The tail's mean error (opacity and premultiplied colour, 0..1) above
 #: which "auto" integrates per fragment: 2/255 / 16.
 TAIL_TOLERANCE = 0.125 / 255.0
+#: Mean control points crossed per probed segment up to which "auto" takes
+#: the pieces for speed (functions on a linear scale without quadrature).
+FAST_CROSSINGS = 1.0
 
 # The three other faces of each vertex's opposite face: face k leaves vertex k out.
 _FACES = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
@@ -125,6 +151,34 @@ def table_error(table, tf, segments, texel_dtype=None) -> dict:
     tail = np.partition(d, len(d) - k)[len(d) - k:]
     return {"max_255": float(d.max()), "tail_255": float(tail.mean()),
             "rms_255": float(np.sqrt(np.mean(d * d))), "samples": int(len(d))}
+
+
+def crossings(tf, segments) -> float:
+    """The mean number of ``tf``'s control points strictly inside each
+    segment's field interval (``segments`` as :func:`sample_segments`
+    returns them): the extra pieces the fragment stage integrates per
+    segment.  0 for no segments."""
+    s0, s1, _ = segments
+    if len(s0) == 0:
+        return 0.0
+    lo, hi = np.minimum(s0, s1), np.maximum(s0, s1)
+    s = np.asarray(tf.s, np.float64)
+    inside = np.searchsorted(s, hi, "left") - np.searchsorted(s, lo, "right")
+    return float(np.maximum(inside, 0).mean())
+
+
+def fast_pieces(tf, segments, fits_pieces: bool, table_grew: bool = True):
+    """``(fast, crossed)``: whether the pieces draw about as fast as the
+    table for ``tf`` on ``segments``: they fit, the scale is linear, no
+    piece needs the quadrature, the table had to grow past the renderer's
+    resolution for the function's features (``table_grew``) and
+    :func:`crossings` is at most :data:`FAST_CROSSINGS`; and the crossings
+    (None where the other conditions already fail)."""
+    from .pieces import needs_quadrature
+    if not (fits_pieces and table_grew) or tf.scale != "linear" or needs_quadrature(tf):
+        return False, None
+    crossed = crossings(tf, segments)
+    return crossed <= FAST_CROSSINGS, crossed
 
 
 def choose(error, fits_pieces: bool) -> str:

@@ -51,9 +51,10 @@ class Scene:
         ``topology``)
     integration : "table" or "pieces", how the segments are integrated (the
         renderer's ``integration``, "auto" resolved by :meth:`set_tf`)
-    table_error : dict or None, with ``integration="auto"`` the table's
-        probed error (``max_255``, ``tail_255``, ``rms_255``, ``samples``, ``choice``;
-        :mod:`tetsprite.renderer.integration_choice`)
+    table_error : dict or None, with ``integration="auto"`` what the choice
+        was made on (``choice``, ``reason``, ``samples``, ``crossings`` and the
+        table's probed ``max_255``, ``tail_255``, ``rms_255``, None where the
+        pieces were taken for speed; :meth:`set_tf`)
     last_sort : the SortResult of the last :meth:`sort`
     """
 
@@ -214,9 +215,12 @@ class Scene:
         pre-integration table (cached by ``tf.key()`` and the range it
         covers); "pieces": no table, only a check that the function's control
         points fit (:class:`~tetsprite.renderer.pieces.TooManyControlPointsError`);
-        "auto": the table, probed on segments of the visible cells
-        (:mod:`~tetsprite.renderer.integration_choice`) before it is built
-        (only the texels the probe reads are integrated,
+        "auto": the pieces where they draw about as fast as the table
+        (a function without quadrature, narrow features that make the table
+        grow, control points the segments of the visible cells seldom
+        cross), else the table, probed on those
+        segments (:mod:`~tetsprite.renderer.integration_choice`) before it is
+        built (only the texels the probe reads are integrated,
         :mod:`~tetsprite.renderer.lazy_table`), or the pieces where it is off
         by more than the probe's tolerance or cannot be built
         (:class:`~tetsprite.renderer.table_probe.TableTooLargeError`); a table
@@ -248,8 +252,7 @@ class Scene:
                 if last is not None and last[0] == key:
                     error = last[1]
                 else:
-                    lazy = self.renderer.tables.lazy(tf, s_range, self.max_length)
-                    error = self._probe_table(lazy, tf, visible)
+                    error = self._probe(tf, visible, s_range)
                 self._probed = (key, error)
                 t_probe = time.perf_counter() - t0
             if mode == "table" or error["choice"] == "table":
@@ -260,7 +263,7 @@ class Scene:
                     if mode != "auto" or not _fits_pieces(tf):
                         raise
                     logger.warning("integration auto -> pieces: %s", exc)
-                    error = dict(error, choice="pieces")
+                    error = dict(error, choice="pieces", reason="table too large")
                     self._probed = (key, error)         # not asked for again
                 t_table = time.perf_counter() - t0
             if mode == "auto" and error["choice"] == "pieces":
@@ -274,12 +277,20 @@ class Scene:
         if t_probe is not None:
             self.timings["integration_probe"] = t_probe
 
-    def _probe_table(self, table, tf, visible):
-        """:func:`~.integration_choice.table_error` of ``table`` on segments of
-        this scene's cells that ``visible`` (None: all) leaves visible, with
-        the choice "auto" makes (``"choice"``); logged, and a warning where
-        the table is off by more than the tolerance but the function has too
-        many control points for the pieces."""
+    def _probe(self, tf, visible, s_range):
+        """What "auto" takes for ``tf`` (:mod:`~.integration_choice`), from
+        segments of this scene's cells that ``visible`` (None: all) leaves
+        visible: the pieces for speed where they cost about what the table
+        does (:func:`~.integration_choice.fast_pieces`; no table is looked
+        at), else by the table's probed error
+        (:func:`~.integration_choice.table_error` on the lazy table, only
+        the texels read integrated).  Returns the dict :attr:`table_error`
+        holds: ``choice``, ``reason`` ("speed" or "accuracy"), ``samples``,
+        ``crossings`` (None where the function does not qualify) and the
+        table's ``max_255``, ``tail_255``, ``rms_255`` (None where it was not
+        probed).  Logged, and a warning where the table is off by more than
+        the tolerance but the function has too many control points for the
+        pieces."""
         cells = None
         if visible is not None or self._missing_cells is not None:
             keep = np.ones(self.mesh.n_cells, bool) if visible is None else visible.copy()
@@ -288,10 +299,22 @@ class Scene:
             cells = np.flatnonzero(keep)
         segments = integration_choice.sample_segments(self.mesh.local_points, self.mesh.tets,
                                                       self._values, cells)
+        fits = _fits_pieces(tf)
+        tables = self.renderer.tables
+        table = tables.lazy(tf, s_range, self.max_length)
+        grew = table.res_s > tables.res_s or table.res_l > tables.res_l
+        fast, crossed = integration_choice.fast_pieces(tf, segments, fits, grew)
+        if fast:
+            logger.info("integration auto -> pieces: a function without quadrature, %.3g control "
+                        "points crossed per segment (at most %.3g), on %d segments of visible "
+                        "cells", crossed, integration_choice.FAST_CROSSINGS, len(segments[0]))
+            return {"max_255": None, "tail_255": None, "rms_255": None,
+                    "samples": int(len(segments[0])), "crossings": crossed,
+                    "choice": "pieces", "reason": "speed"}
         texel = np.float16 if self.renderer.table_format == "f2" else None
         err = integration_choice.table_error(table, tf, segments, texel)
-        fits = _fits_pieces(tf)
         err["choice"] = integration_choice.choose(err, fits)
+        err["reason"], err["crossings"] = "accuracy", crossed
         limit = 255.0 * integration_choice.TAIL_TOLERANCE
         logger.info("integration auto -> %s: the %dx%dx%d table, on %d segments of visible cells, "
                     "is off by %.3g/255 on the largest 1 %% (tolerance %.3g/255), at most "

@@ -172,14 +172,15 @@ def test_three_ranks_spx_non_convex(tmp_path, renderer):
 
 
 def test_every_rank_integrates_as_the_rank_that_needs_the_pieces(tmp_path, renderer):
-    """A deep narrow band in one half of a slab: under integration "auto"
+    """A deep narrow band in one half of a slab, its colour ramping with its
+    extinction (so that "auto" probes the table): under integration "auto"
     the rank holding it takes the per-fragment pieces, the other's probe
     alone would keep the table; both must draw with the pieces."""
-    from tetsprite.bench.speed_vs_error_narrow import narrow_tf
+    from tetsprite.bench.speed_vs_error_narrow import narrow_tf, ramped_colour
     pts, tets = grid_tets(12, 6, 6, bounds=((0, 0, 0), (2, 1, 1)))
     values = pts[:, 0] + 0.3 * pts[:, 1]
     mesh = TetMesh(pts, tets, {"f": values})
-    tf = narrow_tf(mesh, center=0.8, depth=50.0)
+    tf = ramped_colour(narrow_tf(mesh, center=0.8, depth=100.0))
     # the premise: probed apart, the two pieces choose differently
     r = renderer(*SIZE, **OPTIONS)
     part = kd_partition(mesh.points, mesh.tets, 2, {"f": values})

@@ -1,24 +1,29 @@
-"""Renderer(integration="auto"), the default: the table where its lookup,
-probed on segments of the scene's visible cells, is close to the exact
-integral (the mean of the largest 1 % of its errors within 0.125/255), the
-per-fragment pieces where it is not.
+"""Renderer(integration="auto"), the default: the per-fragment pieces where
+they draw about as fast as the table (a function on a linear scale without
+quadrature whose control points the scene's segments seldom cross), else
+the table where its lookup, probed on segments of the scene's visible
+cells, is close to the exact integral (the mean of the largest 1 % of its
+errors within 0.125/255), the pieces where it is not.
 
 Judged against the exact reference (renderer.render_reference): a Delaunay
-ball under a narrow band of optical depth ~50 across (the table is off by
-several /255 there), the narrow-band scene of the speed-vs-error report
-(the table is kept, so the frame is the table's), a function with too many
-control points for the pieces, and a change of function on one scene.
+ball under a narrow band of optical depth ~100 across whose colour ramps
+with its extinction (the quadrature's case; the table is off by several
+/255 there), the narrow-band scene of the speed-vs-error report (constant
+colours on the ramps: the pieces for speed, the same frame as
+``integration="pieces"``; with the colour ramped, the table is kept), a
+function with too many control points for the pieces, and a change of
+function on one scene.
 """
 
 import numpy as np
 import pytest
 
 from tetsprite import sorter
-from tetsprite.bench.speed_vs_error_narrow import ball_mesh, narrow_tf
+from tetsprite.bench.speed_vs_error_narrow import ball_mesh, narrow_tf, ramped_colour
 from tetsprite.renderer import integration_choice as ic
 from tetsprite.renderer.exact import render_reference
 from tetsprite.renderer.image import image_error
-from tetsprite.renderer.pieces import MAX_POINTS, TooManyControlPointsError
+from tetsprite.renderer.pieces import MAX_POINTS, TooManyControlPointsError, needs_quadrature
 from tetsprite.renderer.table_probe import TableTooLargeError
 from tetsprite.renderer.preintegration import preintegrate
 from tetsprite.renderer.transfer import TransferFunction
@@ -45,9 +50,11 @@ def _resampled(tf, n):
 @pytest.fixture(scope="module")
 def deep_ball():
     """(mesh, tf, cam, exact 96^2 image): a 20k-point ball, a 1 %-wide band of
-    optical depth ~50 across at the median gradient."""
+    optical depth ~100 across at the median gradient, its colour ramped with
+    its extinction (so the table is probed)."""
     mesh = ball_mesh()
-    tf = narrow_tf(mesh, depth=50.0)
+    tf = ramped_colour(narrow_tf(mesh, depth=100.0))
+    assert needs_quadrature(tf)
     cam = Camera.orbit(mesh, 30, 20)
     return mesh, tf, cam, render_reference(mesh, "f", tf, cam, 96, 96)
 
@@ -105,6 +112,33 @@ def test_the_probe_measures_the_lookup_against_the_exact_integral():
     assert ic.choose(err, fits_pieces=True) == "pieces"
     assert ic.choose(err, fits_pieces=False) == "table"
     assert err["max_255"] >= err["tail_255"] > 255 * ic.TAIL_TOLERANCE
+
+
+def test_crossings_count_the_control_points_inside_each_segment():
+    tf = TransferFunction([0.0, 0.2, 0.5, 0.9], np.ones((4, 3)), [1.0, 1.0, 1.0, 1.0])
+    s0 = np.array([0.1, 0.6, 0.0, 0.3, 0.95, 0.2])
+    s1 = np.array([0.15, 0.1, 1.0, 0.3, 0.91, 0.5])     # 0, 2, 3, 0, 0, 0 (ends not inside)
+    assert ic.crossings(tf, (s0, s1, np.ones(6))) == pytest.approx(5 / 6)
+    assert ic.crossings(tf, (np.zeros(0), np.zeros(0), np.zeros(0))) == 0.0
+
+
+def test_the_pieces_are_taken_for_speed_only_without_quadrature_and_few_crossings():
+    flat = np.ones((4, 3))
+    lean = TransferFunction([0.0, 0.4, 0.6, 1.0], flat, [0.0, 5.0, 5.0, 0.0])
+    few = (np.array([0.1, 0.5]), np.array([0.3, 0.7]), np.ones(2))       # 0 and 1 crossed
+    many = (np.array([0.0, 0.1]), np.array([1.0, 0.9]), np.ones(2))      # 2 and 2
+    assert ic.fast_pieces(lean, few, fits_pieces=True) == (True, 0.5)
+    assert ic.fast_pieces(lean, many, fits_pieces=True) == (False, 2.0)
+    assert ic.fast_pieces(lean, few, fits_pieces=False) == (False, None)
+    # a table of the renderer's size is cheap to read: it stays
+    assert ic.fast_pieces(lean, few, True, table_grew=False) == (False, None)
+    # colour and extinction ramping together: the quadrature's program
+    ramp = TransferFunction([0.0, 0.4, 0.6, 1.0], [[1, 0, 0], [0, 1, 0], [0, 1, 0], [0, 0, 1]],
+                            [0.0, 5.0, 5.0, 0.0])
+    assert needs_quadrature(ramp) and ic.fast_pieces(ramp, few, True) == (False, None)
+    # a log scale cuts pieces further: not counted, so not taken for speed
+    log = TransferFunction([0.1, 0.4, 0.6, 1.0], flat, [0.0, 5.0, 5.0, 0.0], scale="log")
+    assert ic.fast_pieces(log, few, True) == (False, None)
     assert ic.choose({"tail_255": 0.1, "max_255": 5.0}, fits_pieces=True) == "table"
 
 
@@ -118,6 +152,7 @@ def test_deep_band_takes_the_pieces_and_meets_the_goal(renderer, deep_ball, tmp_
     assert auto.integration == "auto" and sc.integration == "pieces"
     assert sc.table is None and sc.table_texture is None
     assert sc.table_error["choice"] == "pieces" and sc.table_error["samples"] == ic.SAMPLES
+    assert sc.table_error["reason"] == "accuracy" and sc.table_error["crossings"] is None
     assert sc.table_error["tail_255"] > 255 * ic.TAIL_TOLERANCE
     assert sc.timings["integration_probe"] > 0
     err = image_error(auto.render(sc, cam).image, ref)
@@ -139,7 +174,8 @@ def test_a_half_float_table_is_probed_as_the_gpu_reads_it(renderer):
     mesh = _grid(6)
     f = mesh.field("f")
     tf = TransferFunction.from_colormap("viridis", field_range=(float(f.min()), float(f.max())),
-                                        tau_max=40.0, opacity="flat")
+                                        tau_max=40.0, opacity="ramp")
+    assert needs_quadrature(tf)                  # else the pieces are taken for speed
     segments = ic.sample_segments(mesh.local_points, mesh.tets, f)
     got = {}
     for fmt, texel in (("f4", None), ("f2", np.float16)):
@@ -172,14 +208,37 @@ def test_a_scene_can_be_told_how_to_integrate(renderer, deep_ball):
 
 
 @pytest.mark.gl
-def test_narrow_band_keeps_the_table(renderer):
+def test_narrow_band_takes_the_pieces_for_speed(renderer):
     from tetsprite.bench.speed_vs_error_narrow import narrow_scene
     mesh, field, tf, cam, w, h, _ = narrow_scene("narrow-ball-ortho")
+    assert not needs_quadrature(tf)
+    auto, exact = renderer(w, h), renderer(w, h, integration="pieces")
+    sa, sp = auto.scene(mesh, field=field, tf=tf), exact.scene(mesh, field=field, tf=tf)
+    e = sa.table_error
+    assert sa.integration == "pieces" and sa.table is None and e["reason"] == "speed"
+    assert 0 < e["crossings"] <= ic.FAST_CROSSINGS and e["samples"] == ic.SAMPLES
+    assert e["tail_255"] is None and e["max_255"] is None       # the table was not looked at
+    key = auto.tables.key(tf, sa._s_range(tf), sa.max_length)
+    lazy = auto.tables._lazy
+    assert key not in auto.tables and (lazy is None or lazy[0] != key)    # nor built, nor probed
+    np.testing.assert_array_equal(auto.render(sa, cam).image, exact.render(sp, cam).image)
+    sa.release()
+    sp.release()
+
+
+@pytest.mark.gl
+def test_narrow_band_with_ramped_colour_keeps_the_table(renderer):
+    """The same band with its colour ramping where its extinction does: the
+    pieces need the quadrature, the table is probed, found accurate and kept
+    (the same table as ``integration="table"``, so the same frame)."""
+    from tetsprite.bench.speed_vs_error_narrow import narrow_scene
+    mesh, field, tf, cam, w, h, _ = narrow_scene("narrow-ball-ortho")
+    tf = ramped_colour(tf)
     auto, table = renderer(w, h), renderer(w, h, integration="table")
     sa, st = auto.scene(mesh, field=field, tf=tf), table.scene(mesh, field=field, tf=tf)
     assert sa.integration == "table" and sa.table is not None
+    assert sa.table_error["reason"] == "accuracy"
     assert sa.table_error["tail_255"] <= 255 * ic.TAIL_TOLERANCE
-    # the same table, so the same frame
     assert sa.table.rgba.shape == st.table.rgba.shape
     np.testing.assert_array_equal(auto.render(sa, cam).image, table.render(st, cam).image)
     sa.release()

@@ -26,15 +26,19 @@ def test_narrow_band_at_default_settings(renderer, name, tmp_path):
     mesh, field, tf, cam, w, h, _ = narrow_scene(name)
     ref = render_reference(mesh, field, tf, cam, w, h)
     assert ref[..., 3].max() > 0.5            # the band is there, and opaque somewhere
-    r = renderer(w, h)
-    img = r.render(r.scene(mesh, field=field, tf=tf), cam).image
-    err = image_error(img, ref)
-    if not (err["rmse_255"] <= RMSE and err["max_255"] <= MAX):
-        save_png(img, tmp_path / "ours.png")
-        save_png(ref, tmp_path / "reference.png")
-        save_png(np.abs(img - ref) * 16, tmp_path / "diff16.png")
-    assert err["rmse_255"] <= RMSE, err
-    assert err["max_255"] <= MAX, err
+    # the default (the pieces, for speed) and the table it would otherwise take
+    for how in ("auto", "table"):
+        r = renderer(w, h, integration=how)
+        sc = r.scene(mesh, field=field, tf=tf)
+        assert sc.integration == ("pieces" if how == "auto" else "table")
+        img = r.render(sc, cam).image
+        err = image_error(img, ref)
+        if not (err["rmse_255"] <= RMSE and err["max_255"] <= MAX):
+            save_png(img, tmp_path / f"{how}.png")
+            save_png(ref, tmp_path / "reference.png")
+            save_png(np.abs(img - ref) * 16, tmp_path / f"{how}-diff16.png")
+        assert err["rmse_255"] <= RMSE, (how, err)
+        assert err["max_255"] <= MAX, (how, err)
 
 
 def test_even_table_smears_the_band(renderer):
@@ -47,14 +51,14 @@ def test_even_table_smears_the_band(renderer):
         sc = r.scene(mesh, field=field, tf=tf)
     err = image_error(r.render(sc, cam).image, ref)
     assert err["max_255"] > 10 * MAX, err
-    # the default integration probes that table, finds it off and integrates
-    # per fragment instead; the table is then neither built nor drawn, so
-    # nothing is said about its resolution
+    # the default integration takes the pieces here (for speed: the band's
+    # pieces need no quadrature); the table is then neither built nor drawn,
+    # so nothing is said about its resolution
     auto = renderer(w, h, table_axis="uniform")
     with warnings.catch_warnings(record=True) as said:
         warnings.simplefilter("always")
         sa = auto.scene(mesh, field=field, tf=tf)
     assert not [m for m in said if "narrower than the pre-integration table" in str(m.message)]
-    assert sa.integration == "pieces" and sa.table_error["tail_255"] > 10 * MAX
+    assert sa.integration == "pieces" and sa.table_error["reason"] == "speed"
     fixed = image_error(auto.render(sa, cam).image, ref)
     assert fixed["rmse_255"] <= RMSE and fixed["max_255"] <= MAX, fixed

@@ -136,7 +136,8 @@ def test_default_renderer_takes_more_layers_and_matches_the_reference(renderer, 
 @pytest.mark.gl
 def test_the_layers_taken_are_logged(renderer, caplog):
     mesh, tf = narrow_step_grid()
-    r = renderer(17, 17)                          # a renderer of its own: a table not cached
+    r = renderer(17, 17, integration="table")    # its own renderer (a table not cached); the
+    # table asked for: under "auto" this narrow function takes the pieces
     with caplog.at_level(logging.INFO, logger="tetsprite.renderer.tables"):
         sc = r.scene(mesh, field="f", tf=tf)
     n = sc.table.rgba.shape[0]
