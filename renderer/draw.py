@@ -169,13 +169,15 @@ class Renderer:
         Count the fragments of every frame (``frame.statistics``; see
         :mod:`tetsprite.renderer.statistics`); costs some time.
     integration : {"auto", "table", "pieces"}
-        auto (default): per scene and transfer function, the table where it
-        is accurate, else the pieces: :meth:`Scene.set_tf` probes the table
-        on 4096 segments of the visible cells against the exact integral and
-        takes the pieces where the largest 1 % of their errors average more
-        than 0.125/255 (cells of high optical depth;
-        :mod:`tetsprite.renderer.integration_choice`;
-        ``scene.integration`` says which); table: one lookup in the
+        auto (default): per scene and transfer function, from 4096 segments
+        of the visible cells (:meth:`Scene.set_tf`,
+        :mod:`tetsprite.renderer.integration_choice`; ``scene.integration``
+        says which): the pieces where they draw about as fast as the table
+        (no quadrature, narrow features that grow the table, at most one
+        control point crossed per segment on average), else the table where
+        its lookup on those segments is accurate, else the pieces (the
+        largest 1 % of its errors average more than 0.125/255: cells of high
+        optical depth); table: one lookup in the
         pre-integration table (the options above); pieces: no table, the
         fragment stage integrates the transfer function's linear pieces the
         segment crosses (optical depth, transparency and the colour's

@@ -267,6 +267,13 @@ def test_tiny_scene_with_per_fragment_pieces(tmp_path, gl_or_skip):
               "scenes": [res], "skipped_scenes": [], "peer_note": "", "wall_s": 1.0,
               "machine": sve._machine("cpu", d["gl_renderer"], d["gl_version"])}
     assert "Default integration: auto -> **table**" in sve.markdown(report)
+    # the pieces taken for speed: no table figures to give, the crossings instead
+    fast = {"samples": 4096, "crossings": 0.85, "choice": "pieces", "reason": "speed",
+            "max_255": None, "tail_255": None, "rms_255": None}
+    report["scenes"] = [dict(res, default_integration="pieces", default_probe=fast)]
+    md = sve.markdown(report)
+    assert "Default integration: auto -> **pieces** (for speed:" in md
+    assert "cross 0.85 times on average" in md and "the table not probed" in md
 
 
 def test_missing_peer_module_is_a_reason_not_an_error(monkeypatch):

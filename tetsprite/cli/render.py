@@ -48,8 +48,10 @@ def add_parser(sub):
     r.add_argument("--integration", choices=INTEGRATIONS, default="auto",
                    help="ray segments: table = a pre-integration table lookup; pieces = the "
                         "transfer function's linear pieces integrated per fragment (no table; "
-                        f"at most {MAX_POINTS} control points); auto (default) = the table, or "
-                        "the pieces where the table, probed on the scene's segments, is off")
+                        f"at most {MAX_POINTS} control points); auto (default) = the pieces where "
+                        "they draw about as fast (narrow features without quadrature), else the "
+                        "table, or the pieces where the table, probed on the scene's segments, "
+                        "is off")
     r.add_argument("--backend", choices=["auto", "opencl", "numpy"], default="auto",
                    help="sort backend: auto uses OpenCL when a device exists")
     r.add_argument("--background", type=vec3, default=(0.0, 0.0, 0.0), help="r,g,b in [0, 1]")
