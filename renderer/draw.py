@@ -39,8 +39,9 @@ Decisions worth knowing:
 * **Per-fragment integration.** ``integration="pieces"`` builds no table:
   the fragment stage integrates the pieces of the transfer function its
   segment crosses (:mod:`~tetsprite.renderer.pieces`).  The default
-  ``"auto"`` takes it per scene where the table, probed on the scene's own
-  segments, is off (:mod:`~tetsprite.renderer.integration_choice`).
+  ``"auto"`` takes it per scene where it draws about as fast as the table,
+  or where the table, probed on the scene's own segments, is off
+  (:mod:`~tetsprite.renderer.integration_choice`).
 * **Sprite limit.** Per view, each cell's bounding sphere decides (numpy,
   conservative) whether its projection fits a point sprite of at most
   :attr:`Renderer.max_point_size` pixels; cells that do not, and cells
@@ -173,8 +174,9 @@ class Renderer:
         of the visible cells (:meth:`Scene.set_tf`,
         :mod:`tetsprite.renderer.integration_choice`; ``scene.integration``
         says which): the pieces where they draw about as fast as the table
-        (no quadrature, narrow features that grow the table, at most one
-        control point crossed per segment on average), else the table where
+        (a linear scale, no quadrature, features that grow the table, at
+        most one control point crossed per segment on average), else the
+        table where
         its lookup on those segments is accurate, else the pieces (the
         largest 1 % of its errors average more than 0.125/255: cells of high
         optical depth); table: one lookup in the

@@ -1,6 +1,7 @@
-"""``Renderer(integration="auto")``, the default: the pre-integration table
-where it is accurate on the scene, the per-fragment integration of the
-transfer function's pieces where it is not.
+"""``Renderer(integration="auto")``, the default: the per-fragment
+integration of the transfer function's pieces where it draws about as fast
+as the pre-integration table (below), else the table where it is accurate
+on the scene, and the pieces where it is not.
 
 The table is exact at its texels only; between them it interpolates the
 segment integral trilinearly in (entry value, exit value, length).  Where a
@@ -46,20 +47,24 @@ they cost about what the table's lookup does (:func:`fast_pieces`): a
 function on a linear scale whose pieces need no quadrature
 (:func:`~.pieces.needs_quadrature`: the program is then a few closed forms
 per piece), whose features made the table grow past the renderer's
-``table_res`` (its planned axes are longer: narrow features, so a larger
-table to build and to read) and whose control points the probed segments
+``table_res`` (more scalar texels for narrow features, or more length
+layers for deep ones: a larger table to build and to read) and whose
+control points the probed segments
 cross :data:`FAST_CROSSINGS` times or fewer on average (:func:`crossings`;
 each one crossed is one more trip through the fragment stage's loop).
-Calibration (llvmpipe, 2 cores; table and pieces interleaved in one
-process, 96^2 and 256^2): on the 10 such scenes measured (the 20k-point
-ball and 4^3 to 24^3 grids under the narrow and deep bands and under
-functions of 2-31 constant-colour bands; 0.04-0.96 crossings, tables of
-141-192 texels per scalar axis or 112-128 lengths) the pieces drew at
-0.76-1.04x the table's frame time, with no trend in the crossings (and
-they are exact, and no table is built: 0.3-2 s).  Where the table kept the
-renderer's size the lean pieces measured 0.83-1.12x (1.12x: the 1.25M-tet
-grid, every cell visible under viridis), so the table stays there; at
-1.62-6.1 crossings (31 bands on 2^3-8^3 grids) they measured 1.52-1.92x.
+Calibration (``tetsprite bench integration-speed``,
+bench/results/integration_speed.md: llvmpipe on 2 cores, table and pieces
+drawn in alternating rounds on one view): on the 11 scenes it takes the
+pieces for speed (the narrow and deep bands on the 20k-point ball and the
+24^3 grid, functions of 2-31 constant-colour bands on the ball and on 4^3-
+24^3 grids, the termination benchmark's functions on the 1.25M-tet grid;
+0.02-0.96 crossings) they drew at 0.76-1.03x the table's frame time, and
+1.11x on the smallest frame (3.5 ms, the 24^3 grid at 96^2), with no trend
+in the crossings; they are exact, and no table is built (0.3-4 s).  Where
+the table kept the renderer's size the lean pieces measured 0.85-1.07x
+(1.07x: the 1.25M-tet grid, every cell visible under viridis), so the table
+stays there; at 1.8-6.1 crossings (31 bands on 2^3-8^3 grids) they
+measured 1.54-1.69x.
 Functions that need the quadrature (colour and extinction ramping together,
 the wide bands of the speed-vs-error report) drew at 1.44-1.62x and keep
 the table where it is accurate.
@@ -154,10 +159,13 @@ def table_error(table, tf, segments, texel_dtype=None) -> dict:
 
 
 def crossings(tf, segments) -> float:
-    """The mean number of ``tf``'s control points strictly inside each
-    segment's field interval (``segments`` as :func:`sample_segments`
-    returns them): the extra pieces the fragment stage integrates per
-    segment.  0 for no segments."""
+    """The mean number of ``tf``'s control points (field units) strictly
+    inside each segment's field interval (``segments`` as
+    :func:`sample_segments` returns them): the pieces past the first that
+    the fragment stage walks for such a segment.  A proxy, calibrated as it
+    is: half the probed segments are cut short, and the mean is over
+    segments, not weighted by the fragments they stand for.  On a log scale
+    it leaves out the pieces' geometric cuts.  0 for no segments."""
     s0, s1, _ = segments
     if len(s0) == 0:
         return 0.0
@@ -167,15 +175,17 @@ def crossings(tf, segments) -> float:
     return float(np.maximum(inside, 0).mean())
 
 
-def fast_pieces(tf, segments, fits_pieces: bool, table_grew: bool = True):
+def fast_pieces(tf, segments, fits_pieces: bool, table_grew: bool):
     """``(fast, crossed)``: whether the pieces draw about as fast as the
-    table for ``tf`` on ``segments``: they fit, the scale is linear, no
-    piece needs the quadrature, the table had to grow past the renderer's
-    resolution for the function's features (``table_grew``) and
-    :func:`crossings` is at most :data:`FAST_CROSSINGS`; and the crossings
-    (None where the other conditions already fail)."""
+    table for ``tf`` on ``segments``: there are segments, the control points
+    fit, the scale is linear, no piece needs the quadrature, the table had
+    to grow past the renderer's ``table_res`` (``table_grew``: more scalar
+    texels or more length layers) and :func:`crossings` is at most
+    :data:`FAST_CROSSINGS`; and the crossings (None where the other
+    conditions already fail)."""
     from .pieces import needs_quadrature
-    if not (fits_pieces and table_grew) or tf.scale != "linear" or needs_quadrature(tf):
+    if (len(segments[0]) == 0 or not (fits_pieces and table_grew) or tf.scale != "linear"
+            or needs_quadrature(tf)):
         return False, None
     crossed = crossings(tf, segments)
     return crossed <= FAST_CROSSINGS, crossed

@@ -1,8 +1,9 @@
 """A pre-integration table whose texels are integrated when first read.
 
-``Renderer(integration="auto")`` probes the table on a few thousand of the
-scene's segments (:mod:`~tetsprite.renderer.integration_choice`) before it
-decides between the table and the per-fragment pieces.  Those lookups read
+``Renderer(integration="auto")``, where it does not take the per-fragment
+pieces for speed, probes the table on a few thousand of the scene's
+segments (:mod:`~tetsprite.renderer.integration_choice`) before it decides
+between the table and the pieces.  Those lookups read
 a few texels of a few (s_front, s_back) pairs: 1-25 % of the pairs of the
 speed-vs-error scenes' tables, and 2 of their 64-128 length layers each.
 Building the whole table first spent 2-4 s on a deep narrow band, where the

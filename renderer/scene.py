@@ -216,9 +216,9 @@ class Scene:
         covers); "pieces": no table, only a check that the function's control
         points fit (:class:`~tetsprite.renderer.pieces.TooManyControlPointsError`);
         "auto": the pieces where they draw about as fast as the table
-        (a function without quadrature, narrow features that make the table
-        grow, control points the segments of the visible cells seldom
-        cross), else the table, probed on those
+        (a function on a linear scale without quadrature, features that make
+        the table grow, control points the segments of the visible cells
+        seldom cross), else the table, probed on those
         segments (:mod:`~tetsprite.renderer.integration_choice`) before it is
         built (only the texels the probe reads are integrated,
         :mod:`~tetsprite.renderer.lazy_table`), or the pieces where it is off
@@ -226,7 +226,8 @@ class Scene:
         (:class:`~tetsprite.renderer.table_probe.TableTooLargeError`); a table
         the pieces replace is never built.  The
         probe runs once per function and table: a time step
-        (:meth:`set_field`) that keeps both keeps the choice.  What was taken
+        (:meth:`set_field`) that keeps both keeps the choice (the crossings
+        are not measured again).  What was taken
         is :attr:`integration`, the probe's figures :attr:`table_error`.  On
         an error nothing of the scene changes."""
         from .table_probe import TableTooLargeError

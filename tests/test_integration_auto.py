@@ -112,6 +112,7 @@ def test_the_probe_measures_the_lookup_against_the_exact_integral():
     assert ic.choose(err, fits_pieces=True) == "pieces"
     assert ic.choose(err, fits_pieces=False) == "table"
     assert err["max_255"] >= err["tail_255"] > 255 * ic.TAIL_TOLERANCE
+    assert ic.choose({"tail_255": 0.1, "max_255": 5.0}, fits_pieces=True) == "table"
 
 
 def test_crossings_count_the_control_points_inside_each_segment():
@@ -127,19 +128,21 @@ def test_the_pieces_are_taken_for_speed_only_without_quadrature_and_few_crossing
     lean = TransferFunction([0.0, 0.4, 0.6, 1.0], flat, [0.0, 5.0, 5.0, 0.0])
     few = (np.array([0.1, 0.5]), np.array([0.3, 0.7]), np.ones(2))       # 0 and 1 crossed
     many = (np.array([0.0, 0.1]), np.array([1.0, 0.9]), np.ones(2))      # 2 and 2
-    assert ic.fast_pieces(lean, few, fits_pieces=True) == (True, 0.5)
-    assert ic.fast_pieces(lean, many, fits_pieces=True) == (False, 2.0)
-    assert ic.fast_pieces(lean, few, fits_pieces=False) == (False, None)
+    none = (np.zeros(0), np.zeros(0), np.zeros(0))
+    assert ic.fast_pieces(lean, few, True, True) == (True, 0.5)
+    assert ic.fast_pieces(lean, many, True, True) == (False, 2.0)
+    assert ic.fast_pieces(lean, few, False, True) == (False, None)      # too many points
     # a table of the renderer's size is cheap to read: it stays
     assert ic.fast_pieces(lean, few, True, table_grew=False) == (False, None)
+    # no visible cells: nothing to say for speed (the probe's empty error keeps the table)
+    assert ic.fast_pieces(lean, none, True, True) == (False, None)
     # colour and extinction ramping together: the quadrature's program
     ramp = TransferFunction([0.0, 0.4, 0.6, 1.0], [[1, 0, 0], [0, 1, 0], [0, 1, 0], [0, 0, 1]],
                             [0.0, 5.0, 5.0, 0.0])
-    assert needs_quadrature(ramp) and ic.fast_pieces(ramp, few, True) == (False, None)
+    assert needs_quadrature(ramp) and ic.fast_pieces(ramp, few, True, True) == (False, None)
     # a log scale cuts pieces further: not counted, so not taken for speed
     log = TransferFunction([0.1, 0.4, 0.6, 1.0], flat, [0.0, 5.0, 5.0, 0.0], scale="log")
-    assert ic.fast_pieces(log, few, True) == (False, None)
-    assert ic.choose({"tail_255": 0.1, "max_255": 5.0}, fits_pieces=True) == "table"
+    assert ic.fast_pieces(log, few, True, True) == (False, None)
 
 
 # ------------------------------------------------------------------ rendering
@@ -212,7 +215,8 @@ def test_narrow_band_takes_the_pieces_for_speed(renderer):
     from tetsprite.bench.speed_vs_error_narrow import narrow_scene
     mesh, field, tf, cam, w, h, _ = narrow_scene("narrow-ball-ortho")
     assert not needs_quadrature(tf)
-    auto, exact = renderer(w, h), renderer(w, h, integration="pieces")
+    # a renderer of its own ("auto" asked for by name), so that no other test built the table
+    auto, exact = renderer(w, h, integration="auto"), renderer(w, h, integration="pieces")
     sa, sp = auto.scene(mesh, field=field, tf=tf), exact.scene(mesh, field=field, tf=tf)
     e = sa.table_error
     assert sa.integration == "pieces" and sa.table is None and e["reason"] == "speed"
@@ -324,6 +328,7 @@ def test_a_table_the_driver_cannot_hold_falls_back_to_the_pieces(renderer, deep_
     with caplog.at_level("WARNING", logger="tetsprite.renderer"):
         sc = r.scene(mesh, field="f", tf=TransferFunction.from_colormap("viridis", (0.0, 1.0)))
     assert sc.integration == "pieces" and sc.table_error["choice"] == "pieces"
+    assert sc.table_error["reason"] == "table too large"
     assert "too large" in caplog.text and len(asked) == 1
     sc.set_field(mesh.field("f"))            # a time step: the refusal is remembered
     assert sc.integration == "pieces" and len(asked) == 1

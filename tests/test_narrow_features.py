@@ -12,7 +12,7 @@ import warnings
 import numpy as np
 import pytest
 
-from tetsprite.bench.speed_vs_error_narrow import NARROW_SCENES, narrow_scene
+from tetsprite.bench.speed_vs_error_narrow import NARROW_SCENES, narrow_scene, ramped_colour
 from tetsprite.renderer.exact import render_reference
 from tetsprite.renderer.image import image_error, save_png
 
@@ -62,3 +62,9 @@ def test_even_table_smears_the_band(renderer):
     assert sa.integration == "pieces" and sa.table_error["reason"] == "speed"
     fixed = image_error(auto.render(sa, cam).image, ref)
     assert fixed["rmse_255"] <= RMSE and fixed["max_255"] <= MAX, fixed
+    # with the band's colour ramping where its extinction does, the pieces
+    # need the quadrature, so the table is probed: the probe finds the smear
+    ramped = ramped_colour(tf)
+    sr = auto.scene(mesh, field=field, tf=ramped)
+    assert sr.integration == "pieces" and sr.table_error["reason"] == "accuracy"
+    assert sr.table_error["tail_255"] > 10 * MAX

@@ -8,9 +8,9 @@ Stages (``RankStats.timings`` keys, seconds)::
     clip        rank 0: cells cut by the planes, clipped exactly (sorter.clip)
     scatter     rank 0 sends piece i to rank i (pickled numpy arrays)
     setup       per rank: GL context, upload, pre-integration table; under
-                integration "auto" each rank probes its table on its own
-                cells, then all ranks take the pieces if any rank did
-                (one image, one integration)
+                integration "auto" each rank chooses on its own cells, then
+                the ranks agree on one integration (one image, one
+                integration: :func:`_agreed_integration`)
     topology    per rank: faces and neighbours of its piece
     sort        per rank: exact visibility order of its piece (MPVO on a
                 convex piece, the exact mode on a non-convex one: "auto")
@@ -136,14 +136,23 @@ def _setup_piece(piece, tf, size, options, stats, stack):
 
 
 def _agreed_integration(comm, made):
-    """The integration every rank draws with (collective): the pieces when
-    any rank's scene took them (under "auto" each rank probes its own cells,
-    and the image must not join parts integrated two ways), else the table;
-    ranks without cells have no say.  None when no rank has cells."""
-    choices = comm.allgather(None if made is None else made[1].integration)
-    if "pieces" in choices:
+    """The integration every rank draws with (collective; under "auto" each
+    rank chooses on its own cells, and the image must not join parts
+    integrated two ways): the pieces when any rank's scene needs them (its
+    table off or too large, or the pieces asked for), or when every rank
+    took them for speed; else the table (a rank that took the pieces only
+    for speed draws with the table, as fast for it, rather than slow the
+    others down).  Ranks without cells have no say.  None when no rank has
+    cells."""
+    def said(scene):
+        why = (scene.table_error or {}).get("reason")
+        return scene.integration, why
+    choices = [c for c in comm.allgather(None if made is None else said(made[1])) if c is not None]
+    if not choices:
+        return None
+    if any(how == "pieces" and why != "speed" for how, why in choices):
         return "pieces"
-    return "table" if "table" in choices else None
+    return "pieces" if all(how == "pieces" for how, _ in choices) else "table"
 
 
 def _draw_piece(made, tf, integration, camera, size, backend, mode, repeats, stats):
