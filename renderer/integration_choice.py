@@ -72,6 +72,8 @@ the table where it is accurate.
 
 import numpy as np
 
+from .pieces import needs_quadrature
+
 __all__ = ["SAMPLES", "SEED", "TAIL", "TAIL_TOLERANCE", "FAST_CROSSINGS", "sample_segments",
            "table_error", "crossings", "fast_pieces", "choose"]
 
@@ -183,7 +185,6 @@ def fast_pieces(tf, segments, fits_pieces: bool, table_grew: bool):
     texels or more length layers) and :func:`crossings` is at most
     :data:`FAST_CROSSINGS`; and the crossings (None where the other
     conditions already fail)."""
-    from .pieces import needs_quadrature
     if (len(segments[0]) == 0 or not (fits_pieces and table_grew) or tf.scale != "linear"
             or needs_quadrature(tf)):
         return False, None

@@ -70,7 +70,7 @@ __all__ = ["preintegrate", "plan_table", "build_table", "pair_substeps", "fill_t
 
 
 def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
-                 min_length=None, s_range=None, n_steps=None, axis="uniform", known=None):
+                 min_length=None, s_range=None, n_steps=None, axis="uniform"):
     """The 3D pre-integration table ``(s_front, s_back, length) -> RGBA`` of
     transfer function ``tf`` (:meth:`TransferFunction.preintegrate`).
 
@@ -101,17 +101,12 @@ def preintegrate(tf, res_s=128, res_l=64, max_length=None, length_axis="log",
         "pieces" or "support" (:func:`auto_axis`) and on a log length axis
         without ``min_length`` also sets it (:func:`auto_min_length`).
 
-    known : optional, pairs already integrated for this plan (a
-        :class:`~tetsprite.renderer.lazy_table.LazyTable`'s
-        :meth:`~tetsprite.renderer.lazy_table.LazyTable.known`): their
-        sub-steps are taken, not computed again (the same table, bit for bit)
-
     Returns
     -------
     PreintegrationTable
     """
     return build_table(tf, plan_table(tf, res_s, res_l, max_length, length_axis, min_length,
-                                      s_range, n_steps, axis), known)
+                                      s_range, n_steps, axis))
 
 
 class TablePlan(NamedTuple):
