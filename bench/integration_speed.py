@@ -114,9 +114,15 @@ def _crossings(mesh, field, tf):
     return integration_choice.crossings(tf, seg)
 
 
+#: Most timed rounds per scene (a 3.5 ms frame needs ~860 for 3 s of frames).
+MAX_ROUNDS = 2000
+
+
 def measure(mesh, field, tf, size, min_s=3.0, rounds=None):
     """Median frame seconds of "table" and "pieces" on one view, in
-    alternating rounds after two warm-up frames each; returns a dict."""
+    alternating rounds after two warm-up frames each: ``rounds``, or enough
+    for ``min_s`` seconds of frames per integration (5 to :data:`MAX_ROUNDS`);
+    returns a dict."""
     cam = renderer.Camera.orbit(mesh, 30.0, 20.0)
     order = sorter.Sorter(mesh).sort(**cam.sort_args()).order
     live = {}
@@ -129,7 +135,7 @@ def measure(mesh, field, tf, size, min_s=3.0, rounds=None):
             for _ in range(2):
                 r.render(sc, cam, order=order)
         per_round = (time.perf_counter() - t0) / 2
-        n = rounds or int(np.clip(np.ceil(2 * min_s / max(per_round, 1e-6)), 5, 60))
+        n = rounds or int(np.clip(np.ceil(2 * min_s / max(per_round, 1e-6)), 5, MAX_ROUNDS))
         runs = {how: [] for how in live}
         names = list(live)
         for k in range(n):
