@@ -58,13 +58,12 @@ drawn in alternating rounds on one view): on the 11 scenes it takes the
 pieces for speed (the narrow and deep bands on the 20k-point ball and the
 24^3 grid, functions of 2-31 constant-colour bands on the ball and on 4^3-
 24^3 grids, the termination benchmark's functions on the 1.25M-tet grid;
-0.02-0.96 crossings) they drew at 0.76-1.03x the table's frame time, and
-1.11x on the smallest frame (3.5 ms, the 24^3 grid at 96^2), with no trend
-in the crossings; they are exact, and no table is built (0.3-4 s).  Where
-the table kept the renderer's size the lean pieces measured 0.85-1.07x
-(1.07x: the 1.25M-tet grid, every cell visible under viridis), so the table
-stays there; at 1.8-6.1 crossings (31 bands on 2^3-8^3 grids) they
-measured 1.54-1.69x.
+0.02-0.96 crossings) they drew at 0.78-1.09x the table's frame time, with
+no trend in the crossings; they are exact, and no table is built (0.3-4 s).
+Where the table kept the renderer's size the lean pieces measured
+0.87-1.11x (1.11x: the 1.25M-tet grid, every cell visible under viridis),
+so the table stays there; at 1.8-6.1 crossings (31 bands on 2^3-8^3 grids)
+they measured 1.56-1.74x.
 Functions that need the quadrature (colour and extinction ramping together,
 the wide bands of the speed-vs-error report) drew at 1.44-1.62x and keep
 the table where it is accurate.
