@@ -24,7 +24,9 @@
  * over contiguous memory; GPU devices: BLOCK 1).  The float32 fast path
  * decides almost every face; inside its rounding bound the face is decided
  * in float64 from the owner's vertices right away (HAVE_FP64), or left
- * DEC_UNDECIDED for the host.  PERSP (0 or 1) is a build-time define. */
+ * DEC_UNDECIDED for the host.  PERSP (0 or 1) is a build-time define.
+ * Work-item 0 also copies the search's initial state words state0 into
+ * state (ST_SIZE ints), so that a view needs no host write before kernel 2. */
 __kernel void orient(__global const float4 *plane,
                      __global const int *owner,
                      __global const int *tets,
@@ -32,8 +34,14 @@ __kernel void orient(__global const float4 *plane,
                      __global char *dec,
                      const int nf,
                      const float vx, const float vy, const float vz,
-                     const real64 wx, const real64 wy, const real64 wz)
+                     const real64 wx, const real64 wy, const real64 wz,
+                     __global int *state, __global const int *state0)
 {
+    /* the search state of the view, reset from its initial words (kernel 2
+     * and the search read it after this launch) */
+    if (get_global_id(0) == 0)
+        for (int w = 0; w < ST_SIZE; ++w)
+            state[w] = state0[w];
     int f0 = get_global_id(0) * BLOCK;
     int f1 = min(nf, f0 + BLOCK);
     /* two passes: a branch-free float32 loop that also lists the faces it

@@ -72,6 +72,7 @@ class BfsBuffers:
         self.cell = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
         self.order = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * m)
         self.state = cl.Buffer(env.ctx, mf.READ_WRITE, 4 * ST_SIZE)
+        self.state0, self._state0_cap = cl.Buffer(env.ctx, mf.READ_ONLY, 4 * ST_SIZE), None
         # level_cap: what reset_state writes as the search's level capacity;
         # _levels_cap: the entries of levels (the two differ only while the
         # owner search alone has grown its own level record)
@@ -97,6 +98,7 @@ class BfsBuffers:
             from .auto_strategy import StrategyChooser
             self.chooser = StrategyChooser(("owners", "single"))
         self.last_strategy = None     # the driver of the last search
+        self.speculate = True         # the next search reads its results with its first launch
 
     @property
     def nbr_host(self):
@@ -162,15 +164,33 @@ class BfsBuffers:
 
     # -------------------------------------------------------------- state
     def reset_state(self):
-        """Writes state: HEAD = TAIL = DONE = 0, LEVEL_END = -1 (before kernel
-        2); for the owner-partitioned search CLAIM = DONE = -1 per partition."""
+        """Writes state from the host: HEAD = TAIL = DONE = 0, LEVEL_END = -1
+        (before kernel 2); for the owner-partitioned search CLAIM = DONE = -1
+        per partition.  (A view of the engine has kernel 1 copy
+        :meth:`initial_state` instead.)"""
+        # queued without waiting (kernel 2 and the search follow on the
+        # in-order queue); the host array lives until the next reset
+        self._reset_host = self._state_words()
+        self.env.cl.enqueue_copy(self.env.queue, self.state, self._reset_host, is_blocking=False)
+
+    def initial_state(self):
+        """The device buffer of the initial state words (as :meth:`reset_state`
+        writes them), rewritten when the level capacity changed."""
+        if self._state0_cap != self.level_cap:
+            self._state0_host = self._state_words()
+            self.env.cl.enqueue_copy(self.env.queue, self.state0, self._state0_host,
+                                     is_blocking=False)
+            self._state0_cap = self.level_cap
+        return self.state0
+
+    def _state_words(self):
         st = np.zeros(ST_SIZE, dtype=np.int32)
         st[ST_LEVEL_END] = -1
         st[ST_LEVEL_CAP] = self.level_cap
         for p in (0, 1):
             st[ST_PART + p * ST_PART_STRIDE + PO_CLAIM] = -1
             st[ST_PART + p * ST_PART_STRIDE + PO_DONE] = -1
-        self.env.cl.enqueue_copy(self.env.queue, self.state, st)
+        return st
 
     def read_state(self):
         """(ST_SIZE,) int32, the search state block (tetsprite.sorter.constants)."""
@@ -255,11 +275,16 @@ class BfsBuffers:
             if lend > 0:
                 self._write_int(self.levels, 1, lend)
         released, seconds = 0, 0.0
+        # the first launch reads its state, the order and the levels back in
+        # one round trip, used when the search ends in it (no cycle, levels
+        # enough); taken while the last search of this mesh needed no release
+        prefetch = self.speculate and strategy != "levels"
         while True:
             if strategy != "levels":
-                st, dt = self._run_persistent(strategy)
+                st, dt, ready = self._run_persistent(strategy, prefetch)
+                prefetch = False
             else:
-                st, dt = self._run_levels()
+                (st, dt), ready = self._run_levels(), None
             seconds += dt
             tail = int(st[ST_TAIL])
             if tail >= self.m:
@@ -280,26 +305,45 @@ class BfsBuffers:
             for buf, host, at in ((self.order, pending[0], tail), (self.cell, pending[1], c),
                                   (self.levels, pending[2], k + 1), (self.state, pending[3], 0)):
                 cl.enqueue_copy(q, buf, host, dst_offset=4 * at, is_blocking=False)
-        order = self.read_order(self.order)
+        self.speculate = released == 0
         n = int(st[ST_NLEVELS])
-        lv = np.empty(n + 1, dtype=np.int32)
-        cl.enqueue_copy(q, lv, self.levels, is_blocking=False)
-        q.finish()
+        if ready is not None:
+            order, lv = ready[0], ready[1][:n + 1].copy()
+        else:
+            order = self.read_order(self.order)
+            lv = np.empty(n + 1, dtype=np.int32)
+            cl.enqueue_copy(q, lv, self.levels, is_blocking=False)
+            q.finish()
         lv[1:].sort()
         return order, lv.astype(np.int64), released, seconds
 
-    def _run_persistent(self, strategy):
+    def _run_persistent(self, strategy, prefetch=False):
+        """Kernel 3 as one persistent launch (again while its level record
+        fills): ``(state, seconds, ready)``.  ``prefetch``: the first launch's
+        state, order and whole level record are read in one round trip, and
+        ``ready`` is ``(order, levels)`` when that launch ended the search
+        (else None; the order is then read by the caller)."""
+        cl, q = self.env.cl, self.env.queue
         seconds = 0.0
         while True:
             k, n = ((self.k_single, 1) if strategy == "single"
                     else (self.k_persistent, self.workers))
-            ev = k(self.env.queue, (n,), (1,), self.nbr, self.xflag, self.xlist, self.nx,
+            ev = k(q, (n,), (1,), self.nbr, self.xflag, self.xlist, self.nx,
                    self.cell, self.order, self.levels, self.state)
-            ev.wait()
+            ready = None
+            if prefetch:
+                st = np.empty(ST_SIZE, dtype=np.int32)
+                cl.enqueue_copy(q, st, self.state, is_blocking=False)
+                ready = (self.read_order(self.order), np.empty(self._levels_cap, np.int32))
+                cl.enqueue_copy(q, ready[1], self.levels, is_blocking=False)
+                q.finish()
+                prefetch = False
+            else:
+                ev.wait()
+                st = self.read_state()
             seconds += _elapsed(ev)
-            st = self.read_state()
             if st[ST_STATUS] != STATUS_LEVELS_FULL:
-                return st, seconds
+                return st, seconds, (ready if int(st[ST_TAIL]) >= self.m else None)
             self._ensure_levels(2 * self.level_cap)
             st[ST_STATUS] = 0
             st[ST_LEVEL_CAP] = self.level_cap
@@ -344,9 +388,11 @@ class OpenCLEngine:
     """Resident topology buffers and the three kernels for one :class:`Topology`.
 
     The engine interface (as :class:`~tetsprite.sorter.twin.NumpyEngine`):
-    ``orient(view)`` -> seconds, ``successors(extra)`` -> seconds,
-    ``search(depth_key)`` -> (order, level_starts, released, seconds),
-    ``read_decisions()``, ``read_cells()``.  Seconds are device time.
+    ``orient(view)``, ``successors(extra)``, ``search(depth_key)`` ->
+    (order, level_starts, released, seconds), ``read_decisions()``,
+    ``read_cells()``.  ``seconds`` is a dict of the view's stages (orient,
+    successors, bfs), in device time.  Kernels 1 and 2 are queued without a
+    wait: the search's first read-back is the view's first round trip.
     """
 
     def __init__(self, topo, strategy=None, own_shift=None):
@@ -377,6 +423,7 @@ class OpenCLEngine:
         self.k_succ = env.kernel("successors", "successors", {"BLOCK": self.block})
         self.real = real
         self._boundary = None
+        self._events = {}        # this view's launches of kernels 1 and 2, timed after the search
 
     def boundary_edges(self, grid):
         """The exact mode's boundary edges for ``grid`` on the device
@@ -392,24 +439,30 @@ class OpenCLEngine:
         return ((items,), (1,)) if self.env.is_cpu and self.block > 1 else ((_roundup(items),), (WG,))
 
     def orient(self, view):
-        """Kernel 1 for ``view`` (a Projection in the recentred frame). Reads
-        plane (and owner, tets, pts for the faces inside the float32 rounding
-        bound); writes dec. Returns seconds."""
+        """Kernel 1 for ``view`` (a Projection in the recentred frame), queued.
+        Reads plane (and owner, tets, pts for the faces inside the float32
+        rounding bound), state0; writes dec, and state (the search's initial
+        words, for kernel 2)."""
         twin._check_view(view)
+        self._events = {}
+        # kernel 1 also resets the search state (from BfsBuffers.state0): no
+        # host write per view (on a CPU device the host thread gets a core
+        # back only when a kernel ends, so a write queued between kernels 1
+        # and 2 held kernel 2 back)
         if self.nf == 0:
-            return 0.0
+            self.bfs.reset_state()
+            return
         w = view.vector
         v = w.astype(np.float32)
         gs, ls = self._geometry(self.nf)
         b = self.buf
         ev = self.k_orient[view.kernel_kind](
             self.env.queue, gs, ls, b["plane"], b["owner"], b["tets"], b["pts"], self.dec,
-            np.int32(self.nf), v[0], v[1], v[2], *(self.real(x) for x in w))
-        ev.wait()
-        seconds = _elapsed(ev)
+            np.int32(self.nf), v[0], v[1], v[2], *(self.real(x) for x in w), self.bfs.state,
+            self.bfs.initial_state())
+        self._events["orient"] = ev
         if not self.env.has_fp64:
-            seconds += self._resolve_on_host(view)
-        return seconds
+            self._resolve_on_host(view)
 
     def _resolve_on_host(self, view):
         """Faces the device marked undecided (no fp64): decided here in float64."""
@@ -418,28 +471,30 @@ class OpenCLEngine:
         if len(unsure):
             dec[unsure] = twin.decide64(self.topo, unsure, view)
             self.env.cl.enqueue_copy(self.env.queue, self.dec, dec)
-        return 0.0
 
     def successors(self, extra=None):
-        """Kernel 2. Reads cface, dec (and the extra successors' sorted
-        targets); writes the cell words, the sources at the head of order and
-        state[TAIL].  ``extra`` is None or the
-        :class:`~tetsprite.sorter.nonconvex.ExtraEdges` of the boundary.
-        Returns seconds."""
+        """Kernel 2, after :meth:`orient` (which queued the search state's
+        reset). Reads cface, dec (and the extra successors' sorted targets);
+        writes the cell words, the sources at the head of order and
+        state[TAIL], queued.  ``extra`` is None or the
+        :class:`~tetsprite.sorter.nonconvex.ExtraEdges` of the boundary."""
         b = self.bfs
         b.set_extra(extra)
-        b.reset_state()
         gs, ls = self._geometry(self.m)
-        ev = self.k_succ(self.env.queue, gs, ls, self.buf["cface"], self.dec, b.xlist, b.nx,
-                         b.xflag, b.cell, b.order, b.state, np.int32(self.m))
-        ev.wait()
-        return _elapsed(ev)
+        self._events["successors"] = self.k_succ(
+            self.env.queue, gs, ls, self.buf["cface"], self.dec, b.xlist, b.nx, b.xflag, b.cell,
+            b.order, b.state, np.int32(self.m))
 
     def search(self, depth_key):
         """Kernel 3 and its host loop (releases on cycles): ``(order (m,) int32,
-        level_starts (k+1,) int64, released, seconds)``; the order in user
-        ids after :meth:`set_user_ids`."""
-        return self.bfs.run(depth_key)
+        level_starts (k+1,) int64, released, seconds)``, ``seconds`` the
+        device time of each stage of the view (orient, successors, bfs); the
+        order in user ids after :meth:`set_user_ids`."""
+        order, starts, released, bfs_s = self.bfs.run(depth_key)
+        seconds = {k: (_elapsed(self._events[k]) if k in self._events else 0.0)
+                   for k in ("orient", "successors")}
+        seconds["bfs"] = bfs_s
+        return order, starts, released, seconds
 
     def set_user_ids(self, ids):
         """Orders from :meth:`search` in the user's ids: ``ids`` (m,) int,

@@ -16,7 +16,7 @@ import numpy as np
 
 from .constants import (
     PO_CLAIM, PO_DONE, PO_OBTAIL, PO_POLLS, PO_QTAIL, PO_STOLEN, RELEASED_COUNT, ST_LEVEL_CAP,
-    ST_NLEVELS, ST_PART, ST_PART_STRIDE, ST_STATUS, ST_TAIL, ST_WORKERS, STATUS_LEVELS_FULL, STATUS_OK,
+    ST_NLEVELS, ST_PART, ST_PART_STRIDE, ST_SIZE, ST_STATUS, ST_TAIL, ST_WORKERS, STATUS_LEVELS_FULL, STATUS_OK,
     SUCC_SHIFT,
 )
 
@@ -135,6 +135,10 @@ class OwnerSearch:
         # before kernel 2 (no host round trip); later ones on the state as
         # the last launch left it, amended here
         released, seconds, st, launches = 0, 0.0, None, 0
+        # the first launch reads its state, the order and the whole level
+        # record back in one round trip, used when the search ends in it; taken
+        # while the last search of this mesh needed no release
+        prefetch, ready = b.speculate, None
         while True:
             launches += 1
             if st is not None:
@@ -144,9 +148,18 @@ class OwnerSearch:
             ev = self.kernel(q, (2,), (1,), b.nbr, b.xflag, b.xlist, b.nx, b.cell,
                              b.order, self.queue, self.outbox, self.rec, b.state,
                              np.int32(self.m), np.int32(self.q1base), np.int32(self.ob_cap[0]))
-            ev.wait()
+            if prefetch:
+                st = np.empty(ST_SIZE, dtype=np.int32)
+                cl.enqueue_copy(q, st, b.state, is_blocking=False)
+                ready = (b.read_order(b.order), np.empty(4 * self.cap, np.int32))
+                cl.enqueue_copy(q, ready[1], self.rec, is_blocking=False)
+                q.finish()
+                prefetch = False
+            else:
+                ev.wait()
+                st = b.read_state()
+                ready = None
             seconds += (ev.profile.end - ev.profile.start) * 1e-9
-            st = b.read_state()
             if st[ST_STATUS] == STATUS_LEVELS_FULL:
                 self.grow_rec()
                 st[ST_STATUS] = STATUS_OK
@@ -175,10 +188,14 @@ class OwnerSearch:
                            "polls": [int(st[_part(p, PO_POLLS)]) for p in (0, 1)],
                            "stolen": [int(st[_part(p, PO_STOLEN)]) for p in (0, 1)]}
         k = int(st[ST_NLEVELS])
-        order = b.read_order(b.order)
-        rec = np.empty(4 * (k + 1), dtype=np.int32)
-        cl.enqueue_copy(q, rec, self.rec, is_blocking=False)
-        q.finish()
+        b.speculate = released == 0
+        if ready is not None:
+            order, rec = ready[0], ready[1][:4 * (k + 1)]
+        else:
+            order = b.read_order(b.order)
+            rec = np.empty(4 * (k + 1), dtype=np.int32)
+            cl.enqueue_copy(q, rec, self.rec, is_blocking=False)
+            q.finish()
         rec = rec.reshape(-1, 4)
         starts = (rec[:, 0].astype(np.int64) + rec[:, 1])
         return order, starts, released, seconds

@@ -9,7 +9,9 @@ CONTROL FLOW of one view (:meth:`Sorter.sort`), the same for both engines
 3. ``engine.orient(view)``: one decision per interior face;
 4. ``engine.successors(extra)``: in-degree and successor mask per cell;
 5. ``engine.search(depth_key)``: Kahn's search, level by level, releasing
-   the cell nearest the eye whenever a cycle stops it;
+   the cell nearest the eye whenever a cycle stops it; it returns the
+   seconds of steps 3-5 (the OpenCL engine queues 3 and 4 without waiting,
+   and its first read-back of the search is the view's first round trip);
 6. with locality renumbering (:mod:`tetsprite.sorter.renumber`), the
    engine's read-back maps the order from the internal cell ids to the
    user's (``engine.set_user_ids``), and the stages are mapped here.
@@ -171,7 +173,11 @@ class Sorter:
         tets, pts = self.topo.mesh.tets, self.topo.mesh.local_points
 
         def key(cells):
-            return view.depth(pts[tets[cells]].mean(axis=1))
+            # the centroids, summed corner by corner: the values of
+            # mean(axis=1) (a sum in that order, then a division by 4, exact
+            # as a product by 0.25) in under half its time
+            p = np.take(pts, tets[cells], axis=0)
+            return view.depth((p[:, 0] + p[:, 1] + p[:, 2] + p[:, 3]) * 0.25)
         key.user_ids = self.user_ids     # ties of a release: the smallest user id
         return key
 
@@ -229,15 +235,16 @@ class Sorter:
         st = {}
         mode, extra = self._extra(mode, view_dir, eye, grid)
         times = {"boundary": time.perf_counter() - t0}
-        times["orient"] = e.orient(view)
+        e.orient(view)
         if keep_stages:
             st["dec"] = e.read_decisions()
-        times["successors"] = e.successors(extra)
+        e.successors(extra)
         if keep_stages:
             st["indeg"], st["succ"] = e.read_cells()
             if extra is not None:
                 st["indeg"] = st["indeg"] - extra.indeg
-        order, starts, released, times["bfs"] = e.search(self._depth_key(view))
+        order, starts, released, stage_s = e.search(self._depth_key(view))
+        times.update(stage_s)
         res = SortResult(order, starts, released, times, self.backend, mode,
                          0 if extra is None else len(extra.succ),
                          getattr(e, "last_strategy", None) or "")

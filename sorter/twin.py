@@ -225,11 +225,11 @@ def _ranges(a, b):
 class NumpyEngine:
     """The numpy twin behind the engine interface of the driver.
 
-    ``orient(view)`` -> seconds, ``successors(extra)`` -> seconds,
-    ``search(depth_key)`` -> (order, level_starts, released, seconds),
-    ``read_decisions()`` and ``read_cells()``: exactly as
-    :class:`~tetsprite.sorter.opencl.OpenCLEngine`, with host arrays for
-    state.  Seconds are wall time here, device time there.
+    ``orient(view)``, ``successors(extra)``, ``search(depth_key)`` ->
+    (order, level_starts, released, seconds), ``read_decisions()`` and
+    ``read_cells()``: exactly as :class:`~tetsprite.sorter.opencl.OpenCLEngine`,
+    with host arrays for state.  ``seconds``: the view's stages (orient,
+    successors, bfs) in wall time here, device time there.
     """
 
     name = "numpy (host)"
@@ -238,6 +238,7 @@ class NumpyEngine:
         self.topo = topo
         self._dec = self._indeg = self._succ = self._extra = self._boundary = None
         self._ids = None
+        self._seconds = {}       # the stage times of the view under way
 
     def set_user_ids(self, ids):
         """Orders from :meth:`search` in the user's ids: ``ids`` (m,) int, the
@@ -256,7 +257,7 @@ class NumpyEngine:
         """Kernel 1: decides every interior face for ``view`` (recentred frame)."""
         t = time.perf_counter()
         self._dec = orient(self.topo, view)
-        return time.perf_counter() - t
+        self._seconds = {"orient": time.perf_counter() - t}
 
     def successors(self, extra=None):
         """Kernel 2: in-degrees (plus ``extra.indeg``) and successor masks.
@@ -267,18 +268,19 @@ class NumpyEngine:
         indeg, self._succ = successors(self.topo.cface, self._dec)
         self._indeg = indeg if extra is None else indeg + extra.indeg
         self._extra = extra
-        return time.perf_counter() - t
+        self._seconds["successors"] = time.perf_counter() - t
 
     def search(self, depth_key):
         """Kernel 3 and the releases: ``(order (m,) int32, level_starts (k+1,)
-        int64, released, seconds)``; the order in user ids after
+        int64, released, seconds)``, ``seconds`` the time of each stage of
+        the view (orient, successors, bfs); the order in user ids after
         :meth:`set_user_ids`."""
         t = time.perf_counter()
         extra = None if self._extra is None else (self._extra.start, self._extra.succ)
         order, starts, released = bfs(self.topo.nbr, self._succ, self._indeg, depth_key, extra)
         if self._ids is not None:
             order = np.take(self._ids, order)
-        return order, starts, released, time.perf_counter() - t
+        return order, starts, released, dict(self._seconds, bfs=time.perf_counter() - t)
 
     def read_decisions(self):
         """(nf,) int8, the face decisions of the last :meth:`orient`."""

@@ -199,6 +199,41 @@ def test_auto_alternating_drivers_on_cycles_and_growing_level_buffers():
         assert b.level_cap == b.owners.cap
 
 
+@pytest.mark.parametrize("strategy", ["single", "owners", "persistent"])
+@needs_cl
+def test_results_read_with_the_first_launch_or_after_it(strategy):
+    """A search reads its order and levels with its first launch while the
+    last one needed no release (``speculate``), else after its last launch.
+    On one neighbour table, searches without cycles (300 levels, grown from
+    a level buffer of 8 entries during that first launch) and with cycles,
+    in turn, give the numpy twin's levels and releases either way."""
+    from tetsprite.sorter.device import get_env
+    from tetsprite.sorter.opencl import BfsBuffers
+    m = 300
+    edges = sorted({(i, i + 1) for i in range(m - 1)} | set(random_edges(m, 5)))
+    nbr, succ_all, _ = table(m, edges)
+    # without cycles: only the slots towards a higher cell
+    bits = (nbr > np.arange(m)[:, None]) << np.arange(4)
+    succ_dag = np.bitwise_or.reduce(bits, axis=1).astype(np.uint8) & succ_all
+
+    def indeg(succ):
+        on = (succ[:, None] >> np.arange(4)) & 1
+        return np.bincount(nbr[on.astype(bool)], minlength=m).astype(np.int32)
+
+    b = BfsBuffers(get_env(), nbr, strategy=strategy, level_capacity=8)
+    assert b.speculate
+    for succ in (succ_dag, succ_all, succ_dag, succ_dag, succ_all):
+        want = reference.bfs(nbr, succ, indeg(succ), key_of(m))
+        was = b.speculate
+        b.upload(succ, indeg(succ))
+        order, starts, released, _ = b.run(key_of(m))
+        assert released == want[2] and np.array_equal(starts, want[1]), was
+        for a, e in zip(starts[:-1], starts[1:]):
+            assert np.array_equal(np.sort(order[a:e]), np.sort(want[0][a:e])), was
+        assert b.speculate == (released == 0)
+    assert want[2] > 0 and len(reference.bfs(nbr, succ_dag, indeg(succ_dag), key_of(m))[1]) > 300
+
+
 @needs_cl
 def test_load_benchmark_results_and_readme_block(tmp_path):
     from tetsprite.bench import report, sort_load

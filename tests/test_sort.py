@@ -80,6 +80,21 @@ def test_timings_and_result_fields(backend):
     assert res.released == 0 and res.backend == backend
 
 
+def test_release_depth_key_is_the_centroid_depth_bit_for_bit():
+    """The releases' depth key sums the corners itself: the same float64
+    values as the depth of the corners' mean, in both projections."""
+    from tetsprite.sorter.view import local_projection
+    rng = np.random.default_rng(3)
+    pts, tets = sorter.grid_tets(6)
+    mesh = sorter.TetMesh(pts * rng.uniform(0.5, 3.0, 3) + rng.normal(size=pts.shape) * 0.01, tets)
+    s = sorter.Sorter(mesh, backend="numpy")
+    cells = rng.choice(len(tets), 200, replace=False)
+    for args in ({"view_dir": (0.3, -0.5, 0.8)}, {"eye": (7.0, -3.0, 5.0)}):
+        view = local_projection(mesh, args.get("view_dir"), args.get("eye"))
+        want = view.depth(mesh.local_points[mesh.tets[cells]].mean(axis=1))
+        assert np.array_equal(s._depth_key(view)(cells), want)
+
+
 def test_bad_views():
     s = sorter.Sorter(two_tets(), backend="numpy")
     with pytest.raises(ValueError, match="exactly one"):

@@ -93,11 +93,13 @@ def test_engines_are_interchangeable_stage_by_stage(grid):
     extra = extra_edges(m, np.zeros(0, np.int32), np.zeros(0, np.int32))
     out = []
     for e in engines:
-        assert isinstance(e.orient(view), float)
+        e.orient(view)
         dec = e.read_decisions()
-        assert isinstance(e.successors(extra), float)
+        e.successors(extra)
         indeg, succ = e.read_cells()
         order, starts, released, seconds = e.search(key)
+        assert set(seconds) == {"orient", "successors", "bfs"}
+        assert all(isinstance(v, float) and v >= 0 for v in seconds.values()), seconds
         levels = [frozenset(order[a:b].tolist()) for a, b in zip(starts[:-1], starts[1:])]
         out.append((dec, indeg, succ, levels, released))
     (d0, i0, s0, l0, r0), (d1, i1, s1, l1, r1) = out
