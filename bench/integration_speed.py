@@ -97,7 +97,7 @@ def _choice(mesh, field, tf, size):
     with renderer.Renderer(size, size) as r:
         sc = r.scene(mesh, field=field, tf=tf)
         plan = r.tables._plan(tf, sc._s_range(tf), sc.max_length)
-        err = dict(sc.table_error or {})
+        err = dict(sc.integration_choice or {})
         base = (r.tables.res_s, r.tables.res_l)
         sc.release()
     return {"choice": err.get("choice"), "reason": err.get("reason"),

@@ -316,7 +316,7 @@ def measure_configs(scene, configs, orders, frames, ref=None, min_s=MIN_TIMED_S)
         out = []
         for cfg, r, sc, fr, renders, draws, setup, said in live:
             t = sc.table
-            probe = sc.table_error
+            probe = sc.integration_choice
             row = {"table": "none (per-fragment pieces)" if t is None else
                             f"{t.res_s}x{t.res_s}x{t.res_l} {t.axis} "
                             f"axis, {t.length_axis} lengths {t.min_length:.3g}..{t.max_length:.3g}",

@@ -51,10 +51,11 @@ class Scene:
         ``topology``)
     integration : "table" or "pieces", how the segments are integrated (the
         renderer's ``integration``, "auto" resolved by :meth:`set_tf`)
-    table_error : dict or None, with ``integration="auto"`` what the choice
-        was made on (``choice``, ``reason``, ``samples``, ``crossings`` and the
-        table's probed ``max_255``, ``tail_255``, ``rms_255``, None where the
-        pieces were taken for speed; :meth:`set_tf`)
+    integration_choice : dict or None, with ``integration="auto"`` what the
+        choice was made on (``choice``, ``reason``, ``samples``, ``crossings``
+        and the table's probed ``max_255``, ``tail_255``, ``rms_255``, None
+        where the pieces were taken for speed; :meth:`set_tf`); also read as
+        ``table_error``, its former name
     last_sort : the SortResult of the last :meth:`sort`
     """
 
@@ -103,7 +104,7 @@ class Scene:
         self.tf = None
         self.table = None
         self.table_texture = None
-        self.table_error = None
+        self.integration_choice = None
         self.integration = None
         self._probed = None
         self._integration_asked = None
@@ -228,7 +229,7 @@ class Scene:
         probe runs once per function and table: a time step
         (:meth:`set_field`) that keeps both keeps the choice (the crossings
         are not measured again).  What was taken
-        is :attr:`integration`, the probe's figures :attr:`table_error`.  On
+        is :attr:`integration`, why :attr:`integration_choice`.  On
         an error nothing of the scene changes."""
         from .table_probe import TableTooLargeError
         mode = self.renderer.integration if integration is None else integration
@@ -269,7 +270,7 @@ class Scene:
                 t_table = time.perf_counter() - t0
             if mode == "auto" and error["choice"] == "pieces":
                 self.renderer.tables.forget_lazy(key)
-        self.tf, self._visible, self.table_error = tf, visible, error
+        self.tf, self._visible, self.integration_choice = tf, visible, error
         self._integration_asked = integration
         self.table, self.table_texture = table, texture
         #: "table" or "pieces": how this scene's segments are integrated.
@@ -278,6 +279,12 @@ class Scene:
         if t_probe is not None:
             self.timings["integration_probe"] = t_probe
 
+    @property
+    def table_error(self):
+        """:attr:`integration_choice` under its former name (it holds the
+        choice and its reason, and the table's error only where it was probed)."""
+        return self.integration_choice
+
     def _probe(self, tf, visible, s_range):
         """What "auto" takes for ``tf`` (:mod:`~.integration_choice`), from
         segments of this scene's cells that ``visible`` (None: all) leaves
@@ -285,7 +292,7 @@ class Scene:
         does (:func:`~.integration_choice.fast_pieces`; no table is looked
         at), else by the table's probed error
         (:func:`~.integration_choice.table_error` on the lazy table, only
-        the texels read integrated).  Returns the dict :attr:`table_error`
+        the texels read integrated).  Returns the dict :attr:`integration_choice`
         holds: ``choice``, ``reason`` ("speed" or "accuracy"), ``samples``,
         ``crossings`` (None where the function does not qualify) and the
         table's ``max_255``, ``tail_255``, ``rms_255`` (None where it was not

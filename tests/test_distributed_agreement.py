@@ -22,7 +22,7 @@ class _Gather:
 def _made(integration, reason=None):
     """(renderer, scene) of a rank whose scene took ``integration`` for ``reason``."""
     error = None if reason is None else {"reason": reason}
-    return None, SimpleNamespace(integration=integration, table_error=error)
+    return None, SimpleNamespace(integration=integration, integration_choice=error)
 
 
 SPEED, ACCURACY, TABLE = ("pieces", "speed"), ("pieces", "accuracy"), ("table", "accuracy")

@@ -154,9 +154,9 @@ def test_deep_band_takes_the_pieces_and_meets_the_goal(renderer, deep_ball, tmp_
     sc = auto.scene(mesh, field="f", tf=tf)
     assert auto.integration == "auto" and sc.integration == "pieces"
     assert sc.table is None and sc.table_texture is None
-    assert sc.table_error["choice"] == "pieces" and sc.table_error["samples"] == ic.SAMPLES
-    assert sc.table_error["reason"] == "accuracy" and sc.table_error["crossings"] is None
-    assert sc.table_error["tail_255"] > 255 * ic.TAIL_TOLERANCE
+    assert sc.integration_choice["choice"] == "pieces" and sc.integration_choice["samples"] == ic.SAMPLES
+    assert sc.integration_choice["reason"] == "accuracy" and sc.integration_choice["crossings"] is None
+    assert sc.integration_choice["tail_255"] > 255 * ic.TAIL_TOLERANCE
     assert sc.timings["integration_probe"] > 0
     err = image_error(auto.render(sc, cam).image, ref)
     assert err["rmse_255"] <= RMSE and err["max_255"] <= MAX, err
@@ -164,7 +164,7 @@ def test_deep_band_takes_the_pieces_and_meets_the_goal(renderer, deep_ball, tmp_
     # the table alone, on the same scene, is what the probe caught
     table = renderer(96, 96, integration="table")
     st = table.scene(mesh, field="f", tf=tf)
-    assert st.integration == "table" and st.table_error is None
+    assert st.integration == "table" and st.integration_choice is None
     worse = image_error(table.render(st, cam).image, ref)
     assert worse["max_255"] > MAX and worse["max_255"] > 10 * err["max_255"], (worse, err)
     st.release()
@@ -184,8 +184,8 @@ def test_a_half_float_table_is_probed_as_the_gpu_reads_it(renderer):
     for fmt, texel in (("f4", None), ("f2", np.float16)):
         sc = renderer(32, 32, table_format=fmt).scene(mesh, field="f", tf=tf)
         want = ic.table_error(sc.table, tf, segments, texel)
-        assert {k: sc.table_error[k] for k in want} == want, fmt
-        got[fmt] = sc.table_error["max_255"]
+        assert {k: sc.integration_choice[k] for k in want} == want, fmt
+        got[fmt] = sc.integration_choice["max_255"]
         sc.release()
     assert got["f2"] != got["f4"]
 
@@ -199,7 +199,7 @@ def test_a_scene_can_be_told_how_to_integrate(renderer, deep_ball):
     sc = r.scene(mesh, field="f", tf=tf)
     assert sc.integration == "pieces"
     sc.set_tf(tf, integration="table")
-    assert sc.integration == "table" and sc.table is not None and sc.table_error is None
+    assert sc.integration == "table" and sc.table is not None and sc.integration_choice is None
     sc.set_field(mesh.field("f"))          # a time step keeps what was asked for
     assert sc.integration == "table"
     with pytest.raises(ValueError, match="integration must be one of"):
@@ -218,7 +218,7 @@ def test_narrow_band_takes_the_pieces_for_speed(renderer):
     # a renderer of its own ("auto" asked for by name), so that no other test built the table
     auto, exact = renderer(w, h, integration="auto"), renderer(w, h, integration="pieces")
     sa, sp = auto.scene(mesh, field=field, tf=tf), exact.scene(mesh, field=field, tf=tf)
-    e = sa.table_error
+    e = sa.integration_choice
     assert sa.integration == "pieces" and sa.table is None and e["reason"] == "speed"
     assert 0 < e["crossings"] <= ic.FAST_CROSSINGS and e["samples"] == ic.SAMPLES
     assert e["tail_255"] is None and e["max_255"] is None       # the table was not looked at
@@ -241,8 +241,8 @@ def test_narrow_band_with_ramped_colour_keeps_the_table(renderer):
     auto, table = renderer(w, h), renderer(w, h, integration="table")
     sa, st = auto.scene(mesh, field=field, tf=tf), table.scene(mesh, field=field, tf=tf)
     assert sa.integration == "table" and sa.table is not None
-    assert sa.table_error["reason"] == "accuracy"
-    assert sa.table_error["tail_255"] <= 255 * ic.TAIL_TOLERANCE
+    assert sa.integration_choice["reason"] == "accuracy"
+    assert sa.integration_choice["tail_255"] <= 255 * ic.TAIL_TOLERANCE
     assert sa.table.rgba.shape == st.table.rgba.shape
     np.testing.assert_array_equal(auto.render(sa, cam).image, table.render(st, cam).image)
     sa.release()
@@ -254,7 +254,7 @@ def test_a_new_function_is_probed_again(renderer, deep_ball):
     mesh, deep, cam, _ = deep_ball
     gentle = TransferFunction.from_colormap("viridis", (0.0, 1.0), tau_max=2.0)
     sc = renderer(32, 32).scene(mesh, field="f", tf=gentle)
-    assert sc.integration == "table" and sc.table_error["tail_255"] < 0.05
+    assert sc.integration == "table" and sc.integration_choice["tail_255"] < 0.05
     sc.set_tf(deep)
     assert sc.integration == "pieces" and sc.table is None
     sc.set_tf(gentle)
@@ -270,8 +270,8 @@ def test_too_many_control_points_keep_the_table_and_warn(renderer, deep_ball):
     with pytest.warns(RuntimeWarning, match=f"{len(big.s)} control points"):
         sc = renderer(32, 32).scene(mesh, field="f", tf=big)
     assert sc.integration == "table" and sc.table is not None
-    assert sc.table_error["choice"] == "table"
-    assert sc.table_error["tail_255"] > 255 * ic.TAIL_TOLERANCE
+    assert sc.integration_choice["choice"] == "table"
+    assert sc.integration_choice["tail_255"] > 255 * ic.TAIL_TOLERANCE
     sc.release()
 
 
@@ -299,9 +299,10 @@ def test_a_time_step_keeps_the_choice_and_a_failed_change_keeps_the_scene(render
     mesh, deep, cam, _ = deep_ball
     r = renderer(32, 32)
     sc = r.scene(mesh, field="f", tf=deep)
-    probed = sc.table_error
+    probed = sc.integration_choice
     sc.set_field(mesh.field("f") * (1 + 1e-9))      # the same table: not probed again
-    assert sc.table_error is probed and sc.integration == "pieces"
+    assert sc.integration_choice is probed and sc.integration == "pieces"
+    assert sc.table_error is sc.integration_choice      # the former name reads the same dict
     big = _resampled(deep, MAX_POINTS + 10)
     pieces_only = renderer(32, 32, integration="pieces")
     sp = pieces_only.scene(mesh, field="f", tf=deep)
@@ -327,8 +328,8 @@ def test_a_table_the_driver_cannot_hold_falls_back_to_the_pieces(renderer, deep_
     monkeypatch.setattr(r, "table_for", refuse)
     with caplog.at_level("WARNING", logger="tetsprite.renderer"):
         sc = r.scene(mesh, field="f", tf=TransferFunction.from_colormap("viridis", (0.0, 1.0)))
-    assert sc.integration == "pieces" and sc.table_error["choice"] == "pieces"
-    assert sc.table_error["reason"] == "table too large"
+    assert sc.integration == "pieces" and sc.integration_choice["choice"] == "pieces"
+    assert sc.integration_choice["reason"] == "table too large"
     assert "too large" in caplog.text and len(asked) == 1
     sc.set_field(mesh.field("f"))            # a time step: the refusal is remembered
     assert sc.integration == "pieces" and len(asked) == 1

@@ -59,12 +59,12 @@ def test_even_table_smears_the_band(renderer):
         warnings.simplefilter("always")
         sa = auto.scene(mesh, field=field, tf=tf)
     assert not [m for m in said if "narrower than the pre-integration table" in str(m.message)]
-    assert sa.integration == "pieces" and sa.table_error["reason"] == "speed"
+    assert sa.integration == "pieces" and sa.integration_choice["reason"] == "speed"
     fixed = image_error(auto.render(sa, cam).image, ref)
     assert fixed["rmse_255"] <= RMSE and fixed["max_255"] <= MAX, fixed
     # with the band's colour ramping where its extinction does, the pieces
     # need the quadrature, so the table is probed: the probe finds the smear
     ramped = ramped_colour(tf)
     sr = auto.scene(mesh, field=field, tf=ramped)
-    assert sr.integration == "pieces" and sr.table_error["reason"] == "accuracy"
-    assert sr.table_error["tail_255"] > 10 * MAX
+    assert sr.integration == "pieces" and sr.integration_choice["reason"] == "accuracy"
+    assert sr.integration_choice["tail_255"] > 10 * MAX

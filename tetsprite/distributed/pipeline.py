@@ -145,7 +145,7 @@ def _agreed_integration(comm, made):
     others down).  Ranks without cells have no say.  None when no rank has
     cells."""
     def said(scene):
-        why = (scene.table_error or {}).get("reason")
+        why = (scene.integration_choice or {}).get("reason")
         return scene.integration, why
     choices = [c for c in comm.allgather(None if made is None else said(made[1])) if c is not None]
     if not choices:
