@@ -60,7 +60,9 @@ Decisions worth knowing:
   wide (runs of fewer than :attr:`Renderer.min_sprite_run` such cells take
   the sprite), and for every cell that fits a sprite when those are at
   least half of them (:func:`~tetsprite.renderer.cull.hull_majority`: large
-  cells lie scattered through the order, so their runs are mostly short).  Either way the fragment stage clips the pixel's ray exactly:
+  cells lie scattered through the order, so their runs are mostly short);
+  then every run keeps the hull, however short, as ``footprint="hull"``
+  draws it.  Either way the fragment stage clips the pixel's ray exactly:
   only the number of fragments shaded differs (``Renderer(statistics=True)``
   counts them).
 * **Bytes.** Resident: compact layout 16 B/tet + 16 B/vertex, paper layout
@@ -389,8 +391,7 @@ class Renderer:
             order, frame, scene.centres, scene.radii, scene.mesh_radius, scene.visible,
             self.max_point_size, paper_near, enabled=cull, hull_min=self._hull_min(),
             majority=self.footprint == "auto" and bool(self.hull_majority))
-        runs = culling.runs(classes, self.min_sprite_run,
-                            0 if self.footprint == "hull" else self.min_sprite_run)
+        runs = culling.runs(classes, self.min_sprite_run, self._min_hull_run(classes))
         timings["cull"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -463,6 +464,20 @@ class Renderer:
     def _hull_min(self):
         """Sprite size (pixels) from which cells take the hull footprint."""
         return {"hull": 0.0, "sprite": np.inf}.get(self.footprint, float(self.hull_min_size))
+
+    def _min_hull_run(self, classes):
+        """Hull runs shorter than this take the sprite (:func:`~.cull.runs`),
+        and then, between quads, the quad path.  None do where every drawn cell
+        that fits a sprite takes the hull (footprint "hull", or "auto" where
+        :func:`~.cull.hull_majority` gave it to all of them or all are wide):
+        a short run between quads stays on the hull, as footprint "hull"
+        draws it."""
+        if self.footprint == "hull":
+            return 0
+        if self.footprint == "auto" and len(classes) and (classes == culling.HULL).any() \
+                and not (classes == culling.SPRITE).any():
+            return 0
+        return self.min_sprite_run
 
     def _fragment_counter(self):
         if self._counter is None:

@@ -281,3 +281,39 @@ def test_auto_footprint_draws_a_view_of_large_cells_on_the_hull():
     shaded = {k: fr.statistics["fragments_shaded"] for k, fr in images.items()}
     if None not in shaded.values():     # drivers that count shader invocations
         assert shaded["auto"] == shaded["hull"] < shaded["sprite"], shaded
+
+
+def test_auto_keeps_short_hull_runs_between_quads_where_every_fitting_cell_has_the_hull():
+    """Where hull_majority gives every fitting cell the hull, a run of them
+    too short for a draw call of its own stays on the hull (as footprint
+    "hull" draws it) instead of going to the sprite and, between quads, to
+    the quad path; with sprites left it does."""
+    from types import SimpleNamespace
+    from tetsprite.renderer import cull
+    S, Hu, Q = cull.SPRITE, cull.HULL, cull.QUAD
+    auto = SimpleNamespace(footprint="auto", min_sprite_run=256)
+    between = np.array([Q] * 3 + [Hu] * 5 + [Q] * 3 + [Hu] * 300, np.uint8)
+    assert Renderer._min_hull_run(auto, between) == 0
+    assert cull.runs(between, 256, Renderer._min_hull_run(auto, between)) == [
+        (Q, 0, 3), (Hu, 3, 5), (Q, 8, 3), (Hu, 11, 300)]
+    mixed = np.array([S] * 300 + [Hu] * 5 + [Q] * 3, np.uint8)
+    assert Renderer._min_hull_run(auto, mixed) == 256
+    assert cull.runs(mixed, 256, Renderer._min_hull_run(auto, mixed))[0] == (S, 0, 305)
+    for fp, want in (("hull", 0), ("sprite", 256)):
+        assert Renderer._min_hull_run(SimpleNamespace(footprint=fp, min_sprite_run=256),
+                                      between) == want
+    # drawn: with cells too large for a sprite among them, auto (its majority
+    # on) draws what the hull footprint draws
+    mesh = delaunay(300)
+    tf = visible_tf(mesh)
+    cam = Camera.orbit(mesh, 30, 20, perspective=True)
+    frames = {}
+    for fp in ("auto", "hull"):
+        with Renderer(W, H, footprint=fp) as rd:
+            rd.hull_min_size, rd.max_point_size = 4.0, 24
+            sc = rd.scene(mesh, field="f", tf=tf)
+            frames[fp] = rd.render(sc, cam, sort_backend="numpy")
+    a, h = frames["auto"], frames["hull"]
+    assert a.n_quads == h.n_quads > 0 and a.n_hull == h.n_hull == a.n_sprites > 0
+    assert a.n_runs == h.n_runs > 2
+    np.testing.assert_array_equal(a.image, h.image)
