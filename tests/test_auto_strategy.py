@@ -234,6 +234,29 @@ def test_results_read_with_the_first_launch_or_after_it(strategy):
     assert want[2] > 0 and len(reference.bfs(nbr, succ_dag, indeg(succ_dag), key_of(m))[1]) > 300
 
 
+@pytest.mark.parametrize("strategy", ["single", "owners"])
+@needs_cl
+def test_views_reset_the_search_from_the_device_copy_as_the_level_record_grows(strategy):
+    """Kernel 1 resets the search state of each view from BfsBuffers.state0:
+    with a level record of 8 entries that the first view grows, the later
+    views start from the grown capacity (the copy rewritten), and every
+    view's levels are the numpy twin's."""
+    from tetsprite.sorter.device import get_env
+    from tetsprite.sorter.opencl import BfsBuffers, OpenCLEngine
+    pts, tets = sorter.grid_tets(8)
+    topo = sorter.Topology(sorter.TetMesh(pts, tets))
+    e = OpenCLEngine(topo, strategy=strategy)
+    e.bfs = BfsBuffers(get_env(), topo.nbr, strategy=strategy, level_capacity=8)
+    s, want = sorter.Sorter(topo, engine=e), sorter.Sorter(topo, engine=reference.NumpyEngine(topo))
+    caps = []
+    for v in [(0.3, -0.5, 0.8), (-0.2, 0.9, 0.1), (0.7, 0.1, -0.6), (0.3, -0.5, 0.8)]:
+        got, ref = s.sort(view_dir=v), want.sort(view_dir=v)
+        assert np.array_equal(got.level_starts, ref.level_starts), v
+        assert sorter.check_order(topo, got.order, view_dir=v) == 0
+        caps.append(e.bfs._state0_cap)
+    assert e.bfs.level_cap > 8 + 64 and caps[-1] == e.bfs.level_cap, caps
+
+
 @needs_cl
 def test_load_benchmark_results_and_readme_block(tmp_path):
     from tetsprite.bench import report, sort_load
