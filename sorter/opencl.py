@@ -198,6 +198,19 @@ class BfsBuffers:
         self.env.cl.enqueue_copy(self.env.queue, st, self.state)
         return st
 
+    def read_all(self, record, entries):
+        """After a launch of the search, in one round trip: ``(state (ST_SIZE,)
+        int32, (order (m,) int32, levels (entries,) int32))``, the state
+        words, the order (in user ids when set) and the first ``entries``
+        words of the level record ``record`` (a device buffer)."""
+        cl, q = self.env.cl, self.env.queue
+        st = np.empty(ST_SIZE, dtype=np.int32)
+        cl.enqueue_copy(q, st, self.state, is_blocking=False)
+        ready = (self.read_order(self.order), np.empty(entries, np.int32))
+        cl.enqueue_copy(q, ready[1], record, is_blocking=False)
+        q.finish()
+        return st, ready
+
     def write_state(self, st):
         """Writes the search state block from ``st`` (ST_SIZE,) int32."""
         self.env.cl.enqueue_copy(self.env.queue, self.state, st)
@@ -323,7 +336,7 @@ class BfsBuffers:
         state, order and whole level record are read in one round trip, and
         ``ready`` is ``(order, levels)`` when that launch ended the search
         (else None; the order is then read by the caller)."""
-        cl, q = self.env.cl, self.env.queue
+        q = self.env.queue
         seconds = 0.0
         while True:
             k, n = ((self.k_single, 1) if strategy == "single"
@@ -332,11 +345,7 @@ class BfsBuffers:
                    self.cell, self.order, self.levels, self.state)
             ready = None
             if prefetch:
-                st = np.empty(ST_SIZE, dtype=np.int32)
-                cl.enqueue_copy(q, st, self.state, is_blocking=False)
-                ready = (self.read_order(self.order), np.empty(self._levels_cap, np.int32))
-                cl.enqueue_copy(q, ready[1], self.levels, is_blocking=False)
-                q.finish()
+                st, ready = self.read_all(self.levels, self._levels_cap)
                 prefetch = False
             else:
                 ev.wait()

@@ -16,7 +16,7 @@ import numpy as np
 
 from .constants import (
     PO_CLAIM, PO_DONE, PO_OBTAIL, PO_POLLS, PO_QTAIL, PO_STOLEN, RELEASED_COUNT, ST_LEVEL_CAP,
-    ST_NLEVELS, ST_PART, ST_PART_STRIDE, ST_SIZE, ST_STATUS, ST_TAIL, ST_WORKERS, STATUS_LEVELS_FULL, STATUS_OK,
+    ST_NLEVELS, ST_PART, ST_PART_STRIDE, ST_STATUS, ST_TAIL, ST_WORKERS, STATUS_LEVELS_FULL, STATUS_OK,
     SUCC_SHIFT,
 )
 
@@ -149,11 +149,7 @@ class OwnerSearch:
                              b.order, self.queue, self.outbox, self.rec, b.state,
                              np.int32(self.m), np.int32(self.q1base), np.int32(self.ob_cap[0]))
             if prefetch:
-                st = np.empty(ST_SIZE, dtype=np.int32)
-                cl.enqueue_copy(q, st, b.state, is_blocking=False)
-                ready = (b.read_order(b.order), np.empty(4 * self.cap, np.int32))
-                cl.enqueue_copy(q, ready[1], self.rec, is_blocking=False)
-                q.finish()
+                st, ready = b.read_all(self.rec, 4 * self.cap)
                 prefetch = False
             else:
                 ev.wait()
