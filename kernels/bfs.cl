@@ -235,8 +235,8 @@ void bfs_level(__global const int *nbr,
 }
 
 /* The order in the user's cell ids, for a sort of renumbered cells:
- * out[i] = ids[order[i]].  Each work-item maps BLOCK consecutive entries
- * (CPU devices; GPU devices: BLOCK 1).
+ * out[i] = ids[order[i]], -1 where order[i] is no cell id.  Each work-item
+ * maps BLOCK consecutive entries (CPU devices; GPU devices: BLOCK 1).
  * reads ids (m,) user id of each internal cell, order (m,); writes out (m,) */
 #ifndef BLOCK
 #define BLOCK 1
@@ -248,6 +248,10 @@ __kernel void map_ids(__global const int *restrict ids,
 {
     int i0 = get_global_id(0) * BLOCK;
     int i1 = min(m, i0 + BLOCK);
-    for (int i = i0; i < i1; ++i)
-        out[i] = ids[order[i]];
+    /* entries past the cells placed so far (a read-back taken before the
+     * search ended, then dropped) hold anything: -1 for those not a cell id */
+    for (int i = i0; i < i1; ++i) {
+        int c = order[i];
+        out[i] = (c >= 0 && c < m) ? ids[c] : -1;
+    }
 }

@@ -258,6 +258,25 @@ def test_views_reset_the_search_from_the_device_copy_as_the_level_record_grows(s
 
 
 @needs_cl
+def test_an_order_read_before_the_search_ends_maps_only_cell_ids():
+    """The speculative read-back maps the order buffer to user ids before
+    the search has filled it: entries that are no cell id (stale, or never
+    written) map to -1 instead of being used as indices."""
+    from tetsprite.sorter.device import get_env
+    from tetsprite.sorter.opencl import BfsBuffers
+    env = get_env()
+    m = 5
+    b = BfsBuffers(env, np.full((m, 4), -1, np.int32), strategy="single")
+    ids = np.array([40, 41, 42, 43, 44], np.int32)
+    b.set_user_ids(ids)
+    raw = np.array([3, 1 << 30, 0, -7, m], np.int32)
+    env.cl.enqueue_copy(env.queue, b.order, raw)
+    order = b.read_order(b.order)
+    env.queue.finish()
+    assert order.tolist() == [43, -1, 40, -1, -1]
+
+
+@needs_cl
 def test_load_benchmark_results_and_readme_block(tmp_path):
     from tetsprite.bench import report, sort_load
     sort_load.main(["--grids", "3", "--views", "2", "--warmup", "1", "--out", str(tmp_path)])
