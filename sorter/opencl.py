@@ -99,6 +99,7 @@ class BfsBuffers:
             self.chooser = StrategyChooser(("owners", "single"))
         self.last_strategy = None     # the driver of the last search
         self.speculate = True         # the next search reads its results with its first launch
+        self._pending = []            # a release's copies (their events), kept until a wait
 
     @property
     def nbr_host(self):
@@ -150,16 +151,19 @@ class BfsBuffers:
         items = max(1, (self.m + block - 1) // block)
         self._map_geometry = ((items,), (1,)) if block > 1 else ((_roundup(items),), (WG,))
 
-    def read_order(self, order_buf):
+    def read_order(self, order_buf, events):
         """(m,) int32 on the host: ``order_buf`` (the order in cell ids),
-        mapped through the user ids when set (:meth:`set_user_ids`); the
-        copy is enqueued, not waited for."""
+        mapped through the user ids when set (:meth:`set_user_ids`).  The
+        copy is queued and its event appended to ``events``: keep the list
+        until a wait on the queue (pyopencl waits for a copy to host memory
+        when its event is dropped)."""
         order = np.empty(self.m, dtype=np.int32)
         if self.ids is not None and self.m:
             gs, ls = self._map_geometry
             self.k_map(self.env.queue, gs, ls, self.ids, order_buf, self.mapped, np.int32(self.m))
             order_buf = self.mapped
-        self.env.cl.enqueue_copy(self.env.queue, order, order_buf, is_blocking=False)
+        events.append(self.env.cl.enqueue_copy(self.env.queue, order, order_buf,
+                                               is_blocking=False))
         return order
 
     # -------------------------------------------------------------- state
@@ -168,18 +172,14 @@ class BfsBuffers:
         (before kernel 2); for the owner-partitioned search CLAIM = DONE = -1
         per partition.  (A view of the engine has kernel 1 copy
         :meth:`initial_state` instead.)"""
-        # queued without waiting (kernel 2 and the search follow on the
-        # in-order queue); the host array lives until the next reset
-        self._reset_host = self._state_words()
-        self.env.cl.enqueue_copy(self.env.queue, self.state, self._reset_host, is_blocking=False)
+        self.env.cl.enqueue_copy(self.env.queue, self.state, self._state_words())
 
     def initial_state(self):
         """The device buffer of the initial state words (as :meth:`reset_state`
-        writes them), rewritten when the level capacity changed."""
+        writes them), rewritten (a blocking copy) when the level capacity
+        changed."""
         if self._state0_cap != self.level_cap:
-            self._state0_host = self._state_words()
-            self.env.cl.enqueue_copy(self.env.queue, self.state0, self._state0_host,
-                                     is_blocking=False)
+            self.env.cl.enqueue_copy(self.env.queue, self.state0, self._state_words())
             self._state0_cap = self.level_cap
         return self.state0
 
@@ -205,9 +205,9 @@ class BfsBuffers:
         words of the level record ``record`` (a device buffer)."""
         cl, q = self.env.cl, self.env.queue
         st = np.empty(ST_SIZE, dtype=np.int32)
-        cl.enqueue_copy(q, st, self.state, is_blocking=False)
-        ready = (self.read_order(self.order), np.empty(entries, np.int32))
-        cl.enqueue_copy(q, ready[1], record, is_blocking=False)
+        events = [cl.enqueue_copy(q, st, self.state, is_blocking=False)]
+        ready = (self.read_order(self.order, events), np.empty(entries, np.int32))
+        events.append(cl.enqueue_copy(q, ready[1], record, is_blocking=False))
         q.finish()
         return st, ready
 
@@ -310,22 +310,24 @@ class BfsBuffers:
             st[ST_TAIL] = st[ST_LEVEL_END] = tail + 1
             st[ST_NLEVELS] = k + 1
             # queued without waiting: the next launch and its blocking state
-            # read follow them on the in-order queue; `pending` keeps their
-            # host arrays alive until then
-            pending = (np.array([c], np.int32),
-                       np.array([RELEASED_COUNT | (bits << SUCC_SHIFT)], np.uint32),
-                       np.array([tail + 1], np.int32), st.copy())
-            for buf, host, at in ((self.order, pending[0], tail), (self.cell, pending[1], c),
-                                  (self.levels, pending[2], k + 1), (self.state, pending[3], 0)):
-                cl.enqueue_copy(q, buf, host, dst_offset=4 * at, is_blocking=False)
+            # read follow them on the in-order queue; their events (which hold
+            # the host arrays, and would wait when dropped) are kept until then
+            self._pending = [cl.enqueue_copy(q, buf, host, dst_offset=4 * at, is_blocking=False)
+                       for buf, host, at in (
+                           (self.order, np.array([c], np.int32), tail),
+                           (self.cell, np.array([RELEASED_COUNT | (bits << SUCC_SHIFT)],
+                                                np.uint32), c),
+                           (self.levels, np.array([tail + 1], np.int32), k + 1),
+                           (self.state, st.copy(), 0))]
         self.speculate = released == 0
         n = int(st[ST_NLEVELS])
         if ready is not None:
             order, lv = ready[0], ready[1][:n + 1].copy()
         else:
-            order = self.read_order(self.order)
+            events = []
+            order = self.read_order(self.order, events)
             lv = np.empty(n + 1, dtype=np.int32)
-            cl.enqueue_copy(q, lv, self.levels, is_blocking=False)
+            events.append(cl.enqueue_copy(q, lv, self.levels, is_blocking=False))
             q.finish()
         lv[1:].sort()
         return order, lv.astype(np.int64), released, seconds

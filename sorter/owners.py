@@ -131,9 +131,9 @@ class OwnerSearch:
         if self.m == 0:
             return np.zeros(0, np.int32), np.zeros(1, np.int64), 0, 0.0
         self._ensure_outbox(extra)
-        # the first launch runs on the state BfsBuffers.reset_state wrote
-        # before kernel 2 (no host round trip); later ones on the state as
-        # the last launch left it, amended here
+        # the first launch runs on the state kernel 1 reset (from
+        # BfsBuffers.state0; BfsBuffers.upload writes it from the host); later
+        # ones on the state as the last launch left it, amended here
         released, seconds, st, launches = 0, 0.0, None, 0
         # the first launch reads its state, the order and the whole level
         # record back in one round trip, used when the search ends in it; taken
@@ -168,12 +168,14 @@ class OwnerSearch:
             released += 1
             p = int(owners_of([c], self.own_shift)[0])
             # queued without waiting (the state write and the launch follow
-            # on the in-order queue); `pending` keeps the host arrays alive
-            pending = (np.array([RELEASED_COUNT | (bits << SUCC_SHIFT)], np.uint32),
-                       np.array([c], np.int32))
-            cl.enqueue_copy(q, b.cell, pending[0], dst_offset=4 * c, is_blocking=False)
-            cl.enqueue_copy(q, self.queue, pending[1], is_blocking=False,
-                            dst_offset=4 * ((self.q1base if p else 0) + tails[p]))
+            # on the in-order queue); their events (which hold the host arrays,
+            # and would wait when dropped) are kept until then
+            b._pending = [
+                cl.enqueue_copy(q, b.cell, np.array([RELEASED_COUNT | (bits << SUCC_SHIFT)],
+                                                    np.uint32),
+                                dst_offset=4 * c, is_blocking=False),
+                cl.enqueue_copy(q, self.queue, np.array([c], np.int32), is_blocking=False,
+                                dst_offset=4 * ((self.q1base if p else 0) + tails[p]))]
             st[_part(p, PO_QTAIL)] = tails[p] + 1
             k = int(st[ST_NLEVELS])
             for r in (0, 1):
@@ -188,9 +190,10 @@ class OwnerSearch:
         if ready is not None:
             order, rec = ready[0], ready[1][:4 * (k + 1)]
         else:
-            order = b.read_order(b.order)
+            events = []
+            order = b.read_order(b.order, events)
             rec = np.empty(4 * (k + 1), dtype=np.int32)
-            cl.enqueue_copy(q, rec, self.rec, is_blocking=False)
+            events.append(cl.enqueue_copy(q, rec, self.rec, is_blocking=False))
             q.finish()
         rec = rec.reshape(-1, 4)
         starts = (rec[:, 0].astype(np.int64) + rec[:, 1])

@@ -271,7 +271,8 @@ def test_an_order_read_before_the_search_ends_maps_only_cell_ids():
     b.set_user_ids(ids)
     raw = np.array([3, 1 << 30, 0, -7, m], np.int32)
     env.cl.enqueue_copy(env.queue, b.order, raw)
-    order = b.read_order(b.order)
+    events = []
+    order = b.read_order(b.order, events)
     env.queue.finish()
     assert order.tolist() == [43, -1, 40, -1, -1]
 
