@@ -312,13 +312,12 @@ class BfsBuffers:
             # queued without waiting: the next launch and its blocking state
             # read follow them on the in-order queue; their events (which hold
             # the host arrays, and would wait when dropped) are kept until then
+            writes = ((self.order, np.array([c], np.int32), tail),
+                      (self.cell, np.array([RELEASED_COUNT | (bits << SUCC_SHIFT)], np.uint32), c),
+                      (self.levels, np.array([tail + 1], np.int32), k + 1),
+                      (self.state, st.copy(), 0))
             self._pending = [cl.enqueue_copy(q, buf, host, dst_offset=4 * at, is_blocking=False)
-                       for buf, host, at in (
-                           (self.order, np.array([c], np.int32), tail),
-                           (self.cell, np.array([RELEASED_COUNT | (bits << SUCC_SHIFT)],
-                                                np.uint32), c),
-                           (self.levels, np.array([tail + 1], np.int32), k + 1),
-                           (self.state, st.copy(), 0))]
+                             for buf, host, at in writes]
         self.speculate = released == 0
         n = int(st[ST_NLEVELS])
         if ready is not None:

@@ -101,6 +101,7 @@ class OwnerSearch:
         # diagnostics of the last search: levels, launches, polls of each
         # worker that found no task, tasks of each partition the other ran
         self.last_stats = {}
+        self._pending = []       # a release's copies (their events), kept until a wait
 
     def _ensure_outbox(self, extra):
         need = self.face_cross + 1
@@ -170,7 +171,7 @@ class OwnerSearch:
             # queued without waiting (the state write and the launch follow
             # on the in-order queue); their events (which hold the host arrays,
             # and would wait when dropped) are kept until then
-            b._pending = [
+            self._pending = [
                 cl.enqueue_copy(q, b.cell, np.array([RELEASED_COUNT | (bits << SUCC_SHIFT)],
                                                     np.uint32),
                                 dst_offset=4 * c, is_blocking=False),
