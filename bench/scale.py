@@ -8,6 +8,9 @@ a hex) the stages run in one process, in order:
 - ``mesh``: :class:`tetsprite.sorter.TetMesh` (validation, degenerate and
   orientation checks, recentring);
 - ``topology``: :class:`tetsprite.sorter.Topology` (faces matched, planes);
+  the mesh and the topology are built once with allocation tracing on (the
+  memory), then timed with it off: the median of ``--repeat`` builds where
+  one takes under 5 s, else one build;
 - ``sorter``: the OpenCL engine created and its arrays uploaded;
 - ``sort``: one per-view sort, the first (kernels built) and the median of
   ``--repeat`` more;
@@ -44,6 +47,9 @@ from .termination import SCENES, scene_tf
 
 # A second frame is drawn (and reported) only when the first took less.
 _SECOND_FRAME_S = 60.0
+#: The mesh and topology stages are timed as the median of ``--repeat`` runs
+#: while a run takes less than this (the smaller sizes), else by one run.
+_REPEAT_UNDER_S = 5.0
 
 # Resident bytes per tet the whole run holds at its peak (measured at 10^7:
 # mesh, topology, OpenCL buffers, GL buffers), for the skip decision.
@@ -73,11 +79,12 @@ class Stages:
     def __init__(self, m):
         self.m, self.rows = m, {}
 
-    def run(self, name, fn, untraced=False):
+    def run(self, name, fn, untraced=0):
         """Run ``fn`` as stage ``name``: its numpy peak traced; with
-        ``untraced`` the stage is run a second time with tracing off (tracing
-        every allocation slows code of many small blocks) and that run timed
-        and returned."""
+        ``untraced`` (a count) the stage is run again with tracing off
+        (tracing every allocation slows code of many small blocks) and timed:
+        the median of ``untraced`` runs while a run takes under
+        :data:`_REPEAT_UNDER_S`, else one; the last run's result is returned."""
         gc.collect()
         tracemalloc.reset_peak()
         base = tracemalloc.get_traced_memory()[0]
@@ -87,12 +94,15 @@ class Stages:
         peak = tracemalloc.get_traced_memory()[1] - base
         row = {"s": secs, "numpy_peak_B_per_tet": peak / self.m}
         if untraced:
-            del out
-            gc.collect()
             tracemalloc.stop()
-            t0 = time.perf_counter()
-            out = fn()
-            row["s"], row["s_traced"] = time.perf_counter() - t0, secs
+            runs = []
+            while not runs or (len(runs) < untraced and runs[-1] < _REPEAT_UNDER_S):
+                del out
+                gc.collect()
+                t0 = time.perf_counter()
+                out = fn()
+                runs.append(time.perf_counter() - t0)
+            row.update(s=statistics.median(runs), s_traced=secs, s_runs=runs)
             tracemalloc.start()
         row["rss_GiB"] = _rss() / 2 ** 30
         self.rows[name] = row
@@ -108,9 +118,9 @@ def measure(n, size, repeat, lib):
     pts, tets = st.run("generate", lambda: grid_tets(n))
     field = st.run("field", lambda: seismic_field(pts))
     mesh = st.run("mesh", lambda: sorter.TetMesh(pts, tets, fields={"seismic": field}),
-                  untraced=True)
+                  untraced=repeat)
     del pts, tets, field
-    topo = st.run("topology", lambda: sorter.Topology(mesh, progress=False), untraced=True)
+    topo = st.run("topology", lambda: sorter.Topology(mesh, progress=False), untraced=repeat)
     s = st.run("sorter", lambda: sorter.Sorter(topo, backend="opencl"))
     cam = renderer.Camera.orbit(mesh, 30.0, 20.0)
     args = cam.sort_args()
@@ -213,8 +223,9 @@ def markdown(results):
         "# End to end at scale", "",
         f"n³ hex grids, five tets a hex, field \"seismic\"; one orbit view, orthographic, MPVO "
         f"order on the OpenCL device; one {results['size']}² frame. Sort and C Kahn: median of "
-        f"{results['repeat']} after the first. Mesh and topology: timed in a second run of "
-        "the stage with allocation tracing off (the first, traced, gives the memory). "
+        f"{results['repeat']} after the first. Mesh and topology: timed with allocation tracing "
+        f"off after a first, traced run (which gives the memory): the median of {results['repeat']} "
+        f"runs where one takes under {_REPEAT_UNDER_S:.0f} s, else one run. "
         "Topology / C sort: the topology build as a multiple of one single-thread C sort of "
         "the same mesh; mesh + topology / C sort also counts the TetMesh checks before it.",
         "",

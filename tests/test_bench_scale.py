@@ -14,7 +14,7 @@ pytestmark = [pytest.mark.gl,
 
 def test_scale_benchmark_writes_its_report(tmp_path, monkeypatch):
     monkeypatch.setattr(scale, "available_bytes", lambda: 2 ** 30)
-    scale.main(["--tets", "2000,40000,1e12", "--repeat", "1", "--size", "32",
+    scale.main(["--tets", "2000,40000,1e12", "--repeat", "3", "--size", "32",
                 "--out", str(tmp_path)])
     doc = json.loads((tmp_path / "scale.json").read_text())
     assert doc["schema"] == "tetsprite-bench/1"
@@ -27,6 +27,9 @@ def test_scale_benchmark_writes_its_report(tmp_path, monkeypatch):
         assert 0 < r["stages"]["frame_first"]["covered_pixels"] <= 1
         assert r["stages"]["frame_first"]["drawn"] == r["tets"]       # nothing culled
         assert r["topology_B_per_tet"] > 50
+        for stage in ("mesh", "topology"):    # short builds: the median of --repeat untraced
+            runs = r["stages"][stage]["s_runs"]
+            assert len(runs) == 3 and r["stages"][stage]["s"] == sorted(runs)[1]
     assert "GiB available" in huge["skipped"]
     md = (tmp_path / "scale.md").read_text()
     assert "| topology / C sort |" in md and "skipped" in md
