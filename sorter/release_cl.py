@@ -25,10 +25,11 @@ __all__ = ["ReleaseFinder"]
 _NONE = np.uint32(0xFFFFFFFF)
 PER_ITEM = 256               # candidates listed per work-item
 # Below this many cells one read of every word costs about as much as the
-# kernel launch and its reads, or less (bench/results/release_cost.md: host
-# read / device list per release on the 2-CU PoCL device 0.84-1.02x at 60k
-# and 125k cells, 1.05-1.07x at 250k, 1.8-3.1x at 10^6).
-DEVICE_MIN_CELLS = 1 << 17
+# kernel launch and its reads, or less (bench/results/release_cost.md, host
+# read / device list per release on a 2-CU PoCL device: 0.77-1.04x at 5k-20k
+# cells, 0.81-1.17x at 30k, 1.00-1.03x at 40k, 0.99-1.24x at 60k, 1.12-1.42x
+# at 90k, 1.17-1.38x at 125k; 4.5x at 10^6 for the one-worker search).
+DEVICE_MIN_CELLS = 1 << 16
 
 
 class ReleaseFinder:
