@@ -18,6 +18,7 @@ from .constants import (
 )
 from .device import get_env
 from .release_cl import ReleaseFinder
+from .result_arrays import result_array
 
 __all__ = ["OpenCLEngine", "BfsBuffers", "pack_cells", "default_strategy"]
 
@@ -157,7 +158,7 @@ class BfsBuffers:
         copy is queued and its event appended to ``events``: keep the list
         until a wait on the queue (pyopencl waits for a copy to host memory
         when its event is dropped)."""
-        order = np.empty(self.m, dtype=np.int32)
+        order = result_array(self.m, np.int32)
         if self.ids is not None and self.m:
             gs, ls = self._map_geometry
             self.k_map(self.env.queue, gs, ls, self.ids, order_buf, self.mapped, np.int32(self.m))
