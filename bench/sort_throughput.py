@@ -15,7 +15,8 @@ twin, a compiled single-thread Kahn sort on the input numbering
 diagnostic) and VTK's approximate vtkCellCenterDepthSort when the vtk wheel
 is installed.  Each stage is also set against its memory roof: the bytes it
 must move at ROOF_BPS.  Each figure is the median of --repeat runs after one
-warm-up run per view, the engines interleaved run by run.  A long run can be
+warm-up run per view, the engines interleaved run by run, each timed run
+right after an untimed one of the same engine and view.  A long run can be
 split into parts that add their rows to one results file (--append).
 
 Writes bench/results/sort_throughput.{json,md,png} (schema: bench/report.py).
@@ -150,11 +151,16 @@ class VtkDepthSort:
 
 
 def interleaved_medians(engines, repeat):
-    """{name: {key: median}} over ``repeat`` runs, the engines taking turns;
-    the turn starts one engine later each run, so that no engine always runs
-    right after the slowest one (with a fixed turn, the default Sorter, first
-    after VTK's sort, measured 1.12x slower at 5M tets than the owner search
-    it was running, measured later in the turn)."""
+    """{name: {key: median}} over ``repeat`` runs, the engines taking turns
+    (the turn starting one engine later each run); each timed run right
+    after an untimed run of the same engine and view, so that no engine is
+    timed after another's work.  Timed right after the engine before it in
+    the turn, an engine paid for that engine's work: with a fixed turn the
+    default Sorter, first after VTK's sort, measured 1.12x slower at 5M tets
+    than the owner search it was running; with the turn rotating but fewer
+    runs than engines, it still followed VTK's sort in 4 of 5 runs and
+    measured 0.92-0.95x the C loop at 17M tets where the owner search alone
+    measured 1.22-1.28x (200 ms a view over its stages' device time)."""
     for _, fn in engines:
         for v in VIEWS:      # warm-up, both views
             fn(v)
@@ -162,6 +168,7 @@ def interleaved_medians(engines, repeat):
     for i in range(repeat):
         k = i % len(engines)
         for name, fn in engines[k:] + engines[:k]:
+            fn(VIEWS[i % 2])                     # untimed: the engine's own run before
             runs[name].append(fn(VIEWS[i % 2]))
     out = {}
     for name, rs in runs.items():
