@@ -26,9 +26,9 @@ _NONE = np.uint32(0xFFFFFFFF)
 PER_ITEM = 256               # candidates listed per work-item
 # Below this many cells one read of every word costs about as much as the
 # kernel launch and its reads, or less (bench/results/release_cost.md, host
-# read / device list per release on a 2-CU PoCL device: 0.77-1.04x at 5k-20k
-# cells, 0.81-1.17x at 30k, 1.00-1.03x at 40k, 0.99-1.24x at 60k, 1.12-1.42x
-# at 90k, 1.17-1.38x at 125k; 4.5x at 10^6 for the one-worker search).
+# read / device list per release on a 2-CU PoCL device: 1.02-1.10x at 30k
+# cells, 0.84-0.92x at 60k, 1.05-1.22x at 90k, 1.19-1.35x at 125k, 1.5-5.4x
+# at 10^6; the crossing moves by +-20 % between runs).
 DEVICE_MIN_CELLS = 1 << 16
 
 
