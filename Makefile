@@ -60,12 +60,17 @@ demo: gl-libs $(VENV)/.test
 	$(BIN)/tetsprite demo -o demo.png
 
 # Every benchmark, in this order (each writes bench/results/<name>.{json,md,png}):
-# sort throughput, render throughput, speed against error, real meshes, time series, viewer
+# sort throughput (in two parts, the second appending 5M and 17M tets), cycle releases,
+# where the order lands (numpy's allocation or a mapping),
+# render throughput, speed against error, real meshes, time series, viewer
 # latency, distributed (mpiexec, P = 1..4), PyVista side by side, end to end at scale
 # (up to 10^8 tets: ~20 GiB and tens of minutes); then the
 # README's measured tables are regenerated from those files.
 bench: gl-libs $(VENV)/.bench
-	$(BIN)/tetsprite bench sort
+	$(BIN)/tetsprite bench sort --grids 40 59 70 --meshes delaunay:200000
+	$(BIN)/tetsprite bench sort --grids --large --append
+	$(BIN)/tetsprite bench release-cost
+	$(BIN)/tetsprite bench order-memory
 	$(BIN)/tetsprite bench render
 	$(BIN)/tetsprite bench termination
 	$(BIN)/tetsprite bench speed-vs-error

@@ -4,7 +4,9 @@ Each module has ``main(argv)`` and runs as ``tetsprite bench NAME`` or
 ``python -m tetsprite.bench.MODULE``: ``sort_throughput``, ``sort_load`` (the sort
 while another process holds a core),
 ``render_throughput``, ``speed_vs_error``, ``real_meshes``, ``termination``
-(early ray termination), ``scale`` (end to end up to 10^8 tets); ``vtk_peer``
+(early ray termination), ``scale`` (end to end up to 10^8 tets),
+``release_cost`` (cycle releases), ``order_memory`` (where a sort's order
+lands in host memory); ``vtk_peer``
 runs VTK's mappers in a child process; ``kahn.c`` is the compiled
 single-thread baseline.  Results go to ``bench/results/`` in a source
 checkout and to ``./tetsprite-bench-results`` for an installed package

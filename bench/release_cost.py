@@ -116,7 +116,8 @@ def readme_block(doc, key):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--sizes", type=int, nargs="+", default=[60_000, 250_000, 1_000_000])
+    p.add_argument("--sizes", type=int, nargs="+",
+                   default=[30_000, 60_000, 90_000, 125_000, 250_000, 1_000_000])
     p.add_argument("--back", type=int, default=200, help="back edges per table")
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--out", default=str(results_dir()))

@@ -9,8 +9,9 @@ a hex) the stages run in one process, in order:
   orientation checks, recentring);
 - ``topology``: :class:`tetsprite.sorter.Topology` (faces matched, planes);
   the mesh and the topology are built once with allocation tracing on (the
-  memory), then timed with it off: the median of ``--repeat`` builds where
-  one takes under 5 s, else one build;
+  memory), then timed with it off: builds repeated up to ``--repeat`` times,
+  stopping after the first that takes 5 s or more, and their median (one
+  build at 100M);
 - ``sorter``: the OpenCL engine created and its arrays uploaded;
 - ``sort``: one per-view sort, the first (kernels built) and the median of
   ``--repeat`` more;
@@ -47,8 +48,8 @@ from .termination import SCENES, scene_tf
 
 # A second frame is drawn (and reported) only when the first took less.
 _SECOND_FRAME_S = 60.0
-#: The mesh and topology stages are timed as the median of ``--repeat`` runs
-#: while a run takes less than this (the smaller sizes), else by one run.
+#: The mesh and topology stages are run again (up to ``--repeat`` times) only
+#: while a run takes less than this: the smaller sizes get a median.
 _REPEAT_UNDER_S = 5.0
 
 # Resident bytes per tet the whole run holds at its peak (measured at 10^7:
@@ -83,8 +84,9 @@ class Stages:
         """Run ``fn`` as stage ``name``: its numpy peak traced; with
         ``untraced`` (a count) the stage is run again with tracing off
         (tracing every allocation slows code of many small blocks) and timed:
-        the median of ``untraced`` runs while a run takes under
-        :data:`_REPEAT_UNDER_S`, else one; the last run's result is returned."""
+        up to ``untraced`` runs, stopping after the first that takes
+        :data:`_REPEAT_UNDER_S` or more, and their median (``s_runs`` holds
+        them); the last run's result is returned."""
         gc.collect()
         tracemalloc.reset_peak()
         base = tracemalloc.get_traced_memory()[0]
@@ -224,8 +226,9 @@ def markdown(results):
         f"n³ hex grids, five tets a hex, field \"seismic\"; one orbit view, orthographic, MPVO "
         f"order on the OpenCL device; one {results['size']}² frame. Sort and C Kahn: median of "
         f"{results['repeat']} after the first. Mesh and topology: timed with allocation tracing "
-        f"off after a first, traced run (which gives the memory): the median of {results['repeat']} "
-        f"runs where one takes under {_REPEAT_UNDER_S:.0f} s, else one run. "
+        f"off after a first, traced run (which gives the memory): the median of up to "
+        f"{results['repeat']} runs, stopping after the first that takes {_REPEAT_UNDER_S:.0f} s "
+        "or more. "
         "Topology / C sort: the topology build as a multiple of one single-thread C sort of "
         "the same mesh; mesh + topology / C sort also counts the TetMesh checks before it.",
         "",

@@ -155,12 +155,12 @@ def interleaved_medians(engines, repeat):
     (the turn starting one engine later each run); each timed run right
     after an untimed run of the same engine and view, so that no engine is
     timed after another's work.  Timed right after the engine before it in
-    the turn, an engine paid for that engine's work: with a fixed turn the
-    default Sorter, first after VTK's sort, measured 1.12x slower at 5M tets
-    than the owner search it was running; with the turn rotating but fewer
-    runs than engines, it still followed VTK's sort in 4 of 5 runs and
-    measured 0.92-0.95x the C loop at 17M tets where the owner search alone
-    measured 1.22-1.28x (200 ms a view over its stages' device time)."""
+    the turn, an engine paid for that engine's work, and rotating the turn
+    keeps its cyclic order: the default Sorter, first in the list, always
+    ran right after VTK's sort, the last, and measured 1.12x slower at 5M
+    tets than the owner search it was running (a fixed turn), then
+    0.92-0.95x the C loop at 17M tets where the owner search alone measured
+    1.22-1.28x (200 ms a view over its stages' device time)."""
     for _, fn in engines:
         for v in VIEWS:      # warm-up, both views
             fn(v)

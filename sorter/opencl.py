@@ -100,6 +100,8 @@ class BfsBuffers:
             self.chooser = StrategyChooser(("owners", "single"))
         self.last_strategy = None     # the driver of the last search
         self.speculate = True         # the next search reads its results with its first launch
+        # (n, dtype) -> the host array each order is read into (a new one per view)
+        self.allocate = result_array
         self._pending = []            # a release's copies (their events), kept until a wait
 
     @property
@@ -158,7 +160,7 @@ class BfsBuffers:
         copy is queued and its event appended to ``events``: keep the list
         until a wait on the queue (pyopencl waits for a copy to host memory
         when its event is dropped)."""
-        order = result_array(self.m, np.int32)
+        order = self.allocate(self.m, np.int32)
         if self.ids is not None and self.m:
             gs, ls = self._map_geometry
             self.k_map(self.env.queue, gs, ls, self.ids, order_buf, self.mapped, np.int32(self.m))

@@ -7,11 +7,12 @@ back arrays of 4 MiB and more with transparent huge pages
 (``madvise(MADV_HUGEPAGE)``).  Where transparent huge pages are on "madvise"
 with direct compaction on fault (a common default), a fault in such an array
 can stall while the kernel assembles a 2 MiB page.  On a 2-core VM (PoCL,
-views of two directions taking turns), sorts of an 11M-tet grid took up to
-611 ms against medians of 254-307 ms with numpy's arrays, and at most 319 ms
-with anonymous mappings of their own, which get no such advice (medians
-262-306 ms); at 17M tets, at most 1110 against 705 ms.  An array written once
-by a copy and read once by the renderer gains nothing from huge pages.
+the two taking turns view by view, bench/results/order_memory.md), 6 and 4 of
+24 views of 11M- and 17M-tet grids took over 1.5x their median with numpy's
+arrays (at most 674 and 1009 ms, medians 378 and 569 ms), none with mappings
+of their own, which get no such advice (at most 448 and 722 ms, medians 366
+and 516 ms).  An array written once by a copy and read once by the renderer
+gains nothing from huge pages.
 
 :func:`result_array` therefore maps such arrays itself; smaller ones come
 from numpy as usual (glibc reuses their memory between views).
@@ -31,13 +32,15 @@ MAPPED_MIN_BYTES = 32 << 20
 
 def result_array(n: int, dtype=np.int32) -> np.ndarray:
     """A new writable (n,) array of ``dtype``, contents undefined (as
-    ``np.empty``); from an anonymous memory mapping of its own when it holds
-    at least :data:`MAPPED_MIN_BYTES` (released with the array)."""
+    ``np.empty``); from a private anonymous memory mapping of its own when it
+    holds at least :data:`MAPPED_MIN_BYTES` (released with the array)."""
     dtype = np.dtype(dtype)
     n = int(n)
     if n < 0:
         raise ValueError(f"array length must be >= 0, got {n}")
     nbytes = n * dtype.itemsize
-    if nbytes < MAPPED_MIN_BYTES:
+    if nbytes < MAPPED_MIN_BYTES or nbytes == 0 or dtype.hasobject:   # (no empty mapping)
         return np.empty(n, dtype=dtype)
-    return np.frombuffer(mmap.mmap(-1, nbytes), dtype=dtype, count=n)
+    # private, as numpy's memory is: a child process that forks sees a copy
+    flags = {"flags": mmap.MAP_PRIVATE} if hasattr(mmap, "MAP_PRIVATE") else {}
+    return np.frombuffer(mmap.mmap(-1, nbytes, **flags), dtype=dtype, count=n)

@@ -53,3 +53,14 @@ def test_rows_of_sizes_not_rerun_are_kept_with_their_run(tmp_path, monkeypatch):
         assert small["stages"][stage]["s_traced"] > 0
     md = (tmp_path / "scale.md").read_text()
     assert "† |" not in md.splitlines()[0] and "0M † |" in md and "measured in an earlier run" in md
+
+
+def test_a_slow_build_is_timed_once(tmp_path, monkeypatch):
+    monkeypatch.setattr(scale, "available_bytes", lambda: 2 ** 30)
+    monkeypatch.setattr(scale, "_REPEAT_UNDER_S", 0.0)      # every build counts as slow
+    scale.main(["--tets", "2000", "--repeat", "3", "--size", "16", "--out", str(tmp_path)])
+    doc = json.loads((tmp_path / "scale.json").read_text())
+    stages = doc["results"]["sizes"][0]["stages"]
+    for stage in ("mesh", "topology"):
+        assert stages[stage]["s_runs"] == [stages[stage]["s"]]
+    assert "stopping after the first that takes 0 s or more" in (tmp_path / "scale.md").read_text()

@@ -4,6 +4,7 @@ OpenCL sort returns its order in one."""
 
 import gc
 import mmap
+import os
 import weakref
 
 import numpy as np
@@ -56,6 +57,31 @@ def test_the_mapping_is_released_with_the_array(monkeypatch):
     del view
     gc.collect()
     assert mapping() is None
+
+
+def test_empty_arrays_need_no_mapping(monkeypatch):
+    monkeypatch.setattr(result_arrays, "MAPPED_MIN_BYTES", 0)
+    a = result_array(0, np.int32)
+    assert a.shape == (0,) and a.dtype == np.int32
+    assert _mapping(result_array(1, np.int32)) is not None
+
+
+def test_object_arrays_come_from_numpy(monkeypatch):
+    monkeypatch.setattr(result_arrays, "MAPPED_MIN_BYTES", 0)
+    a = result_array(4, object)
+    assert a.dtype == object and _mapping(a) is None
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_a_forked_child_writes_its_own_copy():
+    a = result_array(MAPPED_MIN_BYTES // 4, np.int32)
+    a[0] = 3
+    pid = os.fork()
+    if pid == 0:                       # the child: write, and leave at once
+        a[0] = 99
+        os._exit(0)
+    os.waitpid(pid, 0)
+    assert a[0] == 3
 
 
 def test_bad_lengths_are_refused():

@@ -11,7 +11,8 @@ BENCHES = {"sort": "sort_throughput", "render": "render_throughput",
            "time-series": "time_series", "viewer-latency": "viewer_latency",
            "pyvista": "pyvista_side_by_side", "termination": "termination",
            "distributed": "distributed", "scale": "scale", "sort-load": "sort_load",
-           "release-cost": "release_cost", "integration-speed": "integration_speed"}
+           "release-cost": "release_cost", "integration-speed": "integration_speed",
+           "order-memory": "order_memory"}
 
 
 def add_parser(sub):
