@@ -45,10 +45,7 @@ def test_a_full_colour_swing_within_the_bound(scale, tau_up, colour_up):
     assert worst <= MEASURED <= BOUND
 
 
-def _random_tf(data, scale):
-    k = data.draw(st.integers(2, 12), label="points")
-    seed = data.draw(st.integers(0, 2**31 - 1), label="seed")
-    tau_scale = data.draw(st.sampled_from([0.5, 5.0, 50.0, 500.0]), label="tau scale")
+def _random_tf(k, seed, tau_scale, scale):
     rng = np.random.default_rng(seed)
     s = np.sort(rng.random(k)) + np.arange(k) * 1e-3
     rgb = rng.random((k, 3))
@@ -58,10 +55,17 @@ def _random_tf(data, scale):
     return TransferFunction(s, rgb, tau, scale=scale), rng
 
 
-@settings(max_examples=40, deadline=None)
-@given(st.data(), st.sampled_from(["linear", "log"]))
-def test_random_functions_and_segments(data, scale):
-    tf, rng = _random_tf(data, scale)
+def _rounding_shift(tf):
+    """How far the float32 rounding of a piece's start coordinate can move
+    the extinction: the steepest |d tau / d w| times half a float32 step of
+    the largest |w| (w the function's coordinate, the field or its log10)."""
+    w = tf.coordinate(np.asarray(tf.s, np.float64))
+    slope = np.abs(np.diff(np.asarray(tf.tau, np.float64)) / np.diff(w)).max()
+    return float(slope * np.abs(w).max() * 2.0 ** -24)
+
+
+def _check_random_segments(k, seed, tau_scale, scale):
+    tf, rng = _random_tf(k, seed, tau_scale, scale)
     n = 64
     lo, hi = float(tf.s[0]), float(tf.s[-1])
     if scale == "log":
@@ -79,10 +83,27 @@ def test_random_functions_and_segments(data, scale):
     err = np.abs(pieces_twin.integrate(tf, sf, sb, length, dtype=np.float64) - ref)
     assert (err[:, :3].max(axis=1) <= BOUND * crossed + behind).all(), err.max(axis=0)
     assert (err[:, 3] <= behind).all(), err[:, 3].max()
-    # as the shader reads the function (values, slopes, bounds rounded once)
+    # as the shader reads the function (values, slopes, bounds rounded once):
+    # the rounded start of a piece moves its extinction (_rounding_shift),
+    # and so the opacity by up to the transmittance times the length times that
     err = np.abs(pieces_twin.integrate(tf, sf, sb, length) - ref)
     assert (err[:, :3].max(axis=1) <= BOUND * crossed + 2e-5).all(), err.max(axis=0)
-    assert (err[:, 3] <= 2e-5).all(), err[:, 3].max()
+    moved = 2 * (1 - ref[:, 3]) * length * _rounding_shift(tf)
+    assert (err[:, 3] <= 2e-5 + moved).all(), err[:, 3].max()
+    return err[:, 3].max()
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(2, 12), st.integers(0, 2**31 - 1), st.sampled_from([0.5, 5.0, 50.0, 500.0]),
+       st.sampled_from(["linear", "log"]))
+def test_random_functions_and_segments(k, seed, tau_scale, scale):
+    _check_random_segments(k, seed, tau_scale, scale)
+
+
+def test_a_narrow_ramp_far_from_zero_rounds_its_control_points():
+    # 1.7 of extinction over 0.0019 at s = 0.94: the float32 control points
+    # alone move one opacity by 2.1e-5, over a fixed 2e-5
+    assert _check_random_segments(2, 12064, 50.0, "linear") > 2e-5
 
 
 def test_the_cut_keeps_depth_and_colour():
