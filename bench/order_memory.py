@@ -29,8 +29,7 @@ from ..sorter.device import opencl_available
 from ..sorter.result_arrays import MAPPED_MIN_BYTES, result_array
 from ..sorter.samples import seismic_grid
 from . import report, results_dir
-
-VIEWS = [(0.3, 0.5, -0.8), (-0.6, 0.2, -0.7)]
+from .sort_throughput import VIEWS
 ALLOCATORS = {"numpy": lambda n, dtype: np.empty(n, dtype=dtype), "mapped": result_array}
 _THP = "/sys/kernel/mm/transparent_hugepage/"
 

@@ -205,7 +205,9 @@ class BfsBuffers:
         """After a launch of the search, in one round trip: ``(state (ST_SIZE,)
         int32, (order (m,) int32, levels (entries,) int32))``, the state
         words, the order (in user ids when set) and the first ``entries``
-        words of the level record ``record`` (a device buffer)."""
+        words of the level record ``record`` (a device buffer).  Both search
+        drivers read their results with it: speculatively after the first
+        launch, or once the search has ended."""
         cl, q = self.env.cl, self.env.queue
         st = np.empty(ST_SIZE, dtype=np.int32)
         events = [cl.enqueue_copy(q, st, self.state, is_blocking=False)]
@@ -326,11 +328,7 @@ class BfsBuffers:
         if ready is not None:
             order, lv = ready[0], ready[1][:n + 1].copy()
         else:
-            events = []
-            order = self.read_order(self.order, events)
-            lv = np.empty(n + 1, dtype=np.int32)
-            events.append(cl.enqueue_copy(q, lv, self.levels, is_blocking=False))
-            q.finish()
+            _, (order, lv) = self.read_all(self.levels, n + 1)
         lv[1:].sort()
         return order, lv.astype(np.int64), released, seconds
 

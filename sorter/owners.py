@@ -191,11 +191,7 @@ class OwnerSearch:
         if ready is not None:
             order, rec = ready[0], ready[1][:4 * (k + 1)]
         else:
-            events = []
-            order = b.read_order(b.order, events)
-            rec = np.empty(4 * (k + 1), dtype=np.int32)
-            events.append(cl.enqueue_copy(q, rec, self.rec, is_blocking=False))
-            q.finish()
+            _, (order, rec) = b.read_all(self.rec, 4 * (k + 1))
         rec = rec.reshape(-1, 4)
         starts = (rec[:, 0].astype(np.int64) + rec[:, 1])
         return order, starts, released, seconds

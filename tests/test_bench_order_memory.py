@@ -42,3 +42,9 @@ def test_the_sorter_is_left_on_its_default_allocator(tmp_path, monkeypatch):
     monkeypatch.setattr(order_memory.sorter, "Sorter", keep)
     order_memory.measure(3, 1)
     assert made[0].engine.bfs.allocate is order_memory.result_array
+
+
+def test_no_views_is_refused(tmp_path):
+    with pytest.raises(SystemExit, match="--views must be at least 1"):
+        order_memory.main(["--grids", "3", "--views", "0", "--out", str(tmp_path)])
+    assert not (tmp_path / "order_memory.json").exists()
