@@ -55,15 +55,6 @@ def _random_tf(k, seed, tau_scale, scale):
     return TransferFunction(s, rgb, tau, scale=scale), rng
 
 
-def _rounding_shift(tf):
-    """How far the float32 rounding of a piece's start coordinate can move
-    the extinction: the steepest |d tau / d w| times half a float32 step of
-    the largest |w| (w the function's coordinate, the field or its log10)."""
-    w = tf.coordinate(np.asarray(tf.s, np.float64))
-    slope = np.abs(np.diff(np.asarray(tf.tau, np.float64)) / np.diff(w)).max()
-    return float(slope * np.abs(w).max() * 2.0 ** -24)
-
-
 def _check_random_segments(k, seed, tau_scale, scale):
     tf, rng = _random_tf(k, seed, tau_scale, scale)
     n = 64
@@ -83,14 +74,10 @@ def _check_random_segments(k, seed, tau_scale, scale):
     err = np.abs(pieces_twin.integrate(tf, sf, sb, length, dtype=np.float64) - ref)
     assert (err[:, :3].max(axis=1) <= BOUND * crossed + behind).all(), err.max(axis=0)
     assert (err[:, 3] <= behind).all(), err[:, 3].max()
-    # as the shader reads the function (values, slopes, bounds rounded once):
-    # the rounded start of a piece moves its extinction (_rounding_shift),
-    # and so the opacity by up to the transmittance times the length times that
+    # as the shader reads the function (values, slopes, bounds rounded once)
     err = np.abs(pieces_twin.integrate(tf, sf, sb, length) - ref)
     assert (err[:, :3].max(axis=1) <= BOUND * crossed + 2e-5).all(), err.max(axis=0)
-    moved = 2 * (1 - ref[:, 3]) * length * _rounding_shift(tf)
-    assert (err[:, 3] <= 2e-5 + moved).all(), err[:, 3].max()
-    return err[:, 3].max()
+    assert (err[:, 3] <= 2e-5).all(), err[:, 3].max()
 
 
 @settings(max_examples=40, deadline=None)
@@ -100,10 +87,15 @@ def test_random_functions_and_segments(k, seed, tau_scale, scale):
     _check_random_segments(k, seed, tau_scale, scale)
 
 
-def test_a_narrow_ramp_far_from_zero_rounds_its_control_points():
-    # 1.7 of extinction over 0.0019 at s = 0.94: the float32 control points
-    # alone move one opacity by 2.1e-5, over a fixed 2e-5
-    assert _check_random_segments(2, 12064, 50.0, "linear") > 2e-5
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
+    "known defect: the shader reads the transfer function's control points in float32, and a "
+    "ramp of 1.7 extinction over 0.0019 of the field at s = 0.94 has its start moved by half a "
+    "float32 step, which moves one opacity by 2.1e-5 (over 2e-5); the field and the function "
+    "recentred before float32 would remove it"))
+def test_a_narrow_ramp_far_from_zero_within_the_float32_tolerance():
+    # the case the property test above found once (hypothesis draw: 2 points,
+    # seed 12064, tau scale 50, linear)
+    _check_random_segments(2, 12064, 50.0, "linear")
 
 
 def test_the_cut_keeps_depth_and_colour():
