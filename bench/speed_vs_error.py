@@ -97,6 +97,7 @@ class Config:
     footprint: str = "auto"          # Renderer(footprint=...): "auto", "hull" or "sprite"
     hull_majority: bool = True       # Renderer.hull_majority (footprint "auto" only)
     integration: str = "auto"        # Renderer(integration=...): "auto", "table" or "pieces"
+    field_offsets: bool = True       # Renderer.field_offsets (False: the field as it is in float32)
 
     def renderer_kwargs(self):
         return {"framebuffer": self.framebuffer, "fragment": self.fragment,
@@ -153,6 +154,9 @@ def configurations(quick=False):
     # its error (the default's "auto" takes one of the two per scene).
     out.append(replace(d, name="per-fragment pieces", axis="integration", integration="pieces"))
     out.append(replace(d, name="table integration", axis="integration", integration="table"))
+    # The field in float32 as it is, without the offset (the behaviour before).
+    out.append(replace(d, name="no field offset (previous behaviour)", axis="field offset",
+                       field_offsets=False))
     # Combinations along the front: the cheaper sort with a finer table, a
     # half-float framebuffer and the paper's fragment stage.
     out.append(replace(d, name="mpvo + rgba16f", axis="combo", sort="mpvo", framebuffer="rgba16f"))
@@ -292,6 +296,7 @@ def measure_configs(scene, configs, orders, frames, ref=None, min_s=MIN_TIMED_S)
             if cfg.primitive == "quads":
                 r.max_point_size = 0.0      # every cell through the geometry-shader quad path
             r.hull_majority = cfg.hull_majority
+            r.field_offsets = cfg.field_offsets
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always")
                 live[-1][2] = r.scene(scene.mesh, field=scene.field, tf=scene.tf)

@@ -12,7 +12,7 @@ DATA = str(data_dir())
 RESULTS = str(results_dir())
 CACHE = str(cache_dir())
 SCENES = ("seismic", "comb", "delaunay", "spx", "narrow-ball-ortho", "narrow-ball-persp",
-          "narrow-grid-ortho", "narrow-grid-persp", "deep-ball-ortho")
+          "narrow-grid-ortho", "narrow-grid-persp", "deep-ball-ortho", "pressure-ball-ortho")
 PEERS = ("projected", "raycast", "zsweep")
 SORTS = ("exact", "mpvo", "centroid", "none")
 # Source files whose change invalidates cached references.

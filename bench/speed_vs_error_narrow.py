@@ -11,6 +11,14 @@ depth of ~50 across instead of ~2: where a cell's optical depth is that
 large the table's lookup is off by several /255 (its scalar axes cannot
 follow the colour of the first 1/depth of a segment), the case the
 renderer's ``integration="auto"`` hands to the per-fragment pieces.
+
+The *pressure* scene (:data:`OFFSET_SCENES`) is the narrow ball scene on a
+field far from zero: ``p = 101325 + 20 (f - 0.5)`` Pa, an absolute pressure
+of +-10 Pa about one atmosphere.  In float32 as it is, a step there is
+0.0078 Pa, 2560 steps over the range, about 25 across the band and 2.5
+across its colour step; the renderer uploads the field less the middle of
+its range (:func:`~tetsprite.renderer.buffers.field_offset`) to keep the
+resolution of the span.
 """
 
 import numpy as np
@@ -21,7 +29,7 @@ from ..renderer.transfer import TransferFunction
 from ..sorter.samples import grid_tets, seismic_field
 from ..sorter.view import Camera
 
-__all__ = ["NARROW_SCENES", "DEEP_SCENES", "narrow_tf", "ramped_colour", "ball_mesh", "grid_mesh",
+__all__ = ["NARROW_SCENES", "DEEP_SCENES", "OFFSET_SCENES", "ATMOSPHERE", "narrow_tf", "ramped_colour", "ball_mesh", "grid_mesh",
            "narrow_scene"]
 
 #: Scene name -> (mesh, projection).
@@ -30,6 +38,10 @@ NARROW_SCENES = {"narrow-ball-ortho": ("ball", False), "narrow-ball-persp": ("ba
 #: Scene name -> (mesh, projection, optical depth of the band): the band
 #: much deeper than the narrow scenes' (the table's weak case).
 DEEP_SCENES = {"deep-ball-ortho": ("ball", False, 50.0)}
+#: Scene name -> (mesh, projection): the narrow band on the ball's field
+#: moved to 101325 +- 10 (Pa).
+OFFSET_SCENES = {"pressure-ball-ortho": ("ball", False)}
+ATMOSPHERE = 101325.0
 SIZE = 96
 WARM, COLD = (1.0, 0.45, 0.05), (0.1, 0.45, 1.0)
 
@@ -94,14 +106,25 @@ def ramped_colour(tf):
 
 
 def narrow_scene(name):
-    """(mesh, field, tf, cam, width, height, description) of a NARROW_SCENES
-    or DEEP_SCENES entry."""
-    kind, persp, depth = DEEP_SCENES[name] if name in DEEP_SCENES else (*NARROW_SCENES[name], 2.0)
+    """(mesh, field, tf, cam, width, height, description) of a NARROW_SCENES,
+    DEEP_SCENES or OFFSET_SCENES entry."""
+    if name in OFFSET_SCENES:
+        kind, persp = OFFSET_SCENES[name]
+        depth = 2.0
+    else:
+        kind, persp, depth = (DEEP_SCENES[name] if name in DEEP_SCENES
+                              else (*NARROW_SCENES[name], 2.0))
     mesh = ball_mesh() if kind == "ball" else grid_mesh()
+    field = "f"
+    if name in OFFSET_SCENES:
+        field = "p"
+        mesh.add_field(field, ATMOSPHERE + 20.0 * (mesh.field("f") - 0.5))
     cam = (Camera.orbit(mesh, 40, 25, perspective=True) if persp else Camera.orbit(mesh, 30, 20))
     what = ("Delaunay of 20,000 random points in the unit ball (scipy, seed 7)" if kind == "ball"
             else "24^3 grid x 5 tets, seismic field")
+    if name in OFFSET_SCENES:
+        what += ", field p = 101325 + 20 (f - 0.5) (Pa: +-10 about one atmosphere)"
     desc = (f"{what}, {'perspective orbit (40, 25)' if persp else 'orthographic orbit (30, 20)'}; "
             "1 %-wide opaque band with a 0.1 %-wide colour step"
             + (f", optical depth ~{depth:g} across it" if name in DEEP_SCENES else ""))
-    return mesh, "f", narrow_tf(mesh, depth=depth), cam, SIZE, SIZE, desc
+    return mesh, field, narrow_tf(mesh, field=field, depth=depth), cam, SIZE, SIZE, desc

@@ -11,7 +11,7 @@ from .. import sorter
 from ..renderer.transfer import TransferFunction
 from ..sorter.view import Camera
 from .speed_vs_error_common import DATA, SCENES
-from .speed_vs_error_narrow import DEEP_SCENES, NARROW_SCENES, narrow_scene
+from .speed_vs_error_narrow import DEEP_SCENES, NARROW_SCENES, OFFSET_SCENES, narrow_scene
 
 __all__ = ["SceneUnavailable", "BenchScene", "band_tf", "build_scene"]
 
@@ -93,7 +93,7 @@ def build_scene(name, quick=False, size=None):
         tf = band_tf(mesh.field(fld), center=0.12, width=0.08, tau_max=4.0)
         cam = Camera.orbit(mesh, 20, 30)
         desc = "SPX (spx.inp, degenerate cells dropped; strongly non-convex), orthographic orbit (20, 30)"
-    elif name in NARROW_SCENES or name in DEEP_SCENES:
+    elif name in NARROW_SCENES or name in DEEP_SCENES or name in OFFSET_SCENES:
         mesh, fld, tf, cam, w, h, desc = narrow_scene(name)
         side = w
     else:

@@ -18,13 +18,23 @@ Two resident layouts feed the renderer's one-point-per-tetrahedron draw:
 Bounding spheres (:func:`bounding_spheres`, once per mesh) and per-cell
 scalar ranges (:func:`cell_ranges`, once per field) feed the culling of
 :mod:`tetsprite.renderer.cull`.
+
+The scalars travel as float32 after the subtraction of an offset
+(:func:`field_offset`, the middle of the field's range on a linear scale),
+as the points travel recentred: a field of absolute pressures or kelvins
+keeps the resolution of its own span, not that of its distance from zero
+(at 101325 Pa a float32 step is 0.0078 Pa; around the middle of a 100 Pa
+span it is at most 4e-6 Pa).  Every field value the shader compares the scalars
+with (control points, table axis, clip range) is shifted by the same
+offset in float64 before its own rounding.
 """
 
 import numpy as np
 
 __all__ = [
     "TEXTURE_WIDTH", "LAYOUTS", "pack_tets", "pack_positions", "gather_scalars",
-    "texture_rows", "bounding_spheres", "longest_edge", "cell_ranges",
+    "texture_rows", "bounding_spheres", "longest_edge", "cell_ranges", "field_offset",
+    "format_range",
 ]
 
 #: Texels per row of the per-vertex textures of the compact layout.
@@ -140,6 +150,32 @@ def longest_edge(points, tets):
             d = v[a] - v[b]
             best = max(best, float(np.einsum("ij,ij->i", d, d).max()))
     return float(np.sqrt(best)) * (1 + 1e-6)
+
+
+def field_offset(lo, hi, scale="linear"):
+    """The float64 value subtracted from a field before it is rounded to
+    float32 for the GPU: the middle of its range ``[lo, hi]`` (finite
+    floats) on a linear scale, 0 on a log scale (whose shader takes the
+    logarithm of the value itself; float32 is relative there already).
+    Returns a Python float."""
+    if scale == "log":
+        return 0.0
+    lo, hi = float(lo), float(hi)
+    if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
+        raise ValueError(f"the field's range must be finite with lo <= hi, got ({lo}, {hi})")
+    return 0.5 * lo + 0.5 * hi
+
+
+def format_range(lo, hi, digits=3):
+    """``"[lo, hi]"`` with ``digits`` significant digits, more where the ends
+    would not differ otherwise (a field of 101315 .. 101335 reads as
+    ``[101315, 101335]``, not ``[1.01e+05, 1.01e+05]``)."""
+    lo, hi = float(lo), float(hi)
+    scale = max(abs(lo), abs(hi))
+    if hi > lo and np.isfinite(scale) and scale > 0:
+        digits += max(0, int(np.floor(np.log10(scale / (hi - lo)))))
+    digits = min(digits, 17)
+    return f"[{lo:.{digits}g}, {hi:.{digits}g}]"
 
 
 def cell_ranges(tets, scalars):

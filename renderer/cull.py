@@ -22,7 +22,7 @@ CULLED, SPRITE, QUAD, NEAR, HULL = 0, 1, 2, 3, 4
 MIN_SPRITE_RUN = 256
 
 
-def visible_mask(lo, hi, tf):
+def visible_mask(lo, hi, tf, offset=0.0):
     """Cells whose scalar range meets positive extinction.
 
     A linear field takes every value of ``[lo, hi]`` inside a cell, so the cell
@@ -30,13 +30,19 @@ def visible_mask(lo, hi, tf):
     (emission-absorption: no extinction, no colour) -- not merely at its four
     vertices, since a transfer function may peak between them.
 
-    lo, hi : (m,) float, per-cell scalar range (:func:`cell_ranges`), field units
-    tf : TransferFunction (its ``transparent(lo, hi)`` decides)
+    lo, hi : (m,) float, per-cell scalar range (:func:`cell_ranges`), field
+        units less ``offset`` (the float32 the shader reads,
+        :func:`~tetsprite.renderer.buffers.field_offset`)
+    tf : TransferFunction (its ``transparent(lo, hi)`` decides, in float64)
+    offset : float, added back to ``lo`` and ``hi`` in float64
 
     Returns
     -------
     (m,) bool, True where the cell may contribute.
     """
+    if offset:
+        lo = np.add(lo, offset, dtype=np.float64)
+        hi = np.add(hi, offset, dtype=np.float64)
     return ~np.asarray(tf.transparent(lo, hi), dtype=bool)
 
 

@@ -243,6 +243,11 @@ class Renderer:
         #: pixels (:func:`tetsprite.renderer.cull.hull_majority`); False keeps
         #: the per-cell size rule alone.
         self.hull_majority = True
+        #: Scenes upload a field under a linear function less the middle of
+        #: its range (:func:`tetsprite.renderer.buffers.field_offset`); False
+        #: uploads every field as it is (the behaviour before the offset,
+        #: kept for the speed-vs-error report's comparison).
+        self.field_offsets = True
         #: Count fragments per frame (``frame.statistics``).
         self.statistics = bool(statistics)
         self._counter = None
@@ -428,7 +433,7 @@ class Renderer:
                               scene.table, pieces=pieces_cap, quadrature=quadrature)
             prog = self.programs.get(key)
             if key not in prepared:
-                n_bytes += uniforms(prog, frame, scene.table, scene.tf)
+                n_bytes += uniforms(prog, frame, scene.table, scene.tf, scene.field_offset)
                 prepared.add(key)
             vao = scene.vertex_array(key, prog)
             if counter is None:

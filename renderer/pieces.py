@@ -133,11 +133,15 @@ def defines(cap: int, quadrature: bool = True) -> dict:
             "PIECES_MAX_GEOMETRIC": MAX_GEOMETRIC, "PIECES_BISECTION": BISECTION_STEPS}
 
 
-def uniform_arrays(tf, cap: int, dtype=np.float32):
+def uniform_arrays(tf, cap: int, dtype=np.float32, offset=0.0):
     """``(u_ps, u_pv, u_pm)``: three ``(cap + 1, 4)`` arrays of ``dtype``
     (float32, what the shader reads), one row per extended interval of ``tf``
     (rows past ``k`` repeat the last one, with bounds at +1e30), see the
-    module docstring.  Slopes are computed in float64."""
+    module docstring.  Slopes are computed in float64.  The bounds (and on
+    a linear scale the TF coordinates) are less ``offset``, the scene's
+    ``field_offset``, subtracted in float64 before the rounding."""
+    if offset and tf.scale == "log":
+        raise ValueError(f"a log scale reads the field without an offset, got {offset}")
     s = np.asarray(tf.s, np.float64)
     k = len(s)
     if k > cap:
@@ -149,6 +153,8 @@ def uniform_arrays(tf, cap: int, dtype=np.float32):
     ps = np.zeros((cap + 1, 4))
     pv = np.zeros((cap + 1, 4))
     pm = np.zeros((cap + 1, 4))
+    if offset:
+        s, w = s - offset, w - offset           # linear: the coordinate is the field
     lower = np.concatenate([[-_BIG], s, np.full(cap - k, _BIG)])              # (cap + 1,)
     upper = np.concatenate([s, np.full(cap + 1 - k, _BIG)])
     ps[:, 0], ps[:, 1] = lower, upper

@@ -46,10 +46,11 @@ def _h_log(x):
 
 
 class _Arrays:
-    def __init__(self, tf, dtype):
+    def __init__(self, tf, dtype, offset=0.0):
         cap = pieces.capacity(tf)
         self.ps, self.pv, self.pm = (a.astype(np.float64)
-                                     for a in pieces.uniform_arrays(tf, cap, dtype=dtype))
+                                     for a in pieces.uniform_arrays(tf, cap, dtype=dtype,
+                                                                    offset=offset))
         self.cap = cap
         self.log = tf.scale == "log"
 
@@ -143,7 +144,7 @@ def _add_piece(t, acc, e, a, b, dt, quadrature):
     return True
 
 
-def integrate(tf, s_front, s_back, length, quadrature=True, dtype=np.float32):
+def integrate(tf, s_front, s_back, length, quadrature=True, dtype=np.float32, offset=0.0):
     """Premultiplied ``(r, g, b, alpha)`` of segments as the shader integrates
     them.
 
@@ -154,11 +155,16 @@ def integrate(tf, s_front, s_back, length, quadrature=True, dtype=np.float32):
     dtype : of the control-point arrays, float32 as the shader reads them;
         float64 shows the method's own error (a steep ramp's slope rounded
         to float32 moves a segment's depth by up to ~1e-4 relative).
+    offset : the scene's field offset (:func:`.buffers.field_offset`; 0 on
+        a log scale): the arrays are built less it, as the shader's uniforms
+        are, and the segments' values shifted by it in float64.
     Returns (N, 4) float64, everything else computed in float64.
     """
-    t = _Arrays(tf, dtype)
+    t = _Arrays(tf, dtype, offset)
     s_front, s_back, length = np.broadcast_arrays(*(np.asarray(v, np.float64).ravel()
                                                     for v in (s_front, s_back, length)))
+    if offset:
+        s_front, s_back = s_front - offset, s_back - offset
     out = np.zeros((len(s_front), 4))
     for n, (sf, sb, ln) in enumerate(zip(s_front, s_back, length)):
         acc = np.array([0.0, 0.0, 0.0, 0.0, 1.0])

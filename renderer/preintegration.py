@@ -447,10 +447,12 @@ class PreintegrationTable:
             return 0
         return max(4, 1 << int(len(self.knots[0])).bit_length())
 
-    def warp_uniform(self):
+    def warp_uniform(self, offset=0.0):
         """(warp_size, 4) float32 knot array of the fragment stage: (u, x, dx/du,
         0) per knot, x the texture coordinate; padded with increasing u at
-        the last x (so a search never leaves the axis)."""
+        the last x (so a search never leaves the axis).  ``u`` less
+        ``offset`` (a linear scale's field offset, the scene's
+        ``field_offset``), subtracted in float64."""
         n = self.warp_size
         ku, ki = self.knots
         res_s = self.res_s
@@ -462,6 +464,7 @@ class PreintegrationTable:
         pad = np.arange(1, n - k + 1)
         out[k:, 0] = ku[-1] + pad * (ku[-1] - ku[0] + 1.0)
         out[k:, 1] = out[k - 1, 1]
+        out[:, 0] -= offset
         return out.astype(np.float32)
 
     def clip_segment(self, s_front, s_back, length):

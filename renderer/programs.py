@@ -91,11 +91,15 @@ class ProgramCache:
         self._programs.clear()
 
 
-def uniforms(prog, frame, table, tf):
+def uniforms(prog, frame, table, tf, offset=0.0):
     """Write the per-frame uniforms of ``prog`` for ``frame`` (LocalFrame),
     the pre-integration ``table`` (None: the per-fragment integration, whose
-    control-point arrays are written instead) and transfer function ``tf``;
-    returns the bytes written."""
+    control-point arrays are written instead) and transfer function ``tf``,
+    for scalars uploaded less ``offset`` (the scene's ``field_offset``:
+    every uniform in field units is shifted by it in float64 before float32;
+    0 on a log scale); returns the bytes written."""
+    if offset and tf.scale == "log":
+        raise ValueError(f"a log scale reads the field without an offset, got {offset}")
     w, h = frame.width, frame.height
     sx, sy = frame.sx, frame.sy
     values = {
@@ -111,27 +115,27 @@ def uniforms(prog, frame, table, tf):
         "u_scalars": 2,
     }
     if table is not None:
-        values.update(_table_values(table, tf))
+        values.update(_table_values(table, tf, offset))
     nbytes = 0
     for name, v in values.items():
         if name in prog:
             prog[name].value = v
             nbytes += 4 * (len(v) if isinstance(v, tuple) else 1)
     if "u_knots" in prog:
-        knots = table.warp_uniform().tobytes()
+        knots = table.warp_uniform(offset).tobytes()
         prog["u_knots"].write(knots)
         nbytes += len(knots)
     if "u_ps" in prog:
         cap = per_fragment.capacity(tf)
-        for name, arr in zip(("u_ps", "u_pv", "u_pm"), per_fragment.uniform_arrays(tf, cap)):
+        for name, arr in zip(("u_ps", "u_pv", "u_pm"), per_fragment.uniform_arrays(tf, cap, offset=offset)):
             if name in prog:
                 prog[name].write(arr.tobytes())
                 nbytes += arr.nbytes
     return nbytes
 
 
-def _table_values(table, tf):
-    """The uniforms of the table lookup: name -> value."""
+def _table_values(table, tf, offset=0.0):
+    """The uniforms of the table lookup, for scalars less ``offset``: name -> value."""
     res_l, res_s = table.res_l, table.res_s
     lo, hi = table.s_range
     a = (res_s - 1) / (res_s * (hi - lo))
@@ -141,17 +145,18 @@ def _table_values(table, tf):
     else:
         lmap = (1.0 / table.max_length, 0.0)
     return {
-        "u_smap": (a, 0.5 / res_s - lo * a),
+        "u_smap": (a, 0.5 / res_s - (lo - offset) * a),
         "u_lmap": (lmap[0], lmap[1], (res_l - 1) / res_l, 0.5 / res_l),
         "u_min_length": float(max(table.min_length, 1e-30)),
         "u_smin": float(10.0 ** lo) if tf.scale == "log" else 0.0,
-        "u_clip": _clip(table.clip),
+        "u_clip": _clip(table.clip, offset),
         "u_table": 0,
     }
 
 
-def _clip(clip):
-    """u_clip: the table's clip interval as float32-safe values (open ends +-1e30)."""
+def _clip(clip, offset=0.0):
+    """u_clip: the table's clip interval less ``offset`` as float32-safe
+    values (open ends +-1e30)."""
     if clip is None:
         return (-1e30, 1e30)
-    return tuple(float(np.clip(v, -1e30, 1e30)) for v in clip)
+    return tuple(float(np.clip(v - offset, -1e30, 1e30)) for v in clip)

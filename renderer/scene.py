@@ -4,7 +4,9 @@ Made by :meth:`Renderer.scene <tetsprite.renderer.draw.Renderer.scene>`.
 Resident buffers (see :mod:`tetsprite.renderer.buffers` for the layouts)
 are uploaded once; :meth:`Scene.set_field` refreshes the scalars only (a new
 time step: 4 B per vertex) and :meth:`Scene.set_tf` the pre-integration
-table and the culling mask.  Per view the scene sorts its cells
+table and the culling mask (and the scalars again where the function moves
+between a linear and a log scale: the field travels less the middle of its
+range on a linear one, as it is on a log one, :func:`~.buffers.field_offset`).  Per view the scene sorts its cells
 (:meth:`Scene.sort`, the topology built on first use) and holds the element
 buffer the renderer draws from.
 
@@ -45,7 +47,13 @@ class Scene:
     tf : TransferFunction
     layout : "compact" or "paper"
     bytes_resident : int, bytes of geometry and scalars on the GPU
-    bytes_field : int, bytes the last :meth:`set_field` uploaded
+    bytes_field : int, bytes the last upload of the scalars took
+        (:meth:`set_field`, or :meth:`set_tf` moving between scales)
+    field_offset : float, what was subtracted from the field (float64)
+        before its float32 upload, and from every uniform in field units:
+        the middle of its range under a linear function, 0 under a log one
+        (:func:`~.buffers.field_offset`; ``Renderer.field_offsets = False``:
+        always 0)
     timings : dict, seconds of the scene's one-off work (``upload``,
         ``spheres``, ``field``, ``tf_cull``, ``table``, ``integration_probe``,
         ``topology``)
@@ -187,25 +195,53 @@ class Scene:
         given = v
         if self._missing_cells is not None:
             v = np.where(missing, np.nanmin(v), v)      # never seen: those cells are culled
+        tf = _tf if _tf is not None else self.tf
+        self._linear_offset = buffers.field_offset(v.min(), v.max())
         t0 = time.perf_counter()
-        v32 = v.astype(np.float32)
+        staged = self._stage_field(v, self._offset_for(tf))
+        self.timings["field"] = time.perf_counter() - t0
+        self._upload_field(*staged)
+        self._values = given
+        self.field = name
+        if tf is not None:
+            self.set_tf(tf, integration=self._integration_asked)
+
+    def _filled(self):
+        """The current field as uploaded: the values given, NaN replaced by
+        the smallest value (those cells are culled)."""
+        v = np.asarray(self._values, dtype=np.float64)
+        return np.where(np.isnan(v), np.nanmin(v), v) if self._missing_cells is not None else v
+
+    def _stage_field(self, v, offset):
+        """What an upload of ``v`` ((n,) float, finite) less ``offset`` needs,
+        computed on the host: ``(offset, v32, lo, hi, field_range)``, the
+        float32 scalars, the per-cell ranges the culling reads (float32,
+        offset like the scalars) and the field's range (float64, field
+        units)."""
+        v32 = (np.subtract(v, offset, dtype=np.float64).astype(np.float32) if offset
+               else np.asarray(v).astype(np.float32))
+        lo, hi = buffers.cell_ranges(self.mesh.tets, v32)
+        return offset, v32, lo, hi, (float(v32.min()) + offset, float(v32.max()) + offset)
+
+    def _upload_field(self, offset, v32, lo, hi, field_range):
+        """Upload the scalars :meth:`_stage_field` made and keep its ranges."""
+        t0 = time.perf_counter()
         if self.layout == "compact":
             self._scalar_tex.write(np.ascontiguousarray(buffers.texture_rows(v32)))
-            self.bytes_field = 4 * mesh.n_points
+            self.bytes_field = 4 * self.mesh.n_points
         else:
-            per_tet = buffers.gather_scalars(mesh.tets, v32)
+            per_tet = buffers.gather_scalars(self.mesh.tets, v32)
             self._scal_buf.write(per_tet)
             self.bytes_field = per_tet.nbytes
         self.timings["field_upload"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        self._values = given
-        self.field = name
-        self._lo, self._hi = buffers.cell_ranges(mesh.tets, v32)
-        self._field_range = (float(v32.min()), float(v32.max()))
-        self.timings["field"] = time.perf_counter() - t0
-        tf = _tf if _tf is not None else self.tf
-        if tf is not None:
-            self.set_tf(tf, integration=self._integration_asked)
+        self.field_offset = offset
+        self._lo, self._hi, self._field_range = lo, hi, field_range
+
+    def _offset_for(self, tf):
+        """The field offset the scalars need under ``tf`` (None: linear)."""
+        if not self.renderer.field_offsets or (tf is not None and tf.scale == "log"):
+            return 0.0
+        return self._linear_offset
 
     @current
     def set_tf(self, tf, integration=None):
@@ -229,14 +265,23 @@ class Scene:
         probe runs once per function and table: a time step
         (:meth:`set_field`) that keeps both keeps the choice (the crossings
         are not measured again).  What was taken
-        is :attr:`integration`, why :attr:`integration_choice`.  On
-        an error nothing of the scene changes."""
+        is :attr:`integration`, why :attr:`integration_choice`.  A move
+        between a linear and a log scale uploads the scalars again (from the
+        values the last :meth:`set_field` was given), with the other
+        :attr:`field_offset`.  On an error nothing of the scene changes."""
         from .table_probe import TableTooLargeError
         mode = self.renderer.integration if integration is None else integration
         if mode not in pieces.INTEGRATIONS:
             raise ValueError(f"integration must be one of {pieces.INTEGRATIONS}, got {mode!r}")
         t0 = time.perf_counter()
-        visible = visible_mask(self._lo, self._hi, tf)
+        offset = self._offset_for(tf)
+        staged = None
+        if offset != self.field_offset:
+            # a log scale takes the field as it is, a linear one less its
+            # middle: staged here, uploaded once nothing below can fail
+            staged = self._stage_field(self._filled(), offset)
+        _, _, lo, hi, field_range = staged or (None, None, self._lo, self._hi, self._field_range)
+        visible = visible_mask(lo, hi, tf, offset)
         if visible.all():
             visible = None
         t_cull = time.perf_counter() - t0
@@ -245,7 +290,7 @@ class Scene:
         if mode == "pieces":
             pieces.capacity(tf)
         else:
-            s_range = self._s_range(tf)
+            s_range = self._s_range(tf, field_range)
             if mode == "auto":
                 # probed before it is built: a table the pieces replace is never built
                 t0 = time.perf_counter()
@@ -270,6 +315,8 @@ class Scene:
                 t_table = time.perf_counter() - t0
             if mode == "auto" and error["choice"] == "pieces":
                 self.renderer.tables.forget_lazy(key)
+        if staged is not None:
+            self._upload_field(*staged)
         self.tf, self._visible, self.integration_choice = tf, visible, error
         self._integration_asked = integration
         self.table, self.table_texture = table, texture
@@ -337,12 +384,12 @@ class Scene:
                 "to use the exact per-fragment integration", RuntimeWarning, stacklevel=4)
         return err
 
-    def _s_range(self, tf):
+    def _s_range(self, tf, field_range=None):
         """The TF-coordinate range the table must cover: the transfer
         function's control points and the field's values together, so that the
         table integrates segments that leave the control points exactly."""
         lo, hi = tf.coordinate_range
-        fmin, fmax = self._field_range
+        fmin, fmax = self._field_range if field_range is None else field_range
         if tf.scale == "log":
             # Below s[0] the function is constant; two decades of it are
             # tabulated (a segment from further down differs only in the part

@@ -25,6 +25,7 @@ import warnings
 
 import numpy as np
 
+from .buffers import format_range
 from .length_axis import LAYER_TOLERANCE, LENGTH_AXES, auto_layers, layer_candidates
 from .lazy_table import LazyTable
 from .preintegration import (AUTO_SMEAR, AXES, PER_PIECE, auto_min_length, auto_resolution,
@@ -232,5 +233,5 @@ def _warn_if_coarse(tf, table):
         lo, hi = table.s_range
         warnings.warn(
             f"the transfer function has features narrower than the pre-integration table's "
-            f"{res_s} texels over [{lo:.3g}, {hi:.3g}] (up to {dev:.0%} of its extinction is "
+            f"{res_s} texels over {format_range(lo, hi)} (up to {dev:.0%} of its extinction is "
             f"smeared); Renderer(table_res=({need}, ...)) resolves it", RuntimeWarning, stacklevel=5)

@@ -13,6 +13,7 @@ from hypothesis import given, settings, strategies as st
 
 from tetsprite.bench.speed_vs_error_narrow import ball_mesh, narrow_tf
 from tetsprite.renderer import pieces, pieces_twin
+from tetsprite.renderer.buffers import field_offset
 from tetsprite.renderer.transfer import TransferFunction
 
 # The bound of renderer/pieces.py for a full colour swing, 8.9e-5, and what
@@ -74,8 +75,12 @@ def _check_random_segments(k, seed, tau_scale, scale):
     err = np.abs(pieces_twin.integrate(tf, sf, sb, length, dtype=np.float64) - ref)
     assert (err[:, :3].max(axis=1) <= BOUND * crossed + behind).all(), err.max(axis=0)
     assert (err[:, 3] <= behind).all(), err[:, 3].max()
-    # as the shader reads the function (values, slopes, bounds rounded once)
-    err = np.abs(pieces_twin.integrate(tf, sf, sb, length) - ref)
+    # as the shader reads the function (values, slopes, bounds rounded once,
+    # less the scene's field offset: the middle of the values' range); the
+    # segments' ends shifted in float64, not rounded as the vertex scalars
+    # are (tests/test_field_offset.py holds the whole shader to the reference)
+    offset = field_offset(min(sf.min(), sb.min()), max(sf.max(), sb.max()), scale)
+    err = np.abs(pieces_twin.integrate(tf, sf, sb, length, offset=offset) - ref)
     assert (err[:, :3].max(axis=1) <= BOUND * crossed + 2e-5).all(), err.max(axis=0)
     assert (err[:, 3] <= 2e-5).all(), err[:, 3].max()
 
@@ -87,14 +92,11 @@ def test_random_functions_and_segments(k, seed, tau_scale, scale):
     _check_random_segments(k, seed, tau_scale, scale)
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason=(
-    "known defect: the shader reads the transfer function's control points in float32, and a "
-    "ramp of 1.7 extinction over 0.0019 of the field at s = 0.94 has its start moved by half a "
-    "float32 step, which moves one opacity by 2.1e-5 (over 2e-5); the field and the function "
-    "recentred before float32 would remove it"))
 def test_a_narrow_ramp_far_from_zero_within_the_float32_tolerance():
     # the case the property test above found once (hypothesis draw: 2 points,
-    # seed 12064, tau scale 50, linear)
+    # seed 12064, tau scale 50, linear): a ramp of 1.7 extinction over 0.0019
+    # of the field at s = 0.94, whose start float32 moved by half a step
+    # (2.1e-5 in one opacity) before the field offset
     _check_random_segments(2, 12064, 50.0, "linear")
 
 

@@ -229,7 +229,7 @@ def test_configurations_vary_one_axis_at_a_time():
     names = [c.name for c in configs]
     assert len(names) == len(set(names)) and configs[0] == sve.DEFAULT
     fields = ("framebuffer", "fragment", "table_res", "length_axis", "table_axis", "sort",
-              "primitive", "footprint", "hull_majority", "integration")
+              "primitive", "footprint", "hull_majority", "integration", "field_offsets")
     for c in configs:
         changed = [f for f in fields if getattr(c, f) != getattr(sve.DEFAULT, f)]
         if c.axis == "table":
@@ -247,6 +247,8 @@ def test_configurations_vary_one_axis_at_a_time():
     assert sve.DEFAULT.renderer_kwargs()["integration"] == "auto"
     assert [c.renderer_kwargs()["integration"] for c in configs if c.axis == "integration"] \
         == ["pieces", "table"]
+    assert sve.DEFAULT.field_offsets
+    assert [c.field_offsets for c in configs if c.axis == "field offset"] == [False]
 
 
 @pytest.mark.gl

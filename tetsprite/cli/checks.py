@@ -3,6 +3,7 @@
 import numpy as np
 
 from ..errors import TetspriteError
+from ..renderer.buffers import format_range
 
 __all__ = ["EmptyImageError", "check_not_empty", "is_empty"]
 
@@ -33,9 +34,9 @@ def check_not_empty(images, mesh, field: str, where: str) -> None:
     why = ("it is constant, so the automatic transfer function makes every cell transparent"
            if lo == hi else "every cell is transparent under the transfer function or out of "
            "view")
-    ranges = "; ".join(f"{k} [{a:.4g}, {b:.4g}]" for k, (a, b) in
+    ranges = "; ".join(f"{k} {format_range(a, b, 4)}" for k, (a, b) in
                        ((k, mesh.field_range(k)) for k in sorted(mesh.fields)))
     raise EmptyImageError(
-        f"{where}: the image is empty: field {field!r} ranges over [{lo:.4g}, {hi:.4g}] and "
+        f"{where}: the image is empty: field {field!r} ranges over {format_range(lo, hi, 4)} and "
         f"{why} (fields: {ranges}); choose a field with --field, a transfer function with "
         "--tf or a view, or pass --allow-empty to write it anyway")

@@ -14,7 +14,8 @@ at full size.  Previews sort with plain MPVO (no boundary pass on
 non-convex meshes).  A full request (the end of a gesture, a save) is drawn at full
 size at once.  The mesh is uploaded once; a new field or time step of a
 static mesh uploads its scalars only (:meth:`Scene.set_field`), a changed
-transfer function its table (:meth:`Scene.set_tf`).
+transfer function its table (:meth:`Scene.set_tf`; the scalars too where it
+moves between a linear and a log scale).
 
 Each frame goes to ``on_frame(request, frame, full)`` in the render thread
 (``full`` False for previews); errors go to ``on_error(request, exc)``.
@@ -153,7 +154,7 @@ class RenderService:
         t0 = time.perf_counter()
         mesh, values, static = req.data()
         if self._scene is not None and static:
-            self._scene.set_field(values)
+            self._scene.set_field(values, _tf=req.tf)     # one upload if the scale changed too
             self.field_updates += 1
         else:
             if self._scene is not None:
