@@ -40,8 +40,11 @@ def mean_one_minus_exp(x, om):
 
 
 def _h_log(x):
+    # the shader's h_log: seven terms of the series near 0 (five measured up
+    # to 1.2e-7 off in an opacity on a log scale)
     if abs(x) < 0.1:
-        return x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 12.0 - x * (0.05 - x / 30.0))))
+        return x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 12.0 - x * (0.05 - x * (
+            1.0 / 30.0 - x * (1.0 / 42.0 - x / 56.0))))))
     return (1.0 + x) * math.log(1.0 + x) / x - 1.0
 
 

@@ -100,6 +100,23 @@ def test_a_narrow_ramp_far_from_zero_within_the_float32_tolerance():
     _check_random_segments(2, 12064, 50.0, "linear")
 
 
+@pytest.mark.parametrize("k,seed", [(11, 1050146731), (9, 1209855210)])
+def test_log_scale_cases_within_the_opacity_bound(k, seed):
+    # two draws of 5000 (tau scale 500, log) whose opacity was 1.1e-7 and
+    # 1.2e-7 off, over the 1.14e-7 bound, with five terms of h_log's series
+    _check_random_segments(k, seed, 500.0, "log")
+
+
+def test_the_log_depth_series_meets_its_closed_form():
+    # where the shader switches from the series to the closed form (|x| =
+    # 0.1) both agree to 1.6e-10; the closed form in float64 is exact enough
+    # there to judge the series
+    x = np.concatenate([np.linspace(-0.0999, 0.0999, 401), [1e-6, -1e-6]])
+    closed = (1 + x) * np.log1p(x) / x - 1
+    series = np.array([pieces_twin._h_log(v) for v in x])
+    assert np.abs(series - closed).max() <= 1.6e-10
+
+
 def test_the_cut_keeps_depth_and_colour():
     # the narrow band at optical depth ~50 across, segments deep past the cut:
     # the opacity is exact, the colour comes from the first 1/depth of them

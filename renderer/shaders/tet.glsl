@@ -562,11 +562,13 @@ vec4 tf_at(int e, float x)
     return max(u_pv[e] + (u - u_ps[e].z) * u_pm[e], vec4(0.0));
 }
 
-// ((1 + x) ln(1 + x) - x) / x for x > -1 (a series near 0).
+// ((1 + x) ln(1 + x) - x) / x for x > -1 (near 0 its series, seven terms:
+// what they leave out is under 1.6e-10 there).
 float h_log(float x)
 {
     if (abs(x) < 0.1)
-        return x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 12.0 - x * (0.05 - x / 30.0))));
+        return x * (0.5 - x * (1.0 / 6.0 - x * (1.0 / 12.0 - x * (0.05 - x * (1.0 / 30.0
+                    - x * (1.0 / 42.0 - x / 56.0))))));
     return (1.0 + x) * log(1.0 + x) / x - 1.0;
 }
 
