@@ -123,6 +123,13 @@ def _pressure_mesh():
     return sorter.TetMesh(pts, tets, fields={"p": p, "f": u, "q": 10.0 ** (4 * u)})
 
 
+def _band_on(q):
+    """A linear function with a band at a tenth of the field q's range (1 .. 10^4)."""
+    return TransferFunction.from_colormap("inferno", (float(q.min()), float(q.max())),
+                                          tau_max=40.0, opacity="band", band_center=0.1,
+                                          band_width=0.05)
+
+
 def _check(img, ref, tmp_path, tag):
     assert ref[..., 3].max() > 0.3, "the view must show something"
     err = image_error(img, ref)
@@ -198,9 +205,7 @@ def test_a_log_scale_takes_the_field_as_it_is(renderer, integration, layout, tmp
     mesh = _pressure_mesh()
     cam = Camera.orbit(mesh, 30, 20)
     q = mesh.field("q")
-    lin = TransferFunction.from_colormap("inferno", (float(q.min()), float(q.max())),
-                                         tau_max=40.0, opacity="band", band_center=0.1,
-                                         band_width=0.05)
+    lin = _band_on(q)
     log = TransferFunction.from_colormap("viridis", (float(q.min()), float(q.max())),
                                          tau_max=4.0, scale="log", opacity="band",
                                          band_center=0.5, band_width=0.1)
@@ -226,9 +231,7 @@ def test_a_refused_function_leaves_the_field_as_it_was(renderer):
     mesh = _pressure_mesh()
     cam = Camera.orbit(mesh, 30, 20)
     q = mesh.field("q")
-    lin = TransferFunction.from_colormap("inferno", (float(q.min()), float(q.max())),
-                                         tau_max=40.0, opacity="band", band_center=0.1,
-                                         band_width=0.05)
+    lin = _band_on(q)
     n = pieces.MAX_POINTS + 1
     big = TransferFunction(np.geomspace(q.min(), q.max(), n), np.full((n, 3), 0.5),
                            np.ones(n), scale="log")
