@@ -29,8 +29,8 @@ from ..renderer.transfer import TransferFunction
 from ..sorter.samples import grid_tets, seismic_field
 from ..sorter.view import Camera
 
-__all__ = ["NARROW_SCENES", "DEEP_SCENES", "OFFSET_SCENES", "ATMOSPHERE", "narrow_tf", "ramped_colour", "ball_mesh", "grid_mesh",
-           "narrow_scene"]
+__all__ = ["NARROW_SCENES", "DEEP_SCENES", "OFFSET_SCENES", "ATMOSPHERE", "narrow_tf",
+           "ramped_colour", "ball_mesh", "grid_mesh", "narrow_scene"]
 
 #: Scene name -> (mesh, projection).
 NARROW_SCENES = {"narrow-ball-ortho": ("ball", False), "narrow-ball-persp": ("ball", True),
@@ -108,21 +108,18 @@ def ramped_colour(tf):
 def narrow_scene(name):
     """(mesh, field, tf, cam, width, height, description) of a NARROW_SCENES,
     DEEP_SCENES or OFFSET_SCENES entry."""
-    if name in OFFSET_SCENES:
-        kind, persp = OFFSET_SCENES[name]
-        depth = 2.0
+    if name in DEEP_SCENES:
+        kind, persp, depth = DEEP_SCENES[name]
     else:
-        kind, persp, depth = (DEEP_SCENES[name] if name in DEEP_SCENES
-                              else (*NARROW_SCENES[name], 2.0))
+        kind, persp = OFFSET_SCENES[name] if name in OFFSET_SCENES else NARROW_SCENES[name]
+        depth = 2.0
     mesh = ball_mesh() if kind == "ball" else grid_mesh()
-    field = "f"
+    cam = (Camera.orbit(mesh, 40, 25, perspective=True) if persp else Camera.orbit(mesh, 30, 20))
+    field, what = "f", ("Delaunay of 20,000 random points in the unit ball (scipy, seed 7)"
+                        if kind == "ball" else "24^3 grid x 5 tets, seismic field")
     if name in OFFSET_SCENES:
         field = "p"
         mesh.add_field(field, ATMOSPHERE + 20.0 * (mesh.field("f") - 0.5))
-    cam = (Camera.orbit(mesh, 40, 25, perspective=True) if persp else Camera.orbit(mesh, 30, 20))
-    what = ("Delaunay of 20,000 random points in the unit ball (scipy, seed 7)" if kind == "ball"
-            else "24^3 grid x 5 tets, seismic field")
-    if name in OFFSET_SCENES:
         what += ", field p = 101325 + 20 (f - 0.5) (Pa: +-10 about one atmosphere)"
     desc = (f"{what}, {'perspective orbit (40, 25)' if persp else 'orthographic orbit (30, 20)'}; "
             "1 %-wide opaque band with a 0.1 %-wide colour step"

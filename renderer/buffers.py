@@ -34,7 +34,7 @@ import numpy as np
 __all__ = [
     "TEXTURE_WIDTH", "LAYOUTS", "pack_tets", "pack_positions", "gather_scalars",
     "texture_rows", "bounding_spheres", "longest_edge", "cell_ranges", "field_offset",
-    "format_range",
+    "check_field_offset", "format_range",
 ]
 
 #: Texels per row of the per-vertex textures of the compact layout.
@@ -164,6 +164,14 @@ def field_offset(lo, hi, scale="linear"):
     if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
         raise ValueError(f"the field's range must be finite with lo <= hi, got ({lo}, {hi})")
     return 0.5 * lo + 0.5 * hi
+
+
+def check_field_offset(scale, offset):
+    """Refuse an ``offset`` a transfer function on ``scale`` cannot read: a
+    log scale's shader takes the logarithm of the field itself, so its
+    offset must be 0 (ValueError otherwise)."""
+    if offset and scale == "log":
+        raise ValueError(f"a log scale reads the field without an offset, got {offset}")
 
 
 def format_range(lo, hi, digits=3):

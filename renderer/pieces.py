@@ -73,6 +73,7 @@ function with more control points is refused
 import numpy as np
 
 from ..errors import TetspriteError
+from .buffers import check_field_offset
 
 __all__ = ["INTEGRATIONS", "MAX_POINTS", "TooManyControlPointsError", "capacity", "defines",
            "needs_quadrature", "uniform_arrays"]
@@ -140,8 +141,7 @@ def uniform_arrays(tf, cap: int, dtype=np.float32, offset=0.0):
     module docstring.  Slopes are computed in float64.  The bounds (and on
     a linear scale the TF coordinates) are less ``offset``, the scene's
     ``field_offset``, subtracted in float64 before the rounding."""
-    if offset and tf.scale == "log":
-        raise ValueError(f"a log scale reads the field without an offset, got {offset}")
+    check_field_offset(tf.scale, offset)
     s = np.asarray(tf.s, np.float64)
     k = len(s)
     if k > cap:

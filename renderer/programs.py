@@ -98,8 +98,7 @@ def uniforms(prog, frame, table, tf, offset=0.0):
     for scalars uploaded less ``offset`` (the scene's ``field_offset``:
     every uniform in field units is shifted by it in float64 before float32;
     0 on a log scale); returns the bytes written."""
-    if offset and tf.scale == "log":
-        raise ValueError(f"a log scale reads the field without an offset, got {offset}")
+    buffers.check_field_offset(tf.scale, offset)
     w, h = frame.width, frame.height
     sx, sy = frame.sx, frame.sy
     values = {
@@ -127,7 +126,8 @@ def uniforms(prog, frame, table, tf, offset=0.0):
         nbytes += len(knots)
     if "u_ps" in prog:
         cap = per_fragment.capacity(tf)
-        for name, arr in zip(("u_ps", "u_pv", "u_pm"), per_fragment.uniform_arrays(tf, cap, offset=offset)):
+        arrays = per_fragment.uniform_arrays(tf, cap, offset=offset)
+        for name, arr in zip(("u_ps", "u_pv", "u_pm"), arrays):
             if name in prog:
                 prog[name].write(arr.tobytes())
                 nbytes += arr.nbytes

@@ -6,9 +6,9 @@ are uploaded once; :meth:`Scene.set_field` refreshes the scalars only (a new
 time step: 4 B per vertex) and :meth:`Scene.set_tf` the pre-integration
 table and the culling mask (and the scalars again where the function moves
 between a linear and a log scale: the field travels less the middle of its
-range on a linear one, as it is on a log one, :func:`~.buffers.field_offset`).  Per view the scene sorts its cells
-(:meth:`Scene.sort`, the topology built on first use) and holds the element
-buffer the renderer draws from.
+range on a linear one, as it is on a log one, :func:`~.buffers.field_offset`).
+Per view the scene sorts its cells (:meth:`Scene.sort`, the topology built on
+first use) and holds the element buffer the renderer draws from.
 
 The raw field values are interpolated linearly in the cell (as the field
 is); the TF coordinate (``log10`` for a log scale) is taken at entry and exit
@@ -194,7 +194,7 @@ class Scene:
                                int(self._missing_cells.sum()))
         given = v
         if self._missing_cells is not None:
-            v = np.where(missing, np.nanmin(v), v)      # never seen: those cells are culled
+            v = _fill_missing(v)
         tf = _tf if _tf is not None else self.tf
         self._linear_offset = buffers.field_offset(v.min(), v.max())
         t0 = time.perf_counter()
@@ -207,10 +207,9 @@ class Scene:
             self.set_tf(tf, integration=self._integration_asked)
 
     def _filled(self):
-        """The current field as uploaded: the values given, NaN replaced by
-        the smallest value (those cells are culled)."""
+        """The current field as uploaded (the values given, NaN filled)."""
         v = np.asarray(self._values, dtype=np.float64)
-        return np.where(np.isnan(v), np.nanmin(v), v) if self._missing_cells is not None else v
+        return _fill_missing(v) if self._missing_cells is not None else v
 
     def _stage_field(self, v, offset):
         """What an upload of ``v`` ((n,) float, finite) less ``offset`` needs,
@@ -492,6 +491,12 @@ class Scene:
     def __repr__(self):
         return (f"Scene({self.mesh!r}, field={self.field!r}, layout={self.layout!r}, "
                 f"{self.n_visible} visible cells)")
+
+
+def _fill_missing(v):
+    """``v`` with NaN replaced by its smallest value (never seen: the cells
+    touching a missing value are culled)."""
+    return np.where(np.isnan(v), np.nanmin(v), v)
 
 
 def _fits_pieces(tf):

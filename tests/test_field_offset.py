@@ -71,6 +71,9 @@ def test_the_pieces_arrays_less_the_offset():
     log = TransferFunction([1.0, 10.0], np.zeros((2, 3)), [1.0, 1.0], scale="log")
     with pytest.raises(ValueError, match="log scale"):
         pieces.uniform_arrays(log, pieces.capacity(log), offset=1.0)
+    # the frame's uniforms refuse it before writing any (no program needed)
+    with pytest.raises(ValueError, match="log scale"):
+        programs.uniforms(None, None, None, log, offset=1.0)
 
 
 def test_the_table_lookup_less_the_offset_reads_the_same_texels():
